@@ -1,0 +1,14 @@
+//! Arms: the serde model ([`ArmSpec`]), the paper's presets, and the [`Rig`] built from a spec.
+
+mod presets;
+mod rig;
+mod spec;
+
+pub use presets::{
+    one_dof, preset, two_dof, two_dof_biarticular, LIMB_LENGTH_M, LIMB_MASS_KG, PRESET_NAMES,
+};
+pub use rig::{Rig, RigError, RigJoint};
+pub use spec::{
+    ArmSpec, BodySpec, JointSpec, MuscleParam, MuscleSpec, PathPointSpec, SimulationSpec,
+    SpecError, DEFAULT_DT_SECS, DEFAULT_JOINT_DAMPING, DEFAULT_SUBSTEPS, GROUND,
+};

@@ -1,0 +1,497 @@
+//! [`Rig`]: an [`ArmSpec`] built into a Rapier world with its muscles and named joints.
+
+use super::spec::{ArmSpec, SpecError, GROUND};
+use crate::error::MuscleError;
+use crate::math::{Real, Vector};
+use crate::muscle::{MuscleBuilder, MuscleHandle, MuscleSet, RestLength};
+use crate::rapier::dynamics::{
+    MultibodyIndex, MultibodyJointHandle, RevoluteJointBuilder, RigidBodyBuilder, RigidBodyHandle,
+};
+use crate::rapier::pipeline::PhysicsWorld;
+use crate::rapier::prelude::MassProperties;
+use thiserror::Error;
+
+/// Internal PGS iterations used when Coulomb joint friction is on (friction creeps at fewer when
+/// load reaches two coupled joints).
+const FRICTION_PGS_ITERATIONS: usize = 16;
+
+/// What went wrong while driving a rig.
+#[derive(Clone, Debug, PartialEq, Error)]
+#[non_exhaustive]
+pub enum RigError {
+    /// The muscle layer refused a value or could not step.
+    #[error(transparent)]
+    Muscle(#[from] MuscleError),
+    /// A list of per-muscle or per-joint values has the wrong length.
+    #[error("{what}: got {got} value(s), the arm `{arm}` needs {expected} ({names})")]
+    WrongCount {
+        /// What the values are (`activations`, `joint angles`, ...).
+        what: &'static str,
+        /// How many were given.
+        got: usize,
+        /// How many are needed.
+        expected: usize,
+        /// The arm's name.
+        arm: String,
+        /// The names the values are for, in order.
+        names: String,
+    },
+    /// A joint angle that is not finite.
+    #[error("joint `{joint}`: angle {value} rad is not finite")]
+    NonFiniteAngle {
+        /// The joint.
+        joint: String,
+        /// The rejected angle.
+        value: Real,
+    },
+}
+
+/// A joint of a rig: where its degree of freedom lives in the multibody.
+#[derive(Clone, Debug, PartialEq)]
+pub struct RigJoint {
+    /// The joint's name in the spec.
+    pub name: String,
+    /// Rapier's handle of the multibody joint.
+    pub handle: MultibodyJointHandle,
+    /// The child body.
+    pub child: RigidBodyHandle,
+    /// The multibody link of the child body.
+    pub link_id: usize,
+    /// The index of the joint's angle among the multibody's generalized coordinates.
+    pub dof: usize,
+    /// Index (into the rig's joints) of the parent joint, if the parent is not the ground.
+    pub parent_joint: Option<usize>,
+    /// Lower and upper limits, rad.
+    pub limits_rad: [Real; 2],
+}
+
+/// A Rapier world holding an arm, its muscles, and the joints by name.
+///
+/// Bodies never sleep, gravity is zero, joints are multibody revolute joints with limits.
+pub struct Rig {
+    /// The physics world (bodies, multibody joints, pipeline, integration parameters).
+    pub world: PhysicsWorld,
+    /// The arm's muscles.
+    pub muscles: MuscleSet,
+    spec: ArmSpec,
+    joints: Vec<RigJoint>,
+    muscle_handles: Vec<MuscleHandle>,
+    bodies: Vec<(String, RigidBodyHandle)>,
+    multibody: MultibodyIndex,
+}
+
+impl Rig {
+    /// Builds the world described by `spec` (validated first), at zero joint angles.
+    pub fn from_spec(spec: &ArmSpec) -> Result<Self, SpecError> {
+        spec.validate()?;
+        let sim = &spec.simulation;
+        let mut world = PhysicsWorld::new();
+        world.gravity = Vector::ZERO;
+        world.integration_parameters.dt = sim.dt_secs;
+        world.integration_parameters.num_solver_iterations = sim.substeps;
+        let any_friction = sim.joint_friction > 0.0
+            || spec
+                .joints
+                .iter()
+                .any(|j| j.friction.is_some_and(|f| f > 0.0));
+        if any_friction {
+            world.integration_parameters.num_internal_pgs_iterations = FRICTION_PGS_ITERATIONS;
+        }
+
+        let ground = world.bodies.insert(RigidBodyBuilder::fixed());
+        let mut bodies: Vec<(String, RigidBodyHandle)> = vec![(GROUND.to_string(), ground)];
+        // Body origins in world at zero angles (every frame is aligned with the world's).
+        let mut origins: Vec<Vector> = vec![Vector::ZERO];
+        let mut joint_handles = Vec::with_capacity(spec.joints.len());
+        for index in spec.joint_order()? {
+            let joint = &spec.joints[index];
+            let parent_slot = bodies
+                .iter()
+                .position(|(n, _)| *n == joint.parent)
+                .ok_or_else(|| SpecError::NotATree {
+                    joint: joint.name.clone(),
+                })?;
+            let body_spec = spec
+                .bodies
+                .iter()
+                .find(|b| b.name == joint.child)
+                .ok_or_else(|| SpecError::NotATree {
+                    joint: joint.name.clone(),
+                })?;
+            let parent_anchor = Vector::from(joint.parent_anchor);
+            let child_anchor = Vector::from(joint.child_anchor);
+            let origin = origins[parent_slot] + parent_anchor - child_anchor;
+            let com = Vector::from(body_spec.center_of_mass());
+            let body = world.bodies.insert(
+                RigidBodyBuilder::dynamic()
+                    .translation(origin)
+                    .additional_mass_properties(MassProperties::new(
+                        com,
+                        body_spec.mass_kg,
+                        body_spec.inertia(),
+                    ))
+                    .can_sleep(false),
+            );
+            let revolute = RevoluteJointBuilder::new()
+                .local_anchor1(parent_anchor)
+                .local_anchor2(child_anchor)
+                .limits(joint.limits_rad);
+            let handle = world
+                .multibody_joints
+                .insert(bodies[parent_slot].1, body, revolute, true)
+                .ok_or_else(|| SpecError::NotATree {
+                    joint: joint.name.clone(),
+                })?;
+            bodies.push((joint.child.clone(), body));
+            origins.push(origin);
+            joint_handles.push((index, handle, body));
+        }
+
+        // Forward kinematics fixes the root (the ground) and the degrees of freedom.
+        let first_child = joint_handles[0].2;
+        let multibody = world
+            .multibody_joints
+            .rigid_body_link(first_child)
+            .map(|l| l.multibody)
+            .ok_or_else(|| SpecError::NotATree {
+                joint: spec.joints[0].name.clone(),
+            })?;
+        let mb = world
+            .multibody_joints
+            .get_multibody_mut(multibody)
+            .ok_or_else(|| SpecError::NotATree {
+                joint: spec.joints[0].name.clone(),
+            })?;
+        mb.forward_kinematics(&world.bodies, true);
+        mb.update_rigid_bodies(&mut world.bodies, true);
+
+        let mut joints: Vec<RigJoint> = Vec::with_capacity(spec.joints.len());
+        for (index, joint_spec) in spec.joints.iter().enumerate() {
+            let &(_, handle, child) = joint_handles
+                .iter()
+                .find(|(i, _, _)| *i == index)
+                .ok_or_else(|| SpecError::NotATree {
+                    joint: joint_spec.name.clone(),
+                })?;
+            let link_id = world
+                .multibody_joints
+                .rigid_body_link(child)
+                .map(|l| l.id)
+                .ok_or_else(|| SpecError::NotATree {
+                    joint: joint_spec.name.clone(),
+                })?;
+            let dof = mb_ref(&world, multibody)
+                .and_then(|mb| mb.link(link_id))
+                .map(|l| l.assembly_id())
+                .ok_or_else(|| SpecError::NotATree {
+                    joint: joint_spec.name.clone(),
+                })?;
+            let parent_joint = spec
+                .joints
+                .iter()
+                .position(|j| j.child == joint_spec.parent);
+            joints.push(RigJoint {
+                name: joint_spec.name.clone(),
+                handle,
+                child,
+                link_id,
+                dof,
+                parent_joint,
+                limits_rad: joint_spec.limits_rad,
+            });
+        }
+        if let Some(mb) = world.multibody_joints.get_multibody_mut(multibody) {
+            for (joint, joint_spec) in joints.iter().zip(&spec.joints) {
+                mb.damping_mut()[joint.dof] = joint_spec.damping.unwrap_or(sim.joint_damping);
+                mb.frictions_mut()[joint.dof] = joint_spec.friction.unwrap_or(sim.joint_friction);
+            }
+        }
+
+        let mut muscles = MuscleSet::new();
+        let mut muscle_handles = Vec::with_capacity(spec.muscles.len());
+        for muscle_spec in &spec.muscles {
+            let mut builder = MuscleBuilder::new(muscle_spec.name.clone())
+                .params(muscle_spec.params())
+                .max_activation(muscle_spec.max_activation)
+                .rest_length(match muscle_spec.rest_length {
+                    Some(m) => RestLength::Meters(m),
+                    None => RestLength::Balanced,
+                });
+            for point in &muscle_spec.path {
+                let body = bodies
+                    .iter()
+                    .find(|(n, _)| *n == point.body)
+                    .map(|(_, h)| *h)
+                    .ok_or_else(|| SpecError::UnknownBody {
+                        place: format!("muscle `{}`", muscle_spec.name),
+                        body: point.body.clone(),
+                        known: bodies
+                            .iter()
+                            .map(|(n, _)| n.as_str())
+                            .collect::<Vec<_>>()
+                            .join(", "),
+                    })?;
+                builder = builder.attach(body, Vector::from(point.point));
+            }
+            muscle_handles.push(muscles.insert(builder.build(&world.bodies)?));
+        }
+        Ok(Self {
+            world,
+            muscles,
+            spec: spec.clone(),
+            joints,
+            muscle_handles,
+            bodies,
+            multibody,
+        })
+    }
+
+    /// The spec this rig was built from.
+    #[must_use]
+    pub fn spec(&self) -> &ArmSpec {
+        &self.spec
+    }
+
+    /// The physics and muscle step, s.
+    #[must_use]
+    pub fn dt_secs(&self) -> Real {
+        self.world.integration_parameters.dt
+    }
+
+    /// The joints, in spec order.
+    #[must_use]
+    pub fn joints(&self) -> &[RigJoint] {
+        &self.joints
+    }
+
+    /// Index of the joint with this name.
+    #[must_use]
+    pub fn joint_index(&self, name: &str) -> Option<usize> {
+        self.joints.iter().position(|j| j.name == name)
+    }
+
+    /// The muscles' handles, in spec order.
+    #[must_use]
+    pub fn muscle_handles(&self) -> &[MuscleHandle] {
+        &self.muscle_handles
+    }
+
+    /// The handle of the muscle with this name.
+    #[must_use]
+    pub fn muscle(&self, name: &str) -> Option<MuscleHandle> {
+        self.spec
+            .muscles
+            .iter()
+            .position(|m| m.name == name)
+            .map(|i| self.muscle_handles[i])
+    }
+
+    /// The handle of a body by name (`ground` included).
+    #[must_use]
+    pub fn body(&self, name: &str) -> Option<RigidBodyHandle> {
+        self.bodies.iter().find(|(n, _)| n == name).map(|(_, h)| *h)
+    }
+
+    /// The multibody holding the arm.
+    #[must_use]
+    pub fn multibody(&self) -> MultibodyIndex {
+        self.multibody
+    }
+
+    /// Sets every activation (spec order), N. All are checked first: on error nothing changes.
+    pub fn set_activations(&mut self, activations: &[Real]) -> Result<(), RigError> {
+        self.check_count("activations", activations.len(), self.muscle_handles.len())?;
+        for (&handle, &a) in self.muscle_handles.iter().zip(activations) {
+            let muscle = &self.muscles[handle];
+            if !(a.is_finite() && a >= 0.0 && a <= muscle.max_activation()) {
+                return Err(MuscleError::ActivationOutOfRange {
+                    muscle: muscle.name().to_string(),
+                    value: a,
+                    max: muscle.max_activation(),
+                }
+                .into());
+            }
+        }
+        for (&handle, &a) in self.muscle_handles.iter().zip(activations) {
+            self.muscles.set_activation(handle, a)?;
+        }
+        Ok(())
+    }
+
+    /// The activations, spec order, N.
+    #[must_use]
+    pub fn activations(&self) -> Vec<Real> {
+        self.muscle_handles
+            .iter()
+            .map(|&h| self.muscles[h].activation())
+            .collect()
+    }
+
+    /// The tensions, spec order, N.
+    #[must_use]
+    pub fn tensions(&self) -> Vec<Real> {
+        self.muscle_handles
+            .iter()
+            .map(|&h| self.muscles[h].tension())
+            .collect()
+    }
+
+    /// One step: the muscles, then the physics (see [`MuscleSet::step`]).
+    pub fn step(&mut self) -> Result<(), RigError> {
+        let dt = self.dt_secs();
+        self.muscles
+            .step(dt, &mut self.world.bodies, &self.world.multibody_joints)?;
+        self.world.step();
+        Ok(())
+    }
+
+    /// The joint angles, spec order, rad (exact multibody coordinates).
+    #[must_use]
+    pub fn joint_angles(&self) -> Vec<Real> {
+        (0..self.joints.len())
+            .map(|i| self.joint_angle(i))
+            .collect()
+    }
+
+    /// The angle of joint `index`, rad.
+    #[must_use]
+    pub fn joint_angle(&self, index: usize) -> Real {
+        let joint = &self.joints[index];
+        mb_ref(&self.world, self.multibody)
+            .and_then(|mb| mb.link(joint.link_id))
+            .map_or(0.0, |link| link.joint().coords()[2])
+    }
+
+    /// The angular velocity of joint `index`, rad/s.
+    #[must_use]
+    pub fn joint_velocity(&self, index: usize) -> Real {
+        mb_ref(&self.world, self.multibody)
+            .map_or(0.0, |mb| mb.generalized_velocity()[self.joints[index].dof])
+    }
+
+    /// Sets the joint angles (rad, spec order) exactly, zeroes every joint velocity and updates
+    /// the bodies' poses and the multibody Jacobians.
+    pub fn set_joint_angles(&mut self, angles_rad: &[Real]) -> Result<(), RigError> {
+        self.check_count("joint angles", angles_rad.len(), self.joints.len())?;
+        for (joint, &angle) in self.joints.iter().zip(angles_rad) {
+            if !angle.is_finite() {
+                return Err(RigError::NonFiniteAngle {
+                    joint: joint.name.clone(),
+                    value: angle,
+                });
+            }
+        }
+        let Some(mb) = self
+            .world
+            .multibody_joints
+            .get_multibody_mut(self.multibody)
+        else {
+            return Ok(());
+        };
+        for (joint, &angle) in self.joints.iter().zip(angles_rad) {
+            if let Some(link) = mb.link_mut(joint.link_id) {
+                // Two displacements: to exactly 0, then to exactly the target.
+                let current = link.joint.coords()[2];
+                link.joint.apply_displacement(&[-current]);
+                link.joint.apply_displacement(&[angle]);
+            }
+        }
+        mb.generalized_velocity_mut().fill(0.0);
+        mb.forward_kinematics(&self.world.bodies, false);
+        mb.update_rigid_bodies(&mut self.world.bodies, true);
+        for (_, handle) in &self.bodies {
+            if let Some(body) = self.world.bodies.get_mut(*handle) {
+                if body.is_dynamic() {
+                    body.set_linvel(Vector::ZERO, false);
+                    body.set_angvel(0.0, false);
+                }
+            }
+        }
+        Ok(())
+    }
+
+    /// The paper's start state: zero angles and velocities, zero tensions, zero activations.
+    pub fn reset(&mut self) -> Result<(), RigError> {
+        let zeros = vec![0.0; self.joints.len()];
+        self.set_joint_angles(&zeros)?;
+        for (_, muscle) in self.muscles.iter_mut() {
+            muscle.set_tension(0.0)?;
+            muscle.set_activation(0.0)?;
+        }
+        Ok(())
+    }
+
+    /// Path lengths in the current pose, spec order, m.
+    pub fn muscle_lengths(&self) -> Result<Vec<Real>, RigError> {
+        self.muscle_handles
+            .iter()
+            .map(|&h| Ok(self.muscles[h].length_in(&self.world.bodies)?))
+            .collect()
+    }
+
+    /// Moment arms `r = -dl/dtheta` (m) in the current pose: `[muscle][joint]`, by virtual work
+    /// through Rapier's body Jacobians.
+    pub fn moment_arms(&self) -> Result<Vec<Vec<Real>>, RigError> {
+        let mut generalized = Vec::new();
+        self.muscle_handles
+            .iter()
+            .map(|&h| {
+                self.muscles[h].moment_arms_in(
+                    &self.world.bodies,
+                    &self.world.multibody_joints,
+                    self.multibody,
+                    &mut generalized,
+                )?;
+                Ok(self
+                    .joints
+                    .iter()
+                    .map(|j| generalized.get(j.dof).copied().unwrap_or(0.0))
+                    .collect())
+            })
+            .collect()
+    }
+
+    /// The muscles' generalized torques on each joint (N m, spec order) in the current pose for
+    /// the given tensions (N, spec order): `tau_j = sum_m T_m r_mj`.
+    pub fn joint_torques_for(&self, tensions_n: &[Real]) -> Result<Vec<Real>, RigError> {
+        self.check_count("tensions", tensions_n.len(), self.muscle_handles.len())?;
+        let arms = self.moment_arms()?;
+        let mut torques = vec![0.0; self.joints.len()];
+        for (arm, &tension) in arms.iter().zip(tensions_n) {
+            for (torque, r) in torques.iter_mut().zip(arm) {
+                *torque += tension * r;
+            }
+        }
+        Ok(torques)
+    }
+
+    /// The muscles' generalized torques on each joint for their current tensions, N m.
+    pub fn joint_torques(&self) -> Result<Vec<Real>, RigError> {
+        self.joint_torques_for(&self.tensions())
+    }
+
+    fn check_count(&self, what: &'static str, got: usize, expected: usize) -> Result<(), RigError> {
+        if got == expected {
+            return Ok(());
+        }
+        let names = if what == "joint angles" {
+            self.spec.joint_names().join(", ")
+        } else {
+            self.spec.muscle_names().join(", ")
+        };
+        Err(RigError::WrongCount {
+            what,
+            got,
+            expected,
+            arm: self.spec.name.clone(),
+            names,
+        })
+    }
+}
+
+fn mb_ref(
+    world: &PhysicsWorld,
+    index: MultibodyIndex,
+) -> Option<&crate::rapier::dynamics::Multibody> {
+    world.multibody_joints.get_multibody(index)
+}

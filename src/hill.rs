@@ -1,0 +1,329 @@
+//! The linear Hill-type muscle model (paper eq. 1), with no Rapier types.
+//!
+//! | quantity | symbol | formula | unit |
+//! |---|---|---|---|
+//! | stretch | `x` | `l - l_rest` (path length minus rest length) | m |
+//! | stretch rate | `dx/dt` | lengthening velocity of the path | m/s |
+//! | activation | `A` | neural drive, a force | N |
+//! | tension | `T` | `dT/dt = (Ks/b) (Kp x + b dx/dt + A - (1 + Kp/Ks) T)`, `T >= 0` | N |
+//! | rate constant | `lambda` | `(Ks + Kp) / b` | 1/s |
+//! | gain | `g` | `Ks / (Ks + Kp)` | 1 |
+//! | steady tension | `T*` | `max(0, g (Kp x + A))` | N |
+//! | effective stiffness | `keff` | `Ks Kp / (Ks + Kp)` = `dT*/dx` | N/m |
+//!
+//! # Integration
+//! The equation is linear in `T` for a given length history. Over one step the length is taken
+//! to move linearly, `x(t) = x0 + v t`, and the step is solved in closed form
+//! (`T(t) = p(t) + (T0 - p(0)) e^{-lambda t}` with `p(t) = g (Kp x(t) + b v + A) - g Kp v / lambda`),
+//! so no step size makes it unstable. A muscle only pulls: when the unconstrained solution would
+//! cross zero, the tension stays at zero until the drive `g (Kp x + b v + A)` turns positive again,
+//! and the exact crossing times inside the step are found, so the constraint is honoured exactly.
+
+use crate::error::ParameterError;
+use crate::math::Real;
+use serde::{Deserialize, Serialize};
+
+/// The three constants of the Hill model.
+///
+/// Use [`HillParams::new`] to get validated parameters (finite and strictly positive).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct HillParams {
+    /// Parallel spring constant `Kp`, N/m. Default 7.5 (cat femur, the paper's baseline).
+    pub kp: Real,
+    /// Serial spring constant `Ks`, N/m. Default 13.6.
+    pub ks: Real,
+    /// Damping constant `b`, N s/m. Default 5.
+    pub b: Real,
+}
+
+impl Default for HillParams {
+    fn default() -> Self {
+        Self::CAT_FEMUR
+    }
+}
+
+impl HillParams {
+    /// The paper's baseline (cat femur): `Kp = 7.5`, `Ks = 13.6`, `b = 5`.
+    pub const CAT_FEMUR: Self = Self {
+        kp: 7.5,
+        ks: 13.6,
+        b: 5.0,
+    };
+
+    /// Validated parameters: each must be finite and strictly positive.
+    ///
+    /// # Example
+    /// ```
+    /// use rapier_muscles::hill::HillParams;
+    /// assert!(HillParams::new(7.5, 13.6, 5.0).is_ok());
+    /// assert!(HillParams::new(-1.0, 13.6, 5.0).is_err());
+    /// ```
+    pub fn new(kp: Real, ks: Real, b: Real) -> Result<Self, ParameterError> {
+        let params = Self { kp, ks, b };
+        params.validate()?;
+        Ok(params)
+    }
+
+    /// Checks that every constant is finite and strictly positive.
+    pub fn validate(&self) -> Result<(), ParameterError> {
+        positive("kp", self.kp)?;
+        positive("ks", self.ks)?;
+        positive("b", self.b)
+    }
+
+    /// The rate constant `lambda = (Ks + Kp) / b`, 1/s.
+    #[inline]
+    #[must_use]
+    pub fn rate_per_sec(&self) -> Real {
+        (self.ks + self.kp) / self.b
+    }
+
+    /// The tension time constant `b / (Ks + Kp)`, s (0.237 s for the baseline).
+    #[inline]
+    #[must_use]
+    pub fn time_constant_secs(&self) -> Real {
+        self.b / (self.ks + self.kp)
+    }
+
+    /// The steady-state gain `g = Ks / (Ks + Kp)`.
+    #[inline]
+    #[must_use]
+    pub fn gain(&self) -> Real {
+        self.ks / (self.ks + self.kp)
+    }
+
+    /// The effective stiffness `keff = Ks Kp / (Ks + Kp) = dT*/dx` of a taut muscle, N/m.
+    #[inline]
+    #[must_use]
+    pub fn effective_stiffness(&self) -> Real {
+        self.ks * self.kp / (self.ks + self.kp)
+    }
+
+    /// The steady tension `T* = max(0, Ks/(Ks+Kp) (Kp x + A))` for a stretch `x` (m) held
+    /// constant and an activation `A` (N).
+    #[inline]
+    #[must_use]
+    pub fn steady_tension(&self, stretch: Real, activation: Real) -> Real {
+        (self.gain() * (self.kp * stretch + activation)).max(0.0)
+    }
+
+    /// The drive `Kp x + A` whose sign decides whether a muscle at rest is taut (`> 0`),
+    /// slack (`< 0`) or exactly on its slack threshold (`= 0`), N.
+    #[inline]
+    #[must_use]
+    pub fn steady_drive(&self, stretch: Real, activation: Real) -> Real {
+        self.kp * stretch + activation
+    }
+
+    /// Advances the tension over `dt_secs` in closed form.
+    ///
+    /// `tension` is `T` at the start of the step (N, `>= 0`), the stretch moves linearly from
+    /// `stretch` (m) at the rate `stretch_rate` (m/s), and `activation` (N) is held. The result is
+    /// the exact tension at the end of the step of the model with `T >= 0` enforced.
+    #[must_use]
+    pub fn step_tension(
+        &self,
+        tension: Real,
+        stretch: Real,
+        stretch_rate: Real,
+        activation: Real,
+        dt_secs: Real,
+    ) -> Real {
+        let step = LinearStep::new(self, stretch, stretch_rate, activation);
+        step.advance(tension.max(0.0), dt_secs)
+    }
+}
+
+fn positive(name: &'static str, value: Real) -> Result<(), ParameterError> {
+    if value.is_finite() && value > 0.0 {
+        Ok(())
+    } else {
+        Err(ParameterError::NotPositive { name, value })
+    }
+}
+
+/// One step of the model with a linearly moving length: the forcing `f(t) = f0 + f1 t`.
+struct LinearStep {
+    /// `lambda = (Ks + Kp) / b`, 1/s.
+    rate: Real,
+    /// Forcing (the tension the muscle is drawn towards) at the start of the step, N.
+    drive_start: Real,
+    /// Slope of the forcing, N/s.
+    drive_slope: Real,
+}
+
+impl LinearStep {
+    fn new(params: &HillParams, stretch: Real, stretch_rate: Real, activation: Real) -> Self {
+        let gain = params.gain();
+        Self {
+            rate: params.rate_per_sec(),
+            drive_start: gain * (params.kp * stretch + params.b * stretch_rate + activation),
+            drive_slope: gain * params.kp * stretch_rate,
+        }
+    }
+
+    /// Forcing at time `t` into the step, N.
+    fn drive(&self, t: Real) -> Real {
+        self.drive_start + self.drive_slope * t
+    }
+
+    /// Unconstrained solution at `t` from `tension` at `t0`, with the exact exponential.
+    fn free_solution(&self, tension: Real, t0: Real, t: Real) -> Real {
+        // T(t) = T0 + f1 (t - t0) + (T0 - f(t0) + f1/lambda) * expm1(-lambda (t - t0))
+        let elapsed = t - t0;
+        let offset = tension - self.drive(t0) + self.drive_slope / self.rate;
+        tension + self.drive_slope * elapsed + offset * (-self.rate * elapsed).exp_m1()
+    }
+
+    fn advance(&self, tension: Real, dt: Real) -> Real {
+        if dt.is_nan() || dt <= 0.0 {
+            return tension;
+        }
+        // Phase 1: taut from t = 0 (or immediately slack).
+        let taut_at_start = tension > 0.0 || self.drive_start > 0.0;
+        let slack_from = if taut_at_start {
+            match self.first_zero(tension, dt) {
+                None => return self.free_solution(tension, 0.0, dt).max(0.0),
+                Some(t) => t,
+            }
+        } else if self.drive_start == 0.0 && self.drive_slope > 0.0 {
+            // On the threshold with a rising drive: taut at once, from zero.
+            return self.free_solution(0.0, 0.0, dt).max(0.0);
+        } else {
+            0.0
+        };
+        // Phase 2: slack while the drive is negative; taut again from zero once it turns positive.
+        if self.drive_slope > 0.0 {
+            let rise = -self.drive_start / self.drive_slope;
+            if rise < dt {
+                let rise = rise.max(slack_from);
+                return self.free_solution(0.0, rise, dt).max(0.0);
+            }
+        }
+        0.0
+    }
+
+    /// The first time in `(0, dt]` at which the unconstrained tension from `tension` reaches zero,
+    /// or `None` if it stays positive over the whole step.
+    fn first_zero(&self, tension: Real, dt: Real) -> Option<Real> {
+        let at_end = self.free_solution(tension, 0.0, dt);
+        if at_end < 0.0 {
+            return Some(self.bisect(tension, 0.0, dt));
+        }
+        // T(t) = p(t) + c e^{-lambda t} with c = T0 - f0 + f1/lambda. Only a convex solution
+        // (c > 0) that falls first and rises later can dip below zero inside the step.
+        let c = tension - self.drive_start + self.drive_slope / self.rate;
+        if c > 0.0 && self.drive_slope > 0.0 && self.rate * c > self.drive_slope {
+            let t_min = (self.rate * c / self.drive_slope).ln() / self.rate;
+            if t_min > 0.0 && t_min < dt && self.free_solution(tension, 0.0, t_min) < 0.0 {
+                return Some(self.bisect(tension, 0.0, t_min));
+            }
+        }
+        None
+    }
+
+    /// Bisection for the zero of the unconstrained solution in `(lo, hi)`, with `T(lo) >= 0` and
+    /// `T(hi) < 0`, to the resolution of `Real`.
+    fn bisect(&self, tension: Real, mut lo: Real, mut hi: Real) -> Real {
+        for _ in 0..200 {
+            let mid = 0.5 * (lo + hi);
+            if mid <= lo || mid >= hi {
+                break;
+            }
+            if self.free_solution(tension, 0.0, mid) < 0.0 {
+                hi = mid;
+            } else {
+                lo = mid;
+            }
+        }
+        hi
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const P: HillParams = HillParams::CAT_FEMUR;
+
+    #[test]
+    fn constant_length_approaches_steady_state_exponentially() {
+        // For v = 0: T(t) = T* + (T0 - T*) e^{-lambda t}.
+        let (x, a) = (0.02, 0.4);
+        let t_star = P.steady_tension(x, a);
+        let mut t = 0.0;
+        let dt = 0.013;
+        for k in 1..=400 {
+            t = P.step_tension(t, x, 0.0, a, dt);
+            let time = dt * k as Real;
+            let expected = t_star * (1.0 - (-P.rate_per_sec() * time).exp());
+            let tol = if cfg!(feature = "f64") { 1e-12 } else { 1e-5 };
+            assert!(
+                (t - expected).abs() <= tol * t_star,
+                "step {k}: {t} vs {expected}"
+            );
+        }
+    }
+
+    #[test]
+    fn one_big_step_equals_many_small_ones_at_constant_length() {
+        let big = P.step_tension(0.1, 0.01, 0.0, 0.3, 1.0);
+        let mut small = 0.1;
+        for _ in 0..1000 {
+            small = P.step_tension(small, 0.01, 0.0, 0.3, 0.001);
+        }
+        let tol = if cfg!(feature = "f64") { 1e-12 } else { 1e-5 };
+        assert!((big - small).abs() <= tol * big, "{big} vs {small}");
+    }
+
+    #[test]
+    fn any_step_size_is_stable() {
+        for dt in [1e-6, 1e-2, 1.0, 1e3, 1e9] {
+            let t = P.step_tension(5.0, 0.0, 0.0, 0.5, dt);
+            assert!(t.is_finite() && (0.0..=5.0).contains(&t), "dt {dt}: {t}");
+        }
+        // A huge step lands on the steady state.
+        let t = P.step_tension(5.0, 0.01, 0.0, 0.5, 1e6);
+        assert!((t - P.steady_tension(0.01, 0.5)).abs() < 1e-6);
+    }
+
+    #[test]
+    fn fast_shortening_never_pushes() {
+        // Shortening at 10 m/s drives the unconstrained tension strongly negative.
+        let t = P.step_tension(1.0, 0.0, -10.0, 0.0, 0.1);
+        assert_eq!(t, 0.0);
+        // Slack and with a negative drive: stays exactly zero.
+        assert_eq!(P.step_tension(0.0, -0.1, 0.0, 0.2, 0.5), 0.0);
+    }
+
+    #[test]
+    fn slack_then_taut_within_a_step_matches_fine_stepping() {
+        // Start slack (stretch -0.1, drive negative), lengthen fast: the drive turns positive
+        // part-way and the tension rises from zero.
+        let (x0, v, a) = (-0.1, 0.5, 0.1);
+        let dt = 0.5;
+        let coarse = P.step_tension(0.0, x0, v, a, dt);
+        let mut fine = 0.0;
+        let n = 100_000;
+        let h = dt / n as Real;
+        for k in 0..n {
+            fine = P.step_tension(fine, x0 + v * h * k as Real, v, a, h);
+        }
+        assert!(coarse > 0.0);
+        let tol = if cfg!(feature = "f64") { 1e-10 } else { 1e-4 };
+        assert!((coarse - fine).abs() <= tol * coarse, "{coarse} vs {fine}");
+    }
+
+    #[test]
+    fn invalid_parameters_are_rejected() {
+        for (kp, ks, b) in [
+            (0.0, 1.0, 1.0),
+            (1.0, -1.0, 1.0),
+            (1.0, 1.0, Real::NAN),
+            (Real::INFINITY, 1.0, 1.0),
+        ] {
+            assert!(HillParams::new(kp, ks, b).is_err());
+        }
+    }
+}

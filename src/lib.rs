@@ -1,0 +1,34 @@
+#![doc = include_str!("../README.md")]
+#![warn(missing_docs)]
+
+#[cfg(all(feature = "f32", feature = "f64"))]
+compile_error!("enable exactly one of the features `f32` and `f64` (use `default-features = false` to drop `f64`)");
+#[cfg(not(any(feature = "f32", feature = "f64")))]
+compile_error!("enable one of the features `f32` (rapier2d) or `f64` (rapier2d-f64)");
+
+/// The selected Rapier build (`rapier2d-f64` with `f64`, `rapier2d` with `f32`).
+#[cfg(all(feature = "f32", not(feature = "f64")))]
+pub use rapier2d as rapier;
+/// The selected Rapier build (`rapier2d-f64` with `f64`, `rapier2d` with `f32`).
+#[cfg(feature = "f64")]
+pub use rapier2d_f64 as rapier;
+
+pub mod analysis;
+pub mod arm;
+pub mod draw;
+pub mod error;
+pub mod hill;
+pub mod math;
+pub mod muscle;
+pub mod path;
+
+/// The names most programs need.
+pub mod prelude {
+    pub use crate::analysis::{simulate_to_rest, RestCriterion, RestState};
+    pub use crate::arm::{preset, ArmSpec, Rig, RigError};
+    pub use crate::error::{MuscleError, ParameterError};
+    pub use crate::hill::HillParams;
+    pub use crate::math::{Real, Vector};
+    pub use crate::muscle::{Muscle, MuscleBuilder, MuscleHandle, MuscleSet, RestLength, Spindle};
+    pub use crate::path::Attachment;
+}

@@ -1,0 +1,182 @@
+//! Muscle paths: polylines of attachment points fixed on rigid bodies.
+//!
+//! | quantity | formula | unit |
+//! |---|---|---|
+//! | world point | `p_i = pose(body_i) * local_point_i` | m |
+//! | segment direction | `u_i = (p_{i+1} - p_i) / |p_{i+1} - p_i|` (zero for a zero-length segment) | 1 |
+//! | length | `l = sum_i |p_{i+1} - p_i|` | m |
+//! | force direction at point i | `d_i = u_i - u_{i-1}` (towards its neighbours) | 1 |
+//! | force at point i | `T d_i` | N |
+//! | lengthening velocity | `dl/dt = -sum_i d_i . v(p_i)` | m/s |
+//! | moment arm about a coordinate q | `r = -dl/dq = sum_i d_i . dp_i/dq` | m |
+//!
+//! The forces `T d_i` do virtual work `T r dq` for a coordinate change `dq`: the generalized torque
+//! of a muscle is `T r`, which is what the physics engine sees when it maps the applied forces
+//! through the multibody Jacobian.
+//!
+//! Velocities of multibody links are taken from the multibody's generalized velocities and body
+//! Jacobians (exact at the end of a step), not from the rigid bodies' velocities, which lag one
+//! substep for multibody links.
+
+use crate::math::{angular_cross, cross, Real, Vector};
+use crate::rapier::dynamics::{MultibodyJointSet, RigidBody, RigidBodyHandle, RigidBodySet};
+use serde::{Deserialize, Serialize};
+
+/// A point of a muscle path fixed on a rigid body (the ground is a fixed body).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Attachment {
+    /// The body the point is fixed on.
+    pub body: RigidBodyHandle,
+    /// The point in the body's local frame, m.
+    pub local_point: Vector,
+}
+
+impl Attachment {
+    /// A point fixed at `local_point` (m, body frame) on `body`.
+    #[must_use]
+    pub fn new(body: RigidBodyHandle, local_point: Vector) -> Self {
+        Self { body, local_point }
+    }
+}
+
+/// One evaluated path point: where it is and where the muscle pulls it.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct PathSample {
+    /// The point in world coordinates, m.
+    pub point_in_world: Vector,
+    /// Sum of the unit vectors towards the point's neighbours; the force on the point is
+    /// `tension * force_direction`.
+    pub force_direction: Vector,
+}
+
+/// Evaluates a path in the current pose of `bodies`: fills `samples` (one per attachment) and
+/// returns the path length in m, or the index of the first attachment whose body is missing.
+///
+/// `samples` must have the same length as `attachments`.
+pub fn sample_path(
+    attachments: &[Attachment],
+    bodies: &RigidBodySet,
+    samples: &mut [PathSample],
+) -> Result<Real, usize> {
+    debug_assert_eq!(attachments.len(), samples.len());
+    for (index, (attachment, sample)) in attachments.iter().zip(samples.iter_mut()).enumerate() {
+        let body = bodies.get(attachment.body).ok_or(index)?;
+        sample.point_in_world = body.position().transform_point(attachment.local_point);
+        sample.force_direction = Vector::ZERO;
+    }
+    let mut length_m = 0.0;
+    for i in 1..samples.len() {
+        let delta = samples[i].point_in_world - samples[i - 1].point_in_world;
+        let segment_length = delta.length();
+        length_m += segment_length;
+        let direction = if segment_length > 0.0 {
+            delta / segment_length
+        } else {
+            Vector::ZERO
+        };
+        samples[i - 1].force_direction += direction;
+        samples[i].force_direction -= direction;
+    }
+    Ok(length_m)
+}
+
+/// The world position of a body's centre of mass, from its current pose.
+///
+/// Computed from the pose rather than read from the cached world mass properties, which Rapier
+/// does not refresh for multibody links at the end of a step.
+#[inline]
+#[must_use]
+pub fn center_of_mass_in_world(body: &RigidBody) -> Vector {
+    body.position()
+        .transform_point(body.mass_properties().local_mprops.local_com)
+}
+
+/// The exact velocity of the world point `point_in_world` moving with `body`, m/s.
+///
+/// For a multibody link: `J q_dot` (twist at the centre of mass) plus `w x r`; for any other body
+/// its rigid-body velocity.
+#[must_use]
+pub fn point_velocity(
+    body_handle: RigidBodyHandle,
+    body: &RigidBody,
+    multibodies: &MultibodyJointSet,
+    point_in_world: Vector,
+) -> Vector {
+    if let Some(link_id) = multibodies.rigid_body_link(body_handle) {
+        if let Some(multibody) = multibodies.get_multibody(link_id.multibody) {
+            let jacobian = multibody.body_jacobian(link_id.id);
+            let velocities = multibody.generalized_velocity();
+            if jacobian.ncols() == velocities.len() && jacobian.nrows() == 3 {
+                let mut twist: [Real; 3] = [0.0; 3];
+                for (column, &q_dot) in velocities.iter().enumerate() {
+                    for (row, value) in twist.iter_mut().enumerate() {
+                        *value += jacobian[(row, column)] * q_dot;
+                    }
+                }
+                let offset = point_in_world - center_of_mass_in_world(body);
+                return Vector::new(twist[0], twist[1]) + angular_cross(twist[2], offset);
+            }
+        }
+    }
+    if body.is_dynamic() || body.is_kinematic() {
+        let offset = point_in_world - center_of_mass_in_world(body);
+        body.linvel() + angular_cross(body.angvel(), offset)
+    } else {
+        Vector::ZERO
+    }
+}
+
+/// The lengthening velocity `dl/dt` of a sampled path, m/s.
+#[must_use]
+pub fn lengthening_velocity(
+    attachments: &[Attachment],
+    samples: &[PathSample],
+    bodies: &RigidBodySet,
+    multibodies: &MultibodyJointSet,
+) -> Real {
+    let mut rate = 0.0;
+    for (attachment, sample) in attachments.iter().zip(samples) {
+        if sample.force_direction == Vector::ZERO {
+            continue;
+        }
+        if let Some(body) = bodies.get(attachment.body) {
+            let velocity =
+                point_velocity(attachment.body, body, multibodies, sample.point_in_world);
+            rate -= sample.force_direction.dot(velocity);
+        }
+    }
+    rate
+}
+
+/// Adds to `generalized` (one entry per degree of freedom of the multibody) the generalized
+/// forces of the force `force` (N) applied at `point_in_world` on `body`, by virtual work through
+/// the multibody's body Jacobian. Does nothing if the body is not a link of that multibody.
+pub fn add_generalized_force(
+    multibodies: &MultibodyJointSet,
+    multibody_of_interest: crate::rapier::dynamics::MultibodyIndex,
+    body_handle: RigidBodyHandle,
+    body: &RigidBody,
+    point_in_world: Vector,
+    force: Vector,
+    generalized: &mut [Real],
+) {
+    let Some(link_id) = multibodies.rigid_body_link(body_handle) else {
+        return;
+    };
+    if link_id.multibody != multibody_of_interest {
+        return;
+    }
+    let Some(multibody) = multibodies.get_multibody(link_id.multibody) else {
+        return;
+    };
+    let jacobian = multibody.body_jacobian(link_id.id);
+    if jacobian.nrows() != 3 || jacobian.ncols() != generalized.len() {
+        return;
+    }
+    let torque_about_com = cross(point_in_world - center_of_mass_in_world(body), force);
+    for (dof, value) in generalized.iter_mut().enumerate() {
+        *value += jacobian[(0, dof)] * force.x
+            + jacobian[(1, dof)] * force.y
+            + jacobian[(2, dof)] * torque_about_com;
+    }
+}
