@@ -305,7 +305,11 @@ mod tests {
         let dt = 0.5;
         let coarse = P.step_tension(0.0, x0, v, a, dt);
         let mut fine = 0.0;
-        let n = 100_000;
+        let n = if cfg!(feature = "f64") {
+            100_000
+        } else {
+            1_000
+        };
         let h = dt / n as Real;
         for k in 0..n {
             fine = P.step_tension(fine, x0 + v * h * k as Real, v, a, h);

@@ -11,8 +11,9 @@
 //!    contribution: Rapier keeps user forces across steps, so the set tracks what it added to each
 //!    body and swaps it for the new value. Forces you add to the same bodies yourself are kept.
 //!
-//! If you clear a body's forces yourself (`reset_forces`) while muscles act on it, the set sees
-//! that the body's force no longer holds its last contribution and takes what is there as yours.
+//! Forces you add to a body on top of the muscles' are kept; a body whose forces you clear with
+//! `reset_forces` gets the muscles' alone at the next step. If you clear a body's forces **and**
+//! add new ones before the next muscle step, call [`MuscleSet::forget_applied_forces`] for it.
 
 use crate::error::{MuscleError, ParameterError};
 use crate::hill::HillParams;
@@ -645,6 +646,18 @@ impl MuscleSet {
         Ok(forces.get(dof).copied().unwrap_or(0.0))
     }
 
+    /// Forget what the set last added to `body`: at the next step whatever force and torque the
+    /// body holds is taken as yours. Call it after you cleared a body's forces with
+    /// `reset_forces`/`reset_torques` **and** added new ones before the next muscle step (a plain
+    /// reset, or forces added on top of the muscles', are recognised without this).
+    pub fn forget_applied_forces(&mut self, body: RigidBodyHandle) {
+        for load in &mut self.loads {
+            if load.body == Some(body) {
+                load.has_written = false;
+            }
+        }
+    }
+
     fn rebuild_loads(&mut self) {
         for load in &mut self.loads {
             load.referenced = false;
@@ -690,22 +703,20 @@ impl MuscleSet {
             }
             let current_force = body.user_force();
             let current_torque = body.user_torque();
-            if !load.has_written || current_force != load.written_force {
-                load.user_force = current_force
-                    - if load.has_written {
-                        load.applied_force
-                    } else {
-                        Vector::ZERO
-                    };
-            }
-            if !load.has_written || current_torque != load.written_torque {
-                load.user_torque = current_torque
-                    - if load.has_written {
-                        load.applied_torque
-                    } else {
-                        0.0
-                    };
-            }
+            load.user_force = users_part(
+                current_force,
+                load.has_written
+                    .then_some((load.written_force, load.applied_force)),
+                load.user_force,
+                Vector::ZERO,
+            );
+            load.user_torque = users_part(
+                current_torque,
+                load.has_written
+                    .then_some((load.written_torque, load.applied_torque)),
+                load.user_torque,
+                0.0,
+            );
             let changed = load.force != load.applied_force || load.torque != load.applied_torque;
             body.reset_forces(false);
             body.reset_torques(false);
@@ -725,6 +736,23 @@ impl MuscleSet {
             self.loads.retain(|l| l.body.is_some());
             self.loads_dirty = true;
         }
+    }
+}
+
+/// The user's own part of a body's user force (or torque), given what the body holds now.
+///
+/// `last_write` is `(value right after our last write, our contribution in it)`. Unchanged since
+/// our write: the user's part is what it was (exactly). Cleared to zero: the user reset it.
+/// Otherwise the user added to it: their part is what is there minus our contribution.
+fn users_part<T>(current: T, last_write: Option<(T, T)>, previous_users_part: T, zero: T) -> T
+where
+    T: Copy + PartialEq + std::ops::Sub<Output = T>,
+{
+    match last_write {
+        None => current,
+        Some((written, _)) if current == written => previous_users_part,
+        Some(_) if current == zero => zero,
+        Some((_, applied)) => current - applied,
     }
 }
 
