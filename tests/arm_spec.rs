@@ -1,4 +1,5 @@
 //! Arm models: presets, TOML/JSON round trips, overrides and clear errors.
+#![allow(clippy::unnecessary_cast)] // casts are needed in the f32 build
 
 mod common;
 use common::{assert_close, tol};

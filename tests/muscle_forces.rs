@@ -1,4 +1,5 @@
 //! Paths, moment arms, applied forces and the force bookkeeping of `MuscleSet::step`.
+#![allow(clippy::unnecessary_cast)] // casts are needed in the f32 build
 
 mod common;
 use common::{assert_close, tol};

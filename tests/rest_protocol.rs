@@ -1,4 +1,5 @@
 //! The paper's protocol on the presets: spot values, symmetry, the time cap.
+#![allow(clippy::unnecessary_cast)] // casts are needed in the f32 build
 
 mod common;
 use common::{assert_close, tol};

@@ -1,4 +1,5 @@
 //! Helpers shared by the integration tests.
+#![allow(clippy::unnecessary_cast)] // casts are needed in the f32 build
 #![allow(dead_code)]
 
 use rapier_muscles::math::Real;
