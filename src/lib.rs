@@ -1,5 +1,7 @@
 #![doc = include_str!("../README.md")]
 #![warn(missing_docs)]
+// Index loops read best in the matrix code; casts to `Real` are no-ops in one precision only.
+#![allow(clippy::needless_range_loop, clippy::unnecessary_cast)]
 
 #[cfg(all(feature = "f32", feature = "f64"))]
 compile_error!("enable exactly one of the features `f32` and `f64` (use `default-features = false` to drop `f64`)");

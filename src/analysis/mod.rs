@@ -1,5 +1,20 @@
-//! Analysis from the physics world: rest states (and, later, stiffness, equilibria, sweeps).
+//! Analysis from the physics world: rest states by simulation, stiffness, static equilibria,
+//! sweeps.
 
+pub mod equilibrium;
+pub mod geometry;
 pub mod rest;
+pub mod stiffness;
+pub mod sweep;
 
+pub use equilibrium::{analyse_rest_pose, RestAnalysis};
+pub use equilibrium::{
+    scan_equilibria, solve_equilibrium, solve_equilibrium_from, Equilibrium, SolverSettings,
+    Stability,
+};
 pub use rest::{simulate_to_rest, RestCriterion, RestState, StepChanges};
+pub use stiffness::{finite_difference_stiffness, static_torques, stiffness_at, Stiffness};
+pub use sweep::{
+    activation_grid, analyse_point, apply_overrides, max_activations, random_activations,
+    run_sweep, Override, RestMethod, SweepError, SweepPoint, SweepSettings, Variant,
+};

@@ -39,7 +39,6 @@ pub fn preset(name: &str) -> Option<ArmSpec> {
     }
 }
 
-#[allow(clippy::unnecessary_cast)] // a cast in the f32 build
 const HALF_PI: Real = core::f64::consts::FRAC_PI_2 as Real;
 
 fn limb(name: &str) -> BodySpec {

@@ -1,0 +1,382 @@
+//! The static equilibrium solver: the rest posture for held activations without simulating time.
+//!
+//! Solves `tau(theta) = 0` (steady-state tensions) inside the joint limits by projected
+//! pseudo-transient continuation: each iteration solves `(D/h - K) dtheta = tau` with the analytic
+//! stiffness `K` as Jacobian and a pseudo time step `h` that starts small (the overdamped flow
+//! `D dtheta/dt = tau` from the protocol's start pose, i.e. the basin the damped simulation
+//! falls into) and grows as the residual falls (switched evolution relaxation), ending in Newton
+//! steps. A joint pushed against a limit is held there (the active set).
+//!
+//! The verdict uses the eigenvalues of the symmetric stiffness over the free joints: all
+//! negative = [`Stability::Stable`], any positive = [`Stability::Unstable`], otherwise
+//! [`Stability::Neutral`] (a slack direction, e.g. both muscles of a joint slack: the arm can rest
+//! anywhere in that interval, and a simulation coasts to a dynamics-dependent angle there).
+
+use super::geometry::path_derivatives;
+use super::stiffness::{static_muscles, stiffness_from, Stiffness};
+use crate::arm::{Rig, RigError};
+use crate::math::{na, Real};
+use serde::{Deserialize, Serialize};
+
+/// Eigenvalues within this of zero count as neutral, N m/rad.
+pub const NEUTRAL_TOLERANCE_NM_PER_RAD: Real = 1e-12;
+
+/// The verdict on an equilibrium.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Stability {
+    /// Every free direction is restoring.
+    Stable,
+    /// Some direction drives the arm away: a disturbance grows.
+    Unstable,
+    /// Some direction has zero stiffness (slack muscles, or every joint at a limit with none free
+    /// is not this: that is stable): the arm can sit anywhere along it.
+    Neutral,
+}
+
+/// Settings of the static solver.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct SolverSettings {
+    /// Largest number of iterations.
+    pub max_iterations: usize,
+    /// Initial pseudo time step, dimensionless: the pseudo damping of each joint is its own
+    /// stiffness magnitude, so 0.1 moves a tenth of the way a Newton step would.
+    pub initial_pseudo_step: Real,
+    /// Converged when the free joints' torque is below this times the torque scale
+    /// `sum_m T_m |r_m|` (relative), or 1e-300 absolute.
+    pub relative_torque_tolerance: Real,
+}
+
+impl Default for SolverSettings {
+    fn default() -> Self {
+        Self {
+            max_iterations: 200,
+            initial_pseudo_step: 0.1,
+            relative_torque_tolerance: 1e-14,
+        }
+    }
+}
+
+/// A static equilibrium and its verdict.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Equilibrium {
+    /// Held activations, spec order, N.
+    pub activations: Vec<Real>,
+    /// Joint angles, spec order, rad.
+    pub angles_rad: Vec<Real>,
+    /// Steady tensions, spec order, N.
+    pub tensions_n: Vec<Real>,
+    /// Remaining joint torques, N m (zero at free joints; at a limit, the push into it).
+    pub torques_nm: Vec<Real>,
+    /// Stiffness at the equilibrium.
+    pub stiffness: Stiffness,
+    /// Eigenvalues of the symmetric stiffness over the free joints, ascending, N m/rad.
+    pub eigenvalues: Vec<Real>,
+    /// The verdict.
+    pub stability: Stability,
+    /// Per joint: held at a limit.
+    pub at_limit: Vec<bool>,
+    /// Per joint: no taut muscle acts on it (a neutral slack interval).
+    pub slack: Vec<bool>,
+    /// Iterations used.
+    pub iterations: usize,
+    /// `false` if the iteration cap was reached first.
+    pub converged: bool,
+}
+
+impl Equilibrium {
+    /// `true` for a strict equilibrium: stable or unstable, not neutral, and converged.
+    #[must_use]
+    pub fn is_strict(&self) -> bool {
+        self.converged && self.stability != Stability::Neutral
+    }
+}
+
+/// Torques, stiffness and muscle states at one pose.
+struct Evaluation {
+    torques: Vec<Real>,
+    stiffness: Stiffness,
+    torque_scale: Real,
+    slack: Vec<bool>,
+}
+
+fn evaluate(rig: &mut Rig, angles: &[Real]) -> Result<Evaluation, RigError> {
+    rig.set_joint_angles(angles)?;
+    let paths = path_derivatives(rig);
+    let muscles = static_muscles(rig, &paths);
+    let tensions: Vec<Real> = muscles.iter().map(|m| m.tension_n).collect();
+    let torques = rig.joint_torques_for(&tensions)?;
+    let n = angles.len();
+    let mut torque_scale = 0.0;
+    let mut slack = vec![true; n];
+    for (path, state) in paths.iter().zip(&muscles) {
+        for j in 0..n {
+            let r = path.gradient[j].abs();
+            torque_scale += state.tension_n * r;
+            if state.taut && r > 0.0 {
+                slack[j] = false;
+            }
+        }
+    }
+    let stiffness = stiffness_from(rig, &paths, &muscles);
+    Ok(Evaluation {
+        torques,
+        stiffness,
+        torque_scale,
+        slack,
+    })
+}
+
+fn clamp_to_limits(rig: &Rig, angles: &mut [Real]) {
+    for (angle, joint) in angles.iter_mut().zip(rig.joints()) {
+        *angle = angle.clamp(joint.limits_rad[0], joint.limits_rad[1]);
+    }
+}
+
+/// Joints held at a limit: at it and pushed into it (or not pulled away).
+fn held_at_limit(rig: &Rig, angles: &[Real], torques: &[Real]) -> Vec<bool> {
+    rig.joints()
+        .iter()
+        .zip(angles.iter().zip(torques))
+        .map(|(joint, (&angle, &torque))| {
+            let [lower, upper] = joint.limits_rad;
+            (angle >= upper && torque >= 0.0) || (angle <= lower && torque <= 0.0)
+        })
+        .collect()
+}
+
+fn max_free_residual(torques: &[Real], held: &[bool]) -> Real {
+    torques
+        .iter()
+        .zip(held)
+        .filter(|(_, &h)| !h)
+        .fold(0.0, |m, (t, _)| m.max(t.abs()))
+}
+
+/// The rest posture for `activations` (N, spec order) from `start_rad` (the protocol starts at
+/// zero angles). The rig's activations are set, its pose ends at the equilibrium.
+pub fn solve_equilibrium_from(
+    rig: &mut Rig,
+    activations: &[Real],
+    start_rad: &[Real],
+    settings: &SolverSettings,
+) -> Result<Equilibrium, RigError> {
+    rig.set_activations(activations)?;
+    let n = rig.joints().len();
+    let mut angles = start_rad.to_vec();
+    if angles.len() != n {
+        // Let the rig produce its error message for a wrong count.
+        rig.set_joint_angles(&angles)?;
+    }
+    clamp_to_limits(rig, &mut angles);
+    let mut eval = evaluate(rig, &angles)?;
+    let mut pseudo_step = settings.initial_pseudo_step;
+    let mut iterations = 0;
+    let mut converged = false;
+    while iterations < settings.max_iterations {
+        let held = held_at_limit(rig, &angles, &eval.torques);
+        let residual = max_free_residual(&eval.torques, &held);
+        if residual <= settings.relative_torque_tolerance * eval.torque_scale || residual <= 1e-300
+        {
+            converged = true;
+            break;
+        }
+        iterations += 1;
+        let free: Vec<usize> = (0..n).filter(|&j| !held[j]).collect();
+        let m = free.len();
+        // Scaled pseudo-damping: the step is dimensionless, relative to each joint's stiffness.
+        let floor = 1e-6 * eval.torque_scale.max(1e-12);
+        let system = na::DMatrix::from_fn(m, m, |a, b| {
+            let (i, j) = (free[a], free[b]);
+            let damping = eval.stiffness.matrix[i][i].abs().max(floor);
+            let diagonal = if a == b { damping / pseudo_step } else { 0.0 };
+            diagonal - eval.stiffness.matrix[i][j]
+        });
+        let rhs = na::DVector::from_fn(m, |a, _| eval.torques[free[a]]);
+        let Some(delta) = system.lu().solve(&rhs) else {
+            pseudo_step *= 0.25;
+            continue;
+        };
+        let mut trial = angles.clone();
+        for (a, &j) in free.iter().enumerate() {
+            trial[j] += delta[a];
+        }
+        clamp_to_limits(rig, &mut trial);
+        let trial_eval = evaluate(rig, &trial)?;
+        let trial_held = held_at_limit(rig, &trial, &trial_eval.torques);
+        let trial_residual = max_free_residual(&trial_eval.torques, &trial_held);
+        let moved = trial.iter().zip(&angles).any(|(a, b)| a != b);
+        if !moved {
+            // The step is below the angles' resolution: as close as the arithmetic allows.
+            converged = true;
+            break;
+        }
+        if trial_residual < residual || pseudo_step < 1e-3 * settings.initial_pseudo_step {
+            // Switched evolution relaxation: grow the pseudo step as the residual falls.
+            let ratio = if trial_residual > 0.0 {
+                residual / trial_residual
+            } else {
+                1e6
+            };
+            let growth = if trial_residual < residual {
+                ratio.clamp(2.0, 1e6)
+            } else {
+                1.0
+            };
+            pseudo_step = (pseudo_step * growth).min(1e15);
+            angles = trial;
+            eval = trial_eval;
+        } else {
+            pseudo_step *= 0.25;
+        }
+    }
+    let state = classify(rig, &angles, eval)?;
+    Ok(Equilibrium {
+        activations: activations.to_vec(),
+        angles_rad: angles,
+        tensions_n: state.stiffness.tensions_n.clone(),
+        torques_nm: state.torques_nm,
+        stiffness: state.stiffness,
+        eigenvalues: state.eigenvalues,
+        stability: state.stability,
+        at_limit: state.at_limit,
+        slack: state.slack,
+        iterations,
+        converged,
+    })
+}
+
+/// Stiffness, verdict and flags of a pose taken as a rest state (e.g. where a simulation came
+/// to rest), for the rig's current activations.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct RestAnalysis {
+    /// Remaining joint torques, N m.
+    pub torques_nm: Vec<Real>,
+    /// Stiffness at the pose.
+    pub stiffness: Stiffness,
+    /// Eigenvalues of the symmetric stiffness over the free joints, ascending, N m/rad.
+    pub eigenvalues: Vec<Real>,
+    /// The verdict.
+    pub stability: Stability,
+    /// Per joint: held at a limit.
+    pub at_limit: Vec<bool>,
+    /// Per joint: no taut muscle acts on it.
+    pub slack: Vec<bool>,
+}
+
+/// Analyses the pose `angles_rad` as a rest state. Leaves the rig at that pose.
+pub fn analyse_rest_pose(rig: &mut Rig, angles_rad: &[Real]) -> Result<RestAnalysis, RigError> {
+    let eval = evaluate(rig, angles_rad)?;
+    classify(rig, angles_rad, eval)
+}
+
+fn classify(rig: &mut Rig, angles: &[Real], eval: Evaluation) -> Result<RestAnalysis, RigError> {
+    rig.set_joint_angles(angles)?;
+    let n = angles.len();
+    let at_limit = held_at_limit(rig, angles, &eval.torques);
+    let free: Vec<usize> = (0..n).filter(|&j| !at_limit[j]).collect();
+    let eigenvalues = free_eigenvalues(&eval.stiffness.matrix, &free);
+    Ok(RestAnalysis {
+        stability: verdict(&eigenvalues),
+        eigenvalues,
+        at_limit,
+        slack: eval.slack,
+        torques_nm: eval.torques,
+        stiffness: eval.stiffness,
+    })
+}
+
+/// The rest posture for `activations` from the protocol's start pose (all joints at 0 rad).
+pub fn solve_equilibrium(
+    rig: &mut Rig,
+    activations: &[Real],
+    settings: &SolverSettings,
+) -> Result<Equilibrium, RigError> {
+    let start = vec![0.0; rig.joints().len()];
+    solve_equilibrium_from(rig, activations, &start, settings)
+}
+
+fn free_eigenvalues(matrix: &[Vec<Real>], free: &[usize]) -> Vec<Real> {
+    let m = free.len();
+    if m == 0 {
+        return Vec::new();
+    }
+    let symmetric = na::DMatrix::from_fn(m, m, |a, b| {
+        0.5 * (matrix[free[a]][free[b]] + matrix[free[b]][free[a]])
+    });
+    let mut values: Vec<Real> = symmetric.symmetric_eigenvalues().iter().copied().collect();
+    values.sort_by(|a, b| a.total_cmp(b));
+    values
+}
+
+fn verdict(eigenvalues: &[Real]) -> Stability {
+    if eigenvalues
+        .iter()
+        .any(|&l| l > NEUTRAL_TOLERANCE_NM_PER_RAD)
+    {
+        Stability::Unstable
+    } else if eigenvalues
+        .iter()
+        .all(|&l| l < -NEUTRAL_TOLERANCE_NM_PER_RAD)
+    {
+        Stability::Stable
+    } else {
+        Stability::Neutral
+    }
+}
+
+/// Every distinct equilibrium for `activations`: the solver started from a grid of
+/// `samples_per_joint` poses per joint over the joint ranges (limits included), with a large
+/// initial pseudo step (Newton), deduplicated to 1e-6 rad (degenerate zero-stiffness roots
+/// converge slowly and land a few 1e-7 rad apart). Sorted by angles.
+pub fn scan_equilibria(
+    rig: &mut Rig,
+    activations: &[Real],
+    samples_per_joint: usize,
+) -> Result<Vec<Equilibrium>, RigError> {
+    let n = rig.joints().len();
+    let samples = samples_per_joint.max(2);
+    let settings = SolverSettings {
+        initial_pseudo_step: 1e3,
+        ..SolverSettings::default()
+    };
+    let mut found: Vec<Equilibrium> = Vec::new();
+    let total = samples.pow(n as u32);
+    for index in 0..total {
+        let mut k = index;
+        let start: Vec<Real> = rig
+            .joints()
+            .iter()
+            .map(|joint| {
+                let [lower, upper] = joint.limits_rad;
+                let i = k % samples;
+                k /= samples;
+                lower + (upper - lower) * i as Real / (samples - 1) as Real
+            })
+            .collect();
+        let eq = solve_equilibrium_from(rig, activations, &start, &settings)?;
+        if !eq.converged {
+            continue;
+        }
+        let duplicate = found.iter().any(|other| {
+            other
+                .angles_rad
+                .iter()
+                .zip(&eq.angles_rad)
+                .all(|(a, b)| (a - b).abs() < 1e-6)
+        });
+        if !duplicate {
+            found.push(eq);
+        }
+    }
+    found.sort_by(|a, b| {
+        a.angles_rad
+            .iter()
+            .zip(&b.angles_rad)
+            .map(|(x, y)| x.total_cmp(y))
+            .find(|o| o.is_ne())
+            .unwrap_or(core::cmp::Ordering::Equal)
+    });
+    Ok(found)
+}
