@@ -3,6 +3,8 @@
 
 pub mod equilibrium;
 pub mod geometry;
+pub mod inverse;
+pub mod pps;
 pub mod rest;
 pub mod stiffness;
 pub mod sweep;

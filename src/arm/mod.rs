@@ -5,7 +5,7 @@ mod rig;
 mod spec;
 
 pub use presets::{
-    one_dof, preset, two_dof, two_dof_biarticular, LIMB_LENGTH_M, LIMB_MASS_KG, PRESET_NAMES,
+    chain, one_dof, preset, two_dof, two_dof_biarticular, LIMB_LENGTH_M, LIMB_MASS_KG, PRESET_NAMES,
 };
 pub use rig::{Rig, RigError, RigJoint};
 pub use spec::{

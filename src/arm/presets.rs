@@ -160,3 +160,51 @@ pub fn two_dof_biarticular() -> ArmSpec {
     ));
     spec
 }
+
+/// A planar chain of `links` limbs (0.4 m each, joints `j0`, `j1`, ...) with one antagonist pair
+/// per joint: `j0` like the 1DOF arm's pair, every further joint like the 2DOF arm's outer pair.
+/// For benchmarks and scaling tests. `links` is at least 1.
+#[must_use]
+pub fn chain(links: usize) -> ArmSpec {
+    let links = links.max(1);
+    let name = |i: usize| format!("link{i}");
+    let mut bodies = Vec::with_capacity(links);
+    let mut joints = Vec::with_capacity(links);
+    let mut muscles = Vec::with_capacity(2 * links);
+    for i in 0..links {
+        bodies.push(limb(&name(i)));
+        let joint_name = format!("j{i}");
+        let child = name(i);
+        if i == 0 {
+            joints.push(joint(&joint_name, GROUND, &child, [0.0, 0.0]));
+            muscles.push(muscle(
+                "j0_flexor",
+                &[(GROUND, [0.0, 0.1]), (&child, [0.3, 0.0])],
+            ));
+            muscles.push(muscle(
+                "j0_extensor",
+                &[(GROUND, [0.0, -0.1]), (&child, [0.3, 0.0])],
+            ));
+        } else {
+            let parent = name(i - 1);
+            joints.push(joint(&joint_name, &parent, &child, [LIMB_LENGTH_M, 0.0]));
+            for (side, y) in [("flexor", 0.1), ("extensor", -0.1)] {
+                muscles.push(muscle(
+                    &format!("j{i}_{side}"),
+                    &[
+                        (&parent, [0.1, 0.0]),
+                        (&parent, [0.4, y]),
+                        (&child, [0.3, 0.0]),
+                    ],
+                ));
+            }
+        }
+    }
+    ArmSpec {
+        name: format!("chain-{links}"),
+        simulation: SimulationSpec::default(),
+        bodies,
+        joints,
+        muscles,
+    }
+}

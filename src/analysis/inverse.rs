@@ -1,0 +1,386 @@
+//! The exact inverse of the static model: the activations that reach a requested angle and
+//! diagonal stiffness at every joint, and the controller audit (reachable envelope, error map).
+//!
+//! At a fixed pose the equilibrium `sum_m T_m r_m = 0` and the stiffness
+//! `k_jj = sum_m (-keff_m r_mj^2 [taut] - T_m d2l_m/dtheta_j^2)` are linear in the tensions, and
+//! `A_m = T_m / g_m - Kp_m x_m` for a taut muscle. So the inverse starts from the exact linear
+//! solution at the goal pose (over the possible taut sets of the pair muscles), then polishes it
+//! by bounded nonlinear least squares (projected Levenberg-Marquardt, activations within their
+//! limits) on the static solver started from the protocol's start pose, which also guarantees the
+//! activations lead there. A goal outside the envelope gets `reachable = false` and the nearest
+//! reachable point the least squares found (distance in `(theta, k / k_scale)`).
+
+use super::equilibrium::{solve_equilibrium, SolverSettings};
+use super::geometry::path_derivatives;
+use super::pps::{joint_pairs, JointPair, PpsController, PpsError};
+use super::sweep::{
+    activation_grid, max_activations, run_sweep, RestMethod, SweepError, SweepSettings,
+};
+use crate::arm::{ArmSpec, Rig};
+use crate::math::{na, Real};
+use serde::{Deserialize, Serialize};
+
+/// Settings of the inverse.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct InverseSettings {
+    /// Stiffness scale of the residual, N m/rad: a stiffness error of `k_scale` weighs like an
+    /// angle error of 1 rad.
+    pub k_scale: Real,
+    /// Largest number of least-squares iterations.
+    pub max_iterations: usize,
+    /// A goal counts as reached when both errors are below this (rad and N m/rad).
+    pub tolerance: Real,
+}
+
+impl Default for InverseSettings {
+    fn default() -> Self {
+        Self {
+            k_scale: 0.1,
+            max_iterations: 60,
+            tolerance: 1e-10,
+        }
+    }
+}
+
+/// The answer of the inverse.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct InverseResult {
+    /// Requested `(angle rad, stiffness N m/rad)` per joint.
+    pub goals: Vec<(Real, Real)>,
+    /// The activations found, spec order, N (within the limits).
+    pub activations: Vec<Real>,
+    /// What those activations reach (static model from the start pose): `(angle, stiffness)`.
+    pub reached: Vec<(Real, Real)>,
+    /// Every goal met within the tolerance.
+    pub reachable: bool,
+    /// Least-squares iterations used.
+    pub iterations: usize,
+}
+
+fn reached(rig: &mut Rig, activations: &[Real]) -> Result<Vec<(Real, Real)>, PpsError> {
+    let eq = solve_equilibrium(rig, activations, &SolverSettings::default())
+        .map_err(SweepError::from)?;
+    Ok((0..eq.angles_rad.len())
+        .map(|j| (eq.angles_rad[j], eq.stiffness.matrix[j][j]))
+        .collect())
+}
+
+fn residual(goals: &[(Real, Real)], reached: &[(Real, Real)], k_scale: Real) -> na::DVector<Real> {
+    let n = goals.len();
+    na::DVector::from_fn(2 * n, |i, _| {
+        let j = i / 2;
+        if i % 2 == 0 {
+            reached[j].0 - goals[j].0
+        } else {
+            (reached[j].1 - goals[j].1) / k_scale
+        }
+    })
+}
+
+/// The exact linear solution at the goal pose: activations (clamped into the limits) from the
+/// best taut set of the pair muscles.
+fn linear_guess(
+    rig: &mut Rig,
+    pairs: &[JointPair],
+    goals: &[(Real, Real)],
+) -> Result<Vec<Real>, PpsError> {
+    let angles: Vec<Real> = goals.iter().map(|g| g.0).collect();
+    rig.set_joint_angles(&angles).map_err(SweepError::from)?;
+    let paths = path_derivatives(rig);
+    let handles = rig.muscle_handles().to_vec();
+    let muscles: Vec<usize> = pairs.iter().flat_map(|p| [p.flexor, p.extensor]).collect();
+    let n = goals.len();
+    let max = rig.activations().len();
+    let mut best: Option<(Real, Vec<Real>)> = None;
+    for mask in 1u32..(1 << muscles.len()) {
+        let taut: Vec<usize> = (0..muscles.len())
+            .filter(|b| mask & (1 << b) != 0)
+            .map(|b| muscles[b])
+            .collect();
+        // Rows: n torque balances, then n stiffness goals. Columns: tensions of `taut`.
+        let a = na::DMatrix::from_fn(2 * n, taut.len(), |row, col| {
+            let m = taut[col];
+            let j = row % n;
+            if row < n {
+                -paths[m].gradient[j]
+            } else {
+                -paths[m].hessian[j][j]
+            }
+        });
+        let b = na::DVector::from_fn(2 * n, |row, _| {
+            let j = row % n;
+            if row < n {
+                0.0
+            } else {
+                let elastic: Real = taut
+                    .iter()
+                    .map(|&m| {
+                        let keff = rig.muscles[handles[m]].params().effective_stiffness();
+                        keff * paths[m].gradient[j] * paths[m].gradient[j]
+                    })
+                    .sum();
+                goals[j].1 + elastic
+            }
+        });
+        let Ok(tensions) = a.clone().svd(true, true).solve(&b, 1e-14) else {
+            continue;
+        };
+        let misfit = (&a * &tensions - &b).norm();
+        let mut activations = vec![0.0; max];
+        let mut violation = 0.0;
+        for (col, &m) in taut.iter().enumerate() {
+            let muscle = &rig.muscles[handles[m]];
+            let p = muscle.params();
+            let stretch = paths[m].length_m - muscle.rest_length_m();
+            let t = tensions[col];
+            violation += (-t).max(0.0);
+            let act = t / p.gain() - p.kp * stretch;
+            let limit = muscle.max_activation();
+            violation += (-act).max(0.0) + (act - limit).max(0.0);
+            activations[m] = act.clamp(0.0, limit);
+        }
+        let score = misfit + violation;
+        if best.as_ref().is_none_or(|(s, _)| score < *s) {
+            best = Some((score, activations));
+        }
+    }
+    Ok(best.map(|(_, a)| a).unwrap_or_else(|| vec![0.0; max]))
+}
+
+/// The activations that reach `goals` (one `(angle, stiffness)` per joint) on the static model of
+/// `rig`, or the nearest reachable point with `reachable = false`.
+pub fn inverse(
+    rig: &mut Rig,
+    goals: &[(Real, Real)],
+    settings: &InverseSettings,
+) -> Result<InverseResult, PpsError> {
+    let spec = rig.spec().clone();
+    let pairs = joint_pairs(&spec)?;
+    if goals.len() != pairs.len() {
+        return Err(PpsError::WrongGoalCount {
+            got: goals.len(),
+            expected: pairs.len(),
+        });
+    }
+    let limits = max_activations(&spec);
+    let free: Vec<usize> = pairs.iter().flat_map(|p| [p.flexor, p.extensor]).collect();
+    let mut activations = linear_guess(rig, &pairs, goals)?;
+    let mut now = reached(rig, &activations)?;
+    let mut r = residual(goals, &now, settings.k_scale);
+    let mut lambda = 1e-6;
+    let mut iterations = 0;
+    let met = |now: &[(Real, Real)]| {
+        goals.iter().zip(now).all(|(g, n)| {
+            (g.0 - n.0).abs() <= settings.tolerance && (g.1 - n.1).abs() <= settings.tolerance
+        })
+    };
+    while iterations < settings.max_iterations && !met(&now) {
+        iterations += 1;
+        // Forward-difference Jacobian of the residual over the free activations.
+        let h = 1e-7;
+        let mut jac = na::DMatrix::<Real>::zeros(r.len(), free.len());
+        for (col, &m) in free.iter().enumerate() {
+            let mut probe = activations.clone();
+            let step = if probe[m] + h <= limits[m] { h } else { -h };
+            probe[m] += step;
+            let rp = residual(goals, &reached(rig, &probe)?, settings.k_scale);
+            jac.set_column(col, &((rp - &r) / step));
+        }
+        let gradient = jac.transpose() * &r;
+        // Projection: a variable at a bound whose gradient pushes it out stays there.
+        let active: Vec<bool> = free
+            .iter()
+            .enumerate()
+            .map(|(col, &m)| {
+                (activations[m] <= 0.0 && gradient[col] > 0.0)
+                    || (activations[m] >= limits[m] && gradient[col] < 0.0)
+            })
+            .collect();
+        let mut improved = false;
+        for _ in 0..12 {
+            let mut normal = jac.transpose() * &jac;
+            for col in 0..free.len() {
+                normal[(col, col)] *= 1.0 + lambda;
+                normal[(col, col)] += lambda * 1e-12;
+                if active[col] {
+                    for other in 0..free.len() {
+                        normal[(col, other)] = 0.0;
+                        normal[(other, col)] = 0.0;
+                    }
+                    normal[(col, col)] = 1.0;
+                }
+            }
+            let mut rhs = -&gradient;
+            for col in 0..free.len() {
+                if active[col] {
+                    rhs[col] = 0.0;
+                }
+            }
+            let Some(delta) = normal.lu().solve(&rhs) else {
+                lambda *= 10.0;
+                continue;
+            };
+            let mut trial = activations.clone();
+            for (col, &m) in free.iter().enumerate() {
+                trial[m] = (trial[m] + delta[col]).clamp(0.0, limits[m]);
+            }
+            let trial_now = reached(rig, &trial)?;
+            let trial_r = residual(goals, &trial_now, settings.k_scale);
+            if trial_r.norm() < r.norm() {
+                activations = trial;
+                now = trial_now;
+                r = trial_r;
+                lambda = (lambda * 0.1).max(1e-12);
+                improved = true;
+                break;
+            }
+            lambda *= 10.0;
+        }
+        if !improved {
+            break;
+        }
+    }
+    Ok(InverseResult {
+        goals: goals.to_vec(),
+        reachable: met(&now),
+        activations,
+        reached: now,
+        iterations,
+    })
+}
+
+/// One point of the audit: a reachable rest state, the controller's command for it, and the
+/// rest state that command reaches.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct AuditSample {
+    /// Activations that produced the goal, N.
+    pub activations: Vec<Real>,
+    /// The reachable goal `(angle, stiffness)` per joint.
+    pub goals: Vec<(Real, Real)>,
+    /// What the controller's command reaches per joint.
+    pub reached: Vec<(Real, Real)>,
+    /// Number of clamped activations in the command.
+    pub clamped: usize,
+}
+
+/// The reachable stiffness range in one angle bin of a joint.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct EnvelopeBin {
+    /// Bin start, rad.
+    pub theta_lo: Real,
+    /// Bin end, rad.
+    pub theta_hi: Real,
+    /// Smallest (most negative) reachable stiffness in the bin, N m/rad.
+    pub k_min: Real,
+    /// Largest reachable stiffness in the bin, N m/rad.
+    pub k_max: Real,
+    /// Samples in the bin.
+    pub count: usize,
+}
+
+/// The reachable (angle, stiffness) region of one joint.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct JointEnvelope {
+    /// Joint name.
+    pub joint: String,
+    /// Non-empty bins, by angle.
+    pub bins: Vec<EnvelopeBin>,
+}
+
+/// The audit of a controller: where on the reachable envelope it is good and where not.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Audit {
+    /// Every sample of the activation box (static model).
+    pub samples: Vec<AuditSample>,
+    /// The envelope per joint.
+    pub envelopes: Vec<JointEnvelope>,
+}
+
+/// Audits `controller` on a grid of `levels` activations per pair muscle (others at zero), with
+/// the static solver: the reachable envelope (binned into `bins` angle bins per joint) and the
+/// controller's error at every reachable point.
+pub fn audit(
+    spec: &ArmSpec,
+    controller: &PpsController,
+    levels: usize,
+    bins: usize,
+    threads: Option<usize>,
+) -> Result<Audit, PpsError> {
+    let pairs = joint_pairs(spec)?;
+    let mut masked = max_activations(spec);
+    for (m, value) in masked.iter_mut().enumerate() {
+        if !pairs.iter().any(|p| p.flexor == m || p.extensor == m) {
+            *value = 0.0;
+        }
+    }
+    // A grid over the pair muscles only (others stay zero).
+    let used: Vec<usize> = pairs.iter().flat_map(|p| [p.flexor, p.extensor]).collect();
+    let used_max: Vec<Real> = used.iter().map(|&m| masked[m]).collect();
+    let points: Vec<Vec<Real>> = activation_grid(&used_max, levels)?
+        .into_iter()
+        .map(|sub| {
+            let mut full = vec![0.0; masked.len()];
+            for (&m, a) in used.iter().zip(sub) {
+                full[m] = a;
+            }
+            full
+        })
+        .collect();
+    let settings = SweepSettings {
+        method: RestMethod::Static,
+        threads,
+        ..SweepSettings::default()
+    };
+    let rests = run_sweep(spec, &points, &settings, None)?;
+    let goals: Vec<Vec<(Real, Real)>> = rests.iter().map(super::pps::joint_goals).collect();
+    let commands: Vec<_> = goals
+        .iter()
+        .map(|g| controller.command(g))
+        .collect::<Result<Vec<_>, _>>()?;
+    let commanded: Vec<Vec<Real>> = commands.iter().map(|c| c.activations.clone()).collect();
+    let outcomes = run_sweep(spec, &commanded, &settings, None)?;
+    let samples: Vec<AuditSample> = rests
+        .iter()
+        .zip(goals)
+        .zip(commands.iter().zip(&outcomes))
+        .map(|((rest, goals), (command, outcome))| AuditSample {
+            activations: rest.activations.clone(),
+            goals,
+            reached: super::pps::joint_goals(outcome),
+            clamped: command.clamped_count(),
+        })
+        .collect();
+    let envelopes = pairs
+        .iter()
+        .map(|pair| {
+            let j = pair.joint_index;
+            let (lo, hi) = samples.iter().fold((Real::MAX, Real::MIN), |(lo, hi), s| {
+                (lo.min(s.goals[j].0), hi.max(s.goals[j].0))
+            });
+            let count = bins.max(1);
+            let width = ((hi - lo) / count as Real).max(Real::EPSILON);
+            let mut table: Vec<EnvelopeBin> = (0..count)
+                .map(|b| EnvelopeBin {
+                    theta_lo: lo + width * b as Real,
+                    theta_hi: lo + width * (b + 1) as Real,
+                    k_min: Real::MAX,
+                    k_max: Real::MIN,
+                    count: 0,
+                })
+                .collect();
+            for s in &samples {
+                let (theta, k) = s.goals[j];
+                let b = (((theta - lo) / width) as usize).min(count - 1);
+                let bin = &mut table[b];
+                bin.k_min = bin.k_min.min(k);
+                bin.k_max = bin.k_max.max(k);
+                bin.count += 1;
+            }
+            JointEnvelope {
+                joint: pair.joint.clone(),
+                bins: table.into_iter().filter(|b| b.count > 0).collect(),
+            }
+        })
+        .collect();
+    Ok(Audit { samples, envelopes })
+}
