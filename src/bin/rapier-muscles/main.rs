@@ -1,0 +1,465 @@
+//! `rapier-muscles`: reproduce the paper, run rest states, sweeps, PPS fits and inverses.
+// Casts to f64 are no-ops in the f64 build and needed in the f32 one.
+#![allow(clippy::unnecessary_cast)]
+
+mod output;
+mod plot;
+mod reproduce;
+
+use anyhow::{bail, Context, Result};
+use clap::{Args, Parser, Subcommand, ValueEnum};
+use output::{point_record, OutputDir};
+use rapier_muscles::analysis::inverse::{inverse, InverseSettings};
+use rapier_muscles::analysis::pps::{calibrate, evaluate, CalibrationSettings};
+use rapier_muscles::analysis::{
+    activation_grid, analyse_point, apply_overrides, max_activations, random_activations,
+    run_sweep, Override, RestMethod, SweepSettings,
+};
+use rapier_muscles::arm::{preset, ArmSpec, Rig, PRESET_NAMES};
+use rapier_muscles::math::Real;
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+/// Hill-type muscles in Rapier: reproduce "Parameter Investigation of Muscle-like Actuators" and
+/// go beyond it (full stiffness matrix, static equilibria, exact inverse).
+#[derive(Parser, Debug)]
+#[command(name = "rapier-muscles", version, about, long_about = None)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand, Debug)]
+enum Command {
+    /// One rest state: hold activations from the zero start until at rest.
+    Rest(RestArgs),
+    /// A sweep of rest states over an activation grid or random samples -> DIR/sweep.csv.
+    Sweep(SweepArgs),
+    /// Calibrate and evaluate the PPS controller -> DIR/pps.json and its tables.
+    Pps(PpsArgs),
+    /// The activations that reach a goal angle and stiffness per joint.
+    Inverse(InverseArgs),
+    /// Reproduce every figure and table of the paper into DIR.
+    Reproduce(ReproduceArgs),
+    /// Print a built-in arm as a TOML model file (a starting point for your own).
+    Arm(ArmArgs),
+}
+
+/// Which arm and how to change it.
+#[derive(Args, Debug, Clone)]
+struct ArmChoice {
+    /// `one-dof`, `two-dof`, `two-dof-biarticular`, or a path to a TOML/JSON model file.
+    #[arg(long, default_value = "one-dof")]
+    arm: String,
+    /// Override a muscle parameter: `[MUSCLE.]PARAM=VALUE` with PARAM one of kp, ks, b,
+    /// rest_length (repeatable), e.g. `--set ks=27.2 --set flexor.rest_length=0.2`.
+    #[arg(long = "set", value_name = "[MUSCLE.]PARAM=VALUE")]
+    overrides: Vec<String>,
+}
+
+/// How rest states are found and on how many threads.
+#[derive(Args, Debug, Clone)]
+struct RunChoice {
+    /// `simulate` (the paper's protocol in the physics world) or `static` (the equilibrium solver).
+    #[arg(long, value_enum, default_value_t = MethodArg::Simulate)]
+    method: MethodArg,
+    /// Worker threads (default: one per core).
+    #[arg(long)]
+    threads: Option<usize>,
+}
+
+#[derive(ValueEnum, Clone, Copy, Debug, PartialEq, Eq)]
+enum MethodArg {
+    /// Simulate until at rest.
+    Simulate,
+    /// Solve the static equilibrium.
+    Static,
+}
+
+impl From<MethodArg> for RestMethod {
+    fn from(m: MethodArg) -> Self {
+        match m {
+            MethodArg::Simulate => RestMethod::Simulate,
+            MethodArg::Static => RestMethod::Static,
+        }
+    }
+}
+
+#[derive(Args, Debug)]
+struct RestArgs {
+    #[command(flatten)]
+    arm: ArmChoice,
+    /// Activations, one per muscle in model order, comma separated (N, within [0, max]).
+    #[arg(long, value_name = "A1,A2,...")]
+    act: String,
+    /// `simulate` or `static`.
+    #[arg(long, value_enum, default_value_t = MethodArg::Simulate)]
+    method: MethodArg,
+    /// Print one JSON object instead of a table.
+    #[arg(long)]
+    json: bool,
+}
+
+#[derive(Args, Debug)]
+struct SweepArgs {
+    #[command(flatten)]
+    arm: ArmChoice,
+    #[command(flatten)]
+    run: RunChoice,
+    /// Evenly spaced activation levels per muscle (a full grid).
+    #[arg(long, conflicts_with = "random")]
+    levels: Option<usize>,
+    /// Number of uniform random activation sets instead of a grid.
+    #[arg(long)]
+    random: Option<usize>,
+    /// Seed of the random samples.
+    #[arg(long, default_value_t = 1)]
+    seed: u64,
+    /// Output folder (created if missing).
+    #[arg(long)]
+    out: PathBuf,
+    /// Print a JSON summary on stdout.
+    #[arg(long)]
+    json: bool,
+}
+
+#[derive(Args, Debug)]
+struct PpsArgs {
+    #[command(flatten)]
+    arm: ArmChoice,
+    #[command(flatten)]
+    run: RunChoice,
+    /// Random calibrations for the least-squares fit.
+    #[arg(long, default_value_t = 150)]
+    calibrations: usize,
+    /// Fresh reachable goals for the evaluation.
+    #[arg(long, default_value_t = 30)]
+    targets: usize,
+    /// Seed (calibration uses SEED, evaluation SEED + 1).
+    #[arg(long, default_value_t = 1)]
+    seed: u64,
+    /// Fit the symmetric form (K_theta,f = -K_theta,e, equal offsets and stiffness gains).
+    #[arg(long)]
+    symmetric: bool,
+    /// Output folder (created if missing).
+    #[arg(long)]
+    out: PathBuf,
+    /// Print pps.json on stdout too.
+    #[arg(long)]
+    json: bool,
+}
+
+#[derive(Args, Debug)]
+struct InverseArgs {
+    #[command(flatten)]
+    arm: ArmChoice,
+    /// Goal per joint: `theta,k[,theta,k]` (rad, N m/rad; negative k = restoring).
+    #[arg(long, value_name = "THETA,K[,THETA,K]", allow_hyphen_values = true)]
+    goal: String,
+    /// Print one JSON object instead of a table.
+    #[arg(long)]
+    json: bool,
+}
+
+#[derive(Args, Debug)]
+struct ReproduceArgs {
+    /// Output folder (created if missing; files are replaced only when the run completes).
+    #[arg(long)]
+    out: PathBuf,
+    #[command(flatten)]
+    run: RunChoice,
+    /// Seed of the PPS calibrations (evaluation uses SEED + 1).
+    #[arg(long, default_value_t = 1)]
+    seed: u64,
+    /// A reduced run (small grids, 20 calibrations, 5 targets) to check the pipeline quickly.
+    #[arg(long)]
+    quick: bool,
+    /// Print the manifest as JSON on stdout.
+    #[arg(long)]
+    json: bool,
+}
+
+#[derive(Args, Debug)]
+struct ArmArgs {
+    /// A built-in arm: one-dof, two-dof, two-dof-biarticular.
+    name: String,
+    /// JSON instead of TOML.
+    #[arg(long)]
+    json: bool,
+}
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    match run(cli) {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(error) => {
+            eprintln!("error: {error:#}");
+            ExitCode::from(2)
+        }
+    }
+}
+
+fn run(cli: Cli) -> Result<()> {
+    match cli.command {
+        Command::Rest(args) => rest(args),
+        Command::Sweep(args) => sweep(args),
+        Command::Pps(args) => pps(args),
+        Command::Inverse(args) => inverse_cmd(args),
+        Command::Reproduce(args) => reproduce::run(&reproduce::Options {
+            out: args.out,
+            method: args.run.method.into(),
+            threads: args.run.threads,
+            seed: args.seed,
+            quick: args.quick,
+            json: args.json,
+        }),
+        Command::Arm(args) => {
+            let spec = preset(&args.name).with_context(|| {
+                format!(
+                    "unknown arm `{}`: use one of {}",
+                    args.name,
+                    PRESET_NAMES.join(", ")
+                )
+            })?;
+            if args.json {
+                println!("{}", spec.to_json_string());
+            } else {
+                print!("{}", spec.to_toml_string());
+            }
+            Ok(())
+        }
+    }
+}
+
+/// The arm named or stored at `choice.arm`, with the overrides applied.
+fn load_arm(choice: &ArmChoice) -> Result<ArmSpec> {
+    let spec = match preset(&choice.arm) {
+        Some(spec) => spec,
+        None => {
+            let path = PathBuf::from(&choice.arm);
+            if !path.exists() {
+                bail!(
+                    "unknown arm `{}`: use one of {} or a path to a TOML/JSON model file",
+                    choice.arm,
+                    PRESET_NAMES.join(", ")
+                );
+            }
+            let text = std::fs::read_to_string(&path)
+                .with_context(|| format!("cannot read the model file {}", path.display()))?;
+            let is_json = path
+                .extension()
+                .is_some_and(|e| e.eq_ignore_ascii_case("json"));
+            let parsed = if is_json {
+                ArmSpec::from_json_str(&text)
+            } else {
+                ArmSpec::from_toml_str(&text)
+            };
+            parsed.with_context(|| format!("in the model file {}", path.display()))?
+        }
+    };
+    let overrides: Vec<Override> = choice
+        .overrides
+        .iter()
+        .map(|o| o.parse::<Override>())
+        .collect::<Result<_, _>>()?;
+    Ok(apply_overrides(&spec, &overrides)?)
+}
+
+fn parse_numbers(text: &str, what: &str) -> Result<Vec<Real>> {
+    text.split(',')
+        .map(|s| {
+            s.trim()
+                .parse::<Real>()
+                .with_context(|| format!("{what}: `{}` is not a number", s.trim()))
+        })
+        .collect()
+}
+
+fn settings(run: &RunChoice) -> SweepSettings {
+    SweepSettings {
+        method: run.method.into(),
+        threads: run.threads,
+        ..SweepSettings::default()
+    }
+}
+
+fn rest(args: RestArgs) -> Result<()> {
+    let spec = load_arm(&args.arm)?;
+    let activations = parse_numbers(&args.act, "--act")?;
+    let mut rig = Rig::from_spec(&spec)?;
+    let settings = SweepSettings {
+        method: args.method.into(),
+        ..SweepSettings::default()
+    };
+    let point = analyse_point(&mut rig, &activations, &settings)?;
+    if args.json {
+        println!(
+            "{}",
+            serde_json::to_string_pretty(&point_record(&spec, &point))?
+        );
+        return Ok(());
+    }
+    println!(
+        "arm `{}` at rest ({}):",
+        spec.name,
+        RestMethod::from(args.method)
+    );
+    println!(
+        "{:<18} {:>10} {:>14}",
+        "muscle", "activation", "tension (N)"
+    );
+    for (i, m) in spec.muscles.iter().enumerate() {
+        println!(
+            "{:<18} {:>10.4} {:>14.8}",
+            m.name, point.activations[i], point.tensions_n[i]
+        );
+    }
+    println!(
+        "{:<18} {:>14} {:>16} {:>9}",
+        "joint", "angle (rad)", "k_jj (N m/rad)", "at limit"
+    );
+    for (j, joint) in spec.joints.iter().enumerate() {
+        println!(
+            "{:<18} {:>14.10} {:>16.10} {:>9}",
+            joint.name, point.angles_rad[j], point.stiffness.matrix[j][j], point.at_limit[j]
+        );
+    }
+    println!(
+        "stability: {:?}; {}; {} steps",
+        point.stability,
+        if point.converged {
+            "converged"
+        } else {
+            "NOT converged"
+        },
+        point.steps
+    );
+    Ok(())
+}
+
+fn sweep(args: SweepArgs) -> Result<()> {
+    let spec = load_arm(&args.arm)?;
+    let maxes = max_activations(&spec);
+    let points = match (args.levels, args.random) {
+        (Some(levels), None) => activation_grid(&maxes, levels)?,
+        (None, Some(count)) => {
+            if count == 0 {
+                bail!("--random 0: give at least one sample");
+            }
+            random_activations(&maxes, count, args.seed)
+        }
+        _ => bail!("give either --levels N (a grid) or --random N --seed S (samples)"),
+    };
+    let out = OutputDir::create(&args.out)?;
+    let bar = output::progress(points.len() as u64, "sweep");
+    let report = |done: usize| bar.set_position(done as u64);
+    let results = run_sweep(&spec, &points, &settings(&args.run), Some(&report))?;
+    bar.finish_and_clear();
+    out.write_csv("sweep.csv", &output::sweep_csv(&spec, &results)?)?;
+    let files = out.commit()?;
+    if args.json {
+        let summary = serde_json::json!({
+            "arm": spec.name, "points": results.len(), "files": files,
+            "converged": results.iter().filter(|p| p.converged).count(),
+        });
+        println!("{}", serde_json::to_string_pretty(&summary)?);
+    } else {
+        println!(
+            "{} rest states -> {}",
+            results.len(),
+            args.out.join("sweep.csv").display()
+        );
+    }
+    Ok(())
+}
+
+fn pps(args: PpsArgs) -> Result<()> {
+    let spec = load_arm(&args.arm)?;
+    let out = OutputDir::create(&args.out)?;
+    let sweep = settings(&args.run);
+    let calibration = calibrate(
+        &spec,
+        &CalibrationSettings {
+            calibrations: args.calibrations,
+            seed: args.seed,
+            symmetric: args.symmetric,
+            sweep,
+        },
+    )?;
+    if args.targets == 0 {
+        bail!("--targets 0: give at least one evaluation goal");
+    }
+    let evaluation = evaluate(
+        &spec,
+        &calibration.controller,
+        args.targets,
+        args.seed + 1,
+        &sweep,
+    )?;
+    let json = output::pps_json(&spec, &calibration, &evaluation, None);
+    let text = serde_json::to_string_pretty(&json)?;
+    out.write_text("pps.json", &text)?;
+    out.write_text(
+        "pps_tables.md",
+        &output::pps_tables_markdown(&spec, &calibration, &evaluation, None),
+    )?;
+    out.commit()?;
+    if args.json {
+        println!("{text}");
+    } else {
+        print!(
+            "{}",
+            output::pps_tables_markdown(&spec, &calibration, &evaluation, None)
+        );
+    }
+    Ok(())
+}
+
+fn inverse_cmd(args: InverseArgs) -> Result<()> {
+    let spec = load_arm(&args.arm)?;
+    let numbers = parse_numbers(&args.goal, "--goal")?;
+    if numbers.len() != 2 * spec.joints.len() {
+        bail!(
+            "--goal: got {} number(s), the arm `{}` needs an angle and a stiffness for each of its {} joint(s) ({})",
+            numbers.len(),
+            spec.name,
+            spec.joints.len(),
+            spec.joint_names().join(", ")
+        );
+    }
+    let goals: Vec<(Real, Real)> = numbers.chunks(2).map(|c| (c[0], c[1])).collect();
+    let mut rig = Rig::from_spec(&spec)?;
+    let result = inverse(&mut rig, &goals, &InverseSettings::default())?;
+    if args.json {
+        println!(
+            "{}",
+            serde_json::to_string_pretty(&output::inverse_record(&spec, &result))?
+        );
+    } else {
+        println!(
+            "{}",
+            if result.reachable {
+                "reachable"
+            } else {
+                "UNREACHABLE: nearest reachable point shown"
+            }
+        );
+        for (m, a) in spec.muscles.iter().zip(&result.activations) {
+            println!("{:<18} {:>12.9}", m.name, a);
+        }
+        for (j, joint) in spec.joints.iter().enumerate() {
+            println!(
+                "{:<18} goal ({:.6} rad, {:.6} N m/rad) reached ({:.10}, {:.10})",
+                joint.name, goals[j].0, goals[j].1, result.reached[j].0, result.reached[j].1
+            );
+        }
+    }
+    if !result.reachable {
+        bail!(
+            "the goal lies outside the reachable envelope of `{}`: the nearest reachable point is {:?} (angle rad, stiffness N m/rad)",
+            spec.name,
+            result.reached
+        );
+    }
+    Ok(())
+}

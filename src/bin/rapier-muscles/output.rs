@@ -1,0 +1,405 @@
+//! Output folders written atomically, progress bars, and the CSV/JSON/Markdown formats.
+
+use anyhow::{Context, Result};
+use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
+use rapier_muscles::analysis::inverse::InverseResult;
+use rapier_muscles::analysis::pps::{Calibration, Evaluation};
+use rapier_muscles::analysis::{Stability, SweepPoint};
+use rapier_muscles::arm::ArmSpec;
+use rapier_muscles::math::Real;
+use serde_json::{json, Map, Value};
+use std::path::{Path, PathBuf};
+use std::sync::Mutex;
+
+const STAGING_PREFIX: &str = ".rapier-muscles-staging-";
+
+/// An output folder whose files appear under their final names only when [`Self::commit`] runs:
+/// everything is written into a hidden staging folder first, then renamed. A run that fails or
+/// is killed leaves no partial file under a final name (a killed run's staging folder is removed
+/// by the next run).
+pub struct OutputDir {
+    dir: PathBuf,
+    staging: PathBuf,
+    files: Mutex<Vec<String>>,
+    committed: bool,
+}
+
+impl OutputDir {
+    pub fn create(dir: &Path) -> Result<Self> {
+        std::fs::create_dir_all(dir).with_context(|| {
+            format!(
+                "cannot create the output folder {}: choose a folder you can write to",
+                dir.display()
+            )
+        })?;
+        if let Ok(entries) = std::fs::read_dir(dir) {
+            for entry in entries.flatten() {
+                if entry
+                    .file_name()
+                    .to_string_lossy()
+                    .starts_with(STAGING_PREFIX)
+                {
+                    let _ = std::fs::remove_dir_all(entry.path());
+                }
+            }
+        }
+        let staging = dir.join(format!("{STAGING_PREFIX}{}", std::process::id()));
+        std::fs::create_dir_all(&staging).with_context(|| {
+            format!(
+                "cannot write into the output folder {}: choose a folder you can write to",
+                dir.display()
+            )
+        })?;
+        Ok(Self {
+            dir: dir.to_path_buf(),
+            staging,
+            files: Mutex::new(Vec::new()),
+            committed: false,
+        })
+    }
+
+    /// Where a file of this name is staged (for writers that want a path).
+    pub fn staged_path(&self, name: &str) -> PathBuf {
+        if let Ok(mut files) = self.files.lock() {
+            if !files.iter().any(|f| f == name) {
+                files.push(name.to_string());
+            }
+        }
+        self.staging.join(name)
+    }
+
+    pub fn write_text(&self, name: &str, text: &str) -> Result<()> {
+        let path = self.staged_path(name);
+        std::fs::write(&path, text).with_context(|| format!("cannot write {}", path.display()))
+    }
+
+    pub fn write_csv(&self, name: &str, text: &str) -> Result<()> {
+        self.write_text(name, text)
+    }
+
+    /// Moves every staged file to its final name; returns the names.
+    pub fn commit(mut self) -> Result<Vec<String>> {
+        let files = self.files.lock().map(|f| f.clone()).unwrap_or_default();
+        for name in &files {
+            let from = self.staging.join(name);
+            let to = self.dir.join(name);
+            std::fs::rename(&from, &to)
+                .with_context(|| format!("cannot move {} to {}", from.display(), to.display()))?;
+        }
+        let _ = std::fs::remove_dir_all(&self.staging);
+        self.committed = true;
+        Ok(files)
+    }
+}
+
+impl Drop for OutputDir {
+    fn drop(&mut self) {
+        if !self.committed {
+            let _ = std::fs::remove_dir_all(&self.staging);
+        }
+    }
+}
+
+/// A progress bar on stderr, hidden when stderr is not a terminal.
+pub fn progress(total: u64, label: &str) -> ProgressBar {
+    let bar = ProgressBar::with_draw_target(Some(total), ProgressDrawTarget::stderr());
+    if let Ok(style) = ProgressStyle::with_template("{prefix:>14} [{bar:40}] {pos}/{len} {elapsed}")
+    {
+        bar.set_style(style.progress_chars("=> "));
+    }
+    bar.set_prefix(label.to_string());
+    bar
+}
+
+fn stability_name(s: Stability) -> &'static str {
+    match s {
+        Stability::Stable => "stable",
+        Stability::Unstable => "unstable",
+        Stability::Neutral => "neutral",
+    }
+}
+
+/// The CSV header of the contract, for an arm.
+pub fn csv_header(spec: &ArmSpec) -> Vec<String> {
+    let mut header = Vec::new();
+    header.extend(spec.muscles.iter().map(|m| format!("act_{}", m.name)));
+    header.extend(spec.joints.iter().map(|j| format!("theta_{}", j.name)));
+    for row in &spec.joints {
+        for col in &spec.joints {
+            header.push(format!("stiffness_{}_{}", row.name, col.name));
+        }
+    }
+    header.extend(spec.muscles.iter().map(|m| format!("tension_{}", m.name)));
+    for flag in [
+        "stable",
+        "at_limit",
+        "slack",
+        "steps",
+        "converged",
+        "stability",
+    ] {
+        header.push(flag.to_string());
+    }
+    header
+}
+
+fn csv_row(point: &SweepPoint) -> Vec<String> {
+    let mut row: Vec<String> = Vec::new();
+    row.extend(point.activations.iter().map(|v| v.to_string()));
+    row.extend(point.angles_rad.iter().map(|v| v.to_string()));
+    for r in &point.stiffness.matrix {
+        row.extend(r.iter().map(|v| v.to_string()));
+    }
+    row.extend(point.tensions_n.iter().map(|v| v.to_string()));
+    row.push((point.stability == Stability::Stable).to_string());
+    row.push(point.at_limit.iter().any(|&b| b).to_string());
+    row.push(point.slack.iter().any(|&b| b).to_string());
+    row.push(point.steps.to_string());
+    row.push(point.converged.to_string());
+    row.push(stability_name(point.stability).to_string());
+    row
+}
+
+/// One CSV row per rest state, with the contract's header.
+pub fn sweep_csv(spec: &ArmSpec, points: &[SweepPoint]) -> Result<String> {
+    let mut writer = csv::Writer::from_writer(Vec::new());
+    writer.write_record(csv_header(spec))?;
+    for p in points {
+        writer.write_record(csv_row(p))?;
+    }
+    let bytes = writer.into_inner().map_err(|e| anyhow::anyhow!("{e}"))?;
+    Ok(String::from_utf8(bytes)?)
+}
+
+/// A rest state as one JSON object, keys named like the CSV columns.
+pub fn point_record(spec: &ArmSpec, point: &SweepPoint) -> Value {
+    let mut map = Map::new();
+    for (m, v) in spec.muscles.iter().zip(&point.activations) {
+        map.insert(format!("act_{}", m.name), json!(v));
+    }
+    for (j, v) in spec.joints.iter().zip(&point.angles_rad) {
+        map.insert(format!("theta_{}", j.name), json!(v));
+    }
+    for (r, row) in spec.joints.iter().zip(&point.stiffness.matrix) {
+        for (c, v) in spec.joints.iter().zip(row) {
+            map.insert(format!("stiffness_{}_{}", r.name, c.name), json!(v));
+        }
+    }
+    for (m, v) in spec.muscles.iter().zip(&point.tensions_n) {
+        map.insert(format!("tension_{}", m.name), json!(v));
+    }
+    map.insert("stable".into(), json!(point.stability == Stability::Stable));
+    map.insert("at_limit".into(), json!(point.at_limit.iter().any(|&b| b)));
+    map.insert("slack".into(), json!(point.slack.iter().any(|&b| b)));
+    map.insert("steps".into(), json!(point.steps));
+    map.insert("converged".into(), json!(point.converged));
+    map.insert("stability".into(), json!(stability_name(point.stability)));
+    map.insert("one_sided".into(), json!(point.stiffness.one_sided));
+    map.insert("eigenvalues".into(), json!(point.eigenvalues));
+    Value::Object(map)
+}
+
+/// The inverse's answer as JSON, keys like the CSV columns plus `reachable`.
+pub fn inverse_record(spec: &ArmSpec, result: &InverseResult) -> Value {
+    let mut map = Map::new();
+    for (m, v) in spec.muscles.iter().zip(&result.activations) {
+        map.insert(format!("act_{}", m.name), json!(v));
+    }
+    for (j, (theta, k)) in spec.joints.iter().zip(&result.reached) {
+        map.insert(format!("theta_{}", j.name), json!(theta));
+        map.insert(format!("stiffness_{}_{}", j.name, j.name), json!(k));
+    }
+    for (j, (theta, k)) in spec.joints.iter().zip(&result.goals) {
+        map.insert(format!("goal_theta_{}", j.name), json!(theta));
+        map.insert(format!("goal_stiffness_{}_{}", j.name, j.name), json!(k));
+    }
+    map.insert("reachable".into(), json!(result.reachable));
+    Value::Object(map)
+}
+
+/// The paper's published PPS numbers for one joint: Table I/III row pair and Table II/IV rows.
+pub struct PaperJoint {
+    pub matrix: [[Real; 3]; 2],
+    /// theta mean, theta std, k mean, k std.
+    pub eval: [Real; 4],
+}
+
+/// The paper's numbers for an arm, if it published any.
+pub fn paper_pps(arm: &str) -> Option<Vec<PaperJoint>> {
+    match arm {
+        "one-dof" => Some(vec![PaperJoint {
+            matrix: [[0.530, 0.543, 0.360], [0.521, -0.633, 0.276]],
+            eval: [1.18e-2, 8.92e-3, 8.52e-4, 9.76e-4],
+        }]),
+        "two-dof" => Some(vec![
+            PaperJoint {
+                matrix: [[0.622, 0.591, 1.597], [0.642, -0.594, 1.826]],
+                eval: [1.09e-2, 7.86e-3, 7.26e-4, 8.93e-4],
+            },
+            PaperJoint {
+                matrix: [[0.271, 0.610, -2.893], [0.272, -0.594, -2.898]],
+                eval: [6.23e-3, 9.71e-3, 6.81e-3, 2.28e-2],
+            },
+        ]),
+        _ => None,
+    }
+}
+
+/// `pps.json`: per joint the matrix and evaluation (and the paper's numbers where published).
+pub fn pps_json(
+    spec: &ArmSpec,
+    cal: &Calibration,
+    eval: &Evaluation,
+    extra: Option<Value>,
+) -> Value {
+    let paper = paper_pps(&spec.name);
+    let joints: Vec<Value> = cal
+        .controller
+        .joints
+        .iter()
+        .zip(&eval.joints)
+        .enumerate()
+        .map(|(i, (joint, e))| {
+            let fit = &cal.fits[i];
+            let mut value = json!({
+                "name": joint.pair.joint,
+                "flexor": spec.muscles[joint.pair.flexor].name,
+                "extensor": spec.muscles[joint.pair.extensor].name,
+                "matrix": joint.matrix,
+                "r2": [fit.flexor_r2, fit.extensor_r2],
+                "eval": {
+                    "theta_err_mean": e.theta_err_mean,
+                    "theta_err_std": e.theta_err_std,
+                    "k_err_mean": e.k_err_mean,
+                    "k_err_std": e.k_err_std,
+                    "clamped": e.clamped,
+                    "theta_goal_range": e.theta_goal_range,
+                    "k_goal_range": e.k_goal_range,
+                },
+            });
+            if let Some(p) = paper.as_ref().and_then(|p| p.get(i)) {
+                value["paper"] = json!({
+                    "matrix": p.matrix,
+                    "eval": {"theta_err_mean": p.eval[0], "theta_err_std": p.eval[1],
+                             "k_err_mean": p.eval[2], "k_err_std": p.eval[3]},
+                });
+            }
+            value
+        })
+        .collect();
+    let mut root = json!({
+        "arm": spec.name,
+        "calibrations": cal.samples.len(),
+        "targets": eval.goals.len(),
+        "joints": joints,
+    });
+    if let (Some(Value::Object(extra)), Value::Object(map)) = (extra, &mut root) {
+        map.extend(extra);
+    }
+    root
+}
+
+fn fmt(v: Real) -> String {
+    if v == 0.0 {
+        "0".into()
+    } else if v.abs() >= 1e-2 && v.abs() < 1e3 {
+        format!("{v:.3}")
+    } else {
+        format!("{v:.2e}")
+    }
+}
+
+/// Markdown tables like the paper's I-IV, ours beside the paper's where it published them.
+pub fn pps_tables_markdown(
+    spec: &ArmSpec,
+    cal: &Calibration,
+    eval: &Evaluation,
+    numbers: Option<[usize; 2]>,
+) -> String {
+    let paper = paper_pps(&spec.name);
+    let [params_table, perf_table] = numbers.unwrap_or([0, 0]);
+    let title = |n: usize, text: &str| {
+        if n > 0 {
+            format!("**Table {}** — {text}\n\n", roman(n))
+        } else {
+            format!("**{text}**\n\n")
+        }
+    };
+    let mut md = title(
+        params_table,
+        &format!(
+            "PPS controller parameters, arm `{}` ({} calibrations)",
+            spec.name,
+            cal.samples.len()
+        ),
+    );
+    md.push_str("| muscle | K_off (ours) | K_theta (ours) | K_k (ours) | K_off (paper) | K_theta (paper) | K_k (paper) | R^2 |\n|---|---|---|---|---|---|---|---|\n");
+    for (i, joint) in cal.controller.joints.iter().enumerate() {
+        for (row, muscle) in [joint.pair.flexor, joint.pair.extensor]
+            .into_iter()
+            .enumerate()
+        {
+            let ours = joint.matrix[row];
+            let theirs = paper.as_ref().and_then(|p| p.get(i)).map(|p| p.matrix[row]);
+            let r2 = if row == 0 {
+                cal.fits[i].flexor_r2
+            } else {
+                cal.fits[i].extensor_r2
+            };
+            md.push_str(&format!(
+                "| {} | {} | {} | {} | {} | {} | {} | {:.3} |\n",
+                spec.muscles[muscle].name,
+                fmt(ours[0]),
+                fmt(ours[1]),
+                fmt(ours[2]),
+                theirs.map_or("—".into(), |t| fmt(t[0])),
+                theirs.map_or("—".into(), |t| fmt(t[1])),
+                theirs.map_or("—".into(), |t| fmt(t[2])),
+                r2
+            ));
+        }
+    }
+    md.push('\n');
+    md.push_str(&title(
+        perf_table,
+        &format!(
+            "PPS performance for {} targets, arm `{}`",
+            eval.goals.len(),
+            spec.name
+        ),
+    ));
+    md.push_str("| parameter | avg. err. (ours) | std. dev. (ours) | avg. err. (paper) | std. dev. (paper) | goal range (ours) | clamped |\n|---|---|---|---|---|---|---|\n");
+    for (i, e) in eval.joints.iter().enumerate() {
+        let p = paper.as_ref().and_then(|p| p.get(i)).map(|p| p.eval);
+        md.push_str(&format!(
+            "| theta_{} (rad) | {} | {} | {} | {} | [{}, {}] | {} |\n",
+            e.joint,
+            fmt(e.theta_err_mean),
+            fmt(e.theta_err_std),
+            p.map_or("—".into(), |p| fmt(p[0])),
+            p.map_or("—".into(), |p| fmt(p[1])),
+            fmt(e.theta_goal_range[0]),
+            fmt(e.theta_goal_range[1]),
+            e.clamped
+        ));
+        md.push_str(&format!(
+            "| k_{} (N m/rad) | {} | {} | {} | {} | [{}, {}] | |\n",
+            e.joint,
+            fmt(e.k_err_mean),
+            fmt(e.k_err_std),
+            p.map_or("—".into(), |p| fmt(p[2])),
+            p.map_or("—".into(), |p| fmt(p[3])),
+            fmt(e.k_goal_range[0]),
+            fmt(e.k_goal_range[1]),
+        ));
+    }
+    md.push('\n');
+    md
+}
+
+fn roman(n: usize) -> &'static str {
+    ["", "I", "II", "III", "IV", "V"]
+        .get(n)
+        .copied()
+        .unwrap_or("?")
+}
