@@ -30,12 +30,12 @@ pub enum ParameterError {
 #[non_exhaustive]
 pub enum MuscleError {
     /// A Hill constant or the rest length is out of range.
-    #[error("muscle `{muscle}`: {source}")]
+    #[error("muscle `{muscle}`: {problem}")]
     Parameter {
         /// The muscle's name.
         muscle: String,
         /// What is wrong with the value.
-        source: ParameterError,
+        problem: ParameterError,
     },
     /// A path needs an origin and an insertion at least.
     #[error("muscle `{muscle}` has {count} attachment point(s): give at least two (origin and insertion)")]

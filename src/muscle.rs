@@ -222,10 +222,10 @@ impl Muscle {
         Ok(length_m)
     }
 
-    fn parameter_error(&self, source: ParameterError) -> MuscleError {
+    fn parameter_error(&self, problem: ParameterError) -> MuscleError {
         MuscleError::Parameter {
             muscle: self.name.clone(),
-            source,
+            problem,
         }
     }
 }
@@ -328,9 +328,9 @@ impl MuscleBuilder {
     /// current pose of `bodies`.
     pub fn build(self, bodies: &RigidBodySet) -> Result<Muscle, MuscleError> {
         let name = self.name;
-        let parameter_error = |source| MuscleError::Parameter {
+        let parameter_error = |problem| MuscleError::Parameter {
             muscle: name.clone(),
-            source,
+            problem,
         };
         self.params.validate().map_err(parameter_error)?;
         check_positive("max_activation", self.max_activation).map_err(parameter_error)?;

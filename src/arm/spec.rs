@@ -290,12 +290,12 @@ pub enum SpecError {
         joint: String,
     },
     /// A numeric value is out of its domain.
-    #[error("{place}: {source}")]
+    #[error("{place}: {problem}")]
     Parameter {
         /// Where the value is.
         place: String,
         /// What is wrong with it.
-        source: ParameterError,
+        problem: ParameterError,
     },
     /// A value that must be finite is not.
     #[error("{place}: {what} must be finite")]
@@ -365,7 +365,7 @@ impl ArmSpec {
     /// Writes the model as TOML.
     #[must_use]
     pub fn to_toml_string(&self) -> String {
-        toml::to_string_pretty(self).unwrap_or_default()
+        toml::to_string(self).unwrap_or_default()
     }
 
     /// Names of the muscles, in order.
@@ -417,7 +417,7 @@ impl ArmSpec {
         if sim.substeps == 0 {
             return Err(SpecError::Parameter {
                 place: "simulation".into(),
-                source: ParameterError::NotPositive {
+                problem: ParameterError::NotPositive {
                     name: "substeps",
                     value: 0.0,
                 },
@@ -487,9 +487,9 @@ impl ArmSpec {
             muscle
                 .params()
                 .validate()
-                .map_err(|source| SpecError::Parameter {
+                .map_err(|problem| SpecError::Parameter {
                     place: place.clone(),
-                    source,
+                    problem,
                 })?;
             positive(&place, "max_activation", muscle.max_activation)?;
             if let Some(rest) = muscle.rest_length {
@@ -570,7 +570,7 @@ fn positive(place: &str, name: &'static str, value: Real) -> Result<(), SpecErro
     } else {
         Err(SpecError::Parameter {
             place: place.to_string(),
-            source: ParameterError::NotPositive { name, value },
+            problem: ParameterError::NotPositive { name, value },
         })
     }
 }
@@ -581,7 +581,7 @@ fn non_negative(place: &str, name: &'static str, value: Real) -> Result<(), Spec
     } else {
         Err(SpecError::Parameter {
             place: place.to_string(),
-            source: ParameterError::Negative { name, value },
+            problem: ParameterError::Negative { name, value },
         })
     }
 }

@@ -224,6 +224,13 @@ fn run(cli: Cli) -> Result<()> {
             if args.json {
                 println!("{}", spec.to_json_string());
             } else {
+                println!("# rapier-muscles arm model `{}`. Units: m, kg, kg m^2, rad, N/m (kp, ks), N s/m (b), N (activations).", spec.name);
+                println!("# The ground is the implicit fixed body `ground`; joints are revolute, aligned at zero angle.");
+                println!("# Omit a muscle's rest_length for a balanced muscle (its path length at zero angles).");
+                println!(
+                    "# Try it: rapier-muscles rest --arm this.toml --act {}",
+                    vec!["0.5"; spec.muscles.len()].join(",")
+                );
                 print!("{}", spec.to_toml_string());
             }
             Ok(())

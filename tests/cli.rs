@@ -1,0 +1,413 @@
+//! End-to-end tests of the `rapier-muscles` binary in temporary folders.
+#![cfg(all(feature = "cli", feature = "f64"))]
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+fn bin() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_rapier-muscles"))
+}
+
+fn temp_dir(name: &str) -> PathBuf {
+    let dir =
+        std::env::temp_dir().join(format!("rapier-muscles-test-{name}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    dir
+}
+
+fn run(args: &[&str]) -> Output {
+    bin().args(args).output().unwrap()
+}
+
+/// Runs, expects exit status 2 and a message containing `needle`, no panic.
+#[track_caller]
+fn fails_with(args: &[&str], needle: &str) {
+    let out = run(args);
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{args:?}: {stderr}");
+    assert!(
+        stderr.contains(needle),
+        "{args:?}: `{stderr}` lacks `{needle}`"
+    );
+    assert!(
+        !stderr.contains("panicked") && !stderr.contains("backtrace"),
+        "{stderr}"
+    );
+}
+
+fn read_csv(path: &Path) -> (Vec<String>, Vec<Vec<String>>) {
+    let mut reader = csv::Reader::from_path(path).unwrap();
+    let header = reader.headers().unwrap().iter().map(String::from).collect();
+    let rows = reader
+        .records()
+        .map(|r| r.unwrap().iter().map(String::from).collect())
+        .collect();
+    (header, rows)
+}
+
+fn contract_columns(muscles: &[&str], joints: &[&str]) -> Vec<String> {
+    let mut cols: Vec<String> = muscles.iter().map(|m| format!("act_{m}")).collect();
+    cols.extend(joints.iter().map(|j| format!("theta_{j}")));
+    for r in joints {
+        for c in joints {
+            cols.push(format!("stiffness_{r}_{c}"));
+        }
+    }
+    cols.extend(muscles.iter().map(|m| format!("tension_{m}")));
+    cols.extend(["stable", "at_limit", "slack", "steps", "converged"].map(String::from));
+    cols
+}
+
+#[test]
+fn reproduce_writes_every_file_and_they_parse() {
+    let dir = temp_dir("reproduce");
+    let out = run(&["reproduce", "--quick", "--out", dir.to_str().unwrap()]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let one = ["flexor", "extensor"];
+    let two = [
+        "base_flexor",
+        "base_extensor",
+        "outer_flexor",
+        "outer_extensor",
+    ];
+    for stem in [
+        "fig4",
+        "fig5_short",
+        "fig5_long",
+        "fig6_ks_small",
+        "fig6_ks_large",
+        "fig7_kp_small",
+        "fig7_kp_large",
+        "fig8",
+    ] {
+        let (header, rows) = read_csv(&dir.join(format!("{stem}.csv")));
+        let expected = if stem == "fig8" {
+            contract_columns(&two, &["base", "outer"])
+        } else {
+            contract_columns(&one, &["base"])
+        };
+        for col in &expected {
+            assert!(header.contains(col), "{stem}.csv lacks {col}: {header:?}");
+        }
+        assert_eq!(rows.len(), if stem == "fig8" { 81 } else { 25 });
+        for row in &rows {
+            for (h, v) in header.iter().zip(row) {
+                if h.starts_with("theta_")
+                    || h.starts_with("stiffness_")
+                    || h.starts_with("tension_")
+                {
+                    assert!(v.parse::<f64>().unwrap().is_finite(), "{stem} {h} = {v}");
+                }
+            }
+        }
+    }
+    let mut names: Vec<String> = Vec::new();
+    for stem in [
+        "fig4",
+        "fig5_short",
+        "fig5_long",
+        "fig6_ks_small",
+        "fig6_ks_large",
+        "fig7_kp_small",
+        "fig7_kp_large",
+        "fig8",
+        "audit_one_dof",
+        "audit_two_dof",
+    ] {
+        names.push(format!("{stem}.svg"));
+        names.push(format!("{stem}.png"));
+    }
+    for name in names.iter().filter(|n| n.ends_with(".svg")) {
+        let text = std::fs::read_to_string(dir.join(name)).unwrap();
+        roxmltree::Document::parse(&text).unwrap_or_else(|e| panic!("{name}: {e}"));
+    }
+    for name in names.iter().filter(|n| n.ends_with(".png")) {
+        let file = std::fs::File::open(dir.join(name)).unwrap();
+        let mut reader = png::Decoder::new(std::io::BufReader::new(file))
+            .read_info()
+            .unwrap();
+        let mut buffer = vec![0; reader.output_buffer_size().unwrap()];
+        let info = reader.next_frame(&mut buffer).unwrap();
+        assert!(info.width > 100 && info.height > 100, "{name}");
+    }
+    for t in 1..=4 {
+        assert!(std::fs::read_to_string(dir.join(format!("table{t}.md")))
+            .unwrap()
+            .contains("paper"));
+        let json: serde_json::Value = serde_json::from_str(
+            &std::fs::read_to_string(dir.join(format!("table{t}.json"))).unwrap(),
+        )
+        .unwrap();
+        assert!(json["joints"].is_array());
+    }
+    for name in ["pps_one_dof.json", "pps_two_dof.json"] {
+        let json: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(dir.join(name)).unwrap()).unwrap();
+        let joint = &json["joints"][0];
+        for key in ["name", "flexor", "extensor", "matrix"] {
+            assert!(!joint[key].is_null(), "{name} lacks {key}");
+        }
+        for key in [
+            "theta_err_mean",
+            "theta_err_std",
+            "k_err_mean",
+            "k_err_std",
+            "clamped",
+        ] {
+            assert!(joint["eval"][key].is_number(), "{name} eval lacks {key}");
+        }
+        assert_eq!(joint["matrix"].as_array().unwrap().len(), 2);
+    }
+    let manifest: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("manifest.json")).unwrap()).unwrap();
+    for key in [
+        "version",
+        "arms",
+        "seeds",
+        "criterion",
+        "method",
+        "wall_time_secs",
+    ] {
+        assert!(!manifest[key].is_null(), "manifest lacks {key}");
+    }
+    let report = std::fs::read_to_string(dir.join("report.md")).unwrap();
+    assert!(report.contains("![") && report.contains("fig8.png") && report.contains("| met |"));
+    // Nothing is left behind in the staging folder.
+    let leftovers: Vec<_> = std::fs::read_dir(&dir)
+        .unwrap()
+        .flatten()
+        .filter(|e| e.file_name().to_string_lossy().starts_with('.'))
+        .collect();
+    assert!(leftovers.is_empty());
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn a_killed_reproduce_leaves_no_partial_files_and_a_rerun_completes() {
+    let dir = temp_dir("killed");
+    let mut child = bin()
+        .args(["reproduce", "--out", dir.to_str().unwrap()])
+        .spawn()
+        .unwrap();
+    std::thread::sleep(std::time::Duration::from_millis(400));
+    let _ = child.kill();
+    let _ = child.wait();
+    let visible: Vec<String> = std::fs::read_dir(&dir)
+        .unwrap()
+        .flatten()
+        .map(|e| e.file_name().to_string_lossy().to_string())
+        .filter(|n| !n.starts_with('.'))
+        .collect();
+    // Either nothing was committed yet, or the run had finished: never a partial set.
+    assert!(visible.is_empty() || visible.len() == 40, "{visible:?}");
+    let out = run(&["reproduce", "--quick", "--out", dir.to_str().unwrap()]);
+    assert!(out.status.success());
+    let hidden: Vec<_> = std::fs::read_dir(&dir)
+        .unwrap()
+        .flatten()
+        .filter(|e| e.file_name().to_string_lossy().starts_with('.'))
+        .collect();
+    assert!(
+        hidden.is_empty(),
+        "the killed run's staging folder was not cleaned"
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn rest_and_inverse_print_json_with_the_contract_keys() {
+    let out = run(&["rest", "--arm", "two-dof", "--act", "0.5,0.5,1,0", "--json"]);
+    assert!(out.status.success());
+    let json: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    for key in [
+        "act_base_flexor",
+        "theta_outer",
+        "stiffness_base_outer",
+        "tension_outer_extensor",
+        "stable",
+        "at_limit",
+        "slack",
+        "steps",
+        "converged",
+    ] {
+        assert!(!json[key].is_null(), "rest lacks {key}");
+    }
+    assert!((json["theta_outer"].as_f64().unwrap() - 0.98115604).abs() < 1e-7);
+    let out = run(&[
+        "inverse",
+        "--arm",
+        "one-dof",
+        "--goal",
+        "0.3,-0.06",
+        "--json",
+    ]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let json: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(json["reachable"], serde_json::json!(true));
+    assert!((json["theta_base"].as_f64().unwrap() - 0.3).abs() < 1e-9);
+    assert!((json["stiffness_base_base"].as_f64().unwrap() + 0.06).abs() < 1e-9);
+}
+
+#[test]
+fn sweep_and_pps_write_their_files() {
+    let dir = temp_dir("sweep");
+    let d = dir.to_str().unwrap();
+    let out = run(&[
+        "sweep", "--arm", "one-dof", "--levels", "4", "--set", "ks=27.2", "--method", "static",
+        "--out", d,
+    ]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let (header, rows) = read_csv(&dir.join("sweep.csv"));
+    assert_eq!(rows.len(), 16);
+    assert_eq!(&header[..2], ["act_flexor", "act_extensor"]);
+    let out = run(&[
+        "sweep", "--arm", "two-dof", "--random", "6", "--seed", "9", "--out", d, "--json",
+    ]);
+    assert!(out.status.success());
+    let (_, rows) = read_csv(&dir.join("sweep.csv"));
+    assert_eq!(rows.len(), 6);
+    let out = run(&[
+        "pps",
+        "--arm",
+        "one-dof",
+        "--calibrations",
+        "20",
+        "--targets",
+        "4",
+        "--method",
+        "static",
+        "--out",
+        d,
+        "--json",
+    ]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let json: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(json["joints"][0]["name"], "base");
+    assert!(dir.join("pps.json").exists());
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn a_printed_preset_is_a_working_model_file() {
+    let dir = temp_dir("arm");
+    let out = run(&["arm", "two-dof"]);
+    assert!(out.status.success());
+    let path = dir.join("mine.toml");
+    std::fs::write(&path, &out.stdout).unwrap();
+    let out = run(&[
+        "rest",
+        "--arm",
+        path.to_str().unwrap(),
+        "--act",
+        "1,0,0,1",
+        "--json",
+    ]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let json: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert!((json["theta_base"].as_f64().unwrap() - 0.98115604).abs() < 1e-7);
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn bad_input_ends_with_a_clear_message_and_status_2() {
+    let dir = temp_dir("errors");
+    let write = |name: &str, text: &str| {
+        let p = dir.join(name);
+        std::fs::write(&p, text).unwrap();
+        p.to_str().unwrap().to_string()
+    };
+    let one_dof = String::from_utf8(run(&["arm", "one-dof"]).stdout).unwrap();
+    fails_with(
+        &["rest", "--arm", "three-dof", "--act", "1,0"],
+        "unknown arm `three-dof`",
+    );
+    fails_with(
+        &["rest", "--act", "1,0", "--set", "biceps.kp=2"],
+        "no muscle named `biceps`",
+    );
+    let malformed = write(
+        "malformed.toml",
+        "name = \"x\"\n[[bodies]]\nname = \"base\"\nlength_m = = 0.4\n",
+    );
+    fails_with(
+        &["rest", "--arm", &malformed, "--act", "1,0"],
+        "line 4, column 12",
+    );
+    let hand_written = include_str!("../examples/models/one_dof_short_muscles.toml");
+    let one_point = write(
+        "one_point.toml",
+        &hand_written.replacen(", { body = \"base\", point = [0.3, 0.0] }]", "]", 1),
+    );
+    fails_with(
+        &["rest", "--arm", &one_point, "--act", "1,0"],
+        "at least two",
+    );
+    let coincident = write(
+        "coincident.toml",
+        &one_dof.replacen("point = [0.0, 0.1]", "point = [0.3, 0.0]", 1),
+    );
+    fails_with(&["rest", "--arm", &coincident, "--act", "1,0"], "coincide");
+    let undefined = write(
+        "undefined.toml",
+        &one_dof.replacen("body = \"base\"", "body = \"forearm\"", 1),
+    );
+    fails_with(
+        &["rest", "--arm", &undefined, "--act", "1,0"],
+        "`forearm`, which is not defined",
+    );
+    fails_with(
+        &["rest", "--act", "1,0", "--set", "kp=-1"],
+        "greater than 0",
+    );
+    fails_with(&["rest", "--act", "1,0", "--set", "ks=0"], "greater than 0");
+    fails_with(
+        &["rest", "--act", "1,0", "--set", "b=NaN"],
+        "greater than 0",
+    );
+    fails_with(&["rest", "--act", "1.5,0"], "outside [0, 1]");
+    fails_with(&["rest", "--act", "0.5"], "needs 2");
+    fails_with(&["rest", "--act", "0.5,x"], "`x` is not a number");
+    fails_with(
+        &["sweep", "--levels", "0", "--out", dir.to_str().unwrap()],
+        "at least 2",
+    );
+    fails_with(
+        &["sweep", "--levels", "1", "--out", dir.to_str().unwrap()],
+        "at least 2",
+    );
+    let file = write("a_file", "");
+    fails_with(
+        &["sweep", "--levels", "3", "--out", &format!("{file}/sub")],
+        "cannot create the output folder",
+    );
+    fails_with(
+        &["inverse", "--goal", "0.5,-0.2"],
+        "outside the reachable envelope",
+    );
+    fails_with(
+        &["inverse", "--goal", "0.5"],
+        "needs an angle and a stiffness",
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}
