@@ -1,11 +1,8 @@
 //! The PPS controller: calibration, evaluation, the exact inverse, clamping, runtime use.
 #![allow(clippy::unnecessary_cast)]
 
-use rapier_muscles::analysis::inverse::{audit, inverse, InverseSettings};
 use rapier_muscles::analysis::pps::*;
-use rapier_muscles::analysis::{simulate_to_rest, RestCriterion, RestMethod, SweepSettings};
 use rapier_muscles::arm::{preset, Rig};
-use rapier_muscles::math::Real;
 
 fn hand_made_controller() -> PpsController {
     let spec = preset("one-dof").unwrap();
@@ -64,6 +61,9 @@ fn the_runtime_controller_drives_a_game_loop() {
 #[cfg(feature = "f64")]
 mod precise {
     use super::*;
+    use rapier_muscles::analysis::inverse::{audit, inverse, InverseSettings};
+    use rapier_muscles::analysis::{simulate_to_rest, RestCriterion, RestMethod, SweepSettings};
+    use rapier_muscles::math::Real;
 
     fn calibrated(arm: &str, threads: usize) -> Calibration {
         let settings = CalibrationSettings {
