@@ -214,6 +214,13 @@ impl LinearStep {
         // T(t) = p(t) + c e^{-lambda t} with c = T0 - f0 + f1/lambda. Only a convex solution
         // (c > 0) that falls first and rises later can dip below zero inside the step.
         let c = tension - self.drive_start + self.drive_slope / self.rate;
+        // Cheap bound first: T(t) >= p(t) when c > 0, and p is linear, so if p stays
+        // non-negative over the step there is no dip (this skips the logarithm almost always).
+        let p_start = self.drive_start - self.drive_slope / self.rate;
+        let p_end = p_start + self.drive_slope * dt;
+        if p_start >= 0.0 && p_end >= 0.0 {
+            return None;
+        }
         if c > 0.0 && self.drive_slope > 0.0 && self.rate * c > self.drive_slope {
             let t_min = (self.rate * c / self.drive_slope).ln() / self.rate;
             if t_min > 0.0 && t_min < dt && self.free_solution(tension, 0.0, t_min) < 0.0 {

@@ -17,7 +17,7 @@
 
 use crate::error::{MuscleError, ParameterError};
 use crate::hill::HillParams;
-use crate::math::{cross, is_finite_vector, Real, Vector};
+use crate::math::{cross, is_finite_vector, Pose, Real, Vector};
 use crate::path::{self, Attachment, PathSample};
 use crate::rapier::data::{Arena, Index};
 use crate::rapier::dynamics::{MultibodyIndex, MultibodyJointSet, RigidBodyHandle, RigidBodySet};
@@ -400,10 +400,23 @@ impl MuscleBuilder {
 /// Segments shorter than this at build time are rejected as coincident points, m.
 pub const MIN_SEGMENT_LENGTH_M: Real = 1e-6;
 
-/// What the set added to one body's user force and torque at the last step.
+/// One body the set's muscles attach to: its pose and motion cached for the step, and what the
+/// set added to its user force and torque.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
 struct BodyLoad {
     body: Option<RigidBodyHandle>,
+    /// This step: the body exists.
+    #[serde(skip)]
+    present: bool,
+    /// This step: the body is dynamic (forces act on it).
+    #[serde(skip)]
+    dynamic: bool,
+    /// This step: the body's pose.
+    #[serde(skip)]
+    pose: Pose,
+    /// This step: the body's motion.
+    #[serde(skip)]
+    twist: path::BodyTwist,
     /// Muscle force accumulated this step, N.
     force: Vector,
     /// Muscle torque about the body's centre of mass accumulated this step, N m.
@@ -526,11 +539,22 @@ impl MuscleSet {
         if self.loads_dirty {
             self.rebuild_loads();
         }
+        // Each body's pose and motion once per step, whatever the number of attachments.
         for load in &mut self.loads {
             load.force = Vector::ZERO;
             load.torque = 0.0;
+            load.present = false;
+            if let Some(handle) = load.body {
+                if let Some(body) = bodies.get(handle) {
+                    load.present = true;
+                    load.dynamic = body.is_dynamic();
+                    load.pose = *body.position();
+                    load.twist = path::body_twist(handle, body, multibodies);
+                }
+            }
         }
         let mut missing: Vec<String> = Vec::new();
+        let loads = &mut self.loads;
         for (_, muscle) in self.muscles.iter_mut() {
             let Muscle {
                 params,
@@ -541,18 +565,25 @@ impl MuscleSet {
                 attachments,
                 samples,
                 load_slots,
+                name,
                 ..
             } = muscle;
             samples.resize(attachments.len(), PathSample::default());
-            let length_m = match path::sample_path(attachments, bodies, samples) {
-                Ok(length_m) => length_m,
-                Err(_) => {
-                    *tension = 0.0;
-                    missing.push(muscle.name.clone());
-                    continue;
-                }
+            let pose_of = |i: usize| {
+                let load = &loads[load_slots[i]];
+                load.present.then_some(load.pose)
             };
-            let velocity = path::lengthening_velocity(attachments, samples, bodies, multibodies);
+            let Ok(length_m) = path::sample_path_with(attachments, pose_of, samples) else {
+                *tension = 0.0;
+                missing.push(name.clone());
+                continue;
+            };
+            let mut velocity = 0.0;
+            for (sample, &slot) in samples.iter().zip(load_slots.iter()) {
+                velocity -= sample
+                    .force_direction
+                    .dot(loads[slot].twist.point_velocity(sample.point_in_world));
+            }
             *spindle = Spindle {
                 length_m,
                 lengthening_velocity: velocity,
@@ -572,22 +603,14 @@ impl MuscleSet {
             if *tension == 0.0 {
                 continue;
             }
-            for ((attachment, sample), &slot) in attachments
-                .iter()
-                .zip(samples.iter())
-                .zip(load_slots.iter())
-            {
-                let Some(body) = bodies.get(attachment.body) else {
-                    continue;
-                };
-                if !body.is_dynamic() {
+            for (sample, &slot) in samples.iter().zip(load_slots.iter()) {
+                let load = &mut loads[slot];
+                if !load.dynamic {
                     continue;
                 }
                 let force = *tension * sample.force_direction;
-                let offset = sample.point_in_world - path::center_of_mass_in_world(body);
-                let load = &mut self.loads[slot];
                 load.force += force;
-                load.torque += cross(offset, force);
+                load.torque += cross(sample.point_in_world - load.twist.center_of_mass, force);
             }
         }
         self.write_loads(bodies);
@@ -693,6 +716,23 @@ impl MuscleSet {
         let mut any_dropped = false;
         for load in &mut self.loads {
             let Some(handle) = load.body else { continue };
+            if load.present && !load.dynamic {
+                // Forces on fixed or kinematic bodies do nothing: never touch them.
+                continue;
+            }
+            // Nothing to change (same muscle force, the user left the body's force alone): do not
+            // touch the body. Rapier's mutable access marks a body modified, which costs an
+            // allocation and a rebuild of cached solver data in the next physics step.
+            let unchanged = load.has_written
+                && load.referenced
+                && load.force == load.applied_force
+                && load.torque == load.applied_torque
+                && bodies.get(handle).is_some_and(|b| {
+                    b.user_force() == load.written_force && b.user_torque() == load.written_torque
+                });
+            if unchanged {
+                continue;
+            }
             let Some(body) = bodies.get_mut(handle) else {
                 load.body = None;
                 any_dropped = true;

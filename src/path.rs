@@ -18,7 +18,7 @@
 //! Jacobians (exact at the end of a step), not from the rigid bodies' velocities, which lag one
 //! substep for multibody links.
 
-use crate::math::{angular_cross, cross, Real, Vector};
+use crate::math::{angular_cross, cross, Pose, Real, Vector};
 use crate::rapier::dynamics::{MultibodyJointSet, RigidBody, RigidBodyHandle, RigidBodySet};
 use serde::{Deserialize, Serialize};
 
@@ -58,10 +58,24 @@ pub fn sample_path(
     bodies: &RigidBodySet,
     samples: &mut [PathSample],
 ) -> Result<Real, usize> {
+    sample_path_with(
+        attachments,
+        |i| bodies.get(attachments[i].body).map(|b| *b.position()),
+        samples,
+    )
+}
+
+/// [`sample_path`] with the pose of each attachment's body given by `pose_of(index)` (`None`
+/// for a missing body), e.g. from poses cached once per step.
+pub fn sample_path_with(
+    attachments: &[Attachment],
+    pose_of: impl Fn(usize) -> Option<Pose>,
+    samples: &mut [PathSample],
+) -> Result<Real, usize> {
     debug_assert_eq!(attachments.len(), samples.len());
     for (index, (attachment, sample)) in attachments.iter().zip(samples.iter_mut()).enumerate() {
-        let body = bodies.get(attachment.body).ok_or(index)?;
-        sample.point_in_world = body.position().transform_point(attachment.local_point);
+        let pose = pose_of(index).ok_or(index)?;
+        sample.point_in_world = pose.transform_point(attachment.local_point);
         sample.force_direction = Vector::ZERO;
     }
     let mut length_m = 0.0;
@@ -80,6 +94,70 @@ pub fn sample_path(
     Ok(length_m)
 }
 
+/// The motion of a rigid body: the velocity of its centre of mass and its angular velocity.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct BodyTwist {
+    /// World position of the centre of mass, m.
+    pub center_of_mass: Vector,
+    /// Velocity of the centre of mass, m/s.
+    pub linear: Vector,
+    /// Angular velocity, rad/s.
+    pub angular: Real,
+}
+
+impl BodyTwist {
+    /// The velocity of a world point moving with the body, m/s.
+    #[inline]
+    #[must_use]
+    pub fn point_velocity(&self, point_in_world: Vector) -> Vector {
+        self.linear + angular_cross(self.angular, point_in_world - self.center_of_mass)
+    }
+}
+
+/// The exact twist of `body`: for a multibody link `J q_dot` from the multibody's body Jacobian
+/// and generalized velocities (the rigid body's own velocity lags a substep); for any other
+/// moving body its rigid-body velocity; zero for a fixed body.
+#[must_use]
+pub fn body_twist(
+    body_handle: RigidBodyHandle,
+    body: &RigidBody,
+    multibodies: &MultibodyJointSet,
+) -> BodyTwist {
+    let center_of_mass = center_of_mass_in_world(body);
+    if let Some(link_id) = multibodies.rigid_body_link(body_handle) {
+        if let Some(multibody) = multibodies.get_multibody(link_id.multibody) {
+            let jacobian = multibody.body_jacobian(link_id.id);
+            let velocities = multibody.generalized_velocity();
+            if jacobian.ncols() == velocities.len() && jacobian.nrows() == 3 {
+                let mut twist: [Real; 3] = [0.0; 3];
+                for (column, &q_dot) in velocities.iter().enumerate() {
+                    let column = jacobian.column(column);
+                    twist[0] += column[0] * q_dot;
+                    twist[1] += column[1] * q_dot;
+                    twist[2] += column[2] * q_dot;
+                }
+                return BodyTwist {
+                    center_of_mass,
+                    linear: Vector::new(twist[0], twist[1]),
+                    angular: twist[2],
+                };
+            }
+        }
+    }
+    if body.is_dynamic() || body.is_kinematic() {
+        BodyTwist {
+            center_of_mass,
+            linear: body.linvel(),
+            angular: body.angvel(),
+        }
+    } else {
+        BodyTwist {
+            center_of_mass,
+            ..BodyTwist::default()
+        }
+    }
+}
+
 /// The world position of a body's centre of mass, from its current pose.
 ///
 /// Computed from the pose rather than read from the cached world mass properties, which Rapier
@@ -91,10 +169,8 @@ pub fn center_of_mass_in_world(body: &RigidBody) -> Vector {
         .transform_point(body.mass_properties().local_mprops.local_com)
 }
 
-/// The exact velocity of the world point `point_in_world` moving with `body`, m/s.
-///
-/// For a multibody link: `J q_dot` (twist at the centre of mass) plus `w x r`; for any other body
-/// its rigid-body velocity.
+/// The exact velocity of the world point `point_in_world` moving with `body`, m/s (see
+/// [`body_twist`]).
 #[must_use]
 pub fn point_velocity(
     body_handle: RigidBodyHandle,
@@ -102,28 +178,7 @@ pub fn point_velocity(
     multibodies: &MultibodyJointSet,
     point_in_world: Vector,
 ) -> Vector {
-    if let Some(link_id) = multibodies.rigid_body_link(body_handle) {
-        if let Some(multibody) = multibodies.get_multibody(link_id.multibody) {
-            let jacobian = multibody.body_jacobian(link_id.id);
-            let velocities = multibody.generalized_velocity();
-            if jacobian.ncols() == velocities.len() && jacobian.nrows() == 3 {
-                let mut twist: [Real; 3] = [0.0; 3];
-                for (column, &q_dot) in velocities.iter().enumerate() {
-                    for (row, value) in twist.iter_mut().enumerate() {
-                        *value += jacobian[(row, column)] * q_dot;
-                    }
-                }
-                let offset = point_in_world - center_of_mass_in_world(body);
-                return Vector::new(twist[0], twist[1]) + angular_cross(twist[2], offset);
-            }
-        }
-    }
-    if body.is_dynamic() || body.is_kinematic() {
-        let offset = point_in_world - center_of_mass_in_world(body);
-        body.linvel() + angular_cross(body.angvel(), offset)
-    } else {
-        Vector::ZERO
-    }
+    body_twist(body_handle, body, multibodies).point_velocity(point_in_world)
 }
 
 /// The lengthening velocity `dl/dt` of a sampled path, m/s.
