@@ -13,7 +13,7 @@
 //! anywhere in that interval, and a simulation coasts to a dynamics-dependent angle there).
 
 use super::geometry::path_derivatives;
-use super::stiffness::{static_muscles, stiffness_from, Stiffness};
+use super::stiffness::{static_muscles, stiffness_from, stiffness_matrix, Stiffness};
 use crate::arm::{Rig, RigError};
 use crate::math::{na, Real};
 use serde::{Deserialize, Serialize};
@@ -93,10 +93,13 @@ impl Equilibrium {
     }
 }
 
-/// Torques, stiffness and muscle states at one pose.
+/// Torques, stiffness matrix and muscle states at one pose (the full stiffness breakdown is
+/// built only for the final pose).
 struct Evaluation {
     torques: Vec<Real>,
-    stiffness: Stiffness,
+    matrix: Vec<Vec<Real>>,
+    paths: Vec<super::geometry::PathDerivatives>,
+    muscles: Vec<super::stiffness::StaticMuscle>,
     torque_scale: Real,
     slack: Vec<bool>,
 }
@@ -119,10 +122,12 @@ fn evaluate(rig: &mut Rig, angles: &[Real]) -> Result<Evaluation, RigError> {
             }
         }
     }
-    let stiffness = stiffness_from(rig, &paths, &muscles);
+    let matrix = stiffness_matrix(rig, &paths, &muscles);
     Ok(Evaluation {
         torques,
-        stiffness,
+        matrix,
+        paths,
+        muscles,
         torque_scale,
         slack,
     })
@@ -189,11 +194,21 @@ pub fn solve_equilibrium_from(
         let floor = 1e-6 * eval.torque_scale.max(1e-12);
         let system = na::DMatrix::from_fn(m, m, |a, b| {
             let (i, j) = (free[a], free[b]);
-            let damping = eval.stiffness.matrix[i][i].abs().max(floor);
+            let damping = eval.matrix[i][i].abs().max(floor);
             let diagonal = if a == b { damping / pseudo_step } else { 0.0 };
-            diagonal - eval.stiffness.matrix[i][j]
+            diagonal - eval.matrix[i][j]
         });
-        let rhs = na::DVector::from_fn(m, |a, _| eval.torques[free[a]]);
+        // A joint already in balance stays put: rounding-level torques along a neutral (zero
+        // stiffness) direction would otherwise be amplified by the growing pseudo step.
+        let balanced = settings.relative_torque_tolerance * eval.torque_scale;
+        let rhs = na::DVector::from_fn(m, |a, _| {
+            let torque = eval.torques[free[a]];
+            if torque.abs() <= balanced {
+                0.0
+            } else {
+                torque
+            }
+        });
         let Some(delta) = system.lu().solve(&rhs) else {
             pseudo_step *= 0.25;
             continue;
@@ -276,14 +291,15 @@ fn classify(rig: &mut Rig, angles: &[Real], eval: Evaluation) -> Result<RestAnal
     let n = angles.len();
     let at_limit = held_at_limit(rig, angles, &eval.torques);
     let free: Vec<usize> = (0..n).filter(|&j| !at_limit[j]).collect();
-    let eigenvalues = free_eigenvalues(&eval.stiffness.matrix, &free);
+    let stiffness = stiffness_from(rig, &eval.paths, &eval.muscles);
+    let eigenvalues = free_eigenvalues(&stiffness.matrix, &free);
     Ok(RestAnalysis {
         stability: verdict(&eigenvalues),
         eigenvalues,
         at_limit,
         slack: eval.slack,
         torques_nm: eval.torques,
-        stiffness: eval.stiffness,
+        stiffness,
     })
 }
 

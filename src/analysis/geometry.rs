@@ -36,27 +36,33 @@ impl PathDerivatives {
     }
 }
 
-/// Joint-space kinematics of one world point: its derivatives per joint.
-struct PointJet {
-    point: Vector,
-    /// `dp/dq_j` per joint.
-    first: Vec<Vector>,
-    /// `d2p/dq_j dq_k`, row-major `n x n`.
-    second: Vec<Vector>,
-}
-
-/// The chain of rig joints (indices) from the root to the joint that carries `body`; empty for
-/// the ground or a body that is not in the rig's tree.
-fn joint_chain(rig: &Rig, body: RigidBodyHandle) -> Vec<usize> {
+/// The joints (bit mask over rig joint indices) on the chain from the root to the joint that
+/// carries `body`; 0 for the ground or a body outside the rig's tree.
+fn chain_mask(rig: &Rig, body: RigidBodyHandle) -> u64 {
     let joints = rig.joints();
-    let mut chain = Vec::new();
+    let mut mask = 0u64;
     let mut current = joints.iter().position(|j| j.child == body);
     while let Some(index) = current {
-        chain.push(index);
+        mask |= 1 << index;
         current = joints[index].parent_joint;
     }
-    chain.reverse();
-    chain
+    mask
+}
+
+/// Depth of every joint in the tree (the root joint has depth 0).
+fn joint_depths(rig: &Rig) -> Vec<usize> {
+    let joints = rig.joints();
+    (0..joints.len())
+        .map(|j| {
+            let mut depth = 0;
+            let mut current = joints[j].parent_joint;
+            while let Some(parent) = current {
+                depth += 1;
+                current = joints[parent].parent_joint;
+            }
+            depth
+        })
+        .collect()
 }
 
 /// World position of every rig joint in the current pose.
@@ -72,63 +78,85 @@ fn joint_positions(rig: &Rig) -> Vec<Vector> {
         .collect()
 }
 
-fn point_jet(rig: &Rig, anchors: &[Vector], body: RigidBodyHandle, local: Vector) -> PointJet {
-    let n = rig.joints().len();
-    let point = rig.world.bodies[body].position().transform_point(local);
-    let chain = joint_chain(rig, body);
-    let mut first = vec![Vector::ZERO; n];
-    let mut second = vec![Vector::ZERO; n * n];
-    for (depth_j, &j) in chain.iter().enumerate() {
-        first[j] = angular_cross(1.0, point - anchors[j]);
-        for (depth_k, &k) in chain.iter().enumerate() {
-            let deeper = if depth_j >= depth_k { j } else { k };
-            second[j * n + k] = -(point - anchors[deeper]);
+/// One attachment point in world space with the joints that move it.
+#[derive(Clone, Copy)]
+struct PointOnChain {
+    point: Vector,
+    chain: u64,
+}
+
+impl PointOnChain {
+    /// `dp/dq_j`.
+    #[inline]
+    fn first(&self, anchors: &[Vector], j: usize) -> Vector {
+        if self.chain & (1 << j) != 0 {
+            angular_cross(1.0, self.point - anchors[j])
+        } else {
+            Vector::ZERO
         }
     }
-    PointJet {
-        point,
-        first,
-        second,
+
+    /// `d2p/dq_j dq_k`.
+    #[inline]
+    fn second(&self, anchors: &[Vector], depths: &[usize], j: usize, k: usize) -> Vector {
+        if self.chain & (1 << j) != 0 && self.chain & (1 << k) != 0 {
+            let deeper = if depths[j] >= depths[k] { j } else { k };
+            -(self.point - anchors[deeper])
+        } else {
+            Vector::ZERO
+        }
     }
 }
 
 /// Length, gradient and Hessian of every muscle path (spec order) at the rig's current pose.
+/// Rigs of up to 64 joints.
 #[must_use]
 pub fn path_derivatives(rig: &Rig) -> Vec<PathDerivatives> {
     let n = rig.joints().len();
     let anchors = joint_positions(rig);
+    let depths = joint_depths(rig);
+    let mut dd = vec![Vector::ZERO; n];
     rig.muscle_handles()
         .iter()
         .map(|&handle| {
-            let jets: Vec<PointJet> = rig.muscles[handle]
-                .attachments()
-                .iter()
-                .map(|a| point_jet(rig, &anchors, a.body, a.local_point))
-                .collect();
+            let attachments = rig.muscles[handle].attachments();
+            let at = |i: usize| {
+                let a = &attachments[i];
+                PointOnChain {
+                    point: rig.world.bodies[a.body]
+                        .position()
+                        .transform_point(a.local_point),
+                    chain: chain_mask(rig, a.body),
+                }
+            };
             let mut result = PathDerivatives {
                 length_m: 0.0,
                 gradient: vec![0.0; n],
                 hessian: vec![vec![0.0; n]; n],
             };
-            for pair in jets.windows(2) {
-                let (a, b) = (&pair[0], &pair[1]);
+            let mut a = at(0);
+            for i in 1..attachments.len() {
+                let b = at(i);
                 let d = b.point - a.point;
                 let s = d.length();
                 result.length_m += s;
-                if s <= 0.0 {
-                    continue;
-                }
-                let u = d / s;
-                let dd: Vec<Vector> = (0..n).map(|j| b.first[j] - a.first[j]).collect();
-                for j in 0..n {
-                    result.gradient[j] += u.dot(dd[j]);
-                    // (I - u u^T) dd_j / s
-                    let projected = (dd[j] - u * u.dot(dd[j])) / s;
-                    for k in 0..n {
-                        let d2 = b.second[j * n + k] - a.second[j * n + k];
-                        result.hessian[j][k] += projected.dot(dd[k]) + u.dot(d2);
+                if s > 0.0 && (a.chain | b.chain) != 0 {
+                    let u = d / s;
+                    for (j, ddj) in dd.iter_mut().enumerate() {
+                        *ddj = b.first(&anchors, j) - a.first(&anchors, j);
+                    }
+                    for j in 0..n {
+                        result.gradient[j] += u.dot(dd[j]);
+                        // (I - u u^T) dd_j / s
+                        let projected = (dd[j] - u * u.dot(dd[j])) / s;
+                        for k in 0..n {
+                            let d2 = b.second(&anchors, &depths, j, k)
+                                - a.second(&anchors, &depths, j, k);
+                            result.hessian[j][k] += projected.dot(dd[k]) + u.dot(d2);
+                        }
                     }
                 }
+                a = b;
             }
             result
         })

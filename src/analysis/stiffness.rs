@@ -152,6 +152,31 @@ pub fn stiffness_from(rig: &Rig, paths: &[PathDerivatives], muscles: &[StaticMus
     }
 }
 
+/// The stiffness matrix alone (`elastic + geometric`, N m/rad), without the breakdown.
+#[must_use]
+pub fn stiffness_matrix(
+    rig: &Rig,
+    paths: &[PathDerivatives],
+    muscles: &[StaticMuscle],
+) -> Vec<Vec<Real>> {
+    let n = rig.joints().len();
+    let mut matrix = vec![vec![0.0; n]; n];
+    for ((&handle, path), state) in rig.muscle_handles().iter().zip(paths).zip(muscles) {
+        if !state.taut {
+            continue;
+        }
+        let keff = rig.muscles[handle].params().effective_stiffness();
+        for i in 0..n {
+            for j in 0..n {
+                // -keff r_i r_j with r = -gradient, and -T Hess(l).
+                matrix[i][j] -= keff * path.gradient[i] * path.gradient[j]
+                    + state.tension_n * path.hessian[i][j];
+            }
+        }
+    }
+    matrix
+}
+
 /// The steady-state joint torques (N m, spec order) at the rig's current pose, through Rapier's
 /// body Jacobians (the mapping the physics applies to the muscle forces).
 pub fn static_torques(rig: &Rig) -> Result<Vec<Real>, RigError> {

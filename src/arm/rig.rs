@@ -452,17 +452,42 @@ impl Rig {
     }
 
     /// The muscles' generalized torques on each joint (N m, spec order) in the current pose for
-    /// the given tensions (N, spec order): `tau_j = sum_m T_m r_mj`.
+    /// the given tensions (N, spec order): `tau_j = sum_m T_m r_mj`, by virtual work of the forces
+    /// `T d_i` at the path points through Rapier's body Jacobians (what the physics applies).
     pub fn joint_torques_for(&self, tensions_n: &[Real]) -> Result<Vec<Real>, RigError> {
         self.check_count("tensions", tensions_n.len(), self.muscle_handles.len())?;
-        let arms = self.moment_arms()?;
-        let mut torques = vec![0.0; self.joints.len()];
-        for (arm, &tension) in arms.iter().zip(tensions_n) {
-            for (torque, r) in torques.iter_mut().zip(arm) {
-                *torque += tension * r;
+        let ndofs = self
+            .world
+            .multibody_joints
+            .get_multibody(self.multibody)
+            .map_or(0, |mb| mb.ndofs());
+        let mut generalized = vec![0.0; ndofs];
+        let mut samples = Vec::new();
+        for (&handle, &tension) in self.muscle_handles.iter().zip(tensions_n) {
+            if tension == 0.0 {
+                continue;
+            }
+            let muscle = &self.muscles[handle];
+            muscle.sample_in(&self.world.bodies, &mut samples)?;
+            for (attachment, sample) in muscle.attachments().iter().zip(&samples) {
+                if let Some(body) = self.world.bodies.get(attachment.body) {
+                    crate::path::add_generalized_force(
+                        &self.world.multibody_joints,
+                        self.multibody,
+                        attachment.body,
+                        body,
+                        sample.point_in_world,
+                        tension * sample.force_direction,
+                        &mut generalized,
+                    );
+                }
             }
         }
-        Ok(torques)
+        Ok(self
+            .joints
+            .iter()
+            .map(|j| generalized.get(j.dof).copied().unwrap_or(0.0))
+            .collect())
     }
 
     /// The muscles' generalized torques on each joint for their current tensions, N m.
