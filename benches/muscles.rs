@@ -9,6 +9,16 @@ use rapier_muscles::analysis::{
 use rapier_muscles::arm::{chain, preset, ArmSpec, Rig};
 use std::hint::black_box;
 
+/// The rig's world alone: no muscle has ever applied a force (a warmed rig would keep its last
+/// muscle forces forever, accelerate into a limit or blow up, and be quarantined by Rapier).
+fn bare_rig(spec: &ArmSpec) -> Rig {
+    let mut rig = Rig::from_spec(spec).unwrap();
+    for _ in 0..30 {
+        rig.world.step();
+    }
+    rig
+}
+
 /// A rig with mid-range activations, stepped for a while so the muscles pull.
 fn warmed_rig(spec: &ArmSpec) -> Rig {
     let mut rig = Rig::from_spec(spec).unwrap();
@@ -26,7 +36,7 @@ fn step(c: &mut Criterion) {
     let mut group = c.benchmark_group("step");
     for (id, arm) in [("one_dof", "one-dof"), ("two_dof", "two-dof")] {
         let spec = preset(arm).unwrap();
-        let mut rig = warmed_rig(&spec);
+        let mut rig = bare_rig(&spec);
         group.bench_function(BenchmarkId::new("rapier_only", id), |b| {
             b.iter(|| rig.world.step())
         });
@@ -87,7 +97,7 @@ fn chains(c: &mut Criterion) {
     let mut group = c.benchmark_group("chain");
     for links in [1, 2, 4, 8, 16] {
         let spec = chain(links);
-        let mut rig = warmed_rig(&spec);
+        let mut rig = bare_rig(&spec);
         group.bench_function(BenchmarkId::new("rapier_only", links), |b| {
             b.iter(|| rig.world.step())
         });
