@@ -24,8 +24,11 @@ pub fn arm_svg(rig: &Rig) -> String {
         }
     }
     let mut muscles: Vec<(String, Vec<Vector>, Real)> = Vec::new();
-    for &handle in rig.muscle_handles() {
-        let muscle = &rig.muscles[handle];
+    for muscle in rig
+        .muscle_handles()
+        .iter()
+        .filter_map(|&h| rig.muscles.get(h))
+    {
         let points = muscle
             .attachments()
             .iter()

@@ -436,12 +436,17 @@ struct BodyLoad {
     referenced: bool,
 }
 
+fn needs_rebuild() -> bool {
+    true
+}
+
 /// A set of muscles, stored in an arena like Rapier's body and joint sets.
 #[derive(Clone, Debug, Default, Serialize, Deserialize)]
 pub struct MuscleSet {
     muscles: Arena<Muscle>,
     loads: Vec<BodyLoad>,
-    #[serde(skip)]
+    /// The per-muscle load slots are not serialized: rebuild them after a restore.
+    #[serde(skip, default = "needs_rebuild")]
     loads_dirty: bool,
 }
 
@@ -609,8 +614,12 @@ impl MuscleSet {
                     continue;
                 }
                 let force = *tension * sample.force_direction;
-                load.force += force;
-                load.torque += cross(sample.point_in_world - load.twist.center_of_mass, force);
+                let torque = cross(sample.point_in_world - load.twist.center_of_mass, force);
+                // Never write a non-finite value into the world (e.g. a body pose set to NaN).
+                if is_finite_vector(force) && torque.is_finite() {
+                    load.force += force;
+                    load.torque += torque;
+                }
             }
         }
         self.write_loads(bodies);

@@ -119,7 +119,7 @@ pub fn path_derivatives(rig: &Rig) -> Vec<PathDerivatives> {
     rig.muscle_handles()
         .iter()
         .map(|&handle| {
-            let attachments = rig.muscles[handle].attachments();
+            let attachments = rig.muscles.get(handle).map_or(&[][..], |m| m.attachments());
             let at = |i: usize| {
                 let a = &attachments[i];
                 PointOnChain {
@@ -134,6 +134,9 @@ pub fn path_derivatives(rig: &Rig) -> Vec<PathDerivatives> {
                 gradient: vec![0.0; n],
                 hessian: vec![vec![0.0; n]; n],
             };
+            if attachments.is_empty() {
+                return result; // a removed muscle: no path
+            }
             let mut a = at(0);
             for i in 1..attachments.len() {
                 let b = at(i);

@@ -77,7 +77,16 @@ pub fn static_muscles(rig: &Rig, paths: &[PathDerivatives]) -> Vec<StaticMuscle>
         .iter()
         .zip(paths)
         .map(|(&handle, path)| {
-            let muscle = &rig.muscles[handle];
+            let Some(muscle) = rig.muscles.get(handle) else {
+                // A removed muscle: slack, no force.
+                return StaticMuscle {
+                    length_m: path.length_m,
+                    drive_n: 0.0,
+                    tension_n: 0.0,
+                    taut: false,
+                    on_threshold: false,
+                };
+            };
             let params = muscle.params();
             let drive =
                 params.steady_drive(path.length_m - muscle.rest_length_m(), muscle.activation());
@@ -95,11 +104,11 @@ pub fn static_muscles(rig: &Rig, paths: &[PathDerivatives]) -> Vec<StaticMuscle>
 }
 
 /// The analytic stiffness at the rig's current pose for its current activations.
-#[must_use]
-pub fn stiffness_at(rig: &Rig) -> Stiffness {
+pub fn stiffness_at(rig: &Rig) -> Result<Stiffness, RigError> {
+    rig.check_intact()?;
     let paths = path_derivatives(rig);
     let muscles = static_muscles(rig, &paths);
-    stiffness_from(rig, &paths, &muscles)
+    Ok(stiffness_from(rig, &paths, &muscles))
 }
 
 /// The analytic stiffness from already computed path derivatives and muscle states.
@@ -111,7 +120,13 @@ pub fn stiffness_from(rig: &Rig, paths: &[PathDerivatives], muscles: &[StaticMus
     let mut diagonal_left = vec![0.0; n];
     let mut diagonal_right = vec![0.0; n];
     for ((&handle, path), state) in rig.muscle_handles().iter().zip(paths).zip(muscles) {
-        let keff = rig.muscles[handle].params().effective_stiffness();
+        let Some(keff) = rig
+            .muscles
+            .get(handle)
+            .map(|m| m.params().effective_stiffness())
+        else {
+            continue;
+        };
         let arms = path.moment_arms();
         if state.taut {
             for i in 0..n {
@@ -165,7 +180,13 @@ pub fn stiffness_matrix(
         if !state.taut {
             continue;
         }
-        let keff = rig.muscles[handle].params().effective_stiffness();
+        let Some(keff) = rig
+            .muscles
+            .get(handle)
+            .map(|m| m.params().effective_stiffness())
+        else {
+            continue;
+        };
         for i in 0..n {
             for j in 0..n {
                 // -keff r_i r_j with r = -gradient, and -T Hess(l).

@@ -36,6 +36,20 @@ pub enum RigError {
         /// The names the values are for, in order.
         names: String,
     },
+    /// A muscle of the arm was removed from the rig's muscle set.
+    #[error("muscle `{muscle}` of arm `{arm}` was removed from the rig's muscle set: rebuild the rig from its spec (with the muscle taken out of the spec)")]
+    MissingMuscle {
+        /// The muscle's name in the spec.
+        muscle: String,
+        /// The arm.
+        arm: String,
+    },
+    /// A saved rig state could not be written or read back.
+    #[error("rig state: {message}")]
+    State {
+        /// What the serializer said.
+        message: String,
+    },
     /// A joint angle that is not finite.
     #[error("joint `{joint}`: angle {value} rad is not finite")]
     NonFiniteAngle {
@@ -47,7 +61,7 @@ pub enum RigError {
 }
 
 /// A joint of a rig: where its degree of freedom lives in the multibody.
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct RigJoint {
     /// The joint's name in the spec.
     pub name: String,
@@ -68,6 +82,8 @@ pub struct RigJoint {
 /// A Rapier world holding an arm, its muscles, and the joints by name.
 ///
 /// Bodies never sleep, gravity is zero, joints are multibody revolute joints with limits.
+/// A rig serialises whole (world, muscles with their tensions, names): see [`Rig::to_json`].
+#[derive(serde::Serialize, serde::Deserialize)]
 pub struct Rig {
     /// The physics world (bodies, multibody joints, pipeline, integration parameters).
     pub world: PhysicsWorld,
@@ -246,6 +262,26 @@ impl Rig {
         })
     }
 
+    /// The whole state (world, muscles and their tensions, joints by name) as JSON. Restored with
+    /// [`Rig::from_json`], a run continues bit-identically (floats are written so that they read
+    /// back exactly).
+    pub fn to_json(&self) -> Result<String, RigError> {
+        serde_json::to_string(self).map_err(|e| RigError::State {
+            message: e.to_string(),
+        })
+    }
+
+    /// A rig restored from [`Rig::to_json`].
+    pub fn from_json(text: &str) -> Result<Self, RigError> {
+        let rig: Self = serde_json::from_str(text).map_err(|e| RigError::State {
+            message: e.to_string(),
+        })?;
+        rig.spec.validate().map_err(|e| RigError::State {
+            message: e.to_string(),
+        })?;
+        Ok(rig)
+    }
+
     /// The spec this rig was built from.
     #[must_use]
     pub fn spec(&self) -> &ArmSpec {
@@ -298,8 +334,25 @@ impl Rig {
         self.multibody
     }
 
+    /// Checks that every muscle of the spec is still in the muscle set (the set is public, so a
+    /// caller may have removed one).
+    pub fn check_intact(&self) -> Result<(), RigError> {
+        match self
+            .muscle_handles
+            .iter()
+            .position(|&h| self.muscles.get(h).is_none())
+        {
+            None => Ok(()),
+            Some(i) => Err(RigError::MissingMuscle {
+                muscle: self.spec.muscles[i].name.clone(),
+                arm: self.spec.name.clone(),
+            }),
+        }
+    }
+
     /// Sets every activation (spec order), N. All are checked first: on error nothing changes.
     pub fn set_activations(&mut self, activations: &[Real]) -> Result<(), RigError> {
+        self.check_intact()?;
         self.check_count("activations", activations.len(), self.muscle_handles.len())?;
         for (&handle, &a) in self.muscle_handles.iter().zip(activations) {
             let muscle = &self.muscles[handle];
@@ -323,21 +376,22 @@ impl Rig {
     pub fn activations(&self) -> Vec<Real> {
         self.muscle_handles
             .iter()
-            .map(|&h| self.muscles[h].activation())
+            .map(|&h| self.muscles.get(h).map_or(0.0, |m| m.activation()))
             .collect()
     }
 
-    /// The tensions, spec order, N.
+    /// The tensions, spec order, N (0 for a removed muscle).
     #[must_use]
     pub fn tensions(&self) -> Vec<Real> {
         self.muscle_handles
             .iter()
-            .map(|&h| self.muscles[h].tension())
+            .map(|&h| self.muscles.get(h).map_or(0.0, |m| m.tension()))
             .collect()
     }
 
     /// One step: the muscles, then the physics (see [`MuscleSet::step`]).
     pub fn step(&mut self) -> Result<(), RigError> {
+        self.check_intact()?;
         let dt = self.dt_secs();
         self.muscles
             .step(dt, &mut self.world.bodies, &self.world.multibody_joints)?;
@@ -372,6 +426,7 @@ impl Rig {
     /// Sets the joint angles (rad, spec order) exactly, zeroes every joint velocity and updates
     /// the bodies' poses and the multibody Jacobians.
     pub fn set_joint_angles(&mut self, angles_rad: &[Real]) -> Result<(), RigError> {
+        self.check_intact()?;
         self.check_count("joint angles", angles_rad.len(), self.joints.len())?;
         for (joint, &angle) in self.joints.iter().zip(angles_rad) {
             if !angle.is_finite() {
@@ -423,6 +478,7 @@ impl Rig {
 
     /// Path lengths in the current pose, spec order, m.
     pub fn muscle_lengths(&self) -> Result<Vec<Real>, RigError> {
+        self.check_intact()?;
         self.muscle_handles
             .iter()
             .map(|&h| Ok(self.muscles[h].length_in(&self.world.bodies)?))
@@ -432,6 +488,7 @@ impl Rig {
     /// Moment arms `r = -dl/dtheta` (m) in the current pose: `[muscle][joint]`, by virtual work
     /// through Rapier's body Jacobians.
     pub fn moment_arms(&self) -> Result<Vec<Vec<Real>>, RigError> {
+        self.check_intact()?;
         let mut generalized = Vec::new();
         self.muscle_handles
             .iter()
@@ -455,6 +512,7 @@ impl Rig {
     /// the given tensions (N, spec order): `tau_j = sum_m T_m r_mj`, by virtual work of the forces
     /// `T d_i` at the path points through Rapier's body Jacobians (what the physics applies).
     pub fn joint_torques_for(&self, tensions_n: &[Real]) -> Result<Vec<Real>, RigError> {
+        self.check_intact()?;
         self.check_count("tensions", tensions_n.len(), self.muscle_handles.len())?;
         let ndofs = self
             .world

@@ -1,0 +1,173 @@
+//! Reliability: saved state continues bit-identically, misuse is refused, long runs stay sane,
+//! reruns are bit-identical.
+
+use rapier_muscles::arm::{preset, Rig};
+use rapier_muscles::error::MuscleError;
+use rapier_muscles::hill::HillParams;
+use rapier_muscles::math::Real;
+use rapier_muscles::muscle::MuscleHandle;
+use rapier_muscles::rapier::data::Index;
+
+fn snapshot(rig: &Rig) -> Vec<u64> {
+    let mut bits: Vec<u64> = rig
+        .joint_angles()
+        .iter()
+        .map(|a| (*a as f64).to_bits())
+        .collect();
+    bits.extend((0..rig.joints().len()).map(|j| (rig.joint_velocity(j) as f64).to_bits()));
+    bits.extend(rig.tensions().iter().map(|t| (*t as f64).to_bits()));
+    bits
+}
+
+#[test]
+fn a_saved_rig_continues_bit_identically() {
+    for arm in ["one-dof", "two-dof", "two-dof-biarticular"] {
+        let mut rig = Rig::from_spec(&preset(arm).unwrap()).unwrap();
+        let activations: Vec<Real> = (0..rig.muscle_handles().len())
+            .map(|i| [0.9, 0.2, 0.4, 0.7, 0.3, 0.6][i])
+            .collect();
+        rig.set_activations(&activations).unwrap();
+        for _ in 0..120 {
+            rig.step().unwrap();
+        }
+        let saved = rig.to_json().unwrap();
+        let mut restored = Rig::from_json(&saved).unwrap();
+        assert_eq!(
+            snapshot(&rig),
+            snapshot(&restored),
+            "{arm}: restored state differs"
+        );
+        for step in 0..300 {
+            rig.step().unwrap();
+            restored.step().unwrap();
+            assert_eq!(
+                snapshot(&rig),
+                snapshot(&restored),
+                "{arm}: diverged at step {step}"
+            );
+        }
+        assert!(Rig::from_json("{\"not\": \"a rig\"}").is_err());
+    }
+}
+
+#[test]
+fn stale_handles_and_bad_values_are_errors_that_change_nothing() {
+    let mut rig = Rig::from_spec(&preset("one-dof").unwrap()).unwrap();
+    let stale = MuscleHandle(Index::from_raw_parts(77, 3));
+    assert!(matches!(
+        rig.muscles.set_activation(stale, 0.5),
+        Err(MuscleError::StaleHandle)
+    ));
+    assert!(rig.muscles.get(stale).is_none());
+    let flexor = rig.muscle("flexor").unwrap();
+    let removed = rig.muscles.remove(flexor).unwrap();
+    assert_eq!(removed.name(), "flexor");
+    assert!(matches!(
+        rig.muscles.set_activation(flexor, 0.5),
+        Err(MuscleError::StaleHandle)
+    ));
+    let extensor = rig.muscle("extensor").unwrap();
+    let muscle = rig.muscles.get_mut(extensor).unwrap();
+    let before = *muscle.params();
+    for bad in [Real::NAN, Real::INFINITY, -1.0, 0.0] {
+        assert!(muscle.set_params(HillParams { kp: bad, ..before }).is_err());
+        assert!(muscle.set_rest_length_m(bad).is_err());
+        assert!(muscle
+            .set_activation(if bad == 0.0 { -0.5 } else { bad })
+            .is_err());
+    }
+    assert!(muscle.set_tension(Real::NAN).is_err() && muscle.set_tension(-1.0).is_err());
+    assert_eq!(*muscle.params(), before);
+    assert!(rig.set_joint_angles(&[Real::NAN]).is_err());
+    // The rig notices the removed muscle: a clear error from everything that needs it, no panic.
+    let err = rig.step().unwrap_err().to_string();
+    assert!(err.contains("`flexor`") && err.contains("removed"), "{err}");
+    assert!(rig.set_activations(&[0.0, 0.0]).is_err());
+    assert!(
+        rapier_muscles::analysis::simulate_to_rest(&mut rig, &[0.0, 0.0], &Default::default())
+            .is_err()
+    );
+    assert!(rapier_muscles::analysis::solve_equilibrium(
+        &mut rig,
+        &[0.0, 0.0],
+        &Default::default()
+    )
+    .is_err());
+    assert!(rapier_muscles::analysis::stiffness_at(&rig).is_err());
+    assert_eq!(rig.tensions().len(), 2);
+    let _ = rapier_muscles::draw::arm_svg(&rig);
+}
+
+#[test]
+fn a_body_pose_set_to_nan_never_puts_nan_into_the_world() {
+    let mut rig = Rig::from_spec(&preset("one-dof").unwrap()).unwrap();
+    rig.set_activations(&[0.8, 0.1]).unwrap();
+    for _ in 0..10 {
+        rig.step().unwrap();
+    }
+    let limb = rig.body("base").unwrap();
+    let mut pose = *rig.world.bodies[limb].position();
+    pose.translation.x = Real::NAN;
+    rig.world.bodies[limb].set_position(pose, false);
+    let dt = rig.dt_secs();
+    rig.muscles
+        .step(dt, &mut rig.world.bodies, &rig.world.multibody_joints)
+        .unwrap();
+    let body = &rig.world.bodies[limb];
+    assert!(body.user_force().x.is_finite() && body.user_force().y.is_finite());
+    assert!(body.user_torque().is_finite());
+    for &h in rig.muscle_handles() {
+        assert!(rig.muscles[h].tension().is_finite());
+    }
+}
+
+/// Steps of the soak: `RAPIER_MUSCLES_SOAK_STEPS` (the full run is 1e7), 1e5 by default.
+fn soak_steps() -> usize {
+    std::env::var("RAPIER_MUSCLES_SOAK_STEPS")
+        .ok()
+        .and_then(|s| s.parse().ok())
+        .unwrap_or(100_000)
+}
+
+#[test]
+fn a_long_run_with_random_activations_stays_finite_inside_the_limits_and_bounded() {
+    use rand::{RngExt, SeedableRng};
+    let mut rig = Rig::from_spec(&preset("two-dof").unwrap()).unwrap();
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(11);
+    let handles = rig.muscle_handles().to_vec();
+    let limit = std::f64::consts::FRAC_PI_2 as Real;
+    let tolerance: Real = 1e-3; // the joint-limit solver's allowed overshoot
+    let mut drive_max: Real = 0.0;
+    let steps = soak_steps();
+    for step in 0..steps {
+        if step % 100 == 0 {
+            let a: Vec<Real> = (0..4).map(|_| rng.random::<f64>() as Real).collect();
+            rig.set_activations(&a).unwrap();
+        }
+        rig.step().unwrap();
+        for j in 0..2 {
+            let angle = rig.joint_angle(j);
+            assert!(
+                angle.is_finite() && angle.abs() <= limit + tolerance,
+                "step {step}: angle {angle}"
+            );
+            assert!(rig.joint_velocity(j).is_finite());
+        }
+        for &h in &handles {
+            let m = &rig.muscles[h];
+            let p = m.params();
+            let spindle = m.spindle();
+            // The model's ceiling: T never exceeds the largest drive g (Kp x + b v + A) seen.
+            let drive = p.gain()
+                * (p.kp * (spindle.length_m - m.rest_length_m())
+                    + p.b * spindle.lengthening_velocity.max(0.0)
+                    + m.activation());
+            drive_max = drive_max.max(drive);
+            let t = m.tension();
+            assert!(
+                t.is_finite() && t >= 0.0 && t <= drive_max * 1.001 + 1e-6,
+                "step {step}: T {t} > {drive_max}"
+            );
+        }
+    }
+}
