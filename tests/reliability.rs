@@ -1,4 +1,5 @@
 //! Reliability: saved state continues bit-identically, misuse is refused, long runs stay sane,
+#![allow(clippy::unnecessary_cast)] // casts are needed in the f32 build
 //! reruns are bit-identical.
 
 use rapier_muscles::arm::{preset, Rig};
