@@ -10,6 +10,16 @@
 //! | gain | `g` | `Ks / (Ks + Kp)` | 1 |
 //! | steady tension | `T*` | `max(0, g (Kp x + A))` | N |
 //! | effective stiffness | `keff` | `Ks Kp / (Ks + Kp)` = `dT*/dx` | N/m |
+//! | parallel elongation | `x_p` | `x - T / Ks` (the series spring carries `T`, so stretches `T / Ks`) | m |
+//! | stored energy | `E` | `T^2 / (2 Ks) + Kp max(0, x_p)^2 / 2` | J |
+//!
+//! # Passivity
+//! Eq. 1 is a series spring `Ks` in line with a parallel spring `Kp`, a damper `b` and the
+//! contractile element `A`: `T = Ks (x - x_p) = Kp x_p + b dx_p/dt + A`. With `A = 0` the stored
+//! energy above changes as `dE/dt = T dx/dt - b (dx_p/dt)^2` (the parallel element only resists
+//! stretch: compressed, it stores nothing, and then `T > 0` forces `dx_p/dt > 0`), so a muscle
+//! returns at most the work done on it: kinetic energy plus `E` never grows
+//! (`tests/passivity.rs` checks it on the stepped arms).
 //!
 //! # Integration
 //! The equation is linear in `T` for a given length history. Over one step the length is taken
@@ -106,6 +116,15 @@ impl HillParams {
     #[must_use]
     pub fn steady_tension(&self, stretch: Real, activation: Real) -> Real {
         (self.gain() * (self.kp * stretch + activation)).max(0.0)
+    }
+
+    /// The elastic energy stored in the series and parallel springs for a tension `T` (N) at a
+    /// stretch `x` (m): `T^2 / (2 Ks) + Kp max(0, x - T/Ks)^2 / 2`, J.
+    #[inline]
+    #[must_use]
+    pub fn stored_energy(&self, tension: Real, stretch: Real) -> Real {
+        let parallel = (stretch - tension / self.ks).max(0.0);
+        0.5 * tension * tension / self.ks + 0.5 * self.kp * parallel * parallel
     }
 
     /// The drive `Kp x + A` whose sign decides whether a muscle at rest is taut (`> 0`),

@@ -11,6 +11,11 @@
 //!    contribution: Rapier keeps user forces across steps, so the set tracks what it added to each
 //!    body and swaps it for the new value. Forces you add to the same bodies yourself are kept.
 //!
+//! Torques are taken about each body's centre of mass as Rapier knows it. Rapier computes a new
+//! body's mass properties (from colliders and `additional_mass_properties`) at its first physics
+//! step: if you step muscles before that, call `recompute_mass_properties_from_colliders` on the
+//! bodies first (as [`crate::arm::Rig`] does).
+//!
 //! Forces you add to a body on top of the muscles' are kept; a body whose forces you clear with
 //! `reset_forces` gets the muscles' alone at the next step. If you clear a body's forces **and**
 //! add new ones before the next muscle step, call [`MuscleSet::forget_applied_forces`] for it.

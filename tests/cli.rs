@@ -411,3 +411,49 @@ fn bad_input_ends_with_a_clear_message_and_status_2() {
     );
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+#[test]
+fn reruns_and_thread_counts_give_bit_identical_files() {
+    let dir = temp_dir("determinism");
+    let mut outputs = Vec::new();
+    for (i, threads) in ["1", "2", "2"].iter().enumerate() {
+        let out_dir = dir.join(format!("run{i}"));
+        let d = out_dir.to_str().unwrap();
+        let out = run(&[
+            "sweep",
+            "--arm",
+            "two-dof",
+            "--random",
+            "12",
+            "--seed",
+            "4",
+            "--threads",
+            threads,
+            "--out",
+            d,
+        ]);
+        assert!(out.status.success());
+        let pps = run(&[
+            "pps",
+            "--arm",
+            "one-dof",
+            "--calibrations",
+            "12",
+            "--targets",
+            "3",
+            "--threads",
+            threads,
+            "--out",
+            d,
+            "--json",
+        ]);
+        assert!(pps.status.success());
+        outputs.push((
+            std::fs::read(out_dir.join("sweep.csv")).unwrap(),
+            pps.stdout,
+        ));
+    }
+    assert_eq!(outputs[0], outputs[1], "1 vs 2 threads");
+    assert_eq!(outputs[1], outputs[2], "rerun");
+    let _ = std::fs::remove_dir_all(&dir);
+}

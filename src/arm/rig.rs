@@ -158,6 +158,9 @@ impl Rig {
                 .ok_or_else(|| SpecError::NotATree {
                     joint: joint.name.clone(),
                 })?;
+            // Rapier derives a body's mass properties from `additional_mass_properties` only at
+            // its first step: do it now, so centres of mass and Jacobians are right from the start.
+            world.bodies[body].recompute_mass_properties_from_colliders(&world.colliders);
             bodies.push((joint.child.clone(), body));
             origins.push(origin);
             joint_handles.push((index, handle, body));
