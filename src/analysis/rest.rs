@@ -31,8 +31,9 @@ pub struct RestCriterion {
 }
 
 impl Default for RestCriterion {
+    /// [`Self::for_precision`]: the paper's thresholds in the f64 build, [`Self::GAME`] in f32.
     fn default() -> Self {
-        Self::PAPER
+        Self::for_precision()
     }
 }
 

@@ -305,6 +305,18 @@ pub enum SpecError {
         /// Which value.
         what: &'static str,
     },
+    /// A value beyond what the model accepts (a units mistake, or an overflow in the making).
+    #[error("{place}: {what} = {value} is too large in magnitude: it must be within +-{max} (SI units: m, kg, s, N)")]
+    OutOfRange {
+        /// Where the value is.
+        place: String,
+        /// Which value.
+        what: &'static str,
+        /// The rejected value.
+        value: Real,
+        /// The largest magnitude accepted.
+        max: Real,
+    },
     /// Joint limits with lower > upper.
     #[error("joint `{joint}`: limits_rad = [{lower}, {upper}] must have lower <= upper")]
     BadLimits {
@@ -423,8 +435,29 @@ impl ArmSpec {
                 },
             });
         }
+        at_most("simulation", "dt_secs", sim.dt_secs, MAX_DT_SECS)?;
+        if sim.substeps > MAX_SUBSTEPS {
+            return Err(SpecError::OutOfRange {
+                place: "simulation".into(),
+                what: "substeps",
+                value: sim.substeps as Real,
+                max: MAX_SUBSTEPS as Real,
+            });
+        }
         non_negative("simulation", "joint_damping", sim.joint_damping)?;
         non_negative("simulation", "joint_friction", sim.joint_friction)?;
+        at_most(
+            "simulation",
+            "joint_damping",
+            sim.joint_damping,
+            MAX_MAGNITUDE,
+        )?;
+        at_most(
+            "simulation",
+            "joint_friction",
+            sim.joint_friction,
+            MAX_MAGNITUDE,
+        )?;
         if self.joints.is_empty() {
             return Err(SpecError::Empty { what: "joint" });
         }
@@ -443,6 +476,27 @@ impl ArmSpec {
             positive(&place, "mass_kg", body.mass_kg)?;
             positive(&place, "inertia_kg_m2", body.inertia())?;
             finite2(&place, "com", body.center_of_mass())?;
+            at_most(&place, "length_m", body.length_m, MAX_COORDINATE_M)?;
+            at_most2(&place, "com", body.center_of_mass(), MAX_COORDINATE_M)?;
+            at_most(&place, "mass_kg", body.mass_kg, MAX_MAGNITUDE)?;
+            at_most(&place, "inertia_kg_m2", body.inertia(), MAX_MAGNITUDE)?;
+            if body.mass_kg < MIN_MASS || body.inertia() < MIN_MASS * MIN_MASS {
+                return Err(SpecError::Parameter {
+                    place,
+                    problem: ParameterError::NotPositive {
+                        name: if body.mass_kg < MIN_MASS {
+                            "mass_kg (at least 1e-6)"
+                        } else {
+                            "inertia_kg_m2 (at least 1e-12)"
+                        },
+                        value: if body.mass_kg < MIN_MASS {
+                            body.mass_kg
+                        } else {
+                            body.inertia()
+                        },
+                    },
+                });
+            }
         }
         for joint in &self.joints {
             let place = format!("joint `{}`", joint.name);
@@ -451,6 +505,14 @@ impl ArmSpec {
             finite2(&place, "parent_anchor", joint.parent_anchor)?;
             finite2(&place, "child_anchor", joint.child_anchor)?;
             finite2(&place, "limits_rad", joint.limits_rad)?;
+            at_most2(
+                &place,
+                "parent_anchor",
+                joint.parent_anchor,
+                MAX_COORDINATE_M,
+            )?;
+            at_most2(&place, "child_anchor", joint.child_anchor, MAX_COORDINATE_M)?;
+            at_most2(&place, "limits_rad", joint.limits_rad, MAX_MAGNITUDE)?;
             let [lower, upper] = joint.limits_rad;
             if lower > upper {
                 return Err(SpecError::BadLimits {
@@ -461,9 +523,11 @@ impl ArmSpec {
             }
             if let Some(d) = joint.damping {
                 non_negative(&place, "damping", d)?;
+                at_most(&place, "damping", d, MAX_MAGNITUDE)?;
             }
             if let Some(f) = joint.friction {
                 non_negative(&place, "friction", f)?;
+                at_most(&place, "friction", f, MAX_MAGNITUDE)?;
             }
         }
         for body in &self.bodies {
@@ -492,8 +556,17 @@ impl ArmSpec {
                     problem,
                 })?;
             positive(&place, "max_activation", muscle.max_activation)?;
+            for (what, value) in [
+                ("kp", muscle.kp),
+                ("ks", muscle.ks),
+                ("b", muscle.b),
+                ("max_activation", muscle.max_activation),
+            ] {
+                at_most(&place, what, value, MAX_MAGNITUDE)?;
+            }
             if let Some(rest) = muscle.rest_length {
                 positive(&place, "rest_length", rest)?;
+                at_most(&place, "rest_length", rest, MAX_COORDINATE_M)?;
             }
             if muscle.path.len() < 2 {
                 return Err(SpecError::TooFewPoints {
@@ -505,6 +578,7 @@ impl ArmSpec {
                 let place = format!("muscle `{}` path point {i}", muscle.name);
                 self.check_body(&place, &point.body)?;
                 finite2(&place, "point", point.point)?;
+                at_most2(&place, "point", point.point, MAX_COORDINATE_M)?;
             }
         }
         Ok(())
@@ -548,6 +622,36 @@ impl ArmSpec {
             })
         }
     }
+}
+
+/// Largest coordinate or length accepted in a model, m (Rapier's arithmetic overflows long
+/// before `f64::MAX`, and an arm this size is a units mistake).
+pub const MAX_COORDINATE_M: Real = 1e3;
+/// Largest mass, inertia, spring, damper, activation or joint damping/friction value accepted.
+pub const MAX_MAGNITUDE: Real = 1e6;
+/// Smallest mass (kg) and inertia (kg m^2) accepted.
+pub const MIN_MASS: Real = 1e-6;
+/// Largest step accepted, s.
+pub const MAX_DT_SECS: Real = 1.0;
+/// Largest number of substeps accepted.
+pub const MAX_SUBSTEPS: usize = 100;
+
+fn at_most(place: &str, what: &'static str, value: Real, max: Real) -> Result<(), SpecError> {
+    if value.abs() <= max {
+        Ok(())
+    } else {
+        Err(SpecError::OutOfRange {
+            place: place.to_string(),
+            what,
+            value,
+            max,
+        })
+    }
+}
+
+fn at_most2(place: &str, what: &'static str, value: [Real; 2], max: Real) -> Result<(), SpecError> {
+    at_most(place, what, value[0], max)?;
+    at_most(place, what, value[1], max)
 }
 
 fn unique<'a>(kind: &'static str, names: impl Iterator<Item = &'a str>) -> Result<(), SpecError> {

@@ -301,7 +301,7 @@ pub fn run(options: &Options) -> Result<()> {
         "quick": options.quick,
         "threads": options.threads,
         "seeds": {"calibration": options.seed, "evaluation": options.seed + 1},
-        "criterion": RestCriterion::PAPER,
+        "criterion": RestCriterion::default(),
         "solver": SolverSettings::default(),
         "grids": {"one_dof_levels": levels_1dof, "two_dof_levels": levels_2dof, "calibrations": calibrations, "targets": targets},
         "arms": {
