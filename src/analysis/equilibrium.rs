@@ -58,7 +58,8 @@ impl Default for SolverSettings {
     }
 }
 
-/// A static equilibrium and its verdict.
+/// A rest state and its analysis: a static equilibrium found by the solver, or the pose where a
+/// simulation came to rest (see [`super::sweep::SweepPoint`], the same type).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Equilibrium {
     /// Held activations, spec order, N.
@@ -79,9 +80,9 @@ pub struct Equilibrium {
     pub at_limit: Vec<bool>,
     /// Per joint: no taut muscle acts on it (a neutral slack interval).
     pub slack: Vec<bool>,
-    /// Iterations used.
-    pub iterations: usize,
-    /// `false` if the iteration cap was reached first.
+    /// Solver iterations (static), or simulation steps (simulated rest).
+    pub steps: usize,
+    /// `false` if the iteration cap (or the simulation's time cap) was reached first.
     pub converged: bool,
 }
 
@@ -246,20 +247,40 @@ pub fn solve_equilibrium_from(
             pseudo_step *= 0.25;
         }
     }
-    let state = classify(rig, &angles, eval)?;
-    Ok(Equilibrium {
-        activations: activations.to_vec(),
-        angles_rad: angles,
-        tensions_n: state.stiffness.tensions_n.clone(),
-        torques_nm: state.torques_nm,
-        stiffness: state.stiffness,
-        eigenvalues: state.eigenvalues,
-        stability: state.stability,
-        at_limit: state.at_limit,
-        slack: state.slack,
+    let analysis = classify(rig, &angles, eval)?;
+    Ok(Equilibrium::new(
+        activations.to_vec(),
+        angles,
+        analysis,
         iterations,
         converged,
-    })
+    ))
+}
+
+impl Equilibrium {
+    /// A rest state from its analysis (see [`analyse_rest_pose`]).
+    #[must_use]
+    pub fn new(
+        activations: Vec<Real>,
+        angles_rad: Vec<Real>,
+        analysis: RestAnalysis,
+        steps: usize,
+        converged: bool,
+    ) -> Self {
+        Self {
+            activations,
+            angles_rad,
+            tensions_n: analysis.stiffness.tensions_n.clone(),
+            torques_nm: analysis.torques_nm,
+            stiffness: analysis.stiffness,
+            eigenvalues: analysis.eigenvalues,
+            stability: analysis.stability,
+            at_limit: analysis.at_limit,
+            slack: analysis.slack,
+            steps,
+            converged,
+        }
+    }
 }
 
 /// Stiffness, verdict and flags of a pose taken as a rest state (e.g. where a simulation came

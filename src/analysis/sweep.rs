@@ -4,9 +4,8 @@
 //! Results come back in input order and are bit-identical for any number of threads: each
 //! simulated point runs in a freshly built world, and nothing is shared between points.
 
-use super::equilibrium::{analyse_rest_pose, solve_equilibrium, SolverSettings, Stability};
+use super::equilibrium::{analyse_rest_pose, solve_equilibrium, Equilibrium, SolverSettings};
 use super::rest::{simulate_to_rest, RestCriterion};
-use super::stiffness::Stiffness;
 use crate::arm::{ArmSpec, MuscleParam, Rig, RigError, SpecError};
 use crate::math::Real;
 use rand::{RngExt, SeedableRng};
@@ -62,30 +61,8 @@ pub struct SweepSettings {
     pub threads: Option<usize>,
 }
 
-/// One analysed point of a sweep.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-pub struct SweepPoint {
-    /// Held activations, spec order, N.
-    pub activations: Vec<Real>,
-    /// Rest angles, spec order, rad.
-    pub angles_rad: Vec<Real>,
-    /// Tensions at rest, spec order, N (steady state).
-    pub tensions_n: Vec<Real>,
-    /// Stiffness at the rest state.
-    pub stiffness: Stiffness,
-    /// Eigenvalues of the symmetric stiffness over the free joints, N m/rad.
-    pub eigenvalues: Vec<Real>,
-    /// The verdict.
-    pub stability: Stability,
-    /// Per joint: held at a limit.
-    pub at_limit: Vec<bool>,
-    /// Per joint: no taut muscle acts on it (a neutral slack interval).
-    pub slack: Vec<bool>,
-    /// Simulation steps (static: solver iterations).
-    pub steps: usize,
-    /// Came to rest (simulation) or converged (static).
-    pub converged: bool,
-}
+/// One analysed point of a sweep: the rest state (simulated or solved) and its analysis.
+pub type SweepPoint = Equilibrium;
 
 /// What went wrong in a sweep.
 #[derive(Clone, Debug, PartialEq, Error)]
@@ -180,34 +157,15 @@ pub fn analyse_point(
         RestMethod::Simulate => {
             let rest = simulate_to_rest(rig, activations, &settings.criterion)?;
             let analysis = analyse_rest_pose(rig, &rest.angles_rad)?;
-            Ok(SweepPoint {
-                activations: rest.activations,
-                angles_rad: rest.angles_rad,
-                tensions_n: analysis.stiffness.tensions_n.clone(),
-                stiffness: analysis.stiffness,
-                eigenvalues: analysis.eigenvalues,
-                stability: analysis.stability,
-                at_limit: analysis.at_limit,
-                slack: analysis.slack,
-                steps: rest.steps,
-                converged: rest.converged,
-            })
+            Ok(Equilibrium::new(
+                rest.activations,
+                rest.angles_rad,
+                analysis,
+                rest.steps,
+                rest.converged,
+            ))
         }
-        RestMethod::Static => {
-            let eq = solve_equilibrium(rig, activations, &settings.solver)?;
-            Ok(SweepPoint {
-                activations: eq.activations,
-                angles_rad: eq.angles_rad,
-                tensions_n: eq.tensions_n,
-                stiffness: eq.stiffness,
-                eigenvalues: eq.eigenvalues,
-                stability: eq.stability,
-                at_limit: eq.at_limit,
-                slack: eq.slack,
-                steps: eq.iterations,
-                converged: eq.converged,
-            })
-        }
+        RestMethod::Static => solve_equilibrium(rig, activations, &settings.solver),
     }
 }
 
