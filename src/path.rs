@@ -124,6 +124,13 @@ pub fn body_twist(
     multibodies: &MultibodyJointSet,
 ) -> BodyTwist {
     let center_of_mass = center_of_mass_in_world(body);
+    if body.is_fixed() {
+        // A fixed body never moves (a multibody's fixed root has a zero Jacobian).
+        return BodyTwist {
+            center_of_mass,
+            ..BodyTwist::default()
+        };
+    }
     if let Some(link_id) = multibodies.rigid_body_link(body_handle) {
         if let Some(multibody) = multibodies.get_multibody(link_id.multibody) {
             let jacobian = multibody.body_jacobian(link_id.id);
@@ -144,17 +151,10 @@ pub fn body_twist(
             }
         }
     }
-    if body.is_dynamic() || body.is_kinematic() {
-        BodyTwist {
-            center_of_mass,
-            linear: body.linvel(),
-            angular: body.angvel(),
-        }
-    } else {
-        BodyTwist {
-            center_of_mass,
-            ..BodyTwist::default()
-        }
+    BodyTwist {
+        center_of_mass,
+        linear: body.linvel(),
+        angular: body.angvel(),
     }
 }
 
