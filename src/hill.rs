@@ -170,15 +170,20 @@ struct LinearStep {
     drive_start: Real,
     /// Slope of the forcing, N/s.
     drive_slope: Real,
+    /// `drive_slope / rate`: how far the particular solution lags behind the forcing, N.
+    lag: Real,
 }
 
 impl LinearStep {
     fn new(params: &HillParams, stretch: Real, stretch_rate: Real, activation: Real) -> Self {
         let gain = params.gain();
+        let rate = params.rate_per_sec();
+        let drive_slope = gain * params.kp * stretch_rate;
         Self {
-            rate: params.rate_per_sec(),
+            rate,
             drive_start: gain * (params.kp * stretch + params.b * stretch_rate + activation),
-            drive_slope: gain * params.kp * stretch_rate,
+            drive_slope,
+            lag: drive_slope / rate,
         }
     }
 
@@ -191,7 +196,7 @@ impl LinearStep {
     fn free_solution(&self, tension: Real, t0: Real, t: Real) -> Real {
         // T(t) = T0 + f1 (t - t0) + (T0 - f(t0) + f1/lambda) * expm1(-lambda (t - t0))
         let elapsed = t - t0;
-        let offset = tension - self.drive(t0) + self.drive_slope / self.rate;
+        let offset = tension - self.drive(t0) + self.lag;
         tension + self.drive_slope * elapsed + offset * (-self.rate * elapsed).exp_m1()
     }
 
@@ -202,8 +207,9 @@ impl LinearStep {
         // Phase 1: taut from t = 0 (or immediately slack).
         let taut_at_start = tension > 0.0 || self.drive_start > 0.0;
         let slack_from = if taut_at_start {
-            match self.first_zero(tension, dt) {
-                None => return self.free_solution(tension, 0.0, dt).max(0.0),
+            let at_end = self.free_solution(tension, 0.0, dt);
+            match self.first_zero(tension, dt, at_end) {
+                None => return at_end.max(0.0),
                 Some(t) => t,
             }
         } else if self.drive_start == 0.0 && self.drive_slope > 0.0 {
@@ -224,18 +230,18 @@ impl LinearStep {
     }
 
     /// The first time in `(0, dt]` at which the unconstrained tension from `tension` reaches zero,
-    /// or `None` if it stays positive over the whole step.
-    fn first_zero(&self, tension: Real, dt: Real) -> Option<Real> {
-        let at_end = self.free_solution(tension, 0.0, dt);
+    /// or `None` if it stays positive over the whole step; `at_end` is the unconstrained tension
+    /// at `dt`.
+    fn first_zero(&self, tension: Real, dt: Real, at_end: Real) -> Option<Real> {
         if at_end < 0.0 {
             return Some(self.bisect(tension, 0.0, dt));
         }
         // T(t) = p(t) + c e^{-lambda t} with c = T0 - f0 + f1/lambda. Only a convex solution
         // (c > 0) that falls first and rises later can dip below zero inside the step.
-        let c = tension - self.drive_start + self.drive_slope / self.rate;
+        let c = tension - self.drive_start + self.lag;
         // Cheap bound first: T(t) >= p(t) when c > 0, and p is linear, so if p stays
         // non-negative over the step there is no dip (this skips the logarithm almost always).
-        let p_start = self.drive_start - self.drive_slope / self.rate;
+        let p_start = self.drive_start - self.lag;
         let p_end = p_start + self.drive_slope * dt;
         if p_start >= 0.0 && p_end >= 0.0 {
             return None;
