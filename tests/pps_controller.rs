@@ -148,10 +148,13 @@ mod precise {
                 // Checked in the physics world: run the activations to rest.
                 let sim =
                     simulate_to_rest(&mut rig, &inv.activations, &RestCriterion::PAPER).unwrap();
-                let analysed =
-                    rapier_muscles::analysis::analyse_rest_pose(&mut rig, &sim.angles_rad).unwrap();
+                assert!(sim.converged, "{arm}: {wanted:?} did not come to rest");
+                let analysed = rapier_muscles::analysis::analyse_rest_state(&mut rig, sim).unwrap();
                 for (j, (theta, k)) in wanted.iter().enumerate() {
-                    assert!((sim.angles_rad[j] - theta).abs() <= 1e-8, "{arm} angle {j}");
+                    assert!(
+                        (analysed.angles_rad[j] - theta).abs() <= 1e-8,
+                        "{arm} angle {j}"
+                    );
                     assert!(
                         (analysed.stiffness.matrix[j][j] - k).abs() <= 1e-8,
                         "{arm} k {j}"

@@ -145,7 +145,7 @@ fn spot_values_of_the_one_dof_baseline() {
         assert_eq!(eq.stability, Stability::Stable);
         assert!(!eq.stiffness.one_sided);
         let sim = simulate_to_rest(&mut rig, &activations, &RestCriterion::PAPER).unwrap();
-        let at_sim = analyse_rest_pose(&mut rig, &sim.angles_rad).unwrap();
+        let at_sim = analyse_rest_state(&mut rig, sim).unwrap();
         assert!((at_sim.stiffness.matrix[0][0] - expected).abs() <= 1e-7);
     }
     // (0, 0): both muscles exactly on the slack threshold.

@@ -13,6 +13,7 @@
 //! anywhere in that interval, and a simulation coasts to a dynamics-dependent angle there).
 
 use super::geometry::path_derivatives;
+use super::rest::RestState;
 use super::stiffness::{static_muscles, stiffness_from, stiffness_matrix, Stiffness};
 use crate::arm::{Rig, RigError};
 use crate::math::{na, Real};
@@ -247,80 +248,60 @@ pub fn solve_equilibrium_from(
             pseudo_step *= 0.25;
         }
     }
-    let analysis = classify(rig, &angles, eval)?;
-    Ok(Equilibrium::new(
+    classify(
+        rig,
         activations.to_vec(),
         angles,
-        analysis,
+        eval,
         iterations,
         converged,
-    ))
+    )
 }
 
-impl Equilibrium {
-    /// A rest state from its analysis (see [`analyse_rest_pose`]).
-    #[must_use]
-    pub fn new(
-        activations: Vec<Real>,
-        angles_rad: Vec<Real>,
-        analysis: RestAnalysis,
-        steps: usize,
-        converged: bool,
-    ) -> Self {
-        Self {
-            activations,
-            angles_rad,
-            tensions_n: analysis.stiffness.tensions_n.clone(),
-            torques_nm: analysis.torques_nm,
-            stiffness: analysis.stiffness,
-            eigenvalues: analysis.eigenvalues,
-            stability: analysis.stability,
-            at_limit: analysis.at_limit,
-            slack: analysis.slack,
-            steps,
-            converged,
-        }
-    }
+/// Analyses where a simulation came to rest (see [`simulate_to_rest`]) as a rest state: the
+/// stiffness with steady-state tensions at its angles, the verdict and the flags. Leaves the rig
+/// at that pose.
+///
+/// [`simulate_to_rest`]: super::rest::simulate_to_rest
+pub fn analyse_rest_state(rig: &mut Rig, rest: RestState) -> Result<Equilibrium, RigError> {
+    let eval = evaluate(rig, &rest.angles_rad)?;
+    classify(
+        rig,
+        rest.activations,
+        rest.angles_rad,
+        eval,
+        rest.steps,
+        rest.converged,
+    )
 }
 
-/// Stiffness, verdict and flags of a pose taken as a rest state (e.g. where a simulation came
-/// to rest), for the rig's current activations.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-pub struct RestAnalysis {
-    /// Remaining joint torques, N m.
-    pub torques_nm: Vec<Real>,
-    /// Stiffness at the pose.
-    pub stiffness: Stiffness,
-    /// Eigenvalues of the symmetric stiffness over the free joints, ascending, N m/rad.
-    pub eigenvalues: Vec<Real>,
-    /// The verdict.
-    pub stability: Stability,
-    /// Per joint: held at a limit.
-    pub at_limit: Vec<bool>,
-    /// Per joint: no taut muscle acts on it.
-    pub slack: Vec<bool>,
-}
-
-/// Analyses the pose `angles_rad` as a rest state. Leaves the rig at that pose.
-pub fn analyse_rest_pose(rig: &mut Rig, angles_rad: &[Real]) -> Result<RestAnalysis, RigError> {
-    let eval = evaluate(rig, angles_rad)?;
-    classify(rig, angles_rad, eval)
-}
-
-fn classify(rig: &mut Rig, angles: &[Real], eval: Evaluation) -> Result<RestAnalysis, RigError> {
-    rig.set_joint_angles(angles)?;
-    let n = angles.len();
-    let at_limit = held_at_limit(rig, angles, &eval.torques);
+/// The equilibrium at `angles` (held `activations`), from its evaluation there.
+fn classify(
+    rig: &mut Rig,
+    activations: Vec<Real>,
+    angles_rad: Vec<Real>,
+    eval: Evaluation,
+    steps: usize,
+    converged: bool,
+) -> Result<Equilibrium, RigError> {
+    rig.set_joint_angles(&angles_rad)?;
+    let n = angles_rad.len();
+    let at_limit = held_at_limit(rig, &angles_rad, &eval.torques);
     let free: Vec<usize> = (0..n).filter(|&j| !at_limit[j]).collect();
     let stiffness = stiffness_from(rig, &eval.paths, &eval.muscles);
     let eigenvalues = free_eigenvalues(&stiffness.matrix, &free);
-    Ok(RestAnalysis {
+    Ok(Equilibrium {
+        activations,
+        angles_rad,
+        tensions_n: stiffness.tensions_n.clone(),
+        torques_nm: eval.torques,
+        stiffness,
         stability: verdict(&eigenvalues),
         eigenvalues,
         at_limit,
         slack: eval.slack,
-        torques_nm: eval.torques,
-        stiffness,
+        steps,
+        converged,
     })
 }
 

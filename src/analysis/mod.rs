@@ -9,10 +9,9 @@ pub mod rest;
 pub mod stiffness;
 pub mod sweep;
 
-pub use equilibrium::{analyse_rest_pose, RestAnalysis};
 pub use equilibrium::{
-    scan_equilibria, solve_equilibrium, solve_equilibrium_from, Equilibrium, SolverSettings,
-    Stability,
+    analyse_rest_state, scan_equilibria, solve_equilibrium, solve_equilibrium_from, Equilibrium,
+    SolverSettings, Stability,
 };
 pub use rest::{simulate_to_rest, RestCriterion, RestState, StepChanges};
 pub use stiffness::{finite_difference_stiffness, static_torques, stiffness_at, Stiffness};

@@ -4,7 +4,7 @@
 //! Results come back in input order and are bit-identical for any number of threads: each
 //! simulated point runs in a freshly built world, and nothing is shared between points.
 
-use super::equilibrium::{analyse_rest_pose, solve_equilibrium, Equilibrium, SolverSettings};
+use super::equilibrium::{analyse_rest_state, solve_equilibrium, Equilibrium, SolverSettings};
 use super::rest::{simulate_to_rest, RestCriterion};
 use crate::arm::{ArmSpec, MuscleParam, Rig, RigError, SpecError};
 use crate::math::Real;
@@ -156,14 +156,7 @@ pub fn analyse_point(
     match settings.method {
         RestMethod::Simulate => {
             let rest = simulate_to_rest(rig, activations, &settings.criterion)?;
-            let analysis = analyse_rest_pose(rig, &rest.angles_rad)?;
-            Ok(Equilibrium::new(
-                rest.activations,
-                rest.angles_rad,
-                analysis,
-                rest.steps,
-                rest.converged,
-            ))
+            analyse_rest_state(rig, rest)
         }
         RestMethod::Static => solve_equilibrium(rig, activations, &settings.solver),
     }
