@@ -111,6 +111,16 @@ pub fn stiffness_at(rig: &Rig) -> Result<Stiffness, RigError> {
     Ok(stiffness_from(rig, &paths, &muscles))
 }
 
+/// Each muscle's effective stiffness `keff = Ks Kp / (Ks + Kp)` (N/m), rig order (`None` for a
+/// muscle no longer in the set).
+fn effective_stiffnesses(rig: &Rig) -> impl Iterator<Item = Option<Real>> + '_ {
+    rig.muscle_handles().iter().map(|&handle| {
+        rig.muscles
+            .get(handle)
+            .map(|m| m.params().effective_stiffness())
+    })
+}
+
 /// The analytic stiffness from already computed path derivatives and muscle states.
 #[must_use]
 pub fn stiffness_from(rig: &Rig, paths: &[PathDerivatives], muscles: &[StaticMuscle]) -> Stiffness {
@@ -119,14 +129,8 @@ pub fn stiffness_from(rig: &Rig, paths: &[PathDerivatives], muscles: &[StaticMus
     let mut geometric = vec![vec![0.0; n]; n];
     let mut diagonal_left = vec![0.0; n];
     let mut diagonal_right = vec![0.0; n];
-    for ((&handle, path), state) in rig.muscle_handles().iter().zip(paths).zip(muscles) {
-        let Some(keff) = rig
-            .muscles
-            .get(handle)
-            .map(|m| m.params().effective_stiffness())
-        else {
-            continue;
-        };
+    for ((keff, path), state) in effective_stiffnesses(rig).zip(paths).zip(muscles) {
+        let Some(keff) = keff else { continue };
         let arms = path.moment_arms();
         if state.taut {
             for i in 0..n {
@@ -176,15 +180,8 @@ pub fn stiffness_matrix(
 ) -> Vec<Vec<Real>> {
     let n = rig.joints().len();
     let mut matrix = vec![vec![0.0; n]; n];
-    for ((&handle, path), state) in rig.muscle_handles().iter().zip(paths).zip(muscles) {
-        if !state.taut {
-            continue;
-        }
-        let Some(keff) = rig
-            .muscles
-            .get(handle)
-            .map(|m| m.params().effective_stiffness())
-        else {
+    for ((keff, path), state) in effective_stiffnesses(rig).zip(paths).zip(muscles) {
+        let (true, Some(keff)) = (state.taut, keff) else {
             continue;
         };
         for i in 0..n {
