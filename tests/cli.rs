@@ -20,6 +20,24 @@ fn run(args: &[&str]) -> Output {
     bin().args(args).output().unwrap()
 }
 
+/// Runs and expects success (the message on failure is the binary's stderr).
+#[track_caller]
+fn succeeds(args: &[&str]) -> Output {
+    let out = run(args);
+    assert!(
+        out.status.success(),
+        "{args:?}: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    out
+}
+
+/// Runs, expects success and one JSON object on stdout.
+#[track_caller]
+fn json_of(args: &[&str]) -> serde_json::Value {
+    serde_json::from_slice(&succeeds(args).stdout).expect("stdout is one JSON object")
+}
+
 /// Runs, expects exit status 2 and a message containing `needle`, no panic.
 #[track_caller]
 fn fails_with(args: &[&str], needle: &str) {
@@ -62,12 +80,7 @@ fn contract_columns(muscles: &[&str], joints: &[&str]) -> Vec<String> {
 #[test]
 fn reproduce_writes_every_file_and_they_parse() {
     let dir = temp_dir("reproduce");
-    let out = run(&["reproduce", "--quick", "--out", dir.to_str().unwrap()]);
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    succeeds(&["reproduce", "--quick", "--out", dir.to_str().unwrap()]);
     let one = ["flexor", "extensor"];
     let two = [
         "base_flexor",
@@ -221,9 +234,7 @@ fn a_killed_reproduce_leaves_no_partial_files_and_a_rerun_completes() {
 
 #[test]
 fn rest_and_inverse_print_json_with_the_contract_keys() {
-    let out = run(&["rest", "--arm", "two-dof", "--act", "0.5,0.5,1,0", "--json"]);
-    assert!(out.status.success());
-    let json: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let json = json_of(&["rest", "--arm", "two-dof", "--act", "0.5,0.5,1,0", "--json"]);
     for key in [
         "act_base_flexor",
         "theta_outer",
@@ -238,7 +249,7 @@ fn rest_and_inverse_print_json_with_the_contract_keys() {
         assert!(!json[key].is_null(), "rest lacks {key}");
     }
     assert!((json["theta_outer"].as_f64().unwrap() - 0.98115604).abs() < 1e-7);
-    let out = run(&[
+    let json = json_of(&[
         "inverse",
         "--arm",
         "one-dof",
@@ -246,12 +257,6 @@ fn rest_and_inverse_print_json_with_the_contract_keys() {
         "0.3,-0.06",
         "--json",
     ]);
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    let json: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
     assert_eq!(json["reachable"], serde_json::json!(true));
     assert!((json["theta_base"].as_f64().unwrap() - 0.3).abs() < 1e-9);
     assert!((json["stiffness_base_base"].as_f64().unwrap() + 0.06).abs() < 1e-9);
@@ -261,15 +266,10 @@ fn rest_and_inverse_print_json_with_the_contract_keys() {
 fn sweep_and_pps_write_their_files() {
     let dir = temp_dir("sweep");
     let d = dir.to_str().unwrap();
-    let out = run(&[
+    succeeds(&[
         "sweep", "--arm", "one-dof", "--levels", "4", "--set", "ks=27.2", "--method", "static",
         "--out", d,
     ]);
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
     let (header, rows) = read_csv(&dir.join("sweep.csv"));
     assert_eq!(rows.len(), 16);
     assert_eq!(&header[..2], ["act_flexor", "act_extensor"]);
@@ -279,7 +279,7 @@ fn sweep_and_pps_write_their_files() {
     assert!(out.status.success());
     let (_, rows) = read_csv(&dir.join("sweep.csv"));
     assert_eq!(rows.len(), 6);
-    let out = run(&[
+    let json = json_of(&[
         "pps",
         "--arm",
         "one-dof",
@@ -293,12 +293,6 @@ fn sweep_and_pps_write_their_files() {
         d,
         "--json",
     ]);
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    let json: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
     assert_eq!(json["joints"][0]["name"], "base");
     assert!(dir.join("pps.json").exists());
     let _ = std::fs::remove_dir_all(&dir);
@@ -311,7 +305,7 @@ fn a_printed_preset_is_a_working_model_file() {
     assert!(out.status.success());
     let path = dir.join("mine.toml");
     std::fs::write(&path, &out.stdout).unwrap();
-    let out = run(&[
+    let json = json_of(&[
         "rest",
         "--arm",
         path.to_str().unwrap(),
@@ -319,12 +313,6 @@ fn a_printed_preset_is_a_working_model_file() {
         "1,0,0,1",
         "--json",
     ]);
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    let json: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
     assert!((json["theta_base"].as_f64().unwrap() - 0.98115604).abs() < 1e-7);
     let _ = std::fs::remove_dir_all(&dir);
 }
