@@ -218,8 +218,7 @@ fn a_killed_reproduce_leaves_no_partial_files_and_a_rerun_completes() {
         .collect();
     // Either nothing was committed yet, or the run had finished: never a partial set.
     assert!(visible.is_empty() || visible.len() == 40, "{visible:?}");
-    let out = run(&["reproduce", "--quick", "--out", dir.to_str().unwrap()]);
-    assert!(out.status.success());
+    succeeds(&["reproduce", "--quick", "--out", dir.to_str().unwrap()]);
     let hidden: Vec<_> = std::fs::read_dir(&dir)
         .unwrap()
         .flatten()
@@ -273,10 +272,9 @@ fn sweep_and_pps_write_their_files() {
     let (header, rows) = read_csv(&dir.join("sweep.csv"));
     assert_eq!(rows.len(), 16);
     assert_eq!(&header[..2], ["act_flexor", "act_extensor"]);
-    let out = run(&[
+    succeeds(&[
         "sweep", "--arm", "two-dof", "--random", "6", "--seed", "9", "--out", d, "--json",
     ]);
-    assert!(out.status.success());
     let (_, rows) = read_csv(&dir.join("sweep.csv"));
     assert_eq!(rows.len(), 6);
     let json = json_of(&[
@@ -301,8 +299,7 @@ fn sweep_and_pps_write_their_files() {
 #[test]
 fn a_printed_preset_is_a_working_model_file() {
     let dir = temp_dir("arm");
-    let out = run(&["arm", "two-dof"]);
-    assert!(out.status.success());
+    let out = succeeds(&["arm", "two-dof"]);
     let path = dir.join("mine.toml");
     std::fs::write(&path, &out.stdout).unwrap();
     let json = json_of(&[
@@ -407,7 +404,7 @@ fn reruns_and_thread_counts_give_bit_identical_files() {
     for (i, threads) in ["1", "2", "2"].iter().enumerate() {
         let out_dir = dir.join(format!("run{i}"));
         let d = out_dir.to_str().unwrap();
-        let out = run(&[
+        succeeds(&[
             "sweep",
             "--arm",
             "two-dof",
@@ -420,7 +417,6 @@ fn reruns_and_thread_counts_give_bit_identical_files() {
             "--out",
             d,
         ]);
-        assert!(out.status.success());
         let pps = run(&[
             "pps",
             "--arm",
