@@ -8,6 +8,7 @@
 //! Run each variant under `valgrind --tool=callgrind --callgrind-out-file=/dev/null` and compare
 //! the `Collected` totals (see BENCHMARKS.md); the difference divided by `STEPS` is the muscle
 //! cost per step, set-up included in both.
+use rapier_muscles::actuation::ForceChannel;
 use rapier_muscles::arm::{chain, preset, Rig};
 use std::process::ExitCode;
 
@@ -67,7 +68,10 @@ fn main() -> ExitCode {
                 rig.world.step();
             }
         }
-        "muscles" => {
+        "body-forces" | "muscles" => {
+            if mode == "body-forces" {
+                rig.muscles.set_force_channel(ForceChannel::BodyForces);
+            }
             for _ in 0..steps {
                 if let Err(e) = rig.step() {
                     eprintln!("{e}");
@@ -76,7 +80,7 @@ fn main() -> ExitCode {
             }
         }
         other => {
-            eprintln!("MODE must be rapier, touch or muscles, got {other:?}");
+            eprintln!("MODE must be rapier, touch, muscles or body-forces, got {other:?}");
             return ExitCode::from(2);
         }
     }

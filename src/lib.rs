@@ -15,6 +15,7 @@ pub use rapier2d as rapier;
 #[cfg(feature = "f64")]
 pub use rapier2d_f64 as rapier;
 
+pub mod actuation;
 pub mod analysis;
 pub mod arm;
 pub mod draw;

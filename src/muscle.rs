@@ -8,21 +8,20 @@
 //! 2. each tension is advanced over `dt` with the exact Hill step, the length taken to move at the
 //!    measured lengthening velocity;
 //! 3. the new tensions are applied as forces at the path points, **replacing** the set's previous
-//!    contribution: Rapier keeps user forces across steps, so the set tracks what it added to each
-//!    body and swaps it for the new value. Forces you add to the same bodies yourself are kept.
+//!    contribution and keeping yours: on the joints of a multibody with a fixed root as
+//!    generalized forces (through the joint springs), on any other body as user forces. See
+//!    [`crate::actuation`] for both channels, how your own forces and springs are kept, and
+//!    [`MuscleSet::set_force_channel`] to choose body forces everywhere.
 //!
 //! Torques are taken about each body's centre of mass as Rapier knows it. Rapier computes a new
 //! body's mass properties (from colliders and `additional_mass_properties`) at its first physics
 //! step: if you step muscles before that, call `recompute_mass_properties_from_colliders` on the
 //! bodies first (as [`crate::arm::Rig`] does).
-//!
-//! Forces you add to a body on top of the muscles' are kept; a body whose forces you clear with
-//! `reset_forces` gets the muscles' alone at the next step. If you clear a body's forces **and**
-//! add new ones before the next muscle step, call [`MuscleSet::forget_applied_forces`] for it.
 
+use crate::actuation::{Actuation, BodyLoad, ForceChannel};
 use crate::error::{MuscleError, ParameterError};
 use crate::hill::HillParams;
-use crate::math::{cross, is_finite_vector, Pose, Real, Vector};
+use crate::math::{is_finite_vector, Real, Vector};
 use crate::path::{self, Attachment, PathSample};
 use crate::rapier::data::{Arena, Index};
 use crate::rapier::dynamics::{MultibodyIndex, MultibodyJointSet, RigidBodyHandle, RigidBodySet};
@@ -405,42 +404,6 @@ impl MuscleBuilder {
 /// Segments shorter than this at build time are rejected as coincident points, m.
 pub const MIN_SEGMENT_LENGTH_M: Real = 1e-6;
 
-/// One body the set's muscles attach to: its pose and motion cached for the step, and what the
-/// set added to its user force and torque.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
-struct BodyLoad {
-    body: Option<RigidBodyHandle>,
-    /// This step: the body exists.
-    #[serde(skip)]
-    present: bool,
-    /// This step: the body is dynamic (forces act on it).
-    #[serde(skip)]
-    dynamic: bool,
-    /// This step: the body's pose.
-    #[serde(skip)]
-    pose: Pose,
-    /// This step: the body's motion.
-    #[serde(skip)]
-    twist: path::BodyTwist,
-    /// Muscle force accumulated this step, N.
-    force: Vector,
-    /// Muscle torque about the body's centre of mass accumulated this step, N m.
-    torque: Real,
-    /// The muscle force and torque written at the last step.
-    applied_force: Vector,
-    applied_torque: Real,
-    /// The user's own force and torque on the body, as last seen.
-    user_force: Vector,
-    user_torque: Real,
-    /// The body's total user force and torque right after the last write (to detect changes by
-    /// the user).
-    written_force: Vector,
-    written_torque: Real,
-    has_written: bool,
-    /// Still referenced by a muscle; unreferenced loads are retracted once, then dropped.
-    referenced: bool,
-}
-
 fn needs_rebuild() -> bool {
     true
 }
@@ -449,7 +412,7 @@ fn needs_rebuild() -> bool {
 #[derive(Clone, Debug, Default, Serialize, Deserialize)]
 pub struct MuscleSet {
     muscles: Arena<Muscle>,
-    loads: Vec<BodyLoad>,
+    actuation: Actuation,
     /// The per-muscle load slots are not serialized: rebuild them after a restore.
     #[serde(skip, default = "needs_rebuild")]
     loads_dirty: bool,
@@ -541,7 +504,7 @@ impl MuscleSet {
         &mut self,
         dt_secs: Real,
         bodies: &mut RigidBodySet,
-        multibodies: &MultibodyJointSet,
+        multibodies: &mut MultibodyJointSet,
     ) -> Result<(), MuscleError> {
         if !(dt_secs.is_finite() && dt_secs > 0.0) {
             return Err(MuscleError::InvalidTimeStep { dt_secs });
@@ -550,21 +513,9 @@ impl MuscleSet {
             self.rebuild_loads();
         }
         // Each body's pose and motion once per step, whatever the number of attachments.
-        for load in &mut self.loads {
-            load.force = Vector::ZERO;
-            load.torque = 0.0;
-            load.present = false;
-            if let Some(handle) = load.body {
-                if let Some(body) = bodies.get(handle) {
-                    load.present = true;
-                    load.dynamic = body.is_dynamic();
-                    load.pose = *body.position();
-                    load.twist = path::body_twist(handle, body, multibodies);
-                }
-            }
-        }
+        self.actuation.read_bodies(bodies, multibodies);
         let mut missing: Vec<String> = Vec::new();
-        let loads = &mut self.loads;
+        let loads = &mut self.actuation.loads;
         for (_, muscle) in self.muscles.iter_mut() {
             let Muscle {
                 params,
@@ -615,19 +566,14 @@ impl MuscleSet {
             }
             for (sample, &slot) in samples.iter().zip(load_slots.iter()) {
                 let load = &mut loads[slot];
-                if !load.dynamic {
-                    continue;
-                }
-                let force = *tension * sample.force_direction;
-                let torque = cross(sample.point_in_world - load.twist.center_of_mass, force);
-                // Never write a non-finite value into the world (e.g. a body pose set to NaN).
-                if is_finite_vector(force) && torque.is_finite() {
-                    load.force += force;
-                    load.torque += torque;
+                if load.dynamic {
+                    load.add_force_at(*tension * sample.force_direction, sample.point_in_world);
                 }
             }
         }
-        self.write_loads(bodies);
+        if self.actuation.write(bodies, multibodies) {
+            self.loads_dirty = true;
+        }
         if missing.is_empty() {
             Ok(())
         } else {
@@ -688,35 +634,45 @@ impl MuscleSet {
     /// `reset_forces`/`reset_torques` **and** added new ones before the next muscle step (a plain
     /// reset, or forces added on top of the muscles', are recognised without this).
     pub fn forget_applied_forces(&mut self, body: RigidBodyHandle) {
-        for load in &mut self.loads {
-            if load.body == Some(body) {
-                load.has_written = false;
-            }
-        }
+        self.actuation.forget_applied_forces(body);
+    }
+
+    /// Where the muscle forces go: joint springs or body forces (see [`crate::actuation`]).
+    #[must_use]
+    pub fn force_channel(&self) -> ForceChannel {
+        self.actuation.channel()
+    }
+
+    /// Chooses where the muscle forces go from the next [`Self::step`] on; what the set wrote
+    /// through the other channel is withdrawn then.
+    pub fn set_force_channel(&mut self, channel: ForceChannel) {
+        self.actuation.set_channel(channel);
+    }
+
+    /// Your own spring `(stiffness, rest)` on `axis` of the multibody joint whose child body is
+    /// `joint_body`, if the set drives that joint (joint channel): the joint holds this spring
+    /// plus the muscles' generalized force.
+    #[must_use]
+    pub fn user_spring(&self, joint_body: RigidBodyHandle, axis: usize) -> Option<(Real, Real)> {
+        self.actuation.user_spring(joint_body, axis)
     }
 
     fn rebuild_loads(&mut self) {
-        for load in &mut self.loads {
+        let loads = &mut self.actuation.loads;
+        for load in loads.iter_mut() {
             load.referenced = false;
         }
         for (_, muscle) in self.muscles.iter_mut() {
             muscle.load_slots.clear();
             for attachment in &muscle.attachments {
-                let slot = match self
-                    .loads
-                    .iter()
-                    .position(|l| l.body == Some(attachment.body))
-                {
+                let slot = match loads.iter().position(|l| l.body == Some(attachment.body)) {
                     Some(slot) => slot,
                     None => {
-                        self.loads.push(BodyLoad {
-                            body: Some(attachment.body),
-                            ..BodyLoad::default()
-                        });
-                        self.loads.len() - 1
+                        loads.push(BodyLoad::new(attachment.body));
+                        loads.len() - 1
                     }
                 };
-                self.loads[slot].referenced = true;
+                loads[slot].referenced = true;
                 muscle.load_slots.push(slot);
             }
             muscle
@@ -724,89 +680,6 @@ impl MuscleSet {
                 .resize(muscle.attachments.len(), PathSample::default());
         }
         self.loads_dirty = false;
-    }
-
-    fn write_loads(&mut self, bodies: &mut RigidBodySet) {
-        let mut any_dropped = false;
-        for load in &mut self.loads {
-            let Some(handle) = load.body else { continue };
-            if load.present && !load.dynamic {
-                // Forces on fixed or kinematic bodies do nothing: never touch them.
-                continue;
-            }
-            // Nothing to change (same muscle force, the user left the body's force alone): do not
-            // touch the body. Rapier's mutable access marks a body modified, which costs an
-            // allocation and a rebuild of cached solver data in the next physics step.
-            let unchanged = load.has_written
-                && load.referenced
-                && load.force == load.applied_force
-                && load.torque == load.applied_torque
-                && bodies.get(handle).is_some_and(|b| {
-                    b.user_force() == load.written_force && b.user_torque() == load.written_torque
-                });
-            if unchanged {
-                continue;
-            }
-            let Some(body) = bodies.get_mut(handle) else {
-                load.body = None;
-                any_dropped = true;
-                continue;
-            };
-            if !body.is_dynamic() {
-                continue;
-            }
-            let current_force = body.user_force();
-            let current_torque = body.user_torque();
-            load.user_force = users_part(
-                current_force,
-                load.has_written
-                    .then_some((load.written_force, load.applied_force)),
-                load.user_force,
-                Vector::ZERO,
-            );
-            load.user_torque = users_part(
-                current_torque,
-                load.has_written
-                    .then_some((load.written_torque, load.applied_torque)),
-                load.user_torque,
-                0.0,
-            );
-            let changed = load.force != load.applied_force || load.torque != load.applied_torque;
-            body.reset_forces(false);
-            body.reset_torques(false);
-            body.add_force(load.user_force + load.force, changed);
-            body.add_torque(load.user_torque + load.torque, changed);
-            load.applied_force = load.force;
-            load.applied_torque = load.torque;
-            load.written_force = body.user_force();
-            load.written_torque = body.user_torque();
-            load.has_written = true;
-            if !load.referenced {
-                load.body = None;
-                any_dropped = true;
-            }
-        }
-        if any_dropped {
-            self.loads.retain(|l| l.body.is_some());
-            self.loads_dirty = true;
-        }
-    }
-}
-
-/// The user's own part of a body's user force (or torque), given what the body holds now.
-///
-/// `last_write` is `(value right after our last write, our contribution in it)`. Unchanged since
-/// our write: the user's part is what it was (exactly). Cleared to zero: the user reset it.
-/// Otherwise the user added to it: their part is what is there minus our contribution.
-fn users_part<T>(current: T, last_write: Option<(T, T)>, previous_users_part: T, zero: T) -> T
-where
-    T: Copy + PartialEq + std::ops::Sub<Output = T>,
-{
-    match last_write {
-        None => current,
-        Some((written, _)) if current == written => previous_users_part,
-        Some(_) if current == zero => zero,
-        Some((_, applied)) => current - applied,
     }
 }
 

@@ -19,7 +19,9 @@
 //! substep for multibody links.
 
 use crate::math::{angular_cross, cross, Pose, Real, Vector};
-use crate::rapier::dynamics::{MultibodyJointSet, RigidBody, RigidBodyHandle, RigidBodySet};
+use crate::rapier::dynamics::{
+    Multibody, MultibodyJointSet, RigidBody, RigidBodyHandle, RigidBodySet,
+};
 use serde::{Deserialize, Serialize};
 
 /// A point of a muscle path fixed on a rigid body (the ground is a fixed body).
@@ -123,6 +125,15 @@ pub fn body_twist(
     body: &RigidBody,
     multibodies: &MultibodyJointSet,
 ) -> BodyTwist {
+    let link = multibodies.rigid_body_link(body_handle);
+    let multibody = link.and_then(|l| multibodies.get_multibody(l.multibody));
+    body_twist_in(body, multibody.zip(link.map(|l| l.id)))
+}
+
+/// [`body_twist`] with the body's multibody and link id, if it is a multibody link, looked up
+/// already.
+#[must_use]
+pub fn body_twist_in(body: &RigidBody, link: Option<(&Multibody, usize)>) -> BodyTwist {
     let center_of_mass = center_of_mass_in_world(body);
     if body.is_fixed() {
         // A fixed body never moves (a multibody's fixed root has a zero Jacobian).
@@ -131,24 +142,22 @@ pub fn body_twist(
             ..BodyTwist::default()
         };
     }
-    if let Some(link_id) = multibodies.rigid_body_link(body_handle) {
-        if let Some(multibody) = multibodies.get_multibody(link_id.multibody) {
-            let jacobian = multibody.body_jacobian(link_id.id);
-            let velocities = multibody.generalized_velocity();
-            if jacobian.ncols() == velocities.len() && jacobian.nrows() == 3 {
-                let mut twist: [Real; 3] = [0.0; 3];
-                for (column, &q_dot) in velocities.iter().enumerate() {
-                    let column = jacobian.column(column);
-                    twist[0] += column[0] * q_dot;
-                    twist[1] += column[1] * q_dot;
-                    twist[2] += column[2] * q_dot;
-                }
-                return BodyTwist {
-                    center_of_mass,
-                    linear: Vector::new(twist[0], twist[1]),
-                    angular: twist[2],
-                };
+    if let Some((multibody, link_id)) = link {
+        let jacobian = multibody.body_jacobian(link_id);
+        let velocities = multibody.generalized_velocity();
+        if jacobian.ncols() == velocities.len() && jacobian.nrows() == 3 {
+            let mut twist: [Real; 3] = [0.0; 3];
+            for (column, &q_dot) in velocities.iter().enumerate() {
+                let column = jacobian.column(column);
+                twist[0] += column[0] * q_dot;
+                twist[1] += column[1] * q_dot;
+                twist[2] += column[2] * q_dot;
             }
+            return BodyTwist {
+                center_of_mass,
+                linear: Vector::new(twist[0], twist[1]),
+                angular: twist[2],
+            };
         }
     }
     BodyTwist {

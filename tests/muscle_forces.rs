@@ -4,6 +4,7 @@
 mod common;
 use common::{assert_close, tol};
 use rapier_muscles::arm::{preset, Rig};
+use rapier_muscles::actuation::ForceChannel;
 use rapier_muscles::error::MuscleError;
 use rapier_muscles::math::{cross, Real, Vector};
 use rapier_muscles::muscle::{MuscleBuilder, MuscleSet};
@@ -34,33 +35,58 @@ fn hinge_torque_of_user_forces(rig: &Rig, body: &str, hinge: Vector) -> Real {
     limb.user_torque() + cross(com - hinge, limb.user_force())
 }
 
+/// The generalized force on the revolute joint whose child body is `joint_body`, read from the
+/// joint's spring in the current pose (what the joint channel wrote).
+fn spring_torque(rig: &Rig, joint_body: RigidBodyHandle) -> Real {
+    let link = *rig
+        .world
+        .multibody_joints
+        .rigid_body_link(joint_body)
+        .unwrap();
+    let joint = rig.world.multibody_joints[link.multibody]
+        .link(link.id)
+        .unwrap()
+        .joint();
+    let (stiffness, rest) = joint.spring(2);
+    -stiffness * (joint.coords()[2] - rest)
+}
+
 #[test]
 fn applied_forces_do_the_virtual_work_of_tension_times_moment_arm() {
-    let mut rig = Rig::from_spec(&preset("one-dof").unwrap()).unwrap();
-    rig.set_activations(&[0.7, 0.0]).unwrap();
-    // Only the muscle step (no physics step): the forces of the new tensions are in the body.
-    let dt = rig.dt_secs();
-    rig.muscles
-        .step(dt, &mut rig.world.bodies, &rig.world.multibody_joints)
-        .unwrap();
-    let tensions = rig.tensions();
-    assert!(tensions[0] > 0.0 && tensions[1] == 0.0);
-    let torque = hinge_torque_of_user_forces(&rig, "base", Vector::ZERO);
-    let expected = tensions[0] * 0.03 / sqrt_tenth();
-    assert_close(
-        "hinge torque",
-        torque,
-        expected,
-        tol(1e-12, 1e-6) * expected,
-    );
-    // The same through Rapier's body Jacobian.
-    let generalized = rig.joint_torques().unwrap();
-    assert_close(
-        "Jacobian torque",
-        generalized[0],
-        expected,
-        tol(1e-12, 1e-6) * expected,
-    );
+    for channel in [ForceChannel::BodyForces, ForceChannel::Automatic] {
+        let mut rig = Rig::from_spec(&preset("one-dof").unwrap()).unwrap();
+        rig.muscles.set_force_channel(channel);
+        rig.set_activations(&[0.7, 0.0]).unwrap();
+        // Only the muscle step (no physics step): the forces of the new tensions are in the world.
+        let dt = rig.dt_secs();
+        rig.muscles
+            .step(dt, &mut rig.world.bodies, &mut rig.world.multibody_joints)
+            .unwrap();
+        let tensions = rig.tensions();
+        assert!(tensions[0] > 0.0 && tensions[1] == 0.0);
+        let limb = rig.body("base").unwrap();
+        let (body_torque, joint_torque) = (
+            hinge_torque_of_user_forces(&rig, "base", Vector::ZERO),
+            spring_torque(&rig, limb),
+        );
+        let expected = tensions[0] * 0.03 / sqrt_tenth();
+        // Exactly one channel carries the force, to rounding.
+        let (carried, other) = match channel {
+            ForceChannel::BodyForces => (body_torque, joint_torque),
+            ForceChannel::Automatic => (joint_torque, body_torque),
+        };
+        let what = format!("{channel:?} hinge torque");
+        assert_close(&what, carried, expected, tol(1e-12, 1e-6) * expected);
+        assert_eq!(other, 0.0, "{channel:?}: the other channel holds nothing");
+        // The same through Rapier's body Jacobian.
+        let generalized = rig.joint_torques().unwrap();
+        assert_close(
+            "Jacobian torque",
+            generalized[0],
+            expected,
+            tol(1e-12, 1e-6) * expected,
+        );
+    }
 }
 
 #[test]
@@ -123,6 +149,7 @@ fn moment_arms_equal_minus_the_length_derivative() {
 #[test]
 fn muscle_forces_replace_themselves_and_keep_the_users_forces() {
     let mut rig = Rig::from_spec(&preset("one-dof").unwrap()).unwrap();
+    rig.muscles.set_force_channel(ForceChannel::BodyForces);
     rig.set_activations(&[0.6, 0.2]).unwrap();
     let limb = rig.body("base").unwrap();
     let user_force = Vector::new(0.01, -0.02);
@@ -132,7 +159,7 @@ fn muscle_forces_replace_themselves_and_keep_the_users_forces() {
     let dt = rig.dt_secs();
     for step in 0..500 {
         rig.muscles
-            .step(dt, &mut rig.world.bodies, &rig.world.multibody_joints)
+            .step(dt, &mut rig.world.bodies, &mut rig.world.multibody_joints)
             .unwrap();
         // Expected: the user's force plus this step's muscle forces at the insertion.
         let body = &rig.world.bodies[limb];
@@ -184,12 +211,13 @@ fn expected_muscle_force(rig: &Rig) -> Vector {
 #[test]
 fn a_user_reset_or_extra_force_is_respected() {
     let mut rig = Rig::from_spec(&preset("one-dof").unwrap()).unwrap();
+    rig.muscles.set_force_channel(ForceChannel::BodyForces);
     rig.set_activations(&[0.6, 0.2]).unwrap();
     let limb = rig.body("base").unwrap();
     let dt = rig.dt_secs();
     let step_muscles = |rig: &mut Rig| {
         rig.muscles
-            .step(dt, &mut rig.world.bodies, &rig.world.multibody_joints)
+            .step(dt, &mut rig.world.bodies, &mut rig.world.multibody_joints)
             .unwrap();
     };
     let eps = tol(1e-14, 1e-6);
@@ -307,7 +335,7 @@ fn a_segment_that_shrinks_to_zero_length_transmits_no_force_and_no_nan() {
     );
     set_angle(&mut bodies, &mut multibodies, 0.0);
     for _ in 0..10 {
-        muscles.step(1.0 / 60.0, &mut bodies, &multibodies).unwrap();
+        muscles.step(1.0 / 60.0, &mut bodies, &mut multibodies).unwrap();
         let f = bodies[limb].user_force();
         assert!(f.x.is_finite() && f.y.is_finite() && bodies[limb].user_torque().is_finite());
         assert_eq!(f, Vector::ZERO);
@@ -340,7 +368,7 @@ fn invalid_time_steps_are_refused() {
     for dt in [0.0, -0.01, Real::NAN, Real::INFINITY] {
         let err = rig
             .muscles
-            .step(dt, &mut rig.world.bodies, &rig.world.multibody_joints)
+            .step(dt, &mut rig.world.bodies, &mut rig.world.multibody_joints)
             .unwrap_err();
         assert!(matches!(err, MuscleError::InvalidTimeStep { .. }));
     }
@@ -348,7 +376,7 @@ fn invalid_time_steps_are_refused() {
 
 #[test]
 fn a_removed_body_skips_its_muscle_by_name_and_the_others_keep_working() {
-    let (mut bodies, multibodies, ground, limb) = one_limb_world();
+    let (mut bodies, mut multibodies, ground, limb) = one_limb_world();
     let free = bodies.insert(RigidBodyBuilder::dynamic().translation(Vector::new(1.0, 0.0)));
     let mut muscles = MuscleSet::new();
     let kept = muscles.insert(
@@ -367,11 +395,11 @@ fn a_removed_body_skips_its_muscle_by_name_and_the_others_keep_working() {
             .build(&bodies)
             .unwrap(),
     );
-    muscles.step(0.01, &mut bodies, &multibodies).unwrap();
+    muscles.step(0.01, &mut bodies, &mut multibodies).unwrap();
     let mut islands = IslandManager::new();
     let mut colliders = ColliderSet::new();
     let mut impulse_joints = ImpulseJointSet::new();
-    let mut multibodies = multibodies;
+
     let mut soft_bodies = SoftBodySet::new();
     bodies.remove(
         free,
@@ -382,7 +410,7 @@ fn a_removed_body_skips_its_muscle_by_name_and_the_others_keep_working() {
         &mut soft_bodies,
         true,
     );
-    let err = muscles.step(0.01, &mut bodies, &multibodies).unwrap_err();
+    let err = muscles.step(0.01, &mut bodies, &mut multibodies).unwrap_err();
     match err {
         MuscleError::MissingBodies { muscles: names } => {
             assert_eq!(names, vec!["doomed".to_string()])

@@ -67,7 +67,7 @@ fn muscle_steps_allocate_nothing_of_their_own_once_warmed_up() {
         for step in 0..500 {
             let count = count_allocations(|| {
                 rig.muscles
-                    .step(dt, &mut rig.world.bodies, &rig.world.multibody_joints)
+                    .step(dt, &mut rig.world.bodies, &mut rig.world.multibody_joints)
                     .unwrap();
             });
             assert!(
@@ -86,7 +86,7 @@ fn muscle_steps_allocate_nothing_of_their_own_once_warmed_up() {
         for _ in 0..200 {
             let count = count_allocations(|| {
                 rig.muscles
-                    .step(dt, &mut rig.world.bodies, &rig.world.multibody_joints)
+                    .step(dt, &mut rig.world.bodies, &mut rig.world.multibody_joints)
                     .unwrap();
             });
             if count == 0 {

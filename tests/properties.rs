@@ -62,7 +62,7 @@ proptest! {
             )
         };
         let (a, b) = (make(pose_a), make(pose_b));
-        let multibodies = MultibodyJointSet::new();
+        let mut multibodies = MultibodyJointSet::new();
         let mut builder = MuscleBuilder::new("m").rest_length(RestLength::Meters(rest)).activation(activation);
         for (on_a, p) in &points {
             builder = builder.attach(if *on_a { a } else { b }, Vector::from(*p));
@@ -74,7 +74,7 @@ proptest! {
         let handle = muscles.insert(muscle);
         // Pre-load a tension so the muscle pulls even when slack by the drive.
         muscles.get_mut(handle).unwrap().set_tension(0.5).unwrap();
-        muscles.step(0.01, &mut bodies, &multibodies).unwrap();
+        muscles.step(0.01, &mut bodies, &mut multibodies).unwrap();
         let tension = muscles[handle].tension();
         prop_assert!(tension.is_finite() && tension >= 0.0);
         let mut net_force = Vector::ZERO;

@@ -112,7 +112,7 @@ fn a_body_pose_set_to_nan_never_puts_nan_into_the_world() {
     rig.world.bodies[limb].set_position(pose, false);
     let dt = rig.dt_secs();
     rig.muscles
-        .step(dt, &mut rig.world.bodies, &rig.world.multibody_joints)
+        .step(dt, &mut rig.world.bodies, &mut rig.world.multibody_joints)
         .unwrap();
     let body = &rig.world.bodies[limb];
     assert!(body.user_force().x.is_finite() && body.user_force().y.is_finite());

@@ -397,7 +397,7 @@ impl Rig {
         self.check_intact()?;
         let dt = self.dt_secs();
         self.muscles
-            .step(dt, &mut self.world.bodies, &self.world.multibody_joints)?;
+            .step(dt, &mut self.world.bodies, &mut self.world.multibody_joints)?;
         self.world.step();
         Ok(())
     }

@@ -1,0 +1,489 @@
+//! How the muscles' forces reach a Rapier world, and how the user's own forces and joint springs
+//! are kept.
+//!
+//! A [`crate::muscle::MuscleSet`] sums, per body, the force and the torque (about the body's centre
+//! of mass) its muscles exert, then hands each body's sum to Rapier through one of two channels:
+//!
+//! - **Joint channel** ([`ForceChannel::Automatic`], for a link of a multibody whose root does not
+//!   move by itself, i.e. is fixed or kinematic): the sums become the multibody's generalized
+//!   forces `tau = J^T w`, with `J` Rapier's body Jacobian of each link and `w` the link's force
+//!   and torque — exactly what Rapier's multibody solver does with a user force on a link — and
+//!   reach the solver as the force term of each joint's implicit spring
+//!   (`MultibodyJoint::set_spring`). The spring is written with [`CARRIER_STIFFNESS`] (plus any
+//!   stiffness of your own) and a rest position that makes its force `tau` in the current pose;
+//!   the carrier stiffness is far below the last bit of any inertia and damping term it enters,
+//!   so the joint feels a pure generalized force. Rigid bodies are never touched, which matters
+//!   for speed: Rapier marks a body modified on every mutable access, and the next physics step
+//!   then rebuilds cached solver data (about 10% of a two-link arm's step).
+//! - **Body channel** (every other body, or every body with [`ForceChannel::BodyForces`]): the
+//!   sums are written into the bodies' user force and torque.
+//!
+//! Either way the set **replaces** its previous contribution and keeps yours: Rapier keeps user
+//! forces and joint springs across steps, so the set remembers what it wrote and what was yours.
+//! - Body channel: forces you add to a body on top of the muscles' are kept; a body whose forces you
+//!   clear with `reset_forces` gets the muscles' alone at the next step. If you clear a body's
+//!   forces **and** add new ones before the next muscle step, call
+//!   [`crate::muscle::MuscleSet::forget_applied_forces`] for it.
+//! - Joint channel: a spring you set on a joint (`set_spring`) is kept and acts together with the
+//!   muscles' generalized force; read it back as the set's last write minus the muscles' part
+//!   ([`crate::muscle::MuscleSet::user_spring`]). When no muscle acts on a joint any more, your
+//!   spring (or none) is restored exactly.
+
+use crate::math::{cross, is_finite_vector, Pose, Real, Vector};
+use crate::path::{self, BodyTwist};
+use crate::rapier::dynamics::{
+    Multibody, MultibodyIndex, MultibodyJointSet, MultibodyLinkId, RigidBodyHandle, RigidBodySet,
+};
+use crate::rapier::math::SPATIAL_DIM;
+use serde::{Deserialize, Serialize};
+
+/// The stiffness (N m/rad for a revolute degree of freedom, N/m for a prismatic one) of the
+/// spring that carries the muscles' generalized force on a joint without a spring of its own.
+///
+/// Rapier adds `k dt^2` to the joint's inertia and `k dt` to its damping for an implicit spring; at
+/// `1e-20` these are below half an ulp of any inertia above `1e-4 kg m^2 * (1e-20 / eps)` —
+/// i.e. they change nothing — while the rest position `q + tau / k` stays finite for any
+/// generalized force below `1e18` (f32) or `1e288` (f64).
+pub const CARRIER_STIFFNESS: Real = 1e-20;
+
+/// Which Rapier input the muscle forces are written to (see the module docs).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum ForceChannel {
+    /// Generalized forces through the joint springs for links of multibodies with a fixed or
+    /// kinematic root; user forces for every other body.
+    #[default]
+    Automatic,
+    /// User forces on every body (what `RigidBody::user_force` shows), e.g. to read the muscle
+    /// forces back from the bodies.
+    BodyForces,
+}
+
+/// One body the muscles attach to: its state read for the step, and what the set added to it.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub(crate) struct BodyLoad {
+    pub(crate) body: Option<RigidBodyHandle>,
+    /// This step: the body exists.
+    #[serde(skip)]
+    pub(crate) present: bool,
+    /// This step: the body is dynamic (forces act on it).
+    #[serde(skip)]
+    pub(crate) dynamic: bool,
+    /// This step: the body sleeps.
+    #[serde(skip)]
+    sleeping: bool,
+    /// This step: the body's pose.
+    #[serde(skip)]
+    pub(crate) pose: Pose,
+    /// This step: the body's motion.
+    #[serde(skip)]
+    pub(crate) twist: BodyTwist,
+    /// This step: the multibody link its load goes to (joint channel), if any.
+    #[serde(skip)]
+    link: Option<MultibodyLinkId>,
+    /// Muscle force accumulated this step, N.
+    pub(crate) force: Vector,
+    /// Muscle torque about the body's centre of mass accumulated this step, N m.
+    pub(crate) torque: Real,
+    /// The muscle force and torque written into the body's user force at the last write.
+    applied_force: Vector,
+    applied_torque: Real,
+    /// The user's own force and torque on the body, as last seen.
+    user_force: Vector,
+    user_torque: Real,
+    /// The body's total user force and torque right after the last write (to detect changes by
+    /// the user).
+    written_force: Vector,
+    written_torque: Real,
+    /// The body holds a contribution of the set (body channel).
+    has_written: bool,
+    /// Still referenced by a muscle; unreferenced loads are retracted once, then dropped.
+    pub(crate) referenced: bool,
+}
+
+impl BodyLoad {
+    pub(crate) fn new(body: RigidBodyHandle) -> Self {
+        Self {
+            body: Some(body),
+            ..Self::default()
+        }
+    }
+
+    /// Adds a muscle force `force` (N) acting at `point_in_world`; non-finite values are dropped
+    /// (nothing non-finite is ever written into the world).
+    #[inline]
+    pub(crate) fn add_force_at(&mut self, force: Vector, point_in_world: Vector) {
+        let torque = cross(point_in_world - self.twist.center_of_mass, force);
+        if is_finite_vector(force) && torque.is_finite() {
+            self.force += force;
+            self.torque += torque;
+        }
+    }
+}
+
+/// One degree of freedom of a multibody joint the set drives through its spring.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub(crate) struct JointLoad {
+    /// The joint's child body (a `MultibodyJointHandle` is this body's handle).
+    body: RigidBodyHandle,
+    /// The spatial axis of the degree of freedom (2 for a revolute joint).
+    axis: usize,
+    /// This step: the muscles' generalized force, N m (or N).
+    #[serde(skip)]
+    generalized_force: Real,
+    /// This step: the joint was written.
+    #[serde(skip)]
+    seen: bool,
+    /// The muscles' generalized force at the last write.
+    applied: Real,
+    /// The user's own spring `(stiffness, rest)`, as last seen.
+    user_spring: (Real, Real),
+    /// The joint's spring right after the last write.
+    written_spring: (Real, Real),
+}
+
+/// The muscles' loads on the world's bodies and joints, and the scratch space to write them.
+#[derive(Clone, Debug, Default, Serialize, Deserialize)]
+pub(crate) struct Actuation {
+    pub(crate) loads: Vec<BodyLoad>,
+    joints: Vec<JointLoad>,
+    channel: ForceChannel,
+    #[serde(skip)]
+    generalized: Vec<Real>,
+    #[serde(skip)]
+    multibodies: Vec<MultibodyIndex>,
+}
+
+impl Actuation {
+    pub(crate) fn channel(&self) -> ForceChannel {
+        self.channel
+    }
+
+    pub(crate) fn set_channel(&mut self, channel: ForceChannel) {
+        self.channel = channel;
+    }
+
+    /// Reads every load's body for this step (pose, motion, channel) and clears the sums.
+    pub(crate) fn read_bodies(&mut self, bodies: &RigidBodySet, multibodies: &MultibodyJointSet) {
+        for load in &mut self.loads {
+            load.force = Vector::ZERO;
+            load.torque = 0.0;
+            load.present = false;
+            load.link = None;
+            let Some(handle) = load.body else { continue };
+            let Some(body) = bodies.get(handle) else {
+                continue;
+            };
+            load.present = true;
+            load.dynamic = body.is_dynamic();
+            load.sleeping = body.is_sleeping();
+            load.pose = *body.position();
+            if body.is_fixed() {
+                load.twist = path::body_twist_in(body, None);
+                continue;
+            }
+            let link = multibodies.rigid_body_link(handle).copied();
+            let multibody = link.and_then(|l| multibodies.get_multibody(l.multibody));
+            load.twist = path::body_twist_in(body, multibody.zip(link.map(|l| l.id)));
+            if self.channel == ForceChannel::Automatic && load.dynamic {
+                if let (Some(link), Some(multibody)) = (link, multibody) {
+                    if root_stays_put(multibody, bodies) {
+                        load.link = Some(link);
+                    }
+                }
+            }
+        }
+    }
+
+    /// Writes this step's sums into the world, replacing the previous contribution. Returns
+    /// `true` if loads were dropped (the muscles' load slots must then be rebuilt).
+    #[must_use]
+    pub(crate) fn write(
+        &mut self,
+        bodies: &mut RigidBodySet,
+        multibodies: &mut MultibodyJointSet,
+    ) -> bool {
+        self.write_joints(bodies, multibodies);
+        self.write_bodies(bodies)
+    }
+
+    /// The user's own spring `(stiffness, rest)` on `axis` of the joint whose child body is
+    /// `body`, if the set drives that joint.
+    pub(crate) fn user_spring(&self, body: RigidBodyHandle, axis: usize) -> Option<(Real, Real)> {
+        self.joints
+            .iter()
+            .find(|j| j.body == body && j.axis == axis)
+            .map(|j| j.user_spring)
+    }
+
+    pub(crate) fn forget_applied_forces(&mut self, body: RigidBodyHandle) {
+        for load in &mut self.loads {
+            if load.body == Some(body) {
+                load.has_written = false;
+            }
+        }
+    }
+
+    fn write_joints(&mut self, bodies: &mut RigidBodySet, multibodies: &mut MultibodyJointSet) {
+        for joint in &mut self.joints {
+            joint.seen = false;
+        }
+        self.multibodies.clear();
+        for load in &self.loads {
+            if let Some(link) = load.link {
+                if !self.multibodies.contains(&link.multibody) {
+                    self.multibodies.push(link.multibody);
+                }
+            }
+        }
+        let mut cursor = 0;
+        for i in 0..self.multibodies.len() {
+            let index = self.multibodies[i];
+            let Some(multibody) = multibodies.get_multibody_mut(index) else {
+                continue;
+            };
+            // tau = sum over the links of J^T (force, torque about the centre of mass).
+            let ndofs = multibody.ndofs();
+            self.generalized.clear();
+            self.generalized.resize(ndofs, 0.0);
+            let mut asleep = false;
+            for load in &self.loads {
+                let Some(link) = load.link.filter(|l| l.multibody == index) else {
+                    continue;
+                };
+                asleep |= load.sleeping;
+                let jacobian = multibody.body_jacobian(link.id);
+                if jacobian.nrows() != 3 || jacobian.ncols() != ndofs {
+                    continue;
+                }
+                for (dof, tau) in self.generalized.iter_mut().enumerate() {
+                    let column = jacobian.column(dof);
+                    *tau += column[0] * load.force.x
+                        + column[1] * load.force.y
+                        + column[2] * load.torque;
+                }
+            }
+            let mut changed = false;
+            for link in multibody.links_mut() {
+                let body = link.rigid_body_handle();
+                let locked = link.joint.data.locked_axes.bits();
+                let mut dof = link.assembly_id();
+                for axis in 0..SPATIAL_DIM {
+                    if (locked >> axis) & 1 != 0 {
+                        continue;
+                    }
+                    let tau = self.generalized.get(dof).copied().unwrap_or(0.0);
+                    dof += 1;
+                    let slot = match find_joint(&self.joints, cursor, body, axis) {
+                        Some(slot) => slot,
+                        None if tau == 0.0 => continue,
+                        None => {
+                            self.joints.push(JointLoad {
+                                body,
+                                axis,
+                                generalized_force: 0.0,
+                                seen: false,
+                                applied: 0.0,
+                                user_spring: link.joint.spring(axis),
+                                written_spring: link.joint.spring(axis),
+                            });
+                            self.joints.len() - 1
+                        }
+                    };
+                    cursor = slot + 1;
+                    let joint = &mut self.joints[slot];
+                    joint.seen = true;
+                    joint.generalized_force = tau;
+                    changed |= tau != joint.applied;
+                    write_spring(&mut link.joint, joint, tau);
+                }
+            }
+            if asleep && changed {
+                // Rapier does not wake a body for a spring change: wake the multibody's links.
+                for load in &self.loads {
+                    if load.link.is_some_and(|l| l.multibody == index) {
+                        if let Some(body) = load.body.and_then(|h| bodies.get_mut(h)) {
+                            body.wake_up(true);
+                        }
+                    }
+                }
+            }
+        }
+        // Joints no muscle drives any more: give them back the user's spring.
+        if self.joints.iter().any(|j| !j.seen) {
+            for joint in self.joints.iter().filter(|j| !j.seen) {
+                let Some(link_id) = multibodies.rigid_body_link(joint.body).copied() else {
+                    continue;
+                };
+                let Some(link) = multibodies
+                    .get_multibody_mut(link_id.multibody)
+                    .and_then(|mb| mb.link_mut(link_id.id))
+                else {
+                    continue;
+                };
+                if link.joint.spring(joint.axis) == joint.written_spring {
+                    let (stiffness, rest) = joint.user_spring;
+                    link.joint.set_spring(joint.axis, stiffness, rest);
+                }
+            }
+            self.joints.retain(|j| j.seen);
+        }
+    }
+
+    fn write_bodies(&mut self, bodies: &mut RigidBodySet) -> bool {
+        let mut any_dropped = false;
+        for load in &mut self.loads {
+            let Some(handle) = load.body else { continue };
+            if load.present && !load.dynamic {
+                // Forces on fixed or kinematic bodies do nothing: never touch them.
+                continue;
+            }
+            let through_joint = load.link.is_some();
+            if through_joint && !load.has_written {
+                // The joint channel carries this body's load and the body holds nothing of ours.
+                if !load.referenced {
+                    load.body = None;
+                    any_dropped = true;
+                }
+                continue;
+            }
+            // What the body should hold of ours: nothing if the joint channel carries it.
+            let (force, torque) = if through_joint || !load.referenced {
+                (Vector::ZERO, 0.0)
+            } else {
+                (load.force, load.torque)
+            };
+            // Nothing to change (same muscle force, the user left the body's force alone): do not
+            // touch the body. Rapier's mutable access marks a body modified, which costs an
+            // allocation and a rebuild of cached solver data in the next physics step.
+            let unchanged = load.has_written
+                && load.referenced
+                && !through_joint
+                && force == load.applied_force
+                && torque == load.applied_torque
+                && bodies.get(handle).is_some_and(|b| {
+                    b.user_force() == load.written_force && b.user_torque() == load.written_torque
+                });
+            if unchanged {
+                continue;
+            }
+            let Some(body) = bodies.get_mut(handle) else {
+                load.body = None;
+                any_dropped = true;
+                continue;
+            };
+            if !body.is_dynamic() {
+                continue;
+            }
+            let current_force = body.user_force();
+            let current_torque = body.user_torque();
+            load.user_force = users_part(
+                current_force,
+                load.has_written
+                    .then_some((load.written_force, load.applied_force)),
+                load.user_force,
+                Vector::ZERO,
+            );
+            load.user_torque = users_part(
+                current_torque,
+                load.has_written
+                    .then_some((load.written_torque, load.applied_torque)),
+                load.user_torque,
+                0.0,
+            );
+            let changed = force != load.applied_force || torque != load.applied_torque;
+            body.reset_forces(false);
+            body.reset_torques(false);
+            body.add_force(load.user_force + force, changed);
+            body.add_torque(load.user_torque + torque, changed);
+            load.applied_force = force;
+            load.applied_torque = torque;
+            load.written_force = body.user_force();
+            load.written_torque = body.user_torque();
+            // Once retracted for the joint channel the body is the user's alone again.
+            load.has_written = !through_joint;
+            if !load.referenced {
+                load.body = None;
+                any_dropped = true;
+            }
+        }
+        if any_dropped {
+            self.loads.retain(|l| l.body.is_some());
+        }
+        any_dropped
+    }
+}
+
+/// `true` if the multibody's root neither is dynamic nor has degrees of freedom of its own: the
+/// generalized forces of its joints then describe every effect of a force on its links.
+fn root_stays_put(multibody: &Multibody, bodies: &RigidBodySet) -> bool {
+    let root = multibody.root();
+    root.joint().ndofs() == 0
+        && bodies
+            .get(root.rigid_body_handle())
+            .is_some_and(|b| !b.is_dynamic())
+}
+
+/// The slot of the joint load for `(body, axis)`, trying `hint` first (joints are visited in the
+/// same order every step).
+fn find_joint(
+    joints: &[JointLoad],
+    hint: usize,
+    body: RigidBodyHandle,
+    axis: usize,
+) -> Option<usize> {
+    let matches = |j: &JointLoad| j.body == body && j.axis == axis;
+    if joints.get(hint).is_some_and(matches) {
+        return Some(hint);
+    }
+    joints.iter().position(matches)
+}
+
+/// Writes the spring that carries `tau` on `joint.axis`, on top of the user's own spring.
+fn write_spring(
+    target: &mut crate::rapier::dynamics::MultibodyJoint,
+    joint: &mut JointLoad,
+    tau: Real,
+) {
+    let axis = joint.axis;
+    let current = target.spring(axis);
+    if current != joint.written_spring {
+        // The user set a spring (or cleared it) since our last write: it is theirs.
+        joint.user_spring = current;
+    }
+    let (user_stiffness, user_rest) = joint.user_spring;
+    let q = target.coords()[axis];
+    // -k (q - rest) = -k_user (q - rest_user) + tau, with k = k_user + k_carrier.
+    let stiffness = user_stiffness + CARRIER_STIFFNESS;
+    let rest = if user_stiffness == 0.0 {
+        q + tau / CARRIER_STIFFNESS
+    } else {
+        (user_stiffness * user_rest + CARRIER_STIFFNESS * q + tau) / stiffness
+    };
+    let spring = if tau == 0.0 || !(stiffness.is_finite() && rest.is_finite()) {
+        // Nothing to carry (or nothing representable): the user's spring alone.
+        joint.user_spring
+    } else {
+        (stiffness, rest)
+    };
+    target.set_spring(axis, spring.0, spring.1);
+    joint.applied = if spring == joint.user_spring { 0.0 } else { tau };
+    joint.written_spring = spring;
+}
+
+/// The user's own part of a body's user force (or torque), given what the body holds now.
+///
+/// `last_write` is `(value right after our last write, our contribution in it)`. Unchanged since
+/// our write: the user's part is what it was (exactly). Cleared to zero: the user reset it.
+/// Otherwise the user added to it: their part is what is there minus our contribution.
+fn users_part<T>(current: T, last_write: Option<(T, T)>, previous_users_part: T, zero: T) -> T
+where
+    T: Copy + PartialEq + std::ops::Sub<Output = T>,
+{
+    match last_write {
+        None => current,
+        Some((written, _)) if current == written => previous_users_part,
+        Some(_) if current == zero => zero,
+        Some((_, applied)) => current - applied,
+    }
+}
