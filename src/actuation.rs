@@ -185,7 +185,7 @@ impl Actuation {
             let link = multibodies.rigid_body_link(handle).copied();
             let multibody = link.and_then(|l| multibodies.get_multibody(l.multibody));
             load.twist = path::body_twist_in(body, multibody.zip(link.map(|l| l.id)));
-            if self.channel == ForceChannel::Automatic && load.dynamic {
+            if self.channel == ForceChannel::Automatic && load.dynamic && load.referenced {
                 if let (Some(link), Some(multibody)) = (link, multibody) {
                     if root_stays_put(multibody, bodies) {
                         load.link = Some(link);
