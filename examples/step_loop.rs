@@ -1,22 +1,37 @@
 //! Steps a rig a fixed number of times, with or without its muscles, for instruction counts:
-//! `cargo run --release --example step_loop -- ARM MODE STEPS` with `ARM` a preset name or
-//! `chain-N`, `MODE` `rapier` (the world alone), `muscles` (`MuscleSet::step` then the world) or
-//! `touch` (the world, after a mutable access to every dynamic body that changes nothing: what
-//! Rapier charges for the change tracking of `RigidBodySet::get_mut`, the only public way to set a
-//! user force).
+//! `cargo run --release --example step_loop -- ARM MODE STEPS [--moving]` with `ARM` a preset
+//! name or `chain-N` and `MODE` one of
+//! - `rapier`: the world alone;
+//! - `touch`: the world, after a mutable access to every dynamic body that changes nothing (what
+//!   Rapier charges for the change tracking of `RigidBodySet::get_mut`, the only public way to
+//!   set a user force);
+//! - `muscles`: `MuscleSet::step` then the world (the default joint channel);
+//! - `body-forces`: the same with the muscle forces written as body user forces;
+//! - `torques`: no muscles, a torque of 0.02 N m on every joint set directly through the joint
+//!   springs (Rapier's cheapest actuation; with `--moving` its sign flips every 50 steps): the
+//!   baseline for a moving arm, whose Rapier step costs more than a resting one's.
+//!
+//! With `--moving` the activation pattern is swapped every 50 steps so the arm never comes to
+//! rest; without it the arm settles after a few hundred steps.
 //!
 //! Run each variant under `valgrind --tool=callgrind --callgrind-out-file=/dev/null` and compare
-//! the `Collected` totals (see BENCHMARKS.md); the difference divided by `STEPS` is the muscle
-//! cost per step, set-up included in both.
+//! the `Collected` totals (see BENCHMARKS.md); the difference of two step counts divided by their
+//! difference is the cost of one step, set-up cancelled.
 use rapier_muscles::actuation::ForceChannel;
 use rapier_muscles::arm::{chain, preset, Rig};
 use std::process::ExitCode;
 
 fn main() -> ExitCode {
     let args: Vec<String> = std::env::args().skip(1).collect();
-    let [arm, mode, steps] = args.as_slice() else {
-        eprintln!("usage: step_loop ARM (preset or chain-N) rapier|touch|muscles STEPS");
-        return ExitCode::from(2);
+    let (arm, mode, steps, moving) = match args.as_slice() {
+        [arm, mode, steps] => (arm, mode, steps, false),
+        [arm, mode, steps, flag] if flag == "--moving" => (arm, mode, steps, true),
+        _ => {
+            eprintln!(
+                "usage: step_loop ARM (preset or chain-N) rapier|touch|torques|muscles|body-forces STEPS [--moving]"
+            );
+            return ExitCode::from(2);
+        }
     };
     let spec = match arm.strip_prefix("chain-").map(str::parse::<usize>) {
         Some(Ok(links)) => chain(links),
@@ -68,11 +83,47 @@ fn main() -> ExitCode {
                 rig.world.step();
             }
         }
+        "torques" => {
+            // Rapier's cheapest actuation: fixed joint torques through the joint springs.
+            let handles: Vec<_> = rig.joints().iter().map(|j| j.child).collect();
+            for step in 0..steps {
+                let sign = if moving && step % 100 >= 50 {
+                    -1.0
+                } else {
+                    1.0
+                };
+                for &body in &handles {
+                    let Some(link) = rig.world.multibody_joints.rigid_body_link(body).copied()
+                    else {
+                        continue;
+                    };
+                    let mb = rig.world.multibody_joints.get_multibody_mut(link.multibody);
+                    if let Some(link) = mb.and_then(|mb| mb.link_mut(link.id)) {
+                        let q = link.joint.coords()[2];
+                        link.joint.set_spring(2, 1e-20, q + sign * 0.02 / 1e-20);
+                    }
+                }
+                rig.world.step();
+            }
+        }
         "body-forces" | "muscles" => {
             if mode == "body-forces" {
                 rig.muscles.set_force_channel(ForceChannel::BodyForces);
             }
-            for _ in 0..steps {
+            let swapped: Vec<_> = activations.iter().rev().copied().collect();
+            for step in 0..steps {
+                if moving && step % 50 == 0 {
+                    // Swap the pattern every 50 steps: the arm never comes to rest.
+                    let pattern = if step % 100 == 0 {
+                        &swapped
+                    } else {
+                        &activations
+                    };
+                    if let Err(e) = rig.set_activations(pattern) {
+                        eprintln!("{e}");
+                        return ExitCode::FAILURE;
+                    }
+                }
                 if let Err(e) = rig.step() {
                     eprintln!("{e}");
                     return ExitCode::FAILURE;
@@ -80,7 +131,7 @@ fn main() -> ExitCode {
             }
         }
         other => {
-            eprintln!("MODE must be rapier, touch, muscles or body-forces, got {other:?}");
+            eprintln!("MODE must be rapier, touch, torques, muscles or body-forces, got {other:?}");
             return ExitCode::from(2);
         }
     }

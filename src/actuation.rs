@@ -109,14 +109,21 @@ impl BodyLoad {
         }
     }
 
-    /// Adds a muscle force `force` (N) acting at `point_in_world`; non-finite values are dropped
-    /// (nothing non-finite is ever written into the world).
+    /// Adds a muscle force `force` (N) acting at `point_in_world`. Sums that are not finite are
+    /// never written into the world (see [`Self::muscle_load`]).
     #[inline]
     pub(crate) fn add_force_at(&mut self, force: Vector, point_in_world: Vector) {
-        let torque = cross(point_in_world - self.twist.center_of_mass, force);
-        if is_finite_vector(force) && torque.is_finite() {
-            self.force += force;
-            self.torque += torque;
+        self.force += force;
+        self.torque += cross(point_in_world - self.twist.center_of_mass, force);
+    }
+
+    /// This step's muscle force and torque, or none if they are not finite (e.g. a body pose
+    /// set to NaN): nothing non-finite is ever written into the world.
+    fn muscle_load(&self) -> (Vector, Real) {
+        if is_finite_vector(self.force) && self.torque.is_finite() {
+            (self.force, self.torque)
+        } else {
+            (Vector::ZERO, 0.0)
         }
     }
 }
@@ -186,11 +193,8 @@ impl Actuation {
             let multibody = link.and_then(|l| multibodies.get_multibody(l.multibody));
             load.twist = path::body_twist_in(body, multibody.zip(link.map(|l| l.id)));
             if self.channel == ForceChannel::Automatic && load.dynamic && load.referenced {
-                if let (Some(link), Some(multibody)) = (link, multibody) {
-                    if root_stays_put(multibody, bodies) {
-                        load.link = Some(link);
-                    }
-                }
+                // A candidate: `write_joints` checks the multibody's root once per step.
+                load.link = link.filter(|_| multibody.is_some());
             }
         }
     }
@@ -239,7 +243,16 @@ impl Actuation {
         let mut cursor = 0;
         for i in 0..self.multibodies.len() {
             let index = self.multibodies[i];
-            let Some(multibody) = multibodies.get_multibody_mut(index) else {
+            let Some(multibody) = multibodies
+                .get_multibody_mut(index)
+                .filter(|mb| root_stays_put(mb, bodies))
+            else {
+                // A free-floating multibody: its links take body forces.
+                for load in &mut self.loads {
+                    if load.link.is_some_and(|l| l.multibody == index) {
+                        load.link = None;
+                    }
+                }
                 continue;
             };
             // tau = sum over the links of J^T (force, torque about the centre of mass).
@@ -256,11 +269,14 @@ impl Actuation {
                 if jacobian.nrows() != 3 || jacobian.ncols() != ndofs {
                     continue;
                 }
-                for (dof, tau) in self.generalized.iter_mut().enumerate() {
-                    let column = jacobian.column(dof);
-                    *tau += column[0] * load.force.x
-                        + column[1] * load.force.y
-                        + column[2] * load.torque;
+                let (force, torque) = load.muscle_load();
+                // Column-major 3 x ndofs: each column is one DoF's (vx, vy, w).
+                for (column, tau) in jacobian
+                    .as_slice()
+                    .chunks_exact(3)
+                    .zip(self.generalized.iter_mut())
+                {
+                    *tau += column[0] * force.x + column[1] * force.y + column[2] * torque;
                 }
             }
             let mut changed = false;
@@ -351,7 +367,7 @@ impl Actuation {
             let (force, torque) = if through_joint || !load.referenced {
                 (Vector::ZERO, 0.0)
             } else {
-                (load.force, load.torque)
+                load.muscle_load()
             };
             // Nothing to change (same muscle force, the user left the body's force alone): do not
             // touch the body. Rapier's mutable access marks a body modified, which costs an
@@ -467,7 +483,11 @@ fn write_spring(
         (stiffness, rest)
     };
     target.set_spring(axis, spring.0, spring.1);
-    joint.applied = if spring == joint.user_spring { 0.0 } else { tau };
+    joint.applied = if spring == joint.user_spring {
+        0.0
+    } else {
+        tau
+    };
     joint.written_spring = spring;
 }
 

@@ -149,8 +149,56 @@ impl HillParams {
         activation: Real,
         dt_secs: Real,
     ) -> Real {
+        HillStep::new(*self, dt_secs).step_tension(tension, stretch, stretch_rate, activation)
+    }
+}
+
+/// [`HillParams::step_tension`] for fixed parameters and a fixed time step, with the constants
+/// of the step (rate, gain and the step's exponential) computed once: the same results, bit for
+/// bit, at a fraction of the cost when many steps share `dt`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct HillStep {
+    params: HillParams,
+    dt_secs: Real,
+    rate: Real,
+    gain: Real,
+    /// `expm1(-rate dt)`.
+    decay_m1: Real,
+}
+
+impl HillStep {
+    /// The step of `params` over `dt_secs`.
+    #[must_use]
+    pub fn new(params: HillParams, dt_secs: Real) -> Self {
+        let rate = params.rate_per_sec();
+        Self {
+            params,
+            dt_secs,
+            rate,
+            gain: params.gain(),
+            decay_m1: (-rate * dt_secs).exp_m1(),
+        }
+    }
+
+    /// `true` if this is the step of `params` over `dt_secs`.
+    #[inline]
+    #[must_use]
+    pub fn is_for(&self, params: &HillParams, dt_secs: Real) -> bool {
+        self.dt_secs == dt_secs && self.params == *params
+    }
+
+    /// The tension at the end of the step (see [`HillParams::step_tension`]).
+    #[inline]
+    #[must_use]
+    pub fn step_tension(
+        &self,
+        tension: Real,
+        stretch: Real,
+        stretch_rate: Real,
+        activation: Real,
+    ) -> Real {
         let step = LinearStep::new(self, stretch, stretch_rate, activation);
-        step.advance(tension.max(0.0), dt_secs)
+        step.advance(tension.max(0.0), self.dt_secs, self.decay_m1)
     }
 }
 
@@ -175,9 +223,8 @@ struct LinearStep {
 }
 
 impl LinearStep {
-    fn new(params: &HillParams, stretch: Real, stretch_rate: Real, activation: Real) -> Self {
-        let gain = params.gain();
-        let rate = params.rate_per_sec();
+    fn new(step: &HillStep, stretch: Real, stretch_rate: Real, activation: Real) -> Self {
+        let (params, gain, rate) = (&step.params, step.gain, step.rate);
         let drive_slope = gain * params.kp * stretch_rate;
         Self {
             rate,
@@ -200,14 +247,17 @@ impl LinearStep {
         tension + self.drive_slope * elapsed + offset * (-self.rate * elapsed).exp_m1()
     }
 
-    fn advance(&self, tension: Real, dt: Real) -> Real {
+    /// The tension after `dt`, with `decay_m1 = expm1(-rate dt)`.
+    fn advance(&self, tension: Real, dt: Real, decay_m1: Real) -> Real {
         if dt.is_nan() || dt <= 0.0 {
             return tension;
         }
         // Phase 1: taut from t = 0 (or immediately slack).
         let taut_at_start = tension > 0.0 || self.drive_start > 0.0;
         let slack_from = if taut_at_start {
-            let at_end = self.free_solution(tension, 0.0, dt);
+            // free_solution(tension, 0, dt) with the step's exponential.
+            let offset = tension - self.drive_start + self.lag;
+            let at_end = tension + self.drive_slope * dt + offset * decay_m1;
             match self.first_zero(tension, dt, at_end) {
                 None => return at_end.max(0.0),
                 Some(t) => t,

@@ -20,7 +20,7 @@
 
 use crate::actuation::{Actuation, BodyLoad, ForceChannel};
 use crate::error::{MuscleError, ParameterError};
-use crate::hill::HillParams;
+use crate::hill::{HillParams, HillStep};
 use crate::math::{is_finite_vector, Real, Vector};
 use crate::path::{self, Attachment, PathSample};
 use crate::rapier::data::{Arena, Index};
@@ -67,6 +67,9 @@ pub struct Muscle {
     /// For each attachment, the index of its body in the set's load table.
     #[serde(skip)]
     load_slots: Vec<usize>,
+    /// The constants of the last step's Hill step (reused while `params` and `dt` stay).
+    #[serde(skip)]
+    hill_step: Option<HillStep>,
 }
 
 impl Muscle {
@@ -395,6 +398,7 @@ impl MuscleBuilder {
             attachments: self.attachments,
             samples,
             load_slots: Vec::new(),
+            hill_step: None,
         };
         muscle.set_activation(self.activation)?;
         Ok(muscle)
@@ -526,36 +530,54 @@ impl MuscleSet {
                 attachments,
                 samples,
                 load_slots,
+                hill_step,
                 name,
                 ..
             } = muscle;
-            samples.resize(attachments.len(), PathSample::default());
-            let pose_of = |i: usize| {
+            // The path in one pass: world points, segment directions, length, and the exact
+            // lengthening velocity dl/dt = sum over segments of direction . (v_end - v_start).
+            let mut length_m = 0.0;
+            let mut velocity = 0.0;
+            let mut previous = (Vector::ZERO, Vector::ZERO);
+            let mut complete = true;
+            for i in 0..attachments.len().min(samples.len()).min(load_slots.len()) {
                 let load = &loads[load_slots[i]];
-                load.present.then_some(load.pose)
-            };
-            let Ok(length_m) = path::sample_path_with(attachments, pose_of, samples) else {
+                if !load.present {
+                    complete = false;
+                    break;
+                }
+                let point = load.pose.transform_point(attachments[i].local_point);
+                let point_velocity = load.twist.point_velocity(point);
+                samples[i].point_in_world = point;
+                samples[i].force_direction = Vector::ZERO;
+                if i > 0 {
+                    let delta = point - previous.0;
+                    let segment_length = delta.length();
+                    length_m += segment_length;
+                    if segment_length > 0.0 {
+                        let direction = delta / segment_length;
+                        samples[i - 1].force_direction += direction;
+                        samples[i].force_direction = -direction;
+                        velocity += direction.dot(point_velocity - previous.1);
+                    }
+                }
+                previous = (point, point_velocity);
+            }
+            if !complete {
                 *tension = 0.0;
                 missing.push(name.clone());
                 continue;
-            };
-            let mut velocity = 0.0;
-            for (sample, &slot) in samples.iter().zip(load_slots.iter()) {
-                velocity -= sample
-                    .force_direction
-                    .dot(loads[slot].twist.point_velocity(sample.point_in_world));
             }
             *spindle = Spindle {
                 length_m,
                 lengthening_velocity: velocity,
             };
-            let new_tension = params.step_tension(
-                *tension,
-                length_m - *rest_length_m,
-                velocity,
-                *activation,
-                dt_secs,
-            );
+            let hill = match *hill_step {
+                Some(step) if step.is_for(params, dt_secs) => step,
+                _ => *hill_step.insert(HillStep::new(*params, dt_secs)),
+            };
+            let new_tension =
+                hill.step_tension(*tension, length_m - *rest_length_m, velocity, *activation);
             *tension = if new_tension.is_finite() {
                 new_tension
             } else {

@@ -147,8 +147,9 @@ pub fn body_twist_in(body: &RigidBody, link: Option<(&Multibody, usize)>) -> Bod
         let velocities = multibody.generalized_velocity();
         if jacobian.ncols() == velocities.len() && jacobian.nrows() == 3 {
             let mut twist: [Real; 3] = [0.0; 3];
-            for (column, &q_dot) in velocities.iter().enumerate() {
-                let column = jacobian.column(column);
+            // Column-major 3 x ndofs: each column is one DoF's (vx, vy, w).
+            let columns = jacobian.as_slice().chunks_exact(3);
+            for (column, &q_dot) in columns.zip(velocities.as_slice()) {
                 twist[0] += column[0] * q_dot;
                 twist[1] += column[1] * q_dot;
                 twist[2] += column[2] * q_dot;

@@ -78,7 +78,10 @@ fn both_channels_drive_the_arm_alike() {
             rig.set_activations(&activations).unwrap();
             rig
         };
-        let (mut joint, mut body) = (make(ForceChannel::Automatic), make(ForceChannel::BodyForces));
+        let (mut joint, mut body) = (
+            make(ForceChannel::Automatic),
+            make(ForceChannel::BodyForces),
+        );
         let mut largest: Real = 0.0;
         for _ in 0..600 {
             joint.step().unwrap();
@@ -88,7 +91,10 @@ fn both_channels_drive_the_arm_alike() {
             }
         }
         // Measured: 8e-16 rad (f64), 3.6e-7 rad (f32), a few ulps of the angles.
-        assert!(largest <= tol(1e-14, 2e-6), "{arm}: angles differ by {largest} rad");
+        assert!(
+            largest <= tol(1e-14, 2e-6),
+            "{arm}: angles differ by {largest} rad"
+        );
         // The arm moved: the comparison is not between two resting arms.
         assert!(joint.joint_angles().iter().any(|a| a.abs() > 0.05), "{arm}");
         // Joint channel: no body holds a force; body channel: no joint holds a spring.
@@ -133,8 +139,16 @@ fn the_users_spring_is_kept_and_restored_exactly() {
     );
     // No tension: the joint holds exactly the user's spring.
     for handle in rig.muscle_handles().to_vec() {
-        rig.muscles.get_mut(handle).unwrap().set_activation(0.0).unwrap();
-        rig.muscles.get_mut(handle).unwrap().set_tension(0.0).unwrap();
+        rig.muscles
+            .get_mut(handle)
+            .unwrap()
+            .set_activation(0.0)
+            .unwrap();
+        rig.muscles
+            .get_mut(handle)
+            .unwrap()
+            .set_tension(0.0)
+            .unwrap();
     }
     rig.set_joint_angles(&[0.0]).unwrap();
     step_muscles(&mut rig);
@@ -201,7 +215,10 @@ fn a_sleeping_arm_wakes_when_its_muscles_pull() {
     for _ in 0..300 {
         world.step();
     }
-    assert!(world.bodies[limb].is_sleeping(), "the idle arm falls asleep");
+    assert!(
+        world.bodies[limb].is_sleeping(),
+        "the idle arm falls asleep"
+    );
     let mut muscles = MuscleSet::new();
     muscles.insert(
         MuscleBuilder::new("flexor")
@@ -226,4 +243,56 @@ fn a_sleeping_arm_wakes_when_its_muscles_pull() {
         (world.bodies[limb].rotation().angle() - start).abs() > 1e-3,
         "the arm moved"
     );
+}
+
+#[test]
+fn a_free_floating_multibody_takes_body_forces() {
+    // Its root moves by itself: joint springs cannot express a force on the root, so every link
+    // gets its muscle force as a user force (equal and opposite: the muscle is internal).
+    let mut world = PhysicsWorld::new();
+    world.gravity = Vector::ZERO;
+    let mass = MassProperties::new(Vector::new(0.2, 0.0), 0.03, 4e-4);
+    let root = world.bodies.insert(
+        RigidBodyBuilder::dynamic()
+            .additional_mass_properties(mass)
+            .can_sleep(false),
+    );
+    let limb = world.bodies.insert(
+        RigidBodyBuilder::dynamic()
+            .translation(Vector::new(0.4, 0.0))
+            .additional_mass_properties(mass)
+            .can_sleep(false),
+    );
+    let hinge = RevoluteJointBuilder::new().local_anchor1(Vector::new(0.4, 0.0));
+    world.multibody_joints.insert(root, limb, hinge, true);
+    world.step();
+    let mut muscles = MuscleSet::new();
+    muscles.insert(
+        MuscleBuilder::new("m")
+            .attach(root, Vector::new(0.1, 0.1))
+            .attach(limb, Vector::new(0.3, 0.0))
+            .activation(0.5)
+            .build(&world.bodies)
+            .unwrap(),
+    );
+    for _ in 0..20 {
+        let dt = world.integration_parameters.dt;
+        muscles
+            .step(dt, &mut world.bodies, &mut world.multibody_joints)
+            .unwrap();
+        let (a, b) = (
+            world.bodies[root].user_force(),
+            world.bodies[limb].user_force(),
+        );
+        assert!(b.length() > 1e-3, "the limb holds the muscle force");
+        assert!((a + b).length() <= tol(1e-15, 1e-7), "{a:?} + {b:?}");
+        let link = *world.multibody_joints.rigid_body_link(limb).unwrap();
+        let spring = world.multibody_joints[link.multibody]
+            .link(link.id)
+            .unwrap()
+            .joint()
+            .spring(ANGULAR);
+        assert_eq!(spring, (0.0, 0.0));
+        world.step();
+    }
 }

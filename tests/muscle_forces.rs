@@ -3,8 +3,8 @@
 
 mod common;
 use common::{assert_close, tol};
-use rapier_muscles::arm::{preset, Rig};
 use rapier_muscles::actuation::ForceChannel;
+use rapier_muscles::arm::{preset, Rig};
 use rapier_muscles::error::MuscleError;
 use rapier_muscles::math::{cross, Real, Vector};
 use rapier_muscles::muscle::{MuscleBuilder, MuscleSet};
@@ -335,7 +335,9 @@ fn a_segment_that_shrinks_to_zero_length_transmits_no_force_and_no_nan() {
     );
     set_angle(&mut bodies, &mut multibodies, 0.0);
     for _ in 0..10 {
-        muscles.step(1.0 / 60.0, &mut bodies, &mut multibodies).unwrap();
+        muscles
+            .step(1.0 / 60.0, &mut bodies, &mut multibodies)
+            .unwrap();
         let f = bodies[limb].user_force();
         assert!(f.x.is_finite() && f.y.is_finite() && bodies[limb].user_torque().is_finite());
         assert_eq!(f, Vector::ZERO);
@@ -410,7 +412,9 @@ fn a_removed_body_skips_its_muscle_by_name_and_the_others_keep_working() {
         &mut soft_bodies,
         true,
     );
-    let err = muscles.step(0.01, &mut bodies, &mut multibodies).unwrap_err();
+    let err = muscles
+        .step(0.01, &mut bodies, &mut multibodies)
+        .unwrap_err();
     match err {
         MuscleError::MissingBodies { muscles: names } => {
             assert_eq!(names, vec!["doomed".to_string()])
