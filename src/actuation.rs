@@ -40,10 +40,11 @@ use serde::{Deserialize, Serialize};
 /// The stiffness (N m/rad for a revolute degree of freedom, N/m for a prismatic one) of the
 /// spring that carries the muscles' generalized force on a joint without a spring of its own.
 ///
-/// Rapier adds `k dt^2` to the joint's inertia and `k dt` to its damping for an implicit spring; at
-/// `1e-20` these are below half an ulp of any inertia above `1e-4 kg m^2 * (1e-20 / eps)` —
-/// i.e. they change nothing — while the rest position `q + tau / k` stays finite for any
-/// generalized force below `1e18` (f32) or `1e288` (f64).
+/// Rapier adds `k dt^2` to the joint's inertia and `k dt` to its damping for an implicit spring.
+/// At `1e-20` and `dt = 1/30 s` that is `1.1e-23 kg m^2`, below half an ulp of any inertia above
+/// `1e-7 kg m^2` in f64 (and far below in f32): the joint feels the generalized force and nothing
+/// else. The rest position `q + tau / k` stays finite for generalized forces up to about `1e18`
+/// (f32) or `1e288` (f64); a force beyond that is not written (never a non-finite value).
 pub const CARRIER_STIFFNESS: Real = 1e-20;
 
 /// Which Rapier input the muscle forces are written to (see the module docs).
@@ -153,7 +154,9 @@ pub(crate) struct JointLoad {
 #[derive(Clone, Debug, Default, Serialize, Deserialize)]
 pub(crate) struct Actuation {
     pub(crate) loads: Vec<BodyLoad>,
+    #[serde(default)]
     joints: Vec<JointLoad>,
+    #[serde(default)]
     channel: ForceChannel,
     #[serde(skip)]
     generalized: Vec<Real>,
