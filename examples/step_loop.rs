@@ -17,7 +17,7 @@
 //! Run each variant under `valgrind --tool=callgrind --callgrind-out-file=/dev/null` and compare
 //! the `Collected` totals (see BENCHMARKS.md); the difference of two step counts divided by their
 //! difference is the cost of one step, set-up cancelled.
-use rapier_muscles::actuation::ForceChannel;
+use rapier_muscles::actuation::{ForceChannel, CARRIER_STIFFNESS};
 use rapier_muscles::arm::{chain, preset, Rig};
 use std::process::ExitCode;
 
@@ -100,7 +100,8 @@ fn main() -> ExitCode {
                     let mb = rig.world.multibody_joints.get_multibody_mut(link.multibody);
                     if let Some(link) = mb.and_then(|mb| mb.link_mut(link.id)) {
                         let q = link.joint.coords()[2];
-                        link.joint.set_spring(2, 1e-20, q + sign * 0.02 / 1e-20);
+                        let k = CARRIER_STIFFNESS;
+                        link.joint.set_spring(2, k, q + sign * 0.02 / k);
                     }
                 }
                 rig.world.step();

@@ -136,9 +136,6 @@ pub(crate) struct JointLoad {
     body: RigidBodyHandle,
     /// The spatial axis of the degree of freedom (2 for a revolute joint).
     axis: usize,
-    /// This step: the muscles' generalized force, N m (or N).
-    #[serde(skip)]
-    generalized_force: Real,
     /// This step: the joint was written.
     #[serde(skip)]
     seen: bool,
@@ -300,7 +297,6 @@ impl Actuation {
                             self.joints.push(JointLoad {
                                 body,
                                 axis,
-                                generalized_force: 0.0,
                                 seen: false,
                                 applied: 0.0,
                                 user_spring: link.joint.spring(axis),
@@ -312,7 +308,6 @@ impl Actuation {
                     cursor = slot + 1;
                     let joint = &mut self.joints[slot];
                     joint.seen = true;
-                    joint.generalized_force = tau;
                     changed |= tau != joint.applied;
                     write_spring(&mut link.joint, joint, tau);
                 }

@@ -534,40 +534,16 @@ impl MuscleSet {
                 name,
                 ..
             } = muscle;
-            // The path in one pass: world points, segment directions, length, and the exact
-            // lengthening velocity dl/dt = sum over segments of direction . (v_end - v_start).
-            let mut length_m = 0.0;
-            let mut velocity = 0.0;
-            let mut previous = (Vector::ZERO, Vector::ZERO);
-            let mut complete = true;
-            for i in 0..attachments.len().min(samples.len()).min(load_slots.len()) {
+            let state_of = |i: usize| {
                 let load = &loads[load_slots[i]];
-                if !load.present {
-                    complete = false;
-                    break;
-                }
-                let point = load.pose.transform_point(attachments[i].local_point);
-                let point_velocity = load.twist.point_velocity(point);
-                samples[i].point_in_world = point;
-                samples[i].force_direction = Vector::ZERO;
-                if i > 0 {
-                    let delta = point - previous.0;
-                    let segment_length = delta.length();
-                    length_m += segment_length;
-                    if segment_length > 0.0 {
-                        let direction = delta / segment_length;
-                        samples[i - 1].force_direction += direction;
-                        samples[i].force_direction = -direction;
-                        velocity += direction.dot(point_velocity - previous.1);
-                    }
-                }
-                previous = (point, point_velocity);
-            }
-            if !complete {
+                load.present.then_some((load.pose, load.twist))
+            };
+            let Ok((length_m, velocity)) = path::sample_moving_path(attachments, state_of, samples)
+            else {
                 *tension = 0.0;
                 missing.push(name.clone());
                 continue;
-            }
+            };
             *spindle = Spindle {
                 length_m,
                 lengthening_velocity: velocity,

@@ -74,26 +74,44 @@ pub fn sample_path_with(
     pose_of: impl Fn(usize) -> Option<Pose>,
     samples: &mut [PathSample],
 ) -> Result<Real, usize> {
+    let state_of = |i| pose_of(i).map(|pose| (pose, BodyTwist::default()));
+    sample_moving_path(attachments, state_of, samples).map(|(length_m, _)| length_m)
+}
+
+/// Samples a path whose bodies move, in one pass: `state_of(index)` gives the pose and motion of
+/// each attachment's body (`None` for a missing body). Returns the length (m) and the exact
+/// lengthening velocity `dl/dt = sum over segments of direction . (v_end - v_start)` (m/s), or
+/// the index of the first attachment whose body is missing.
+#[inline]
+pub fn sample_moving_path(
+    attachments: &[Attachment],
+    state_of: impl Fn(usize) -> Option<(Pose, BodyTwist)>,
+    samples: &mut [PathSample],
+) -> Result<(Real, Real), usize> {
     debug_assert_eq!(attachments.len(), samples.len());
-    for (index, (attachment, sample)) in attachments.iter().zip(samples.iter_mut()).enumerate() {
-        let pose = pose_of(index).ok_or(index)?;
-        sample.point_in_world = pose.transform_point(attachment.local_point);
-        sample.force_direction = Vector::ZERO;
-    }
     let mut length_m = 0.0;
-    for i in 1..samples.len() {
-        let delta = samples[i].point_in_world - samples[i - 1].point_in_world;
-        let segment_length = delta.length();
-        length_m += segment_length;
-        let direction = if segment_length > 0.0 {
-            delta / segment_length
-        } else {
-            Vector::ZERO
-        };
-        samples[i - 1].force_direction += direction;
-        samples[i].force_direction -= direction;
+    let mut velocity = 0.0;
+    let mut previous = (Vector::ZERO, Vector::ZERO);
+    for i in 0..attachments.len().min(samples.len()) {
+        let (pose, twist) = state_of(i).ok_or(i)?;
+        let point = pose.transform_point(attachments[i].local_point);
+        let point_velocity = twist.point_velocity(point);
+        samples[i].point_in_world = point;
+        samples[i].force_direction = Vector::ZERO;
+        if i > 0 {
+            let delta = point - previous.0;
+            let segment_length = delta.length();
+            length_m += segment_length;
+            if segment_length > 0.0 {
+                let direction = delta / segment_length;
+                samples[i - 1].force_direction += direction;
+                samples[i].force_direction = -direction;
+                velocity += direction.dot(point_velocity - previous.1);
+            }
+        }
+        previous = (point, point_velocity);
     }
-    Ok(length_m)
+    Ok((length_m, velocity))
 }
 
 /// The motion of a rigid body: the velocity of its centre of mass and its angular velocity.

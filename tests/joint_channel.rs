@@ -64,6 +64,14 @@ fn step_muscles(rig: &mut Rig) {
         .unwrap();
 }
 
+/// One muscle step in a plain world, with the world's time step.
+fn step_muscles_in(muscles: &mut MuscleSet, world: &mut PhysicsWorld) {
+    let dt = world.integration_parameters.dt;
+    muscles
+        .step(dt, &mut world.bodies, &mut world.multibody_joints)
+        .unwrap();
+}
+
 #[test]
 fn both_channels_drive_the_arm_alike() {
     // The same arm, the same activations: the joint springs and the body forces must give the
@@ -230,10 +238,7 @@ fn a_sleeping_arm_wakes_when_its_muscles_pull() {
     );
     let start = world.bodies[limb].rotation().angle();
     for step in 0..30 {
-        let dt = world.integration_parameters.dt;
-        muscles
-            .step(dt, &mut world.bodies, &mut world.multibody_joints)
-            .unwrap();
+        step_muscles_in(&mut muscles, &mut world);
         world.step();
         if step == 0 {
             assert!(!world.bodies[limb].is_sleeping(), "woken by the first pull");
@@ -276,10 +281,7 @@ fn a_free_floating_multibody_takes_body_forces() {
             .unwrap(),
     );
     for _ in 0..20 {
-        let dt = world.integration_parameters.dt;
-        muscles
-            .step(dt, &mut world.bodies, &mut world.multibody_joints)
-            .unwrap();
+        step_muscles_in(&mut muscles, &mut world);
         let (a, b) = (
             world.bodies[root].user_force(),
             world.bodies[limb].user_force(),
