@@ -136,9 +136,6 @@ pub(crate) struct JointLoad {
     body: RigidBodyHandle,
     /// The spatial axis of the degree of freedom (2 for a revolute joint).
     axis: usize,
-    /// This step: the joint was written.
-    #[serde(skip)]
-    seen: bool,
     /// The muscles' generalized force at the last write.
     applied: Real,
     /// The user's own spring `(stiffness, rest)`, as last seen.
@@ -155,10 +152,49 @@ pub(crate) struct Actuation {
     joints: Vec<JointLoad>,
     #[serde(default)]
     channel: ForceChannel,
+    /// How this step's loads map onto multibody joints (rebuilt when the topology changes).
+    #[serde(skip)]
+    plan: JointPlan,
     #[serde(skip)]
     generalized: Vec<Real>,
-    #[serde(skip)]
-    multibodies: Vec<MultibodyIndex>,
+}
+
+/// The multibodies the joint channel drives, compiled from the loads' links: which loads sit on
+/// which link, and every free degree of freedom with the joint load that drives it. Checked
+/// against the world every step (cheaply); rebuilt when anything it relies on changed.
+#[derive(Clone, Debug, Default)]
+struct JointPlan {
+    /// Built at least once (a restored set starts without a plan).
+    built: bool,
+    /// Each load's link (as `read_bodies` found it) when the plan was built.
+    links: Vec<Option<MultibodyLinkId>>,
+    multibodies: Vec<DrivenMultibody>,
+}
+
+#[derive(Clone, Debug)]
+struct DrivenMultibody {
+    index: MultibodyIndex,
+    /// The root moves by itself: its links take body forces instead.
+    free: bool,
+    ndofs: usize,
+    num_links: usize,
+    /// `(load slot, link id)` of every load on one of its links.
+    loads: Vec<(usize, usize)>,
+    dofs: Vec<DrivenDof>,
+}
+
+/// One free degree of freedom of a driven multibody.
+#[derive(Clone, Copy, Debug)]
+struct DrivenDof {
+    link_id: usize,
+    /// The link's body (the joint's handle) and locked axes, to recognise the link.
+    body: RigidBodyHandle,
+    locked_axes: u8,
+    /// The spatial axis and its index among the multibody's generalized coordinates.
+    axis: usize,
+    dof: usize,
+    /// The joint load driving it, once a muscle force has reached it.
+    joint: Option<usize>,
 }
 
 impl Actuation {
@@ -229,45 +265,53 @@ impl Actuation {
     }
 
     fn write_joints(&mut self, bodies: &mut RigidBodySet, multibodies: &mut MultibodyJointSet) {
-        for joint in &mut self.joints {
-            joint.seen = false;
+        let loads_moved = !self.plan.built
+            || self.plan.links.len() != self.loads.len()
+            || self
+                .plan
+                .links
+                .iter()
+                .zip(&self.loads)
+                .any(|(planned, load)| *planned != load.link);
+        if loads_moved || !self.drive_joints(bodies, multibodies) {
+            self.rebuild_plan(bodies, multibodies);
+            let current = self.drive_joints(bodies, multibodies);
+            debug_assert!(current, "a freshly built joint plan matches the world");
         }
-        self.multibodies.clear();
-        for load in &self.loads {
-            if let Some(link) = load.link {
-                if !self.multibodies.contains(&link.multibody) {
-                    self.multibodies.push(link.multibody);
-                }
+    }
+
+    /// Writes the generalized forces through the plan. Returns `false` (having written the
+    /// multibodies before the first mismatch, which a rewrite repeats exactly) if the world no
+    /// longer matches the plan.
+    fn drive_joints(&mut self, bodies: &mut RigidBodySet, multibodies: &mut MultibodyJointSet) -> bool {
+        for driven in &mut self.plan.multibodies {
+            let Some(multibody) = multibodies.get_multibody_mut(driven.index) else {
+                return false;
+            };
+            if multibody.ndofs() != driven.ndofs
+                || multibody.num_links() != driven.num_links
+                || root_stays_put(multibody, bodies) == driven.free
+            {
+                return false;
             }
-        }
-        let mut cursor = 0;
-        for i in 0..self.multibodies.len() {
-            let index = self.multibodies[i];
-            let Some(multibody) = multibodies
-                .get_multibody_mut(index)
-                .filter(|mb| root_stays_put(mb, bodies))
-            else {
+            if driven.free {
                 // A free-floating multibody: its links take body forces.
-                for load in &mut self.loads {
-                    if load.link.is_some_and(|l| l.multibody == index) {
-                        load.link = None;
-                    }
+                for &(slot, _) in &driven.loads {
+                    self.loads[slot].link = None;
                 }
                 continue;
-            };
+            }
             // tau = sum over the links of J^T (force, torque about the centre of mass).
-            let ndofs = multibody.ndofs();
+            let ndofs = driven.ndofs;
             self.generalized.clear();
             self.generalized.resize(ndofs, 0.0);
             let mut asleep = false;
-            for load in &self.loads {
-                let Some(link) = load.link.filter(|l| l.multibody == index) else {
-                    continue;
-                };
+            for &(slot, link_id) in &driven.loads {
+                let load = &self.loads[slot];
                 asleep |= load.sleeping;
-                let jacobian = multibody.body_jacobian(link.id);
+                let jacobian = multibody.body_jacobian(link_id);
                 if jacobian.nrows() != 3 || jacobian.ncols() != ndofs {
-                    continue;
+                    return false;
                 }
                 let (force, torque) = load.muscle_load();
                 // Column-major 3 x ndofs: each column is one DoF's (vx, vy, w).
@@ -280,67 +324,137 @@ impl Actuation {
                 }
             }
             let mut changed = false;
-            for link in multibody.links_mut() {
-                let body = link.rigid_body_handle();
-                let locked = link.joint.data.locked_axes.bits();
-                let mut dof = link.assembly_id();
-                for axis in 0..SPATIAL_DIM {
-                    if (locked >> axis) & 1 != 0 {
-                        continue;
-                    }
-                    let tau = self.generalized.get(dof).copied().unwrap_or(0.0);
-                    dof += 1;
-                    let slot = match find_joint(&self.joints, cursor, body, axis) {
-                        Some(slot) => slot,
-                        None if tau == 0.0 => continue,
-                        None => {
-                            self.joints.push(JointLoad {
-                                body,
-                                axis,
-                                seen: false,
-                                applied: 0.0,
-                                user_spring: link.joint.spring(axis),
-                                written_spring: link.joint.spring(axis),
-                            });
-                            self.joints.len() - 1
-                        }
-                    };
-                    cursor = slot + 1;
-                    let joint = &mut self.joints[slot];
-                    joint.seen = true;
-                    changed |= tau != joint.applied;
-                    write_spring(&mut link.joint, joint, tau);
+            for planned in &mut driven.dofs {
+                let Some(link) = multibody.link_mut(planned.link_id) else {
+                    return false;
+                };
+                if link.rigid_body_handle() != planned.body
+                    || link.joint.data.locked_axes.bits() != planned.locked_axes
+                {
+                    return false;
                 }
+                let tau = self.generalized.get(planned.dof).copied().unwrap_or(0.0);
+                let slot = match planned.joint {
+                    Some(slot) => slot,
+                    None if tau == 0.0 => continue,
+                    None => {
+                        let spring = link.joint.spring(planned.axis);
+                        self.joints.push(JointLoad {
+                            body: planned.body,
+                            axis: planned.axis,
+                            applied: 0.0,
+                            user_spring: spring,
+                            written_spring: spring,
+                        });
+                        *planned.joint.insert(self.joints.len() - 1)
+                    }
+                };
+                let joint = &mut self.joints[slot];
+                changed |= tau != joint.applied;
+                write_spring(&mut link.joint, joint, tau);
             }
             if asleep && changed {
                 // Rapier does not wake a body for a spring change: wake the multibody's links.
-                for load in &self.loads {
-                    if load.link.is_some_and(|l| l.multibody == index) {
-                        if let Some(body) = load.body.and_then(|h| bodies.get_mut(h)) {
-                            body.wake_up(true);
-                        }
+                for &(slot, _) in &driven.loads {
+                    if let Some(body) = self.loads[slot].body.and_then(|h| bodies.get_mut(h)) {
+                        body.wake_up(true);
                     }
                 }
             }
         }
-        // Joints no muscle drives any more: give them back the user's spring.
-        if self.joints.iter().any(|j| !j.seen) {
-            for joint in self.joints.iter().filter(|j| !j.seen) {
-                let Some(link_id) = multibodies.rigid_body_link(joint.body).copied() else {
-                    continue;
-                };
-                let Some(link) = multibodies
-                    .get_multibody_mut(link_id.multibody)
-                    .and_then(|mb| mb.link_mut(link_id.id))
-                else {
-                    continue;
-                };
-                if link.joint.spring(joint.axis) == joint.written_spring {
-                    let (stiffness, rest) = joint.user_spring;
-                    link.joint.set_spring(joint.axis, stiffness, rest);
+        true
+    }
+
+    /// Compiles the plan from the loads' links and the world; joints no muscle drives any more
+    /// get the user's spring back.
+    fn rebuild_plan(&mut self, bodies: &RigidBodySet, multibodies: &mut MultibodyJointSet) {
+        self.plan.built = true;
+        self.plan.links.clear();
+        self.plan.links.extend(self.loads.iter().map(|l| l.link));
+        self.plan.multibodies.clear();
+        for (slot, load) in self.loads.iter().enumerate() {
+            let Some(link) = load.link else { continue };
+            let position = self
+                .plan
+                .multibodies
+                .iter()
+                .position(|d| d.index == link.multibody);
+            let driven = match position {
+                Some(i) => &mut self.plan.multibodies[i],
+                None => {
+                    let Some(multibody) = multibodies.get_multibody(link.multibody) else {
+                        continue;
+                    };
+                    let mut dofs = Vec::new();
+                    for (link_id, mb_link) in multibody.links().enumerate() {
+                        let locked_axes = mb_link.joint.data.locked_axes.bits();
+                        let mut dof = mb_link.assembly_id();
+                        for axis in 0..SPATIAL_DIM {
+                            if (locked_axes >> axis) & 1 != 0 {
+                                continue;
+                            }
+                            dofs.push(DrivenDof {
+                                link_id,
+                                body: mb_link.rigid_body_handle(),
+                                locked_axes,
+                                axis,
+                                dof,
+                                joint: None,
+                            });
+                            dof += 1;
+                        }
+                    }
+                    self.plan.multibodies.push(DrivenMultibody {
+                        index: link.multibody,
+                        free: !root_stays_put(multibody, bodies),
+                        ndofs: multibody.ndofs(),
+                        num_links: multibody.num_links(),
+                        loads: Vec::new(),
+                        dofs,
+                    });
+                    self.plan.multibodies.last_mut().expect("just pushed")
                 }
+            };
+            driven.loads.push((slot, link.id));
+        }
+        // Joints outside the plan (or on a free-floating multibody): give them back the user's
+        // spring, then forget them.
+        let driven_dofs = || {
+            self.plan
+                .multibodies
+                .iter()
+                .filter(|d| !d.free)
+                .flat_map(|d| d.dofs.iter())
+        };
+        let kept: Vec<bool> = self
+            .joints
+            .iter()
+            .map(|j| driven_dofs().any(|d| d.body == j.body && d.axis == j.axis))
+            .collect();
+        for (joint, _) in self.joints.iter().zip(&kept).filter(|(_, &k)| !k) {
+            let Some(link_id) = multibodies.rigid_body_link(joint.body).copied() else {
+                continue;
+            };
+            let Some(link) = multibodies
+                .get_multibody_mut(link_id.multibody)
+                .and_then(|mb| mb.link_mut(link_id.id))
+            else {
+                continue;
+            };
+            if link.joint.spring(joint.axis) == joint.written_spring {
+                let (stiffness, rest) = joint.user_spring;
+                link.joint.set_spring(joint.axis, stiffness, rest);
             }
-            self.joints.retain(|j| j.seen);
+        }
+        let mut kept = kept.into_iter();
+        self.joints.retain(|_| kept.next().unwrap_or(false));
+        for driven in self.plan.multibodies.iter_mut().filter(|d| !d.free) {
+            for planned in &mut driven.dofs {
+                planned.joint = self
+                    .joints
+                    .iter()
+                    .position(|j| j.body == planned.body && j.axis == planned.axis);
+            }
         }
     }
 
@@ -436,21 +550,6 @@ fn root_stays_put(multibody: &Multibody, bodies: &RigidBodySet) -> bool {
         && bodies
             .get(root.rigid_body_handle())
             .is_some_and(|b| !b.is_dynamic())
-}
-
-/// The slot of the joint load for `(body, axis)`, trying `hint` first (joints are visited in the
-/// same order every step).
-fn find_joint(
-    joints: &[JointLoad],
-    hint: usize,
-    body: RigidBodyHandle,
-    axis: usize,
-) -> Option<usize> {
-    let matches = |j: &JointLoad| j.body == body && j.axis == axis;
-    if joints.get(hint).is_some_and(matches) {
-        return Some(hint);
-    }
-    joints.iter().position(matches)
 }
 
 /// Writes the spring that carries `tau` on `joint.axis`, on top of the user's own spring.

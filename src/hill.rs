@@ -187,6 +187,13 @@ impl HillStep {
         self.dt_secs == dt_secs && self.params == *params
     }
 
+    /// The time step, s.
+    #[inline]
+    #[must_use]
+    pub fn dt_secs(&self) -> Real {
+        self.dt_secs
+    }
+
     /// The tension at the end of the step (see [`HillParams::step_tension`]).
     #[inline]
     #[must_use]

@@ -62,12 +62,11 @@ pub struct Muscle {
     tension: Real,
     spindle: Spindle,
     attachments: Vec<Attachment>,
+    /// For each attachment: its body's slot in the set's load table and its last sample.
     #[serde(skip)]
-    samples: Vec<PathSample>,
-    /// For each attachment, the index of its body in the set's load table.
-    #[serde(skip)]
-    load_slots: Vec<usize>,
-    /// The constants of the last step's Hill step (reused while `params` and `dt` stay).
+    points: Vec<StepPoint>,
+    /// The constants of the last step's Hill step, for `params`: reused while `dt` stays, cleared
+    /// when the parameters change.
     #[serde(skip)]
     hill_step: Option<HillStep>,
 }
@@ -91,6 +90,7 @@ impl Muscle {
             .validate()
             .map_err(|source| self.parameter_error(source))?;
         self.params = params;
+        self.hill_step = None;
         Ok(())
     }
 
@@ -396,13 +396,22 @@ impl MuscleBuilder {
                 lengthening_velocity: 0.0,
             },
             attachments: self.attachments,
-            samples,
-            load_slots: Vec::new(),
+            points: Vec::new(),
             hill_step: None,
         };
         muscle.set_activation(self.activation)?;
         Ok(muscle)
     }
+}
+
+/// One attachment point as the step sees it: where its body's state is, and its last sample.
+#[derive(Clone, Copy, Debug, PartialEq)]
+struct StepPoint {
+    /// The attachment's body in the set's load table.
+    load_slot: usize,
+    /// The attachment point in the body's frame, m (a copy of the attachment's).
+    local_point: Vector,
+    sample: PathSample,
 }
 
 /// Segments shorter than this at build time are rejected as coincident points, m.
@@ -412,14 +421,34 @@ fn needs_rebuild() -> bool {
     true
 }
 
+/// A value no muscle set has had before (see [`MuscleSet::removal_epoch`]).
+fn fresh_epoch() -> u64 {
+    static NEXT: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::new(1);
+    NEXT.fetch_add(1, std::sync::atomic::Ordering::Relaxed)
+}
+
 /// A set of muscles, stored in an arena like Rapier's body and joint sets.
-#[derive(Clone, Debug, Default, Serialize, Deserialize)]
+#[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct MuscleSet {
     muscles: Arena<Muscle>,
     actuation: Actuation,
     /// The per-muscle load slots are not serialized: rebuild them after a restore.
     #[serde(skip, default = "needs_rebuild")]
     loads_dirty: bool,
+    /// Changes whenever a muscle is removed; unique across sets (a restored set gets a new one).
+    #[serde(skip, default = "fresh_epoch")]
+    removal_epoch: u64,
+}
+
+impl Default for MuscleSet {
+    fn default() -> Self {
+        Self {
+            muscles: Arena::new(),
+            actuation: Actuation::default(),
+            loads_dirty: false,
+            removal_epoch: fresh_epoch(),
+        }
+    }
 }
 
 impl MuscleSet {
@@ -427,6 +456,13 @@ impl MuscleSet {
     #[must_use]
     pub fn new() -> Self {
         Self::default()
+    }
+
+    /// A value that changes whenever a muscle is removed from this set, and that no other set
+    /// (except a clone) has had: while it is the same, every handle once valid is still valid.
+    #[must_use]
+    pub fn removal_epoch(&self) -> u64 {
+        self.removal_epoch
     }
 
     /// Inserts a built muscle and returns its handle.
@@ -440,6 +476,7 @@ impl MuscleSet {
         let removed = self.muscles.remove(handle.0);
         if removed.is_some() {
             self.loads_dirty = true;
+            self.removal_epoch = fresh_epoch();
         }
         removed
     }
@@ -527,19 +564,17 @@ impl MuscleSet {
                 activation,
                 tension,
                 spindle,
-                attachments,
-                samples,
-                load_slots,
+                points,
                 hill_step,
                 name,
                 ..
             } = muscle;
-            let state_of = |i: usize| {
-                let load = &loads[load_slots[i]];
-                load.present.then_some((load.pose, load.twist))
-            };
-            let Ok((length_m, velocity)) = path::sample_moving_path(attachments, state_of, samples)
-            else {
+            let path = points.iter_mut().map(|point| {
+                let load = &loads[point.load_slot];
+                let state = load.present.then_some((load.pose, load.twist));
+                (point.local_point, state, &mut point.sample)
+            });
+            let Ok((length_m, velocity)) = path::sample_moving_points(path) else {
                 *tension = 0.0;
                 missing.push(name.clone());
                 continue;
@@ -549,7 +584,7 @@ impl MuscleSet {
                 lengthening_velocity: velocity,
             };
             let hill = match *hill_step {
-                Some(step) if step.is_for(params, dt_secs) => step,
+                Some(step) if step.dt_secs() == dt_secs => step,
                 _ => *hill_step.insert(HillStep::new(*params, dt_secs)),
             };
             let new_tension =
@@ -562,9 +597,10 @@ impl MuscleSet {
             if *tension == 0.0 {
                 continue;
             }
-            for (sample, &slot) in samples.iter().zip(load_slots.iter()) {
-                let load = &mut loads[slot];
+            for point in points.iter() {
+                let load = &mut loads[point.load_slot];
                 if load.dynamic {
+                    let sample = &point.sample;
                     load.add_force_at(*tension * sample.force_direction, sample.point_in_world);
                 }
             }
@@ -661,7 +697,7 @@ impl MuscleSet {
             load.referenced = false;
         }
         for (_, muscle) in self.muscles.iter_mut() {
-            muscle.load_slots.clear();
+            muscle.points.clear();
             for attachment in &muscle.attachments {
                 let slot = match loads.iter().position(|l| l.body == Some(attachment.body)) {
                     Some(slot) => slot,
@@ -671,11 +707,12 @@ impl MuscleSet {
                     }
                 };
                 loads[slot].referenced = true;
-                muscle.load_slots.push(slot);
+                muscle.points.push(StepPoint {
+                    load_slot: slot,
+                    local_point: attachment.local_point,
+                    sample: PathSample::default(),
+                });
             }
-            muscle
-                .samples
-                .resize(muscle.attachments.len(), PathSample::default());
         }
         self.loads_dirty = false;
     }

@@ -89,27 +89,41 @@ pub fn sample_moving_path(
     samples: &mut [PathSample],
 ) -> Result<(Real, Real), usize> {
     debug_assert_eq!(attachments.len(), samples.len());
+    let points = attachments
+        .iter()
+        .zip(samples.iter_mut())
+        .enumerate()
+        .map(|(i, (attachment, sample))| (attachment.local_point, state_of(i), sample));
+    sample_moving_points(points)
+}
+
+/// The one-pass path evaluation behind [`sample_moving_path`], over `(local point, body state,
+/// sample to fill)` for each point of the path in order.
+#[inline(always)]
+pub(crate) fn sample_moving_points<'a>(
+    points: impl Iterator<Item = (Vector, Option<(Pose, BodyTwist)>, &'a mut PathSample)>,
+) -> Result<(Real, Real), usize> {
     let mut length_m = 0.0;
     let mut velocity = 0.0;
-    let mut previous = (Vector::ZERO, Vector::ZERO);
-    for i in 0..attachments.len().min(samples.len()) {
-        let (pose, twist) = state_of(i).ok_or(i)?;
-        let point = pose.transform_point(attachments[i].local_point);
+    let mut previous: Option<(Vector, &'a mut PathSample)> = None;
+    for (i, (local_point, state, sample)) in points.enumerate() {
+        let (pose, twist) = state.ok_or(i)?;
+        let point = pose.transform_point(local_point);
         let point_velocity = twist.point_velocity(point);
-        samples[i].point_in_world = point;
-        samples[i].force_direction = Vector::ZERO;
-        if i > 0 {
-            let delta = point - previous.0;
+        sample.point_in_world = point;
+        sample.force_direction = Vector::ZERO;
+        if let Some((previous_velocity, previous_sample)) = previous {
+            let delta = point - previous_sample.point_in_world;
             let segment_length = delta.length();
             length_m += segment_length;
             if segment_length > 0.0 {
                 let direction = delta / segment_length;
-                samples[i - 1].force_direction += direction;
-                samples[i].force_direction = -direction;
-                velocity += direction.dot(point_velocity - previous.1);
+                previous_sample.force_direction += direction;
+                sample.force_direction = -direction;
+                velocity += direction.dot(point_velocity - previous_velocity);
             }
         }
-        previous = (point, point_velocity);
+        previous = Some((point_velocity, sample));
     }
     Ok((length_m, velocity))
 }

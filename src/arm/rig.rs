@@ -94,6 +94,9 @@ pub struct Rig {
     muscle_handles: Vec<MuscleHandle>,
     bodies: Vec<(String, RigidBodyHandle)>,
     multibody: MultibodyIndex,
+    /// The muscle set's removal epoch when [`Rig::check_intact`] last passed in [`Rig::step`].
+    #[serde(skip)]
+    intact_at_epoch: Option<u64>,
 }
 
 impl Rig {
@@ -262,6 +265,7 @@ impl Rig {
             muscle_handles,
             bodies,
             multibody,
+            intact_at_epoch: None,
         })
     }
 
@@ -394,7 +398,13 @@ impl Rig {
 
     /// One step: the muscles, then the physics (see [`MuscleSet::step`]).
     pub fn step(&mut self) -> Result<(), RigError> {
-        self.check_intact()?;
+        // Handles only go stale when a muscle is removed: check again after a removal (or a
+        // replaced muscle set) only.
+        let epoch = self.muscles.removal_epoch();
+        if self.intact_at_epoch != Some(epoch) {
+            self.check_intact()?;
+            self.intact_at_epoch = Some(epoch);
+        }
         let dt = self.dt_secs();
         self.muscles
             .step(dt, &mut self.world.bodies, &mut self.world.multibody_joints)?;
