@@ -100,6 +100,30 @@ fn stale_handles_and_bad_values_are_errors_that_change_nothing() {
 }
 
 #[test]
+fn a_muscle_removed_or_a_set_replaced_after_steps_is_noticed_at_the_next_step() {
+    // The rig checks its muscles again only when the set's removal epoch changes: after any
+    // number of good steps, a removal or a swapped-in set must still be caught.
+    let mut rig = Rig::from_spec(&preset("two-dof").unwrap()).unwrap();
+    for _ in 0..5 {
+        rig.step().unwrap();
+    }
+    let epoch = rig.muscles.removal_epoch();
+    let clone = rig.muscles.clone();
+    assert_eq!(clone.removal_epoch(), epoch, "a clone holds the same muscles");
+    let flexor = rig.muscle_handles()[0];
+    rig.muscles.remove(flexor).unwrap();
+    assert_ne!(rig.muscles.removal_epoch(), epoch);
+    assert!(rig.step().is_err(), "the removed muscle goes unnoticed");
+    // The clone from before the removal has every muscle: stepping works again.
+    rig.muscles = clone;
+    rig.step().unwrap();
+    // A fresh empty set (or a restored one) never shares an epoch with the rig's last check.
+    rig.muscles = rapier_muscles::muscle::MuscleSet::new();
+    let err = rig.step().unwrap_err().to_string();
+    assert!(err.contains("removed"), "{err}");
+}
+
+#[test]
 fn a_body_pose_set_to_nan_never_puts_nan_into_the_world() {
     let mut rig = Rig::from_spec(&preset("one-dof").unwrap()).unwrap();
     rig.set_activations(&[0.8, 0.1]).unwrap();
