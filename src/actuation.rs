@@ -29,8 +29,8 @@
 //!   ([`crate::muscle::MuscleSet::user_spring`]). When no muscle acts on a joint any more, your
 //!   spring (or none) is restored exactly.
 
-use crate::math::{cross, is_finite_vector, Pose, Real, Vector};
-use crate::path::{self, BodyTwist};
+use crate::math::{cross, is_finite_vector, Real, Vector};
+use crate::path::{self, MovingFrame};
 use crate::rapier::dynamics::{
     Multibody, MultibodyIndex, MultibodyJointSet, MultibodyLinkId, RigidBodyHandle, RigidBodySet,
 };
@@ -73,12 +73,12 @@ pub(crate) struct BodyLoad {
     /// This step: the body sleeps.
     #[serde(skip)]
     sleeping: bool,
-    /// This step: the body's pose.
+    /// This step: the body's pose and motion, as the path evaluation uses them.
     #[serde(skip)]
-    pub(crate) pose: Pose,
-    /// This step: the body's motion.
+    pub(crate) frame: MovingFrame,
+    /// This step: the world position of the body's centre of mass, m.
     #[serde(skip)]
-    pub(crate) twist: BodyTwist,
+    center_of_mass: Vector,
     /// This step: the multibody link its load goes to (joint channel), if any.
     #[serde(skip)]
     link: Option<MultibodyLinkId>,
@@ -115,7 +115,7 @@ impl BodyLoad {
     #[inline]
     pub(crate) fn add_force_at(&mut self, force: Vector, point_in_world: Vector) {
         self.force += force;
-        self.torque += cross(point_in_world - self.twist.center_of_mass, force);
+        self.torque += cross(point_in_world - self.center_of_mass, force);
     }
 
     /// This step's muscle force and torque, or none if they are not finite (e.g. a body pose
@@ -220,14 +220,17 @@ impl Actuation {
             load.present = true;
             load.dynamic = body.is_dynamic();
             load.sleeping = body.is_sleeping();
-            load.pose = *body.position();
             if body.is_fixed() {
-                load.twist = path::body_twist_in(body, None);
+                let twist = path::body_twist_in(body, None);
+                load.center_of_mass = twist.center_of_mass;
+                load.frame = MovingFrame::new(body.position(), &twist);
                 continue;
             }
             let link = multibodies.rigid_body_link(handle).copied();
             let multibody = link.and_then(|l| multibodies.get_multibody(l.multibody));
-            load.twist = path::body_twist_in(body, multibody.zip(link.map(|l| l.id)));
+            let twist = path::body_twist_in(body, multibody.zip(link.map(|l| l.id)));
+            load.center_of_mass = twist.center_of_mass;
+            load.frame = MovingFrame::new(body.position(), &twist);
             if self.channel == ForceChannel::Automatic && load.dynamic && load.referenced {
                 // A candidate: `write_joints` checks the multibody's root once per step.
                 load.link = link.filter(|_| multibody.is_some());
@@ -283,7 +286,11 @@ impl Actuation {
     /// Writes the generalized forces through the plan. Returns `false` (having written the
     /// multibodies before the first mismatch, which a rewrite repeats exactly) if the world no
     /// longer matches the plan.
-    fn drive_joints(&mut self, bodies: &mut RigidBodySet, multibodies: &mut MultibodyJointSet) -> bool {
+    fn drive_joints(
+        &mut self,
+        bodies: &mut RigidBodySet,
+        multibodies: &mut MultibodyJointSet,
+    ) -> bool {
         for driven in &mut self.plan.multibodies {
             let Some(multibody) = multibodies.get_multibody_mut(driven.index) else {
                 return false;

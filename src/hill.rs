@@ -254,8 +254,26 @@ impl LinearStep {
         tension + self.drive_slope * elapsed + offset * (-self.rate * elapsed).exp_m1()
     }
 
-    /// The tension after `dt`, with `decay_m1 = expm1(-rate dt)`.
+    /// The tension after `dt`, with `decay_m1 = expm1(-rate dt)`: the common case (taut over the
+    /// whole step, which the cheap bound of [`Self::first_zero`] proves) inline, everything else
+    /// in [`Self::advance_general`]. The same result as `advance_general`, bit for bit.
+    #[inline]
     fn advance(&self, tension: Real, dt: Real, decay_m1: Real) -> Real {
+        if dt > 0.0 && (tension > 0.0 || self.drive_start > 0.0) {
+            let offset = tension - self.drive_start + self.lag;
+            let at_end = tension + self.drive_slope * dt + offset * decay_m1;
+            let p_start = self.drive_start - self.lag;
+            let p_end = p_start + self.drive_slope * dt;
+            if at_end >= 0.0 && p_start >= 0.0 && p_end >= 0.0 {
+                return at_end.max(0.0);
+            }
+        }
+        self.advance_general(tension, dt, decay_m1)
+    }
+
+    /// The tension after `dt`, every case (see [`Self::advance`]).
+    #[inline(never)]
+    fn advance_general(&self, tension: Real, dt: Real, decay_m1: Real) -> Real {
         if dt.is_nan() || dt <= 0.0 {
             return tension;
         }

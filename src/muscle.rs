@@ -571,7 +571,7 @@ impl MuscleSet {
             } = muscle;
             let path = points.iter_mut().map(|point| {
                 let load = &loads[point.load_slot];
-                let state = load.present.then_some((load.pose, load.twist));
+                let state = load.present.then_some(&load.frame);
                 (point.local_point, state, &mut point.sample)
             });
             let Ok((length_m, velocity)) = path::sample_moving_points(path) else {

@@ -89,27 +89,65 @@ pub fn sample_moving_path(
     samples: &mut [PathSample],
 ) -> Result<(Real, Real), usize> {
     debug_assert_eq!(attachments.len(), samples.len());
-    let points = attachments
-        .iter()
-        .zip(samples.iter_mut())
-        .enumerate()
-        .map(|(i, (attachment, sample))| (attachment.local_point, state_of(i), sample));
+    let points =
+        attachments
+            .iter()
+            .zip(samples.iter_mut())
+            .enumerate()
+            .map(|(i, (attachment, sample))| {
+                let frame = state_of(i).map(|(pose, twist)| MovingFrame::new(&pose, &twist));
+                (attachment.local_point, frame, sample)
+            });
     sample_moving_points(points)
 }
 
-/// The one-pass path evaluation behind [`sample_moving_path`], over `(local point, body state,
+/// A body's pose and motion for one step, in the form the path evaluation uses: a world point
+/// is `rotation * local + translation`, its velocity `velocity_at_origin + angular x point`.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub(crate) struct MovingFrame {
+    cos: Real,
+    sin: Real,
+    translation: Vector,
+    /// The velocity of the body-fixed point at the world origin, m/s.
+    velocity_at_origin: Vector,
+    angular: Real,
+}
+
+impl MovingFrame {
+    #[inline]
+    pub(crate) fn new(pose: &Pose, twist: &BodyTwist) -> Self {
+        let com = twist.center_of_mass;
+        Self {
+            cos: pose.rotation.re,
+            sin: pose.rotation.im,
+            translation: pose.translation,
+            velocity_at_origin: twist.linear - crate::math::angular_cross(twist.angular, com),
+            angular: twist.angular,
+        }
+    }
+
+    /// The world point of `local` and its velocity.
+    #[inline(always)]
+    fn point_and_velocity(&self, local: Vector) -> (Vector, Vector) {
+        let x = self.cos * local.x - self.sin * local.y + self.translation.x;
+        let y = self.sin * local.x + self.cos * local.y + self.translation.y;
+        let vx = self.velocity_at_origin.x - self.angular * y;
+        let vy = self.velocity_at_origin.y + self.angular * x;
+        (Vector::new(x, y), Vector::new(vx, vy))
+    }
+}
+
+/// The one-pass path evaluation behind [`sample_moving_path`], over `(local point, body frame,
 /// sample to fill)` for each point of the path in order.
 #[inline(always)]
-pub(crate) fn sample_moving_points<'a>(
-    points: impl Iterator<Item = (Vector, Option<(Pose, BodyTwist)>, &'a mut PathSample)>,
+pub(crate) fn sample_moving_points<'a, F: std::borrow::Borrow<MovingFrame>>(
+    points: impl Iterator<Item = (Vector, Option<F>, &'a mut PathSample)>,
 ) -> Result<(Real, Real), usize> {
     let mut length_m = 0.0;
     let mut velocity = 0.0;
     let mut previous: Option<(Vector, &'a mut PathSample)> = None;
-    for (i, (local_point, state, sample)) in points.enumerate() {
-        let (pose, twist) = state.ok_or(i)?;
-        let point = pose.transform_point(local_point);
-        let point_velocity = twist.point_velocity(point);
+    for (i, (local_point, frame, sample)) in points.enumerate() {
+        let (point, point_velocity) = frame.ok_or(i)?.borrow().point_and_velocity(local_point);
         sample.point_in_world = point;
         sample.force_direction = Vector::ZERO;
         if let Some((previous_velocity, previous_sample)) = previous {
@@ -164,6 +202,7 @@ pub fn body_twist(
 
 /// [`body_twist`] with the body's multibody and link id, if it is a multibody link, looked up
 /// already.
+#[inline]
 #[must_use]
 pub fn body_twist_in(body: &RigidBody, link: Option<(&Multibody, usize)>) -> BodyTwist {
     let center_of_mass = center_of_mass_in_world(body);

@@ -109,7 +109,11 @@ fn a_muscle_removed_or_a_set_replaced_after_steps_is_noticed_at_the_next_step() 
     }
     let epoch = rig.muscles.removal_epoch();
     let clone = rig.muscles.clone();
-    assert_eq!(clone.removal_epoch(), epoch, "a clone holds the same muscles");
+    assert_eq!(
+        clone.removal_epoch(),
+        epoch,
+        "a clone holds the same muscles"
+    );
     let flexor = rig.muscle_handles()[0];
     rig.muscles.remove(flexor).unwrap();
     assert_ne!(rig.muscles.removal_epoch(), epoch);
