@@ -137,8 +137,12 @@ fn main() -> ExitCode {
         }
     }
     println!(
-        "{steps} steps ({mode}), final angles {:?}",
-        rig.joint_angles()
+        "{steps} steps ({mode}), final angles {:?}, velocities {:?}, tensions {:?}",
+        rig.joint_angles(),
+        (0..rig.joints().len())
+            .map(|j| rig.joint_velocity(j))
+            .collect::<Vec<_>>(),
+        rig.tensions()
     );
     ExitCode::SUCCESS
 }

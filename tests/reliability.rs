@@ -127,6 +127,73 @@ fn a_muscle_removed_or_a_set_replaced_after_steps_is_noticed_at_the_next_step() 
     assert!(err.contains("removed"), "{err}");
 }
 
+fn generalized_velocities(rig: &Rig) -> Vec<Real> {
+    let mb = rig
+        .world
+        .multibody_joints
+        .get_multibody(rig.multibody())
+        .unwrap();
+    mb.generalized_velocity().iter().copied().collect()
+}
+
+#[test]
+fn a_resting_arm_holds_exact_zero_velocities_instead_of_subnormal_ones_and_nothing_else_changes() {
+    // Rapier's damping leaves a resting arm's velocities stuck at subnormal values (slow on x86).
+    // `Rig::step` flushes them to zero: the same angles and tensions, bit for bit, as a world
+    // stepped without the flush, which does hold subnormals.
+    let mut flushed = Rig::from_spec(&preset("two-dof").unwrap()).unwrap();
+    flushed.set_activations(&[0.7, 0.3, 0.7, 0.3]).unwrap();
+    // After ~10k steps the state is a fixed point of the discrete dynamics: the forces balance
+    // exactly and only the damping acts on the (tiny) velocities.
+    for _ in 0..12_000 {
+        flushed.step().unwrap();
+    }
+    // Start both from there with velocities just above the subnormal range.
+    let mut plain = Rig::from_json(&flushed.to_json().unwrap()).unwrap();
+    for rig in [&mut flushed, &mut plain] {
+        let index = rig.multibody();
+        let mb = rig.world.multibody_joints.get_multibody_mut(index).unwrap();
+        mb.generalized_velocity_mut()
+            .fill(Real::MIN_POSITIVE * 64.0);
+    }
+    let dt = plain.dt_secs();
+    let mut plain_saw_subnormal = false;
+    for _ in 0..3000 {
+        flushed.step().unwrap();
+        plain
+            .muscles
+            .step(
+                dt,
+                &mut plain.world.bodies,
+                &mut plain.world.multibody_joints,
+            )
+            .unwrap();
+        plain.world.step();
+        assert_eq!(snapshot_positions(&flushed), snapshot_positions(&plain));
+        for v in generalized_velocities(&flushed) {
+            assert!(v == 0.0 || v.is_normal(), "flushed world holds {v:e}");
+        }
+        plain_saw_subnormal |= generalized_velocities(&plain)
+            .iter()
+            .any(|v| *v != 0.0 && !v.is_normal());
+    }
+    assert!(
+        plain_saw_subnormal,
+        "the unflushed world never reached a subnormal velocity: the test proves nothing"
+    );
+}
+
+/// Joint angles and tensions, bit for bit.
+fn snapshot_positions(rig: &Rig) -> Vec<u64> {
+    let mut bits: Vec<u64> = rig
+        .joint_angles()
+        .iter()
+        .map(|a| (*a as f64).to_bits())
+        .collect();
+    bits.extend(rig.tensions().iter().map(|t| (*t as f64).to_bits()));
+    bits
+}
+
 #[test]
 fn a_body_pose_set_to_nan_never_puts_nan_into_the_world() {
     let mut rig = Rig::from_spec(&preset("one-dof").unwrap()).unwrap();

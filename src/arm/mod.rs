@@ -7,7 +7,7 @@ mod spec;
 pub use presets::{
     chain, one_dof, preset, two_dof, two_dof_biarticular, LIMB_LENGTH_M, LIMB_MASS_KG, PRESET_NAMES,
 };
-pub use rig::{Rig, RigError, RigJoint};
+pub use rig::{flush_subnormal_velocities, Rig, RigError, RigJoint};
 pub use spec::{
     ArmSpec, BodySpec, JointSpec, MuscleParam, MuscleSpec, PathPointSpec, SimulationSpec,
     SpecError, DEFAULT_DT_SECS, DEFAULT_JOINT_DAMPING, DEFAULT_SUBSTEPS, GROUND,

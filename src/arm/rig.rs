@@ -396,7 +396,8 @@ impl Rig {
             .collect()
     }
 
-    /// One step: the muscles, then the physics (see [`MuscleSet::step`]).
+    /// One step: the muscles, then the physics (see [`MuscleSet::step`]), then velocities too
+    /// small to be normal floats set to zero ([`flush_subnormal_velocities`]).
     pub fn step(&mut self) -> Result<(), RigError> {
         // Handles only go stale when a muscle is removed: check again after a removal (or a
         // replaced muscle set) only.
@@ -409,6 +410,7 @@ impl Rig {
         self.muscles
             .step(dt, &mut self.world.bodies, &mut self.world.multibody_joints)?;
         self.world.step();
+        flush_subnormal_velocities(&mut self.world.multibody_joints, self.multibody);
         Ok(())
     }
 
@@ -582,6 +584,30 @@ impl Rig {
             arm: self.spec.name.clone(),
             names,
         })
+    }
+}
+
+/// Sets the generalized velocities of `multibody` that are below the smallest normal float
+/// (`|v| < Real::MIN_POSITIVE`, about 2.2e-308 in f64) to exactly zero.
+///
+/// A resting arm's velocities decay geometrically under Rapier's joint damping until they get
+/// stuck at subnormal values (e.g. 8e-322 rad/s, which the damping rounds back to itself), and x86
+/// CPUs take a microcode assist for every operation on a subnormal: measured on the two-dof arm at
+/// rest, Rapier's step then costs about 0.45 us more (2.95 instead of 2.50 us per step), with the
+/// same instruction count. Such a velocity is zero for any physical purpose (it moves a joint by
+/// less than 1e-300 rad in the age of the universe), and exact zeros are what a world that never
+/// moved holds. [`Rig::step`] calls this after every physics step; call it after your own steps
+/// if you step [`Rig::world`] yourself.
+pub fn flush_subnormal_velocities(
+    multibodies: &mut crate::rapier::dynamics::MultibodyJointSet,
+    multibody: MultibodyIndex,
+) {
+    if let Some(mb) = multibodies.get_multibody_mut(multibody) {
+        for velocity in mb.generalized_velocity_mut().iter_mut() {
+            if velocity.abs() < Real::MIN_POSITIVE {
+                *velocity = 0.0;
+            }
+        }
     }
 }
 
