@@ -603,7 +603,7 @@ pub fn flush_subnormal_velocities(
     multibody: MultibodyIndex,
 ) {
     if let Some(mb) = multibodies.get_multibody_mut(multibody) {
-        for velocity in mb.generalized_velocity_mut().iter_mut() {
+        for velocity in mb.generalized_velocity_mut().as_mut_slice() {
             if velocity.abs() < Real::MIN_POSITIVE {
                 *velocity = 0.0;
             }
