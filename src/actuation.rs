@@ -310,23 +310,22 @@ impl Actuation {
             }
             // tau = sum over the links of J^T (force, torque about the centre of mass).
             let ndofs = driven.ndofs;
-            self.generalized.clear();
-            self.generalized.resize(ndofs, 0.0);
+            if self.generalized.len() != ndofs {
+                self.generalized.resize(ndofs, 0.0);
+            }
+            let generalized = &mut self.generalized[..];
+            generalized.fill(0.0);
             let mut asleep = false;
             for &(slot, link_id) in &driven.loads {
                 let load = &self.loads[slot];
                 asleep |= load.sleeping;
-                let jacobian = multibody.body_jacobian(link_id);
-                if jacobian.nrows() != 3 || jacobian.ncols() != ndofs {
+                // Column-major 3 x ndofs: each column is one DoF's (vx, vy, w).
+                let jacobian = multibody.body_jacobian(link_id).as_slice();
+                if jacobian.len() != 3 * ndofs {
                     return false;
                 }
                 let (force, torque) = load.muscle_load();
-                // Column-major 3 x ndofs: each column is one DoF's (vx, vy, w).
-                for (column, tau) in jacobian
-                    .as_slice()
-                    .chunks_exact(3)
-                    .zip(self.generalized.iter_mut())
-                {
+                for (tau, column) in generalized.iter_mut().zip(jacobian.chunks_exact(3)) {
                     *tau += column[0] * force.x + column[1] * force.y + column[2] * torque;
                 }
             }
