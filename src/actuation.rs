@@ -378,8 +378,10 @@ impl Actuation {
         self.plan.links.clear();
         self.plan.links.extend(self.loads.iter().map(|l| l.link));
         self.plan.multibodies.clear();
-        for (slot, load) in self.loads.iter().enumerate() {
-            let Some(link) = load.link else { continue };
+        for slot in 0..self.loads.len() {
+            let Some(link) = self.loads[slot].link else {
+                continue;
+            };
             let position = self
                 .plan
                 .multibodies
@@ -389,6 +391,8 @@ impl Actuation {
                 Some(i) => &mut self.plan.multibodies[i],
                 None => {
                     let Some(multibody) = multibodies.get_multibody(link.multibody) else {
+                        // No such multibody (`read_bodies` saw one): the body channel carries it.
+                        self.loads[slot].link = None;
                         continue;
                     };
                     let mut dofs = Vec::new();
