@@ -9,14 +9,21 @@ use rapier_muscles::math::Real;
 use rapier_muscles::muscle::MuscleHandle;
 use rapier_muscles::rapier::data::Index;
 
-fn snapshot(rig: &Rig) -> Vec<u64> {
+/// Joint angles and tensions, bit for bit.
+fn snapshot_positions(rig: &Rig) -> Vec<u64> {
     let mut bits: Vec<u64> = rig
         .joint_angles()
         .iter()
         .map(|a| (*a as f64).to_bits())
         .collect();
-    bits.extend((0..rig.joints().len()).map(|j| (rig.joint_velocity(j) as f64).to_bits()));
     bits.extend(rig.tensions().iter().map(|t| (*t as f64).to_bits()));
+    bits
+}
+
+/// Joint angles, tensions and joint velocities, bit for bit.
+fn snapshot(rig: &Rig) -> Vec<u64> {
+    let mut bits = snapshot_positions(rig);
+    bits.extend((0..rig.joints().len()).map(|j| (rig.joint_velocity(j) as f64).to_bits()));
     bits
 }
 
@@ -181,17 +188,6 @@ fn a_resting_arm_holds_exact_zero_velocities_instead_of_subnormal_ones_and_nothi
         plain_saw_subnormal,
         "the unflushed world never reached a subnormal velocity: the test proves nothing"
     );
-}
-
-/// Joint angles and tensions, bit for bit.
-fn snapshot_positions(rig: &Rig) -> Vec<u64> {
-    let mut bits: Vec<u64> = rig
-        .joint_angles()
-        .iter()
-        .map(|a| (*a as f64).to_bits())
-        .collect();
-    bits.extend(rig.tensions().iter().map(|t| (*t as f64).to_bits()));
-    bits
 }
 
 #[test]
