@@ -1,7 +1,10 @@
 //! Steps a rig a fixed number of times, with or without its muscles, for instruction counts:
 //! `cargo run --release --example step_loop -- ARM MODE STEPS [--moving]` with `ARM` a preset
 //! name or `chain-N` and `MODE` one of
-//! - `rapier`: the world alone;
+//! - `rapier`: the world alone, at its initial pose (what the criterion `rapier_only` benches
+//!   step);
+//! - `rapier-at-rest`: the world alone, posed at the angles where its muscles bring it to rest (a
+//!   pose-fair baseline: Rapier's own step costs a little more at non-zero angles);
 //! - `touch`: the world, after a mutable access to every dynamic body that changes nothing (what
 //!   Rapier charges for the change tracking of `RigidBodySet::get_mut`, the only public way to
 //!   set a user force);
@@ -12,13 +15,15 @@
 //!   baseline for a moving arm, whose Rapier step costs more than a resting one's.
 //!
 //! With `--moving` the activation pattern is swapped every 50 steps so the arm never comes to
-//! rest; without it the arm settles after a few hundred steps.
+//! rest. Without it the muscle modes first bring the arm to rest (see [`settle`], as the criterion
+//! benches' warm-up does), so every counted step is a resting one.
 //!
 //! Run each variant under `valgrind --tool=callgrind --callgrind-out-file=/dev/null` and compare
 //! the `Collected` totals (see BENCHMARKS.md); the difference of two step counts divided by their
 //! difference is the cost of one step, set-up cancelled.
 use rapier_muscles::actuation::{ForceChannel, CARRIER_STIFFNESS};
-use rapier_muscles::arm::{chain, preset, Rig};
+use rapier_muscles::arm::{chain, preset, ArmSpec, Rig};
+use rapier_muscles::math::Real;
 use std::process::ExitCode;
 
 fn main() -> ExitCode {
@@ -28,7 +33,7 @@ fn main() -> ExitCode {
         [arm, mode, steps, flag] if flag == "--moving" => (arm, mode, steps, true),
         _ => {
             eprintln!(
-                "usage: step_loop ARM (preset or chain-N) rapier|touch|torques|muscles|body-forces STEPS [--moving]"
+                "usage: step_loop ARM (preset or chain-N) rapier|rapier-at-rest|touch|torques|muscles|body-forces STEPS [--moving]"
             );
             return ExitCode::from(2);
         }
@@ -66,8 +71,18 @@ fn main() -> ExitCode {
         eprintln!("{e}");
         return ExitCode::from(2);
     }
+    let prepared = match mode.as_str() {
+        "muscles" | "body-forces" if !moving => settle(&mut rig),
+        "rapier-at-rest" => rest_angles(&spec, &activations)
+            .and_then(|angles| rig.set_joint_angles(&angles).map_err(|e| e.to_string())),
+        _ => Ok(()),
+    };
+    if let Err(e) = prepared {
+        eprintln!("{e}");
+        return ExitCode::FAILURE;
+    }
     match mode.as_str() {
-        "rapier" => (0..steps).for_each(|_| rig.world.step()),
+        "rapier" | "rapier-at-rest" => (0..steps).for_each(|_| rig.world.step()),
         "touch" => {
             let handles: Vec<_> = rig
                 .world
@@ -132,7 +147,9 @@ fn main() -> ExitCode {
             }
         }
         other => {
-            eprintln!("MODE must be rapier, touch, torques, muscles or body-forces, got {other:?}");
+            eprintln!(
+                "MODE must be rapier, rapier-at-rest, touch, torques, muscles or body-forces, got {other:?}"
+            );
             return ExitCode::from(2);
         }
     }
@@ -145,4 +162,35 @@ fn main() -> ExitCode {
         rig.tensions()
     );
     ExitCode::SUCCESS
+}
+
+/// Steps `rig` with its muscles until it rests: after at least `MIN_SETTLE_STEPS` (the arm starts
+/// at rest, before its tensions have risen), the fastest joint covers less than `1e-4` rad per
+/// step, ten times below the speed at which Rapier's multibody energy guard starts to run
+/// (`dt * max |q_dot| >= 1e-3`), or `MAX_SETTLE_STEPS` have passed. The same arm always takes the
+/// same steps, so the difference of two counted runs cancels them.
+fn settle(rig: &mut Rig) -> Result<(), String> {
+    const MIN_SETTLE_STEPS: usize = 300;
+    const MAX_SETTLE_STEPS: usize = 20_000;
+    let dt_secs = rig.dt_secs();
+    for taken in 0..MAX_SETTLE_STEPS {
+        let fastest = (0..rig.joints().len())
+            .map(|j| rig.joint_velocity(j).abs())
+            .fold(0.0, Real::max);
+        if taken >= MIN_SETTLE_STEPS && fastest * dt_secs < 1e-4 {
+            eprintln!("settled in {taken} steps");
+            return Ok(());
+        }
+        rig.step().map_err(|e| e.to_string())?;
+    }
+    eprintln!("not settled after {MAX_SETTLE_STEPS} steps");
+    Ok(())
+}
+
+/// The joint angles (rad) where the muscles of `spec` at `activations` bring its arm to rest.
+fn rest_angles(spec: &ArmSpec, activations: &[Real]) -> Result<Vec<Real>, String> {
+    let mut rig = Rig::from_spec(spec).map_err(|e| e.to_string())?;
+    rig.set_activations(activations).map_err(|e| e.to_string())?;
+    settle(&mut rig)?;
+    Ok(rig.joint_angles())
 }

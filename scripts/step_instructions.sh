@@ -4,11 +4,12 @@
 #   scripts/step_instructions.sh ARM MODE [--moving]
 #
 # ARM is a preset (one-dof, two-dof, ...) or chain-N; MODE is one of step_loop's modes (rapier,
-# touch, torques, muscles, body-forces). Prints the instructions of one whole step and, for the
-# muscle modes, of `MuscleSet::step` and of Rapier's `PhysicsWorld::step` inside it. Each figure is
-# (count over 2500 steps - count over 500 steps) / 2000, so the set-up cancels. Counts are exact
-# for one binary; between builds they can move by about 1% (heap layout changes the paths libc's
-# memcpy/memset take), so compare figures from one build only.
+# rapier-at-rest, touch, torques, muscles, body-forces; without --moving the muscle modes count
+# resting steps, after step_loop has settled the arm). Prints the instructions of one whole step
+# and, for the muscle modes, of `MuscleSet::step` and of Rapier's `PhysicsWorld::step` inside it.
+# Each figure is (count over 2500 steps - count over 500 steps) / 2000, so the set-up cancels.
+# Counts are exact for one binary; between builds they can move by about 1% (heap layout changes
+# the paths libc's memcpy/memset take), so compare figures from one build only.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 if [ $# -lt 2 ]; then
