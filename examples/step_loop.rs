@@ -190,7 +190,8 @@ fn settle(rig: &mut Rig) -> Result<(), String> {
 /// The joint angles (rad) where the muscles of `spec` at `activations` bring its arm to rest.
 fn rest_angles(spec: &ArmSpec, activations: &[Real]) -> Result<Vec<Real>, String> {
     let mut rig = Rig::from_spec(spec).map_err(|e| e.to_string())?;
-    rig.set_activations(activations).map_err(|e| e.to_string())?;
+    rig.set_activations(activations)
+        .map_err(|e| e.to_string())?;
     settle(&mut rig)?;
     Ok(rig.joint_angles())
 }
