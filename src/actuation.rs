@@ -7,7 +7,7 @@
 //! - **Joint channel** ([`ForceChannel::Automatic`], for a link of a multibody whose root does not
 //!   move by itself, i.e. is fixed or kinematic): the sums become the multibody's generalized
 //!   forces `tau = J^T w`, with `J` Rapier's body Jacobian of each link and `w` the link's force
-//!   and torque — exactly what Rapier's multibody solver does with a user force on a link — and
+//!   and torque — what Rapier's multibody solver does with a user force on a link — and
 //!   reach the solver as the force term of each joint's implicit spring
 //!   (`MultibodyJoint::set_spring`). The spring is written with [`CARRIER_STIFFNESS`] (plus any
 //!   stiffness of your own) and a rest position that makes its force `tau` in the current pose;
@@ -17,6 +17,15 @@
 //!   then rebuilds cached solver data (about 10% of a two-link arm's step).
 //! - **Body channel** (every other body, or every body with [`ForceChannel::BodyForces`]): the
 //!   sums are written into the bodies' user force and torque.
+//!
+//! **Solver substeps.** With one solver substep (`IntegrationParameters::num_solver_iterations`
+//! = 1, the rig's default) both channels are the same computation and move an arm alike to
+//! rounding. With more, Rapier projects a body force through the Jacobian of every substep's
+//! pose, while the joint channel holds the generalized force of the step's start for the whole
+//! step. Both are first-order ways of holding a force over a step, but they are not the same:
+//! the transients differ by O(dt), and the rest poses agree to rounding. Measured at 4 substeps
+//! and dt = 1/30 s, the two-dof arm's angles differ by up to 0.04 rad while it moves; the
+//! difference halves with dt.
 //!
 //! Either way the set **replaces** its previous contribution and keeps yours: Rapier keeps user
 //! forces and joint springs across steps, so the set remembers what it wrote and what was yours.
@@ -178,9 +187,22 @@ struct DrivenMultibody {
     free: bool,
     ndofs: usize,
     num_links: usize,
-    /// `(load slot, link id)` of every load on one of its links.
-    loads: Vec<(usize, usize)>,
+    /// Every load on one of its links.
+    loads: Vec<DrivenLoad>,
     dofs: Vec<DrivenDof>,
+}
+
+/// One load on a link of a driven multibody.
+#[derive(Clone, Copy, Debug)]
+struct DrivenLoad {
+    slot: usize,
+    link_id: usize,
+    /// The link's body-Jacobian columns that can be non-zero: those of the degrees of freedom up
+    /// to and including the link's own. Rapier numbers a parent before its children and builds a
+    /// link's Jacobian from its parent's, so the later columns (the descendants' and later
+    /// branches' degrees of freedom) are exact zeros, and `J^T w` skips them without changing a
+    /// bit. Fixed by the links' degrees of freedom, which the plan's checks cover.
+    columns: usize,
 }
 
 /// One free degree of freedom of a driven multibody.
@@ -303,8 +325,8 @@ impl Actuation {
             }
             if driven.free {
                 // A free-floating multibody: its links take body forces.
-                for &(slot, _) in &driven.loads {
-                    self.loads[slot].link = None;
+                for planned in &driven.loads {
+                    self.loads[planned.slot].link = None;
                 }
                 continue;
             }
@@ -316,15 +338,16 @@ impl Actuation {
             let generalized = &mut self.generalized[..];
             generalized.fill(0.0);
             let mut asleep = false;
-            for &(slot, link_id) in &driven.loads {
-                let load = &self.loads[slot];
+            for planned in &driven.loads {
+                let load = &self.loads[planned.slot];
                 asleep |= load.sleeping;
                 // Column-major 3 x ndofs: each column is one DoF's (vx, vy, w).
-                let jacobian = multibody.body_jacobian(link_id).as_slice();
-                if jacobian.len() != 3 * ndofs {
+                let jacobian = multibody.body_jacobian(planned.link_id).as_slice();
+                if jacobian.len() != 3 * ndofs || planned.columns > ndofs {
                     return false;
                 }
                 let (force, torque) = load.muscle_load();
+                let jacobian = &jacobian[..3 * planned.columns];
                 for (tau, column) in generalized.iter_mut().zip(jacobian.chunks_exact(3)) {
                     *tau += column[0] * force.x + column[1] * force.y + column[2] * torque;
                 }
@@ -361,8 +384,11 @@ impl Actuation {
             }
             if asleep && changed {
                 // Rapier does not wake a body for a spring change: wake the multibody's links.
-                for &(slot, _) in &driven.loads {
-                    if let Some(body) = self.loads[slot].body.and_then(|h| bodies.get_mut(h)) {
+                for planned in &driven.loads {
+                    if let Some(body) = self.loads[planned.slot]
+                        .body
+                        .and_then(|h| bodies.get_mut(h))
+                    {
                         body.wake_up(true);
                     }
                 }
@@ -425,7 +451,20 @@ impl Actuation {
                     self.plan.multibodies.last_mut().expect("just pushed")
                 }
             };
-            driven.loads.push((slot, link.id));
+            let Some(columns) = multibodies
+                .get_multibody(link.multibody)
+                .and_then(|multibody| multibody.link(link.id))
+                .map(|mb_link| mb_link.assembly_id() + mb_link.joint().ndofs())
+            else {
+                // No such link (`read_bodies` saw one): the body channel carries it.
+                self.loads[slot].link = None;
+                continue;
+            };
+            driven.loads.push(DrivenLoad {
+                slot,
+                link_id: link.id,
+                columns,
+            });
         }
         // Joints outside the plan (or on a free-floating multibody): give them back the user's
         // spring, then forget them.

@@ -209,6 +209,9 @@ fn switching_channels_moves_the_force_and_leaves_nothing_behind() {
 fn a_sleeping_arm_wakes_when_its_muscles_pull() {
     let mut world = PhysicsWorld::new();
     world.gravity = Vector::ZERO;
+    // One solver substep: the channels are then the same computation (see
+    // `with_substeps_the_channels_agree_to_first_order_in_dt`).
+    world.integration_parameters.num_solver_iterations = 1;
     let ground = world.bodies.insert(RigidBodyBuilder::fixed());
     let limb = world.bodies.insert(
         RigidBodyBuilder::dynamic().additional_mass_properties(MassProperties::new(
@@ -296,5 +299,205 @@ fn a_free_floating_multibody_takes_body_forces() {
             .spring(ANGULAR);
         assert_eq!(spring, (0.0, 0.0));
         world.step();
+    }
+}
+
+/// A fixed-root tree: a trunk on the ground, two branches on the trunk's end and a tip on the
+/// first branch, inserted in that order, with muscles across every joint and two that span two.
+/// Returns the world, its muscles and the four link bodies.
+fn branching_tree(channel: ForceChannel) -> (PhysicsWorld, MuscleSet, [RigidBodyHandle; 4]) {
+    let mut world = PhysicsWorld::new();
+    world.gravity = Vector::ZERO;
+    // One solver substep: the channels are then the same computation (see
+    // `with_substeps_the_channels_agree_to_first_order_in_dt`).
+    world.integration_parameters.num_solver_iterations = 1;
+    let ground = world.bodies.insert(RigidBodyBuilder::fixed());
+    let mass = MassProperties::new(Vector::new(0.2, 0.0), 0.03, 4e-4);
+    let mut link = |x: Real| {
+        world.bodies.insert(
+            RigidBodyBuilder::dynamic()
+                .translation(Vector::new(x, 0.0))
+                .additional_mass_properties(mass)
+                .can_sleep(false),
+        )
+    };
+    let (trunk, branch_a, branch_b, tip) = (link(0.0), link(0.4), link(0.4), link(0.8));
+    let hinge = |x: Real| {
+        RevoluteJointBuilder::new()
+            .local_anchor1(Vector::new(x, 0.0))
+            .local_anchor2(Vector::ZERO)
+    };
+    let joints = &mut world.multibody_joints;
+    joints.insert(ground, trunk, hinge(0.0), true).unwrap();
+    joints.insert(trunk, branch_a, hinge(0.4), true).unwrap();
+    joints.insert(trunk, branch_b, hinge(0.4), true).unwrap();
+    joints.insert(branch_a, tip, hinge(0.4), true).unwrap();
+    world.step();
+    let mut muscles = MuscleSet::new();
+    muscles.set_force_channel(channel);
+    // (attachments, activation) per muscle.
+    type Path<'a> = &'a [(RigidBodyHandle, [Real; 2])];
+    let paths: [(Path, Real); 6] = [
+        (&[(ground, [0.0, 0.1]), (trunk, [0.3, 0.0])], 0.9),
+        (&[(trunk, [0.1, 0.05]), (branch_a, [0.3, 0.0])], 0.7),
+        (&[(trunk, [0.1, -0.05]), (branch_b, [0.3, 0.0])], 0.2),
+        (&[(branch_a, [0.1, 0.05]), (tip, [0.3, 0.0])], 0.8),
+        (
+            &[
+                (ground, [0.0, -0.1]),
+                (trunk, [0.35, -0.08]),
+                (branch_b, [0.2, -0.02]),
+            ],
+            0.6,
+        ),
+        (
+            &[
+                (trunk, [0.2, 0.06]),
+                (branch_a, [0.35, 0.05]),
+                (tip, [0.2, 0.02]),
+            ],
+            0.5,
+        ),
+    ];
+    for (i, (path, activation)) in paths.into_iter().enumerate() {
+        let mut builder = MuscleBuilder::new(format!("m{i}")).activation(activation);
+        for &(body, [x, y]) in path {
+            builder = builder.attach(body, Vector::new(x, y));
+        }
+        muscles.insert(builder.build(&world.bodies).unwrap());
+    }
+    (world, muscles, [trunk, branch_a, branch_b, tip])
+}
+
+/// The joint angle of each link body, rad.
+fn link_angles(world: &PhysicsWorld, links: &[RigidBodyHandle]) -> Vec<Real> {
+    links
+        .iter()
+        .map(|&body| {
+            let link = *world.multibody_joints.rigid_body_link(body).unwrap();
+            world.multibody_joints[link.multibody]
+                .link(link.id)
+                .unwrap()
+                .joint()
+                .coords()[ANGULAR]
+        })
+        .collect()
+}
+
+#[test]
+fn a_branching_tree_is_driven_alike_by_both_channels() {
+    // The joint channel's `J^T w` skips each link's Jacobian columns after its own degree of
+    // freedom, which here include a sibling branch's and a descendant's: skipping a column that
+    // is not zero would move this tree differently from the body channel, where Rapier applies
+    // the full Jacobian itself.
+    let (mut joint_world, mut joint_muscles, links) = branching_tree(ForceChannel::Automatic);
+    let (mut body_world, mut body_muscles, _) = branching_tree(ForceChannel::BodyForces);
+    let mut largest: Real = 0.0;
+    for _ in 0..600 {
+        step_muscles_in(&mut joint_muscles, &mut joint_world);
+        joint_world.step();
+        step_muscles_in(&mut body_muscles, &mut body_world);
+        body_world.step();
+        let (a, b) = (
+            link_angles(&joint_world, &links),
+            link_angles(&body_world, &links),
+        );
+        for (a, b) in a.iter().zip(&b) {
+            largest = largest.max((a - b).abs());
+        }
+    }
+    // Measured: 2.2e-16 rad (f64), 6.0e-8 rad (f32).
+    assert!(
+        largest <= tol(1e-14, 2e-6),
+        "angles differ by {largest} rad"
+    );
+    let angles = link_angles(&joint_world, &links);
+    assert!(
+        angles.iter().all(|a| a.abs() > 0.05),
+        "every joint moved: {angles:?}"
+    );
+    for &body in &links {
+        assert_eq!(joint_world.bodies[body].user_force(), Vector::ZERO);
+        assert_ne!(spring_of(&joint_world, body), (0.0, 0.0));
+        assert_eq!(spring_of(&body_world, body), (0.0, 0.0));
+    }
+}
+
+fn spring_of(world: &PhysicsWorld, joint_body: RigidBodyHandle) -> (Real, Real) {
+    let link = *world.multibody_joints.rigid_body_link(joint_body).unwrap();
+    world.multibody_joints[link.multibody]
+        .link(link.id)
+        .unwrap()
+        .joint()
+        .spring(ANGULAR)
+}
+
+#[test]
+fn with_substeps_the_channels_agree_to_first_order_in_dt() {
+    // With one solver substep (the rig's default) the two channels are the same computation. With
+    // more, Rapier projects a body force through the Jacobian of every substep's pose, while the
+    // joint channel holds the generalized force of the step's start for the whole step: two
+    // first-order ways to hold a force over a step. Their transients must then differ by O(dt)
+    // (halving dt halves the difference; a wrong generalized force would leave a difference that
+    // does not shrink, ratio ~1) and their rest poses must agree to rounding.
+    for arm in ["one-dof", "two-dof"] {
+        let run = |divisor: u32| {
+            let make = |channel| {
+                let mut spec = preset(arm).unwrap();
+                spec.simulation.substeps = 4; // Rapier's default
+                spec.simulation.dt_secs /= divisor as Real;
+                let mut rig = Rig::from_spec(&spec).unwrap();
+                rig.muscles.set_force_channel(channel);
+                let activations: Vec<Real> = (0..rig.muscle_handles().len())
+                    .map(|i| [0.9, 0.1, 0.3, 0.8][i])
+                    .collect();
+                rig.set_activations(&activations).unwrap();
+                rig
+            };
+            let (mut joint, mut body) = (
+                make(ForceChannel::Automatic),
+                make(ForceChannel::BodyForces),
+            );
+            let largest_gap = |joint: &Rig, body: &Rig| {
+                joint
+                    .joint_angles()
+                    .iter()
+                    .zip(body.joint_angles())
+                    .map(|(a, b)| (a - b).abs())
+                    .fold(0.0, Real::max)
+            };
+            // The first 4 s (the motion), then 100 s more (rest).
+            let mut transient: Real = 0.0;
+            for _ in 0..120 * divisor {
+                joint.step().unwrap();
+                body.step().unwrap();
+                transient = transient.max(largest_gap(&joint, &body));
+            }
+            for _ in 0..3000 * divisor {
+                joint.step().unwrap();
+                body.step().unwrap();
+            }
+            (transient, largest_gap(&joint, &body))
+        };
+        let runs = [run(1), run(2), run(4)];
+        // Measured (f64): one-dof 8.0e-3, 4.4e-3, 2.3e-3 rad, rest 0 to 7e-16 rad; two-dof
+        // 4.2e-2, 2.1e-2, 1.0e-2 rad, rest 4e-15 to 5e-15 rad. The first ratio of one-dof (1.84)
+        // still carries second-order terms, hence the band.
+        for pair in runs.windows(2) {
+            let ratio = pair[0].0 / pair[1].0;
+            assert!(
+                (1.7..=2.3).contains(&ratio),
+                "{arm}: halving dt changed the gap {:e} -> {:e} (ratio {ratio})",
+                pair[0].0,
+                pair[1].0
+            );
+        }
+        for (transient, rest) in runs {
+            assert!(transient > 1e-4, "{arm}: the runs must differ while moving");
+            assert!(
+                rest <= tol(1e-13, 1e-5),
+                "{arm}: rest poses differ by {rest}"
+            );
+        }
     }
 }

@@ -69,7 +69,8 @@ pub struct ArmSpec {
 pub struct SimulationSpec {
     /// Physics and muscle step, s.
     pub dt_secs: Real,
-    /// Rapier solver substeps per step (`num_solver_iterations`).
+    /// Rapier solver substeps per step (`num_solver_iterations`). With more than one, the joint
+    /// and body force channels give slightly different transients (see [`crate::actuation`]).
     pub substeps: usize,
     /// Default viscous joint damping, N m s/rad.
     pub joint_damping: Real,
