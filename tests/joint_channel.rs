@@ -304,6 +304,8 @@ fn a_free_floating_multibody_takes_body_forces() {
 
 /// A fixed-root tree: a trunk on the ground, two branches on the trunk's end and a tip on the
 /// first branch, inserted in that order, with muscles across every joint and two that span two.
+/// The first branch's joint also slides along the trunk (two degrees of freedom, the slide
+/// limited to +-1 cm), so the later links' degrees of freedom are numbered two further on.
 /// Returns the world, its muscles and the four link bodies.
 fn branching_tree(channel: ForceChannel) -> (PhysicsWorld, MuscleSet, [RigidBodyHandle; 4]) {
     let mut world = PhysicsWorld::new();
@@ -329,7 +331,11 @@ fn branching_tree(channel: ForceChannel) -> (PhysicsWorld, MuscleSet, [RigidBody
     };
     let joints = &mut world.multibody_joints;
     joints.insert(ground, trunk, hinge(0.0), true).unwrap();
-    joints.insert(trunk, branch_a, hinge(0.4), true).unwrap();
+    let slider_hinge = GenericJointBuilder::new(JointAxesMask::LIN_Y)
+        .local_anchor1(Vector::new(0.4, 0.0))
+        .local_anchor2(Vector::ZERO)
+        .limits(JointAxis::LinX, [-0.01, 0.01]);
+    joints.insert(trunk, branch_a, slider_hinge, true).unwrap();
     joints.insert(trunk, branch_b, hinge(0.4), true).unwrap();
     joints.insert(branch_a, tip, hinge(0.4), true).unwrap();
     world.step();
@@ -393,8 +399,14 @@ fn a_branching_tree_is_driven_alike_by_both_channels() {
     let (mut joint_world, mut joint_muscles, links) = branching_tree(ForceChannel::Automatic);
     let (mut body_world, mut body_muscles, _) = branching_tree(ForceChannel::BodyForces);
     let mut largest: Real = 0.0;
-    for _ in 0..600 {
+    for step in 0..600 {
         step_muscles_in(&mut joint_muscles, &mut joint_world);
+        if step == 10 {
+            // While the tree moves, every joint carries a muscle force through its spring.
+            for &body in &links {
+                assert_ne!(spring_of(&joint_world, body), (0.0, 0.0));
+            }
+        }
         joint_world.step();
         step_muscles_in(&mut body_muscles, &mut body_world);
         body_world.step();
@@ -406,7 +418,7 @@ fn a_branching_tree_is_driven_alike_by_both_channels() {
             largest = largest.max((a - b).abs());
         }
     }
-    // Measured: 2.2e-16 rad (f64), 6.0e-8 rad (f32).
+    // Measured: 3.3e-16 rad (f64), 1.2e-7 rad (f32).
     assert!(
         largest <= tol(1e-14, 2e-6),
         "angles differ by {largest} rad"
@@ -418,7 +430,6 @@ fn a_branching_tree_is_driven_alike_by_both_channels() {
     );
     for &body in &links {
         assert_eq!(joint_world.bodies[body].user_force(), Vector::ZERO);
-        assert_ne!(spring_of(&joint_world, body), (0.0, 0.0));
         assert_eq!(spring_of(&body_world, body), (0.0, 0.0));
     }
 }
