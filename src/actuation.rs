@@ -417,8 +417,10 @@ impl Actuation {
                 Some(i) => &mut self.plan.multibodies[i],
                 None => {
                     let Some(multibody) = multibodies.get_multibody(link.multibody) else {
-                        // No such multibody (`read_bodies` saw one): the body channel carries it.
+                        // No such multibody (`read_bodies` saw one): the body channel carries it,
+                        // and the plan is made again next step (its link differs from the load's).
                         self.loads[slot].link = None;
+                        self.plan.links[slot] = None;
                         continue;
                     };
                     let mut dofs = Vec::new();
@@ -456,8 +458,9 @@ impl Actuation {
                 .and_then(|multibody| multibody.link(link.id))
                 .map(|mb_link| mb_link.assembly_id() + mb_link.joint().ndofs())
             else {
-                // No such link (`read_bodies` saw one): the body channel carries it.
+                // No such link (`read_bodies` saw one): as for a missing multibody.
                 self.loads[slot].link = None;
+                self.plan.links[slot] = None;
                 continue;
             };
             driven.loads.push(DrivenLoad {
