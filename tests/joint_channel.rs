@@ -18,12 +18,13 @@ fn joint_of(rig: &Rig, body: &str) -> RigidBodyHandle {
 }
 
 fn spring(rig: &Rig, joint_body: RigidBodyHandle) -> (Real, Real) {
-    let link = *rig
-        .world
-        .multibody_joints
-        .rigid_body_link(joint_body)
-        .unwrap();
-    rig.world.multibody_joints[link.multibody]
+    spring_of(&rig.world, joint_body)
+}
+
+/// The spring on the revolute axis of the joint whose child is `joint_body`.
+fn spring_of(world: &PhysicsWorld, joint_body: RigidBodyHandle) -> (Real, Real) {
+    let link = *world.multibody_joints.rigid_body_link(joint_body).unwrap();
+    world.multibody_joints[link.multibody]
         .link(link.id)
         .unwrap()
         .joint()
@@ -209,9 +210,6 @@ fn switching_channels_moves_the_force_and_leaves_nothing_behind() {
 fn a_sleeping_arm_wakes_when_its_muscles_pull() {
     let mut world = PhysicsWorld::new();
     world.gravity = Vector::ZERO;
-    // One solver substep: the channels are then the same computation (see
-    // `with_substeps_the_channels_agree_to_first_order_in_dt`).
-    world.integration_parameters.num_solver_iterations = 1;
     let ground = world.bodies.insert(RigidBodyBuilder::fixed());
     let limb = world.bodies.insert(
         RigidBodyBuilder::dynamic().additional_mass_properties(MassProperties::new(
@@ -432,15 +430,6 @@ fn a_branching_tree_is_driven_alike_by_both_channels() {
         assert_eq!(joint_world.bodies[body].user_force(), Vector::ZERO);
         assert_eq!(spring_of(&body_world, body), (0.0, 0.0));
     }
-}
-
-fn spring_of(world: &PhysicsWorld, joint_body: RigidBodyHandle) -> (Real, Real) {
-    let link = *world.multibody_joints.rigid_body_link(joint_body).unwrap();
-    world.multibody_joints[link.multibody]
-        .link(link.id)
-        .unwrap()
-        .joint()
-        .spring(ANGULAR)
 }
 
 #[test]
