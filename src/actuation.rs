@@ -25,7 +25,9 @@
 //! step. Both are first-order ways of holding a force over a step, but they are not the same:
 //! the transients differ by O(dt), and the rest poses agree to rounding. Measured at 4 substeps
 //! and dt = 1/30 s, the two-dof arm's angles differ by up to 0.04 rad while it moves; the
-//! difference halves with dt.
+//! difference halves with dt. It is within the time step's own error: against the same motion at
+//! dt / 64, the angles are off by up to 0.020 rad through the joint channel and 0.031 rad through
+//! body forces (0.029 rad through either at one substep).
 //!
 //! Either way the set **replaces** its previous contribution and keeps yours: Rapier keeps user
 //! forces and joint springs across steps, so the set remembers what it wrote and what was yours.
