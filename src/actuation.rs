@@ -40,7 +40,7 @@
 //!   ([`crate::muscle::MuscleSet::user_spring`]). When no muscle acts on a joint any more, your
 //!   spring (or none) is restored exactly.
 
-use crate::math::{cross, is_finite_vector, Real, Vector};
+use crate::math::{all_finite, cross, Real, Vector};
 use crate::path::{self, MovingFrame};
 use crate::rapier::dynamics::{
     Multibody, MultibodyIndex, MultibodyJointSet, MultibodyLinkId, RigidBodyHandle, RigidBodySet,
@@ -132,7 +132,7 @@ impl BodyLoad {
     /// This step's muscle force and torque, or none if they are not finite (e.g. a body pose
     /// set to NaN): nothing non-finite is ever written into the world.
     fn muscle_load(&self) -> (Vector, Real) {
-        if is_finite_vector(self.force) && self.torque.is_finite() {
+        if all_finite([self.force.x, self.force.y, self.torque]) {
             (self.force, self.torque)
         } else {
             (Vector::ZERO, 0.0)
@@ -627,7 +627,7 @@ fn write_spring(
     } else {
         (user_stiffness * user_rest + CARRIER_STIFFNESS * q + tau) / stiffness
     };
-    let spring = if tau == 0.0 || !(stiffness.is_finite() && rest.is_finite()) {
+    let spring = if tau == 0.0 || !all_finite([stiffness, rest]) {
         // Nothing to carry (or nothing representable): the user's spring alone.
         joint.user_spring
     } else {

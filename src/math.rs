@@ -28,3 +28,42 @@ pub fn angular_cross(angular: Real, offset: Vector) -> Vector {
 pub fn is_finite_vector(v: Vector) -> bool {
     v.x.is_finite() && v.y.is_finite()
 }
+
+/// `true` if every value is finite. `0 x` is exactly zero (of either sign) for a finite `x` and
+/// NaN for an infinite or NaN one, so a single comparison checks them all, without a branch per
+/// value.
+#[inline]
+#[must_use]
+pub fn all_finite<const N: usize>(values: [Real; N]) -> bool {
+    values.iter().fold(0.0, |sum, &v| sum + 0.0 * v) == 0.0
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn all_finite_rejects_exactly_the_non_finite_values() {
+        let finite = [
+            0.0,
+            -0.0,
+            1.0,
+            -Real::MAX,
+            Real::MAX,
+            Real::MIN_POSITIVE * 0.5,
+        ];
+        for &a in &finite {
+            for &b in &finite {
+                assert!(all_finite([a, b]), "{a} {b}");
+                assert!(all_finite([a, b, Real::MAX]), "{a} {b}");
+            }
+            for bad in [Real::NAN, Real::INFINITY, Real::NEG_INFINITY] {
+                assert!(!all_finite([a, bad]), "{a} {bad}");
+                assert!(!all_finite([bad, a]), "{bad} {a}");
+                assert!(!all_finite([a, a, bad]), "{a} {bad}");
+            }
+        }
+        assert!(!all_finite([Real::INFINITY, Real::NEG_INFINITY]));
+        assert!(all_finite::<0>([]));
+    }
+}
