@@ -18,6 +18,17 @@
 //! - **Body channel** (every other body, or every body with [`ForceChannel::BodyForces`]): the
 //!   sums are written into the bodies' user force and torque.
 //!
+//! **Joint-space paths.** On the joint channel, a muscle whose path segments each lie on one link
+//! or span one revolute joint (from a link to its child) skips the per-body sums: its length,
+//! lengthening velocity and generalized forces come straight from each spanned joint's pose in
+//! its parent's frame (`dl/dq` by the joint's rotation about its anchor, `tau = -T dl/dq`), which
+//! needs no world poses, body velocities or Jacobians. It is the same physics to rounding
+//! (`tests/joint_channel.rs` compares the two in random poses and motions) at about a third of
+//! the cost. Any other path (a segment over two joints, over a prismatic or free joint, or to a
+//! body outside the multibody) goes through the sums as above. The geometry is the multibody's
+//! own (`MultibodyLink::local_to_parent`, what Rapier integrates), not the rigid bodies' poses,
+//! which Rapier overwrites from it at every step.
+//!
 //! **Solver substeps.** With one solver substep (`IntegrationParameters::num_solver_iterations`
 //! = 1, the rig's default) both channels are the same computation and move an arm alike to
 //! rounding. With more, Rapier projects a body force through the Jacobian of every substep's
@@ -40,6 +51,7 @@
 //!   ([`crate::muscle::MuscleSet::user_spring`]). When no muscle acts on a joint any more, your
 //!   spring (or none) is restored exactly.
 
+use crate::joint_path::JointPath;
 use crate::math::{all_finite, cross, Real, Vector};
 use crate::path::{self, MovingFrame};
 use crate::rapier::dynamics::{
@@ -111,12 +123,17 @@ pub(crate) struct BodyLoad {
     has_written: bool,
     /// Still referenced by a muscle; unreferenced loads are retracted once, then dropped.
     pub(crate) referenced: bool,
+    /// A muscle evaluated in world space attaches to it: `read_bodies` reads its pose and motion
+    /// (a body only joint-space paths use needs neither).
+    #[serde(skip)]
+    pub(crate) world_space: bool,
 }
 
 impl BodyLoad {
     pub(crate) fn new(body: RigidBodyHandle) -> Self {
         Self {
             body: Some(body),
+            world_space: true,
             ..Self::default()
         }
     }
@@ -192,6 +209,8 @@ struct DrivenMultibody {
     /// Every load on one of its links.
     loads: Vec<DrivenLoad>,
     dofs: Vec<DrivenDof>,
+    /// This step's generalized forces of the muscles evaluated in joint space.
+    tau: Vec<Real>,
 }
 
 /// One load on a link of a driven multibody.
@@ -211,9 +230,11 @@ struct DrivenLoad {
 #[derive(Clone, Copy, Debug)]
 struct DrivenDof {
     link_id: usize,
-    /// The link's body (the joint's handle) and locked axes, to recognise the link.
+    /// The link's body (the joint's handle), locked axes and parent link, to recognise the
+    /// link.
     body: RigidBodyHandle,
     locked_axes: u8,
+    parent: Option<usize>,
     /// The spatial axis and its index among the multibody's generalized coordinates.
     axis: usize,
     dof: usize,
@@ -244,6 +265,13 @@ impl Actuation {
             load.present = true;
             load.dynamic = body.is_dynamic();
             load.sleeping = body.is_sleeping();
+            if !load.world_space {
+                // Only joint-space paths use it: its link (for the plan) is all they need.
+                if self.channel == ForceChannel::Automatic && load.dynamic && load.referenced {
+                    load.link = multibodies.rigid_body_link(handle).copied();
+                }
+                continue;
+            }
             if body.is_fixed() {
                 let twist = path::body_twist_in(body, None);
                 load.center_of_mass = twist.center_of_mass;
@@ -292,6 +320,22 @@ impl Actuation {
     }
 
     fn write_joints(&mut self, bodies: &mut RigidBodySet, multibodies: &mut MultibodyJointSet) {
+        let written = self.drive_joints(bodies, multibodies);
+        debug_assert!(
+            written,
+            "`prepare` checked the joint plan against the world"
+        );
+    }
+
+    /// Checks the joint plan against the world (rebuilding it if anything it relies on changed)
+    /// and clears the joint-space generalized forces. Call it after `read_bodies`, before any
+    /// joint-space path is sampled. Returns `true` if the plan was rebuilt: the joint-space paths
+    /// must then be made again (and the loads read again).
+    pub(crate) fn prepare(
+        &mut self,
+        bodies: &RigidBodySet,
+        multibodies: &mut MultibodyJointSet,
+    ) -> bool {
         let loads_moved = !self.plan.built
             || self.plan.links.len() != self.loads.len()
             || self
@@ -300,23 +344,28 @@ impl Actuation {
                 .iter()
                 .zip(&self.loads)
                 .any(|(planned, load)| *planned != load.link);
-        if loads_moved || !self.drive_joints(bodies, multibodies) {
+        let rebuilt = loads_moved || !self.plan_matches(bodies, multibodies);
+        if rebuilt {
             self.rebuild_plan(bodies, multibodies);
-            let current = self.drive_joints(bodies, multibodies);
-            debug_assert!(current, "a freshly built joint plan matches the world");
         }
+        for driven in &mut self.plan.multibodies {
+            if driven.tau.len() != driven.ndofs {
+                driven.tau.resize(driven.ndofs, 0.0);
+            }
+            driven.tau.fill(0.0);
+        }
+        rebuilt
     }
 
-    /// Writes the generalized forces through the plan. Returns `false` (having written the
-    /// multibodies before the first mismatch, which a rewrite repeats exactly) if the world no
-    /// longer matches the plan.
-    fn drive_joints(
-        &mut self,
-        bodies: &mut RigidBodySet,
-        multibodies: &mut MultibodyJointSet,
-    ) -> bool {
-        for driven in &mut self.plan.multibodies {
-            let Some(multibody) = multibodies.get_multibody_mut(driven.index) else {
+    /// Forgets the joint plan: the next `prepare` builds it again.
+    pub(crate) fn invalidate_plan(&mut self) {
+        self.plan.built = false;
+    }
+
+    /// `true` if every multibody, link and degree of freedom of the plan is still what it was.
+    fn plan_matches(&self, bodies: &RigidBodySet, multibodies: &MultibodyJointSet) -> bool {
+        self.plan.multibodies.iter().all(|driven| {
+            let Some(multibody) = multibodies.get_multibody(driven.index) else {
                 return false;
             };
             if multibody.ndofs() != driven.ndofs
@@ -325,6 +374,85 @@ impl Actuation {
             {
                 return false;
             }
+            driven.free
+                || driven.dofs.iter().all(|planned| {
+                    multibody.link(planned.link_id).is_some_and(|link| {
+                        link.rigid_body_handle() == planned.body
+                            && link.joint.data.locked_axes.bits() == planned.locked_axes
+                            && link.parent_id() == planned.parent
+                    })
+                })
+        })
+    }
+
+    /// The path of a muscle's points `(load slot, point in the body's frame)` in joint space, if
+    /// all of them lie on links of one multibody the joint channel drives and every segment lies
+    /// on one link or spans one revolute joint (see [`crate::joint_path`]).
+    pub(crate) fn joint_path(
+        &self,
+        multibodies: &MultibodyJointSet,
+        points: impl Iterator<Item = (usize, Vector)> + Clone,
+    ) -> Option<JointPath> {
+        let link_of = |slot: usize| -> Option<MultibodyLinkId> {
+            let load = self.loads.get(slot)?;
+            // A driven link carries its link; a fixed root (the ground) is found directly.
+            load.link.or_else(|| {
+                (load.present && !load.dynamic)
+                    .then(|| multibodies.rigid_body_link(load.body?).copied())
+                    .flatten()
+            })
+        };
+        let (first_slot, _) = points.clone().next()?;
+        let index = link_of(first_slot)?.multibody;
+        let driven = self
+            .plan
+            .multibodies
+            .iter()
+            .position(|d| d.index == index && !d.free)?;
+        let multibody = multibodies.get_multibody(index)?;
+        let links: Option<Vec<(usize, Vector)>> = points
+            .map(|(slot, point)| {
+                let link = link_of(slot)?;
+                (link.multibody == index).then_some((link.id, point))
+            })
+            .collect();
+        JointPath::new(driven, multibody, links?.into_iter())
+    }
+
+    /// Samples a joint-space path in the multibody it belongs to: its length (m) and lengthening
+    /// velocity (m/s), or `None` if the multibody is gone.
+    #[inline]
+    pub(crate) fn sample_joint_path(
+        &self,
+        multibodies: &MultibodyJointSet,
+        path: &mut JointPath,
+    ) -> Option<(Real, Real)> {
+        let driven = self.plan.multibodies.get(path.driven)?;
+        path.sample(multibodies.get_multibody(driven.index)?)
+    }
+
+    /// Adds a joint-space path's generalized forces at `tension` (N) to this step's sums.
+    #[inline]
+    pub(crate) fn add_joint_path_tension(&mut self, path: &JointPath, tension: Real) {
+        if let Some(driven) = self.plan.multibodies.get_mut(path.driven) {
+            path.add_generalized_forces(tension, &mut driven.tau);
+        }
+    }
+
+    /// Writes the generalized forces through the plan (which `prepare` checked this step).
+    /// Returns `false` if the world does not match the plan after all (nothing is written for
+    /// the mismatching multibody).
+    fn drive_joints(
+        &mut self,
+        bodies: &mut RigidBodySet,
+        multibodies: &mut MultibodyJointSet,
+    ) -> bool {
+        let mut matched = true;
+        for driven in &mut self.plan.multibodies {
+            let Some(multibody) = multibodies.get_multibody_mut(driven.index) else {
+                matched = false;
+                continue;
+            };
             if driven.free {
                 // A free-floating multibody: its links take body forces.
                 for planned in &driven.loads {
@@ -332,23 +460,29 @@ impl Actuation {
                 }
                 continue;
             }
-            // tau = sum over the links of J^T (force, torque about the centre of mass).
+            // tau = the joint-space paths' part + sum over the links of J^T (force, torque about
+            // the centre of mass).
             let ndofs = driven.ndofs;
-            if self.generalized.len() != ndofs {
+            if self.generalized.len() != ndofs || driven.tau.len() != ndofs {
                 self.generalized.resize(ndofs, 0.0);
+                driven.tau.resize(ndofs, 0.0);
             }
             let generalized = &mut self.generalized[..];
-            generalized.fill(0.0);
+            generalized.copy_from_slice(&driven.tau);
             let mut asleep = false;
             for planned in &driven.loads {
                 let load = &self.loads[planned.slot];
                 asleep |= load.sleeping;
+                let (force, torque) = load.muscle_load();
+                if force == Vector::ZERO && torque == 0.0 {
+                    continue;
+                }
                 // Column-major 3 x ndofs: each column is one DoF's (vx, vy, w).
                 let jacobian = multibody.body_jacobian(planned.link_id).as_slice();
                 if jacobian.len() != 3 * ndofs || planned.columns > ndofs {
-                    return false;
+                    matched = false;
+                    continue;
                 }
-                let (force, torque) = load.muscle_load();
                 let jacobian = &jacobian[..3 * planned.columns];
                 for (tau, column) in generalized.iter_mut().zip(jacobian.chunks_exact(3)) {
                     *tau += column[0] * force.x + column[1] * force.y + column[2] * torque;
@@ -357,13 +491,9 @@ impl Actuation {
             let mut changed = false;
             for planned in &mut driven.dofs {
                 let Some(link) = multibody.link_mut(planned.link_id) else {
-                    return false;
+                    matched = false;
+                    continue;
                 };
-                if link.rigid_body_handle() != planned.body
-                    || link.joint.data.locked_axes.bits() != planned.locked_axes
-                {
-                    return false;
-                }
                 let tau = self.generalized.get(planned.dof).copied().unwrap_or(0.0);
                 let slot = match planned.joint {
                     Some(slot) => slot,
@@ -396,7 +526,7 @@ impl Actuation {
                 }
             }
         }
-        true
+        matched
     }
 
     /// Compiles the plan from the loads' links and the world; joints no muscle drives any more
@@ -437,6 +567,7 @@ impl Actuation {
                                 link_id,
                                 body: mb_link.rigid_body_handle(),
                                 locked_axes,
+                                parent: mb_link.parent_id(),
                                 axis,
                                 dof,
                                 joint: None,
@@ -451,6 +582,7 @@ impl Actuation {
                         num_links: multibody.num_links(),
                         loads: Vec::new(),
                         dofs,
+                        tau: Vec::new(),
                     });
                     self.plan.multibodies.last_mut().expect("just pushed")
                 }

@@ -21,6 +21,7 @@
 use crate::actuation::{Actuation, BodyLoad, ForceChannel};
 use crate::error::{MuscleError, ParameterError};
 use crate::hill::{HillParams, HillStep};
+use crate::joint_path::JointPath;
 use crate::math::{is_finite_vector, Real, Vector};
 use crate::path::{self, Attachment, PathSample};
 use crate::rapier::data::{Arena, Index};
@@ -69,6 +70,10 @@ pub struct Muscle {
     /// when the parameters change.
     #[serde(skip)]
     hill_step: Option<HillStep>,
+    /// The path in joint coordinates, if the joint channel drives it that way (made with the
+    /// joint plan, see [`crate::joint_path`]).
+    #[serde(skip)]
+    joint_path: Option<JointPath>,
 }
 
 impl Muscle {
@@ -398,6 +403,7 @@ impl MuscleBuilder {
             attachments: self.attachments,
             points: Vec::new(),
             hill_step: None,
+            joint_path: None,
         };
         muscle.set_activation(self.activation)?;
         Ok(muscle)
@@ -555,8 +561,13 @@ impl MuscleSet {
         }
         // Each body's pose and motion once per step, whatever the number of attachments.
         self.actuation.read_bodies(bodies, multibodies);
+        if self.actuation.prepare(bodies, multibodies) {
+            // A new joint plan: which paths go in joint space, so which bodies must be read.
+            self.plan_joint_paths(multibodies);
+            self.actuation.read_bodies(bodies, multibodies);
+        }
         let mut missing: Vec<String> = Vec::new();
-        let loads = &mut self.actuation.loads;
+        let actuation = &mut self.actuation;
         for (_, muscle) in self.muscles.iter_mut() {
             let Muscle {
                 params,
@@ -567,14 +578,22 @@ impl MuscleSet {
                 points,
                 hill_step,
                 name,
+                joint_path,
                 ..
             } = muscle;
-            let path = points.iter_mut().map(|point| {
-                let load = &loads[point.load_slot];
-                let state = load.present.then_some(&load.frame);
-                (point.local_point, state, &mut point.sample)
-            });
-            let Ok((length_m, velocity)) = path::sample_moving_points(path) else {
+            let sampled = match joint_path {
+                Some(path) => actuation.sample_joint_path(multibodies, path),
+                None => {
+                    let loads = &actuation.loads;
+                    let path = points.iter_mut().map(|point| {
+                        let load = &loads[point.load_slot];
+                        let state = load.present.then_some(&load.frame);
+                        (point.local_point, state, &mut point.sample)
+                    });
+                    path::sample_moving_points(path).ok()
+                }
+            };
+            let Some((length_m, velocity)) = sampled else {
                 *tension = 0.0;
                 missing.push(name.clone());
                 continue;
@@ -597,8 +616,12 @@ impl MuscleSet {
             if *tension == 0.0 {
                 continue;
             }
+            if let Some(path) = joint_path {
+                actuation.add_joint_path_tension(path, *tension);
+                continue;
+            }
             for point in points.iter() {
-                let load = &mut loads[point.load_slot];
+                let load = &mut actuation.loads[point.load_slot];
                 if load.dynamic {
                     let sample = &point.sample;
                     load.add_force_at(*tension * sample.force_direction, sample.point_in_world);
@@ -691,10 +714,29 @@ impl MuscleSet {
         self.actuation.user_spring(joint_body, axis)
     }
 
+    /// Decides, after the joint plan was made, which muscles' paths go in joint space, and marks
+    /// the bodies the others use (only those are read in full each step).
+    fn plan_joint_paths(&mut self, multibodies: &MultibodyJointSet) {
+        for (_, muscle) in self.muscles.iter_mut() {
+            let points = muscle.points.iter().map(|p| (p.load_slot, p.local_point));
+            muscle.joint_path = self.actuation.joint_path(multibodies, points);
+        }
+        for load in &mut self.actuation.loads {
+            load.world_space = false;
+        }
+        for (_, muscle) in self.muscles.iter().filter(|(_, m)| m.joint_path.is_none()) {
+            for point in &muscle.points {
+                self.actuation.loads[point.load_slot].world_space = true;
+            }
+        }
+    }
+
     fn rebuild_loads(&mut self) {
+        self.actuation.invalidate_plan();
         let loads = &mut self.actuation.loads;
         for load in loads.iter_mut() {
             load.referenced = false;
+            load.world_space = true;
         }
         for (_, muscle) in self.muscles.iter_mut() {
             muscle.points.clear();
@@ -723,5 +765,66 @@ impl std::ops::Index<MuscleHandle> for MuscleSet {
 
     fn index(&self, handle: MuscleHandle) -> &Muscle {
         &self.muscles[handle.0]
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use crate::actuation::ForceChannel;
+    use crate::arm::{chain, preset, Rig};
+
+    /// The names of the rig's muscles whose paths go in joint space, after a step.
+    fn joint_space_muscles(rig: &mut Rig) -> Vec<String> {
+        rig.step().unwrap();
+        rig.muscles
+            .iter()
+            .filter(|(_, m)| m.joint_path.is_some())
+            .map(|(_, m)| m.name().to_string())
+            .collect()
+    }
+
+    #[test]
+    fn paths_over_single_revolute_joints_go_in_joint_space_and_no_others() {
+        // Every muscle of the paper's arms and of the chains spans one joint.
+        for spec in [
+            preset("one-dof").unwrap(),
+            preset("two-dof").unwrap(),
+            chain(3),
+        ] {
+            let mut rig = Rig::from_spec(&spec).unwrap();
+            assert_eq!(
+                joint_space_muscles(&mut rig).len(),
+                spec.muscles.len(),
+                "{}",
+                spec.name
+            );
+            // The body channel evaluates every path in world space.
+            rig.muscles.set_force_channel(ForceChannel::BodyForces);
+            assert!(joint_space_muscles(&mut rig).is_empty(), "{}", spec.name);
+            // Back on the joint channel, the plan is made again.
+            rig.muscles.set_force_channel(ForceChannel::Automatic);
+            assert_eq!(
+                joint_space_muscles(&mut rig).len(),
+                spec.muscles.len(),
+                "{}",
+                spec.name
+            );
+        }
+        // The biarticular muscles pass a via point on the base limb: each segment spans one
+        // joint. Without it the segment from the ground to the outer limb spans two joints, and
+        // that muscle's path stays in world space.
+        let mut spec = preset("two-dof-biarticular").unwrap();
+        let mut rig = Rig::from_spec(&spec).unwrap();
+        assert_eq!(joint_space_muscles(&mut rig).len(), 6);
+        let direct = spec
+            .muscles
+            .iter_mut()
+            .find(|m| m.name == "bi_flexor")
+            .unwrap();
+        direct.path.remove(1);
+        let mut rig = Rig::from_spec(&spec).unwrap();
+        let joint_space = joint_space_muscles(&mut rig);
+        assert_eq!(joint_space.len(), 5, "{joint_space:?}");
+        assert!(!joint_space.iter().any(|name| name == "bi_flexor"));
     }
 }

@@ -501,3 +501,100 @@ fn with_substeps_the_channels_agree_to_first_order_in_dt() {
         }
     }
 }
+
+#[test]
+fn joint_space_paths_match_the_body_jacobians_in_any_pose_and_motion() {
+    // Through the joint channel, a path whose segments each lie on one link or span one revolute
+    // joint is evaluated in joint coordinates; through body forces, in world space with Rapier's
+    // poses and body Jacobians. From the same pose and motion one muscle step must give both the
+    // same lengths, lengthening velocities, tensions and generalized forces, in any pose (joint
+    // limits included) and any motion, also where some paths stay in world space.
+    let mut seed: u64 = 0x9e37_79b9_7f4a_7c15;
+    let mut uniform = move |low: Real, high: Real| {
+        seed = seed
+            .wrapping_mul(6_364_136_223_846_793_005)
+            .wrapping_add(1_442_695_040_888_963_407);
+        low + (high - low) * ((seed >> 11) as f64 / (1u64 << 53) as f64) as Real
+    };
+    // A muscle straight from the ground to the outer limb spans two joints: world space, next to
+    // joint-space muscles on the same links.
+    let mut mixed = preset("two-dof-biarticular").unwrap();
+    mixed.muscles[4].path.remove(1);
+    let specs = [
+        preset("one-dof").unwrap(),
+        preset("two-dof").unwrap(),
+        preset("two-dof-biarticular").unwrap(),
+        mixed,
+        rapier_muscles::arm::chain(5),
+    ];
+    let (mut largest_length, mut largest_velocity): (Real, Real) = (0.0, 0.0);
+    let (mut largest_tension, mut largest_tau): (Real, Real) = (0.0, 0.0);
+    for spec in &specs {
+        for _ in 0..40 {
+            let angles: Vec<Real> = spec.joints.iter().map(|_| uniform(-1.5, 1.5)).collect();
+            let velocities: Vec<Real> = spec.joints.iter().map(|_| uniform(-3.0, 3.0)).collect();
+            let activations: Vec<Real> = spec.muscles.iter().map(|_| uniform(0.0, 1.0)).collect();
+            let make = |channel| {
+                let mut rig = Rig::from_spec(spec).unwrap();
+                rig.muscles.set_force_channel(channel);
+                rig.set_activations(&activations).unwrap();
+                rig.set_joint_angles(&angles).unwrap();
+                let index = rig.multibody();
+                let dofs: Vec<usize> = (0..spec.joints.len())
+                    .map(|i| rig.joints()[i].dof)
+                    .collect();
+                let multibody = rig.world.multibody_joints.get_multibody_mut(index).unwrap();
+                for (&dof, &velocity) in dofs.iter().zip(&velocities) {
+                    multibody.generalized_velocity_mut()[dof] = velocity;
+                }
+                // A first step gives every muscle a tension; the second is compared.
+                step_muscles(&mut rig);
+                step_muscles(&mut rig);
+                rig
+            };
+            let (joint, body) = (
+                make(ForceChannel::Automatic),
+                make(ForceChannel::BodyForces),
+            );
+            for ((_, a), (_, b)) in joint.muscles.iter().zip(body.muscles.iter()) {
+                let (sa, sb) = (a.spindle(), b.spindle());
+                largest_length = largest_length.max((sa.length_m - sb.length_m).abs());
+                largest_velocity =
+                    largest_velocity.max((sa.lengthening_velocity - sb.lengthening_velocity).abs());
+                largest_tension = largest_tension.max((a.tension() - b.tension()).abs());
+            }
+            let mut expected = Vec::new();
+            body.muscles
+                .generalized_forces(
+                    &body.world.bodies,
+                    &body.world.multibody_joints,
+                    body.multibody(),
+                    &mut expected,
+                )
+                .unwrap();
+            for joint_spec in joint.joints() {
+                let carried = spring_force(&joint, joint_spec.child);
+                largest_tau = largest_tau.max((carried - expected[joint_spec.dof]).abs());
+            }
+        }
+    }
+    // Measured (f64 / f32): lengths 3.3e-16 / 1.8e-7 m, velocities 2.1e-15 / 8.9e-7 m/s,
+    // tensions 1.1e-15 / 7.3e-7 N, generalized forces 9.8e-17 / 8.8e-8 N m: a few ulps of each
+    // (the sign or the anchor of `dl/dq` wrong is off by the whole quantity).
+    assert!(
+        largest_length <= tol(1e-15, 1e-6),
+        "lengths differ by {largest_length} m"
+    );
+    assert!(
+        largest_velocity <= tol(6e-15, 4e-6),
+        "velocities differ by {largest_velocity} m/s"
+    );
+    assert!(
+        largest_tension <= tol(4e-15, 4e-6),
+        "tensions differ by {largest_tension} N"
+    );
+    assert!(
+        largest_tau <= tol(5e-16, 3e-7),
+        "generalized forces differ by {largest_tau} N m"
+    );
+}

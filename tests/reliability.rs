@@ -145,13 +145,24 @@ fn generalized_velocities(rig: &Rig) -> Vec<Real> {
 
 #[test]
 fn a_resting_arm_holds_exact_zero_velocities_instead_of_subnormal_ones_and_nothing_else_changes() {
+    // At an exact fixed point of the discrete dynamics (the muscles' forces balance to the bit),
     // Rapier's damping leaves a resting arm's velocities stuck at subnormal values (slow on x86).
     // `Rig::step` flushes them to zero: the same angles and tensions, bit for bit, as a world
     // stepped without the flush, which does hold subnormals.
     let mut flushed = Rig::from_spec(&preset("two-dof").unwrap()).unwrap();
-    flushed.set_activations(&[0.7, 0.3, 0.7, 0.3]).unwrap();
-    // After ~10k steps the state is a fixed point of the discrete dynamics: the forces balance
-    // exactly and only the damping acts on the (tiny) velocities.
+    // Whether a rest is such a fixed point is down to rounding: most rests keep velocities of
+    // about 1e-16 rad/s instead, which are normal numbers. These activations give one, away from
+    // zero angles (where the subnormal steps would show in the angles themselves), in each build;
+    // found by a search over a grid of activations (a change of arithmetic can move them: then
+    // the assertion at the end fails, and the search must be made again).
+    let activations = if core::mem::size_of::<Real>() == 8 {
+        [0.2, 0.5, 0.7, 0.3]
+    } else {
+        [0.2, 0.4, 0.5, 0.7]
+    };
+    flushed.set_activations(&activations).unwrap();
+    // After ~10k steps the tensions are steady to the bit and only the damping acts on the
+    // (tiny) velocities.
     for _ in 0..12_000 {
         flushed.step().unwrap();
     }

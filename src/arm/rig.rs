@@ -590,7 +590,9 @@ impl Rig {
 /// Sets the generalized velocities of `multibody` that are below the smallest normal float
 /// (`|v| < Real::MIN_POSITIVE`, about 2.2e-308 in f64) to exactly zero.
 ///
-/// A resting arm's velocities decay geometrically under Rapier's joint damping until they get
+/// When a resting arm's forces balance to the bit (an exact fixed point of the discrete dynamics,
+/// which a rest is or is not by rounding; otherwise its velocities stay around 1e-16 rad/s), its
+/// velocities decay geometrically under Rapier's joint damping until they get
 /// stuck at subnormal values (e.g. 8e-322 rad/s, which the damping rounds back to itself), and x86
 /// CPUs take a microcode assist for every operation on a subnormal: measured on the two-dof arm at
 /// rest, Rapier's step then costs about 0.45 us more (2.95 instead of 2.50 us per step), with the
