@@ -419,16 +419,14 @@ impl Actuation {
         JointPath::new(driven, multibody, links?.into_iter())
     }
 
-    /// Samples a joint-space path in the multibody it belongs to: its length (m) and lengthening
-    /// velocity (m/s), or `None` if the multibody is gone.
+    /// The multibody of the plan's driven multibody `driven` (a [`JointPath::driven`]).
     #[inline]
-    pub(crate) fn sample_joint_path(
+    pub(crate) fn driven_multibody<'m>(
         &self,
-        multibodies: &MultibodyJointSet,
-        path: &mut JointPath,
-    ) -> Option<(Real, Real)> {
-        let driven = self.plan.multibodies.get(path.driven)?;
-        path.sample(multibodies.get_multibody(driven.index)?)
+        multibodies: &'m MultibodyJointSet,
+        driven: usize,
+    ) -> Option<&'m Multibody> {
+        multibodies.get_multibody(self.plan.multibodies.get(driven)?.index)
     }
 
     /// Adds a joint-space path's generalized forces at `tension` (N) to this step's sums.
@@ -473,10 +471,11 @@ impl Actuation {
             for planned in &driven.loads {
                 let load = &self.loads[planned.slot];
                 asleep |= load.sleeping;
-                let (force, torque) = load.muscle_load();
-                if force == Vector::ZERO && torque == 0.0 {
+                if load.force == Vector::ZERO && load.torque == 0.0 {
+                    // No world-space path pulls on it (joint-space paths are already in `tau`).
                     continue;
                 }
+                let (force, torque) = load.muscle_load();
                 // Column-major 3 x ndofs: each column is one DoF's (vx, vy, w).
                 let jacobian = multibody.body_jacobian(planned.link_id).as_slice();
                 if jacobian.len() != 3 * ndofs || planned.columns > ndofs {

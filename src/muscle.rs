@@ -25,7 +25,9 @@ use crate::joint_path::JointPath;
 use crate::math::{is_finite_vector, Real, Vector};
 use crate::path::{self, Attachment, PathSample};
 use crate::rapier::data::{Arena, Index};
-use crate::rapier::dynamics::{MultibodyIndex, MultibodyJointSet, RigidBodyHandle, RigidBodySet};
+use crate::rapier::dynamics::{
+    Multibody, MultibodyIndex, MultibodyJointSet, RigidBodyHandle, RigidBodySet,
+};
 use serde::{Deserialize, Serialize};
 
 /// The handle of a muscle in a [`MuscleSet`].
@@ -568,6 +570,8 @@ impl MuscleSet {
         }
         let mut missing: Vec<String> = Vec::new();
         let actuation = &mut self.actuation;
+        // The multibody of the last joint-space path (muscles usually share one).
+        let mut path_multibody: Option<(usize, &Multibody)> = None;
         for (_, muscle) in self.muscles.iter_mut() {
             let Muscle {
                 params,
@@ -582,7 +586,14 @@ impl MuscleSet {
                 ..
             } = muscle;
             let sampled = match joint_path {
-                Some(path) => actuation.sample_joint_path(multibodies, path),
+                Some(path) => {
+                    let multibody = match path_multibody {
+                        Some((driven, multibody)) if driven == path.driven => Some(multibody),
+                        _ => actuation.driven_multibody(multibodies, path.driven),
+                    };
+                    path_multibody = multibody.map(|multibody| (path.driven, multibody));
+                    multibody.and_then(|multibody| path.sample(multibody))
+                }
                 None => {
                     let loads = &actuation.loads;
                     let path = points.iter_mut().map(|point| {
