@@ -598,3 +598,122 @@ fn joint_space_paths_match_the_body_jacobians_in_any_pose_and_motion() {
         "generalized forces differ by {largest_tau} N m"
     );
 }
+
+/// Lengths and lengthening velocities of every muscle after one muscle step.
+fn spindles(rig: &mut Rig) -> Vec<(Real, Real)> {
+    step_muscles(rig);
+    rig.muscles
+        .iter()
+        .map(|(_, m)| (m.spindle().length_m, m.spindle().lengthening_velocity))
+        .collect()
+}
+
+#[test]
+fn a_joint_moved_to_another_parent_takes_its_paths_out_of_joint_space() {
+    // Chain link0 - link1 - link2. Moving link2's joint from link1 to link0 keeps every link id,
+    // degree of freedom and locked axis; only link2's parent changes. The muscles from link1 to
+    // link2 then span two joints: the joint channel must make its plan again and evaluate them in
+    // world space, where both channels agree. (Rapier gives the edited multibody a new index,
+    // which is what the plan notices; it also compares each degree of freedom's parent link, in
+    // case an edit ever keeps the index.) The muscles are at zero activation in the pose they were
+    // built in (zero tension: neither channel writes anything, so both worlds stay alike).
+    let make = |channel| {
+        let mut rig = Rig::from_spec(&rapier_muscles::arm::chain(3)).unwrap();
+        rig.muscles.set_force_channel(channel);
+        step_muscles(&mut rig);
+        let (link0, link2) = (rig.body("link0").unwrap(), rig.body("link2").unwrap());
+        let joints = &mut rig.world.multibody_joints;
+        joints.remove(MultibodyJointHandle(link2.0), true);
+        let hinge = RevoluteJointBuilder::new()
+            .local_anchor1(Vector::new(0.2, 0.05))
+            .local_anchor2(Vector::ZERO);
+        joints.insert(link0, link2, hinge, true).unwrap();
+        let (multibody, _) = joints
+            .rigid_body_link(link2)
+            .map(|l| (l.multibody, l.id))
+            .unwrap();
+        let multibody = joints.get_multibody_mut(multibody).unwrap();
+        for (dof, velocity) in multibody
+            .generalized_velocity_mut()
+            .iter_mut()
+            .zip([0.7, -1.1, 0.4])
+        {
+            *dof = velocity;
+        }
+        multibody.forward_kinematics(&rig.world.bodies, false);
+        multibody.update_rigid_bodies(&mut rig.world.bodies, true);
+        rig
+    };
+    let (mut joint, mut body) = (
+        make(ForceChannel::Automatic),
+        make(ForceChannel::BodyForces),
+    );
+    let link2 = joint.body("link2").unwrap();
+    let joints = &joint.world.multibody_joints;
+    let link = *joints.rigid_body_link(link2).unwrap();
+    let moved = joints
+        .get_multibody(link.multibody)
+        .unwrap()
+        .link(link.id)
+        .unwrap();
+    assert_eq!(link.id, 3, "link2 kept its link id");
+    assert_eq!(moved.parent_id(), Some(1), "link2 now hangs from link0");
+    let names = [
+        "j0_flexor",
+        "j0_extensor",
+        "j1_flexor",
+        "j1_extensor",
+        "j2_flexor",
+        "j2_extensor",
+    ];
+    let (a, b) = (spindles(&mut joint), spindles(&mut body));
+    for ((a, b), name) in a.into_iter().zip(b).zip(names) {
+        assert_close(&format!("{name} length"), a.0, b.0, tol(1e-15, 1e-6));
+        assert_close(&format!("{name} velocity"), a.1, b.1, tol(6e-15, 4e-6));
+    }
+}
+
+#[test]
+fn a_removed_link_reports_its_muscles_and_the_rest_of_the_arm_stays_driven() {
+    let mut rig = Rig::from_spec(&preset("two-dof").unwrap()).unwrap();
+    rig.set_activations(&[0.7, 0.3, 0.6, 0.4]).unwrap();
+    for _ in 0..20 {
+        rig.step().unwrap();
+    }
+    let outer = rig.body("outer").unwrap();
+    rig.world.remove_body(outer);
+    let dt = rig.dt_secs();
+    for _ in 0..50 {
+        let err = rig
+            .muscles
+            .step(dt, &mut rig.world.bodies, &mut rig.world.multibody_joints)
+            .unwrap_err();
+        match err {
+            rapier_muscles::error::MuscleError::MissingBodies { muscles } => {
+                assert_eq!(muscles, ["outer_flexor", "outer_extensor"])
+            }
+            other => panic!("unexpected {other}"),
+        }
+        rig.world.step();
+    }
+    // The base pair still pulls, through the base joint's spring (the multibody is a new one
+    // now: the rig's own joint accessors no longer see it), and nothing went non-finite.
+    let tensions: Vec<Real> = rig.muscles.iter().map(|(_, m)| m.tension()).collect();
+    assert!(tensions[0] > 0.0 && tensions[1] > 0.0, "{tensions:?}");
+    assert_eq!(&tensions[2..], &[0.0, 0.0]);
+    let base = rig.body("base").unwrap();
+    let joints = &rig.world.multibody_joints;
+    let link = *joints.rigid_body_link(base).unwrap();
+    let base_link = joints
+        .get_multibody(link.multibody)
+        .unwrap()
+        .link(link.id)
+        .unwrap();
+    let (stiffness, rest) = base_link.joint.spring(ANGULAR);
+    let angle = base_link.joint().coords()[ANGULAR];
+    assert!(
+        stiffness > 0.0 && rest.is_finite() && rest != angle,
+        "{stiffness} {rest}"
+    );
+    assert!(angle.is_finite() && angle.abs() > 0.01, "{angle}");
+}
