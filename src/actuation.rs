@@ -23,8 +23,8 @@
 //! lengthening velocity and generalized forces come straight from each spanned joint's pose in
 //! its parent's frame (`dl/dq` by the joint's rotation about its anchor, `tau = -T dl/dq`), which
 //! needs no world poses, body velocities or Jacobians. It is the same physics to rounding
-//! (`tests/joint_channel.rs` compares the two in random poses and motions) at about a third of
-//! the cost. Any other path (a segment over two joints, over a prismatic or free joint, or to a
+//! (`tests/joint_channel.rs` compares the two in random poses and motions), and it took 30%
+//! (two-dof arm) to 53% (16-link chain) off `MuscleSet::step`. Any other path (a segment over two joints, over a prismatic or free joint, or to a
 //! body outside the multibody) goes through the sums as above. The geometry is the multibody's
 //! own (`MultibodyLink::local_to_parent`, what Rapier integrates), not the rigid bodies' poses,
 //! which Rapier overwrites from it at every step.
@@ -438,8 +438,8 @@ impl Actuation {
     }
 
     /// Writes the generalized forces through the plan (which `prepare` checked this step).
-    /// Returns `false` if the world does not match the plan after all (nothing is written for
-    /// the mismatching multibody).
+    /// Returns `false` if the world does not match the plan after all (what does not match is
+    /// skipped, never written).
     fn drive_joints(
         &mut self,
         bodies: &mut RigidBodySet,

@@ -69,14 +69,14 @@ impl JointPath {
             let link = multibody.link(link_id)?;
             if let Some((previous_id, previous_point)) = previous {
                 let previous_link = multibody.link(previous_id)?;
-                let (child, parent_point, child_point) = if previous_id == link_id {
+                let (child_id, child, parent_point, child_point) = if previous_id == link_id {
                     path.fixed_length_m += (point - previous_point).length();
                     previous = Some((link_id, point));
                     continue;
                 } else if link.parent_id() == Some(previous_id) {
-                    (link, previous_point, point)
+                    (link_id, link, previous_point, point)
                 } else if previous_link.parent_id() == Some(link_id) {
-                    (previous_link, point, previous_point)
+                    (previous_id, previous_link, point, previous_point)
                 } else {
                     return None;
                 };
@@ -84,7 +84,7 @@ impl JointPath {
                     return None;
                 }
                 path.hinges.push(Hinge {
-                    link_id: child.link_id(),
+                    link_id: child_id,
                     dof: child.assembly_id(),
                     parent_point,
                     child_point,
