@@ -21,14 +21,19 @@ fn spring(rig: &Rig, joint_body: RigidBodyHandle) -> (Real, Real) {
     spring_of(&rig.world, joint_body)
 }
 
+/// The multibody link of `body` (its id and the link itself), wherever the world holds it now.
+fn link_of(world: &PhysicsWorld, body: RigidBodyHandle) -> (usize, &MultibodyLink) {
+    let link = *world.multibody_joints.rigid_body_link(body).unwrap();
+    let multibody = world
+        .multibody_joints
+        .get_multibody(link.multibody)
+        .unwrap();
+    (link.id, multibody.link(link.id).unwrap())
+}
+
 /// The spring on the revolute axis of the joint whose child is `joint_body`.
 fn spring_of(world: &PhysicsWorld, joint_body: RigidBodyHandle) -> (Real, Real) {
-    let link = *world.multibody_joints.rigid_body_link(joint_body).unwrap();
-    world.multibody_joints[link.multibody]
-        .link(link.id)
-        .unwrap()
-        .joint()
-        .spring(ANGULAR)
+    link_of(world, joint_body).1.joint().spring(ANGULAR)
 }
 
 fn set_spring(rig: &mut Rig, joint_body: RigidBodyHandle, stiffness: Real, rest: Real) {
@@ -648,15 +653,8 @@ fn a_joint_moved_to_another_parent_takes_its_paths_out_of_joint_space() {
         make(ForceChannel::Automatic),
         make(ForceChannel::BodyForces),
     );
-    let link2 = joint.body("link2").unwrap();
-    let joints = &joint.world.multibody_joints;
-    let link = *joints.rigid_body_link(link2).unwrap();
-    let moved = joints
-        .get_multibody(link.multibody)
-        .unwrap()
-        .link(link.id)
-        .unwrap();
-    assert_eq!(link.id, 3, "link2 kept its link id");
+    let (id, moved) = link_of(&joint.world, joint.body("link2").unwrap());
+    assert_eq!(id, 3, "link2 kept its link id");
     assert_eq!(moved.parent_id(), Some(1), "link2 now hangs from link0");
     let names = [
         "j0_flexor",
@@ -702,15 +700,8 @@ fn a_removed_link_reports_its_muscles_and_the_rest_of_the_arm_stays_driven() {
     assert!(tensions[0] > 0.0 && tensions[1] > 0.0, "{tensions:?}");
     assert_eq!(&tensions[2..], &[0.0, 0.0]);
     let base = rig.body("base").unwrap();
-    let joints = &rig.world.multibody_joints;
-    let link = *joints.rigid_body_link(base).unwrap();
-    let base_link = joints
-        .get_multibody(link.multibody)
-        .unwrap()
-        .link(link.id)
-        .unwrap();
-    let (stiffness, rest) = base_link.joint.spring(ANGULAR);
-    let angle = base_link.joint().coords()[ANGULAR];
+    let (stiffness, rest) = spring_of(&rig.world, base);
+    let angle = link_of(&rig.world, base).1.joint().coords()[ANGULAR];
     assert!(
         stiffness > 0.0 && rest.is_finite() && rest != angle,
         "{stiffness} {rest}"
