@@ -205,7 +205,8 @@ struct DrivenMultibody {
     /// The root moves by itself: its links take body forces instead.
     free: bool,
     ndofs: usize,
-    num_links: usize,
+    /// Every link, in Rapier's order (the root first).
+    links: Vec<PlannedLink>,
     /// Every load on one of its links.
     loads: Vec<DrivenLoad>,
     dofs: Vec<DrivenDof>,
@@ -226,15 +227,32 @@ struct DrivenLoad {
     columns: usize,
 }
 
+/// One link of a driven multibody, as the plan was made for it.
+#[derive(Clone, Copy, Debug)]
+struct PlannedLink {
+    /// The link's body (its joint's handle), locked axes and parent link, to recognise the link.
+    body: RigidBodyHandle,
+    locked_axes: u8,
+    parent: Option<usize>,
+    /// The load on the link's body that only joint-space paths use: the plan check reads that
+    /// body instead of `read_bodies`.
+    joint_space_load: Option<JointSpaceLoad>,
+}
+
+/// A load only joint-space paths use, as `read_bodies` found it when the plan was made.
+#[derive(Clone, Copy, Debug)]
+struct JointSpaceLoad {
+    slot: usize,
+    dynamic: bool,
+    link: Option<MultibodyLinkId>,
+}
+
 /// One free degree of freedom of a driven multibody.
 #[derive(Clone, Copy, Debug)]
 struct DrivenDof {
     link_id: usize,
-    /// The link's body (the joint's handle), locked axes and parent link, to recognise the
-    /// link.
+    /// The link's body (the joint's handle).
     body: RigidBodyHandle,
-    locked_axes: u8,
-    parent: Option<usize>,
     /// The spatial axis and its index among the multibody's generalized coordinates.
     axis: usize,
     dof: usize,
@@ -251,9 +269,20 @@ impl Actuation {
         self.channel = channel;
     }
 
-    /// Reads every load's body for this step (pose, motion, channel) and clears the sums.
-    pub(crate) fn read_bodies(&mut self, bodies: &RigidBodySet, multibodies: &MultibodyJointSet) {
+    /// Reads the loads' bodies for this step (pose, motion, channel) and clears their sums:
+    /// every load's if `every_load`, else the loads a world-space path uses (the plan check reads
+    /// the others, see [`Self::prepare`]; no force is ever added to them, so their sums stay
+    /// zero).
+    pub(crate) fn read_bodies(
+        &mut self,
+        bodies: &RigidBodySet,
+        multibodies: &MultibodyJointSet,
+        every_load: bool,
+    ) {
         for load in &mut self.loads {
+            if !(every_load || load.world_space) {
+                continue;
+            }
             load.force = Vector::ZERO;
             load.torque = 0.0;
             load.present = false;
@@ -265,13 +294,6 @@ impl Actuation {
             load.present = true;
             load.dynamic = body.is_dynamic();
             load.sleeping = body.is_sleeping();
-            if !load.world_space {
-                // Only joint-space paths use it: its link (for the plan) is all they need.
-                if self.channel == ForceChannel::Automatic && load.dynamic && load.referenced {
-                    load.link = multibodies.rigid_body_link(handle).copied();
-                }
-                continue;
-            }
             if body.is_fixed() {
                 let twist = path::body_twist_in(body, None);
                 load.center_of_mass = twist.center_of_mass;
@@ -327,10 +349,11 @@ impl Actuation {
         );
     }
 
-    /// Checks the joint plan against the world (rebuilding it if anything it relies on changed)
-    /// and clears the joint-space generalized forces. Call it after `read_bodies`, before any
-    /// joint-space path is sampled. Returns `true` if the plan was rebuilt: the joint-space paths
-    /// must then be made again (and the loads read again).
+    /// Checks the joint plan against the world, reading the bodies of the loads only joint-space
+    /// paths use on the way, and clears the joint-space generalized forces. If anything the plan
+    /// relies on changed, reads every load and rebuilds the plan. Call it after `read_bodies`,
+    /// before any joint-space path is sampled. Returns `true` if the plan was rebuilt: the
+    /// joint-space paths must then be made again (then [`Self::plan_joint_space_loads`]).
     pub(crate) fn prepare(
         &mut self,
         bodies: &RigidBodySet,
@@ -338,14 +361,16 @@ impl Actuation {
     ) -> bool {
         let loads_moved = !self.plan.built
             || self.plan.links.len() != self.loads.len()
+            || (self.channel != ForceChannel::Automatic && !self.plan.multibodies.is_empty())
             || self
                 .plan
                 .links
                 .iter()
                 .zip(&self.loads)
-                .any(|(planned, load)| *planned != load.link);
-        let rebuilt = loads_moved || !self.plan_matches(bodies, multibodies);
+                .any(|(planned, load)| load.world_space && *planned != load.link);
+        let rebuilt = loads_moved || !self.check_plan(bodies, multibodies);
         if rebuilt {
+            self.read_bodies(bodies, multibodies, true);
             self.rebuild_plan(bodies, multibodies);
         }
         for driven in &mut self.plan.multibodies {
@@ -362,27 +387,85 @@ impl Actuation {
         self.plan.built = false;
     }
 
-    /// `true` if every multibody, link and degree of freedom of the plan is still what it was.
-    fn plan_matches(&self, bodies: &RigidBodySet, multibodies: &MultibodyJointSet) -> bool {
+    /// `true` if every multibody and link of the plan is still what it was; reads the bodies of
+    /// the loads only joint-space paths use (existence, type, sleep state), which the check
+    /// needs anyway. Each such body is its planned link's: a body is in one multibody at most, so
+    /// its link is the planned one while that link holds it.
+    fn check_plan(&mut self, bodies: &RigidBodySet, multibodies: &MultibodyJointSet) -> bool {
+        let loads = &mut self.loads;
         self.plan.multibodies.iter().all(|driven| {
             let Some(multibody) = multibodies.get_multibody(driven.index) else {
                 return false;
             };
-            if multibody.ndofs() != driven.ndofs
-                || multibody.num_links() != driven.num_links
-                || root_stays_put(multibody, bodies) == driven.free
-            {
+            if multibody.ndofs() != driven.ndofs || multibody.num_links() != driven.links.len() {
                 return false;
             }
-            driven.free
-                || driven.dofs.iter().all(|planned| {
-                    multibody.link(planned.link_id).is_some_and(|link| {
-                        link.rigid_body_handle() == planned.body
-                            && link.joint.data.locked_axes.bits() == planned.locked_axes
-                            && link.parent_id() == planned.parent
-                    })
-                })
+            if driven.free {
+                return !root_stays_put(multibody, bodies);
+            }
+            multibody.links().zip(&driven.links).all(|(link, planned)| {
+                if link.rigid_body_handle() != planned.body
+                    || link.joint.data.locked_axes.bits() != planned.locked_axes
+                    || link.parent_id() != planned.parent
+                {
+                    return false;
+                }
+                let is_root = planned.parent.is_none();
+                if !is_root && planned.joint_space_load.is_none() {
+                    return true;
+                }
+                let Some(body) = bodies.get(planned.body) else {
+                    return false;
+                };
+                let dynamic = body.is_dynamic();
+                // The root must stay put (see `root_stays_put`).
+                if is_root && (dynamic || link.joint().ndofs() != 0) {
+                    return false;
+                }
+                if let Some(planned_load) = planned.joint_space_load {
+                    let Some(load) = loads.get_mut(planned_load.slot) else {
+                        return false;
+                    };
+                    if dynamic != planned_load.dynamic {
+                        // Its link is driven only while it is dynamic: a new plan.
+                        return false;
+                    }
+                    load.present = true;
+                    load.dynamic = dynamic;
+                    load.sleeping = body.is_sleeping();
+                    load.link = planned_load.link;
+                }
+                true
+            })
         })
+    }
+
+    /// Records, after the joint paths were planned, which links carry a load only joint-space
+    /// paths use (`world_space` unset): from the next step on the plan check reads those.
+    pub(crate) fn plan_joint_space_loads(&mut self) {
+        let mut on_a_link = vec![false; self.loads.len()];
+        for driven in self.plan.multibodies.iter_mut().filter(|d| !d.free) {
+            for planned in &mut driven.links {
+                let slot = self
+                    .loads
+                    .iter()
+                    .position(|l| !l.world_space && l.body == Some(planned.body));
+                planned.joint_space_load = slot.map(|slot| {
+                    on_a_link[slot] = true;
+                    let load = &self.loads[slot];
+                    JointSpaceLoad {
+                        slot,
+                        dynamic: load.dynamic,
+                        link: load.link,
+                    }
+                });
+            }
+        }
+        for (load, on_a_link) in self.loads.iter_mut().zip(on_a_link) {
+            // A joint-space path only uses links of driven multibodies; should a load be on none,
+            // `read_bodies` reads it.
+            load.world_space |= !on_a_link;
+        }
     }
 
     /// The path of a muscle's points `(load slot, point in the body's frame)` in joint space, if
@@ -555,8 +638,15 @@ impl Actuation {
                         continue;
                     };
                     let mut dofs = Vec::new();
+                    let mut links = Vec::new();
                     for (link_id, mb_link) in multibody.links().enumerate() {
                         let locked_axes = mb_link.joint.data.locked_axes.bits();
+                        links.push(PlannedLink {
+                            body: mb_link.rigid_body_handle(),
+                            locked_axes,
+                            parent: mb_link.parent_id(),
+                            joint_space_load: None,
+                        });
                         let mut dof = mb_link.assembly_id();
                         for axis in 0..SPATIAL_DIM {
                             if (locked_axes >> axis) & 1 != 0 {
@@ -565,8 +655,6 @@ impl Actuation {
                             dofs.push(DrivenDof {
                                 link_id,
                                 body: mb_link.rigid_body_handle(),
-                                locked_axes,
-                                parent: mb_link.parent_id(),
                                 axis,
                                 dof,
                                 joint: None,
@@ -578,7 +666,7 @@ impl Actuation {
                         index: link.multibody,
                         free: !root_stays_put(multibody, bodies),
                         ndofs: multibody.ndofs(),
-                        num_links: multibody.num_links(),
+                        links,
                         loads: Vec::new(),
                         dofs,
                         tau: Vec::new(),

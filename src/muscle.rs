@@ -562,11 +562,11 @@ impl MuscleSet {
             self.rebuild_loads();
         }
         // Each body's pose and motion once per step, whatever the number of attachments.
-        self.actuation.read_bodies(bodies, multibodies);
+        self.actuation.read_bodies(bodies, multibodies, false);
         if self.actuation.prepare(bodies, multibodies) {
-            // A new joint plan: which paths go in joint space, so which bodies must be read.
+            // A new joint plan (every load was read for it): which paths go in joint space, so
+            // which bodies `read_bodies` reads from the next step on.
             self.plan_joint_paths(multibodies);
-            self.actuation.read_bodies(bodies, multibodies);
         }
         let mut missing: Vec<String> = Vec::new();
         let actuation = &mut self.actuation;
@@ -740,6 +740,11 @@ impl MuscleSet {
                 self.actuation.loads[point.load_slot].world_space = true;
             }
         }
+        for load in &mut self.actuation.loads {
+            // A load no muscle uses any more is withdrawn through the full read.
+            load.world_space |= !load.referenced;
+        }
+        self.actuation.plan_joint_space_loads();
     }
 
     fn rebuild_loads(&mut self) {

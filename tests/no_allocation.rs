@@ -1,6 +1,6 @@
 //! `MuscleSet::step` performs no heap allocation once warmed up (counting global allocator).
 
-use rapier_muscles::arm::{preset, Rig};
+use rapier_muscles::arm::{preset, Rig, GROUND};
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::cell::Cell;
 
@@ -103,5 +103,68 @@ fn muscle_steps_allocate_nothing_of_their_own_once_warmed_up() {
             rig.world.step();
         }
         assert_eq!(zero_steps, 200, "{arm}: idle steps allocated");
+    }
+}
+
+/// The heap allocations of each of `steps` muscle steps (with a physics step after each).
+fn allocations_per_step(rig: &mut Rig, steps: usize) -> Vec<usize> {
+    let dt = rig.dt_secs();
+    (0..steps)
+        .map(|_| {
+            let count = count_allocations(|| {
+                rig.muscles
+                    .step(dt, &mut rig.world.bodies, &mut rig.world.multibody_joints)
+                    .unwrap();
+            });
+            rig.world.step();
+            count
+        })
+        .collect()
+}
+
+/// After an edit of the world or of the set, the next step makes a new joint plan (which may
+/// allocate); from then on the plan holds and the steps allocate nothing of their own again. A
+/// plan that did not match the edited world would be made again at every step.
+#[test]
+fn after_an_edit_the_new_joint_plan_holds() {
+    use rapier_muscles::actuation::ForceChannel;
+    use rapier_muscles::rapier::dynamics::RigidBodyType;
+    let mut rig = Rig::from_spec(&preset("two-dof").unwrap()).unwrap();
+    rig.set_activations(&[0.8, 0.1, 0.1, 0.8]).unwrap();
+    for _ in 0..5 {
+        rig.step().unwrap();
+    }
+    let baseline = rapier_baseline(&mut rig);
+    // Rapier requires every link but the root to be dynamic; the root may be anything.
+    let ground = rig.body(GROUND).unwrap();
+    let set_root_type = |rig: &mut Rig, body_type| {
+        rig.world
+            .bodies
+            .get_mut(ground)
+            .unwrap()
+            .set_body_type(body_type, true);
+    };
+    let edits: [(&str, &dyn Fn(&mut Rig)); 4] = [
+        ("root made dynamic (a free-floating arm)", &|rig| {
+            set_root_type(rig, RigidBodyType::Dynamic);
+        }),
+        ("root fixed again", &|rig| {
+            set_root_type(rig, RigidBodyType::Fixed);
+        }),
+        ("body-force channel", &|rig| {
+            rig.muscles.set_force_channel(ForceChannel::BodyForces);
+        }),
+        ("joint channel again", &|rig| {
+            rig.muscles.set_force_channel(ForceChannel::Automatic);
+        }),
+    ];
+    for (edit, apply) in edits {
+        apply(&mut rig);
+        allocations_per_step(&mut rig, 2);
+        let counts = allocations_per_step(&mut rig, 100);
+        assert!(
+            counts.iter().all(|&n| n <= baseline),
+            "after {edit}: allocations per step {counts:?} (Rapier's baseline {baseline})"
+        );
     }
 }
