@@ -136,25 +136,26 @@ fn after_an_edit_the_new_joint_plan_holds() {
     }
     let baseline = rapier_baseline(&mut rig);
     // Rapier requires every link but the root to be dynamic; the root may be anything.
-    let ground = rig.body(GROUND).unwrap();
-    let set_root_type = |rig: &mut Rig, body_type| {
+    fn set_root_type(rig: &mut Rig, body_type: RigidBodyType) {
+        let ground = rig.body(GROUND).unwrap();
         rig.world
             .bodies
             .get_mut(ground)
             .unwrap()
             .set_body_type(body_type, true);
-    };
-    let edits: [(&str, &dyn Fn(&mut Rig)); 4] = [
-        ("root made dynamic (a free-floating arm)", &|rig| {
+    }
+    type Edit = (&'static str, fn(&mut Rig));
+    let edits: [Edit; 4] = [
+        ("root made dynamic (a free-floating arm)", |rig| {
             set_root_type(rig, RigidBodyType::Dynamic);
         }),
-        ("root fixed again", &|rig| {
+        ("root fixed again", |rig| {
             set_root_type(rig, RigidBodyType::Fixed);
         }),
-        ("body-force channel", &|rig| {
+        ("body-force channel", |rig| {
             rig.muscles.set_force_channel(ForceChannel::BodyForces);
         }),
-        ("joint channel again", &|rig| {
+        ("joint channel again", |rig| {
             rig.muscles.set_force_channel(ForceChannel::Automatic);
         }),
     ];
