@@ -183,8 +183,6 @@ pub(crate) struct Actuation {
     /// How this step's loads map onto multibody joints (rebuilt when the topology changes).
     #[serde(skip)]
     plan: JointPlan,
-    #[serde(skip)]
-    generalized: Vec<Real>,
 }
 
 /// The multibodies the joint channel drives, compiled from the loads' links: which loads sit on
@@ -197,6 +195,14 @@ struct JointPlan {
     /// Each load's link (as `read_bodies` found it) when the plan was built.
     links: Vec<Option<MultibodyLinkId>>,
     multibodies: Vec<DrivenMultibody>,
+    /// Only joint-space paths use the loads: the plan check reads all their bodies, and
+    /// `read_bodies` has nothing to do.
+    only_joint_space_loads: bool,
+    /// The last `write_bodies` touched no body and dropped no load, and nothing it looks at can
+    /// change before the plan does: the next one has nothing to do either. Only set with
+    /// `only_joint_space_loads` (every load's state then comes from the plan check, and any
+    /// change of it makes a new plan).
+    bodies_idle: bool,
 }
 
 #[derive(Clone, Debug)]
@@ -210,7 +216,8 @@ struct DrivenMultibody {
     /// Every load on one of its links.
     loads: Vec<DrivenLoad>,
     dofs: Vec<DrivenDof>,
-    /// This step's generalized forces of the muscles evaluated in joint space.
+    /// This step's generalized forces: those of the muscles evaluated in joint space (from
+    /// `prepare`), then the other loads' `J^T w` (in `drive_joints`).
     tau: Vec<Real>,
 }
 
@@ -279,6 +286,9 @@ impl Actuation {
         multibodies: &MultibodyJointSet,
         every_load: bool,
     ) {
+        if !every_load && self.plan.only_joint_space_loads {
+            return;
+        }
         for load in &mut self.loads {
             if !(every_load || load.world_space) {
                 continue;
@@ -362,12 +372,13 @@ impl Actuation {
         let loads_moved = !self.plan.built
             || self.plan.links.len() != self.loads.len()
             || (self.channel != ForceChannel::Automatic && !self.plan.multibodies.is_empty())
-            || self
-                .plan
-                .links
-                .iter()
-                .zip(&self.loads)
-                .any(|(planned, load)| load.world_space && *planned != load.link);
+            || (!self.plan.only_joint_space_loads
+                && self
+                    .plan
+                    .links
+                    .iter()
+                    .zip(&self.loads)
+                    .any(|(planned, load)| load.world_space && *planned != load.link));
         let rebuilt = loads_moved || !self.check_plan(bodies, multibodies);
         if rebuilt {
             self.read_bodies(bodies, multibodies, true);
@@ -385,6 +396,8 @@ impl Actuation {
     /// Forgets the joint plan: the next `prepare` builds it again.
     pub(crate) fn invalidate_plan(&mut self) {
         self.plan.built = false;
+        self.plan.only_joint_space_loads = false;
+        self.plan.bodies_idle = false;
     }
 
     /// `true` if every multibody and link of the plan is still what it was; reads the bodies of
@@ -466,6 +479,7 @@ impl Actuation {
             // `read_bodies` reads it.
             load.world_space |= !on_a_link;
         }
+        self.plan.only_joint_space_loads = self.loads.iter().all(|l| !l.world_space);
     }
 
     /// The path of a muscle's points `(load slot, point in the body's frame)` in joint space, if
@@ -544,12 +558,8 @@ impl Actuation {
             // tau = the joint-space paths' part + sum over the links of J^T (force, torque about
             // the centre of mass).
             let ndofs = driven.ndofs;
-            if self.generalized.len() != ndofs || driven.tau.len() != ndofs {
-                self.generalized.resize(ndofs, 0.0);
-                driven.tau.resize(ndofs, 0.0);
-            }
-            let generalized = &mut self.generalized[..];
-            generalized.copy_from_slice(&driven.tau);
+            // `prepare` sized it; a mismatch would only drop terms, never misplace them.
+            let generalized = &mut driven.tau[..];
             let mut asleep = false;
             for planned in &driven.loads {
                 let load = &self.loads[planned.slot];
@@ -576,7 +586,7 @@ impl Actuation {
                     matched = false;
                     continue;
                 };
-                let tau = self.generalized.get(planned.dof).copied().unwrap_or(0.0);
+                let tau = driven.tau.get(planned.dof).copied().unwrap_or(0.0);
                 let slot = match planned.joint {
                     Some(slot) => slot,
                     None if tau == 0.0 => continue,
@@ -615,6 +625,9 @@ impl Actuation {
     /// get the user's spring back.
     fn rebuild_plan(&mut self, bodies: &RigidBodySet, multibodies: &mut MultibodyJointSet) {
         self.plan.built = true;
+        // Until `plan_joint_space_loads` says otherwise.
+        self.plan.only_joint_space_loads = false;
+        self.plan.bodies_idle = false;
         self.plan.links.clear();
         self.plan.links.extend(self.loads.iter().map(|l| l.link));
         self.plan.multibodies.clear();
@@ -732,7 +745,11 @@ impl Actuation {
     }
 
     fn write_bodies(&mut self, bodies: &mut RigidBodySet) -> bool {
+        if self.plan.bodies_idle {
+            return false;
+        }
         let mut any_dropped = false;
+        let mut any_written = false;
         for load in &mut self.loads {
             let Some(handle) = load.body else { continue };
             if load.present && !load.dynamic {
@@ -748,6 +765,7 @@ impl Actuation {
                 }
                 continue;
             }
+            any_written = true;
             // What the body should hold of ours: nothing if the joint channel carries it.
             let (force, torque) = if through_joint || !load.referenced {
                 (Vector::ZERO, 0.0)
@@ -808,6 +826,7 @@ impl Actuation {
                 any_dropped = true;
             }
         }
+        self.plan.bodies_idle = self.plan.only_joint_space_loads && !any_written && !any_dropped;
         if any_dropped {
             self.loads.retain(|l| l.body.is_some());
         }
