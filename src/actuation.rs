@@ -24,8 +24,11 @@
 //! its parent's frame (`dl/dq` by the joint's rotation about its anchor, `tau = -T dl/dq`), which
 //! needs no world poses, body velocities or Jacobians. It is the same physics to rounding
 //! (`tests/joint_channel.rs` compares the two in random poses and motions), and it took 30%
-//! (two-dof arm) to 53% (16-link chain) off `MuscleSet::step`. Any other path (a segment over two joints, over a prismatic or free joint, or to a
-//! body outside the multibody) goes through the sums as above. The geometry is the multibody's
+//! (two-dof arm) to 53% (16-link chain) off `MuscleSet::step`. Any other path (a segment over
+//! two joints, over a prismatic or free joint, or to a body outside the multibody) goes through
+//! the sums as above. The bodies only joint-space paths use are read by the joint plan's check,
+//! which looks at every link of a driven multibody anyway (a body is in one multibody at most, so
+//! while its planned link holds it, that is its link). The geometry is the multibody's
 //! own (`MultibodyLink::local_to_parent`, what Rapier integrates), not the rigid bodies' poses,
 //! which Rapier overwrites from it at every step.
 //!
@@ -316,7 +319,8 @@ impl Actuation {
             load.center_of_mass = twist.center_of_mass;
             load.frame = MovingFrame::new(body.position(), &twist);
             if self.channel == ForceChannel::Automatic && load.dynamic && load.referenced {
-                // A candidate: `write_joints` checks the multibody's root once per step.
+                // A candidate: the joint plan checks the multibody's root (a free-floating one
+                // leaves its links to body forces).
                 load.link = link.filter(|_| multibody.is_some());
             }
         }

@@ -561,7 +561,8 @@ impl MuscleSet {
         if self.loads_dirty {
             self.rebuild_loads();
         }
-        // Each body's pose and motion once per step, whatever the number of attachments.
+        // Each body's pose and motion once per step, whatever the number of attachments (the
+        // bodies world-space paths use; the plan check reads the others).
         self.actuation.read_bodies(bodies, multibodies, false);
         if self.actuation.prepare(bodies, multibodies) {
             // A new joint plan (every load was read for it): which paths go in joint space, so
