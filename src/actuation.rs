@@ -219,6 +219,10 @@ struct DrivenMultibody {
     /// Every load on one of its links.
     loads: Vec<DrivenLoad>,
     dofs: Vec<DrivenDof>,
+    /// Every load on its links is one only joint-space paths use: no `J^T w` pass.
+    joint_space_only: bool,
+    /// This step: a link with a load only joint-space paths use sleeps (from the plan check).
+    asleep: bool,
     /// This step's generalized forces: those of the muscles evaluated in joint space (from
     /// `prepare`), then the other loads' `J^T w` (in `drive_joints`).
     tau: Vec<Real>,
@@ -410,7 +414,7 @@ impl Actuation {
     /// its link is the planned one while that link holds it.
     fn check_plan(&mut self, bodies: &RigidBodySet, multibodies: &MultibodyJointSet) -> bool {
         let loads = &mut self.loads;
-        self.plan.multibodies.iter().all(|driven| {
+        self.plan.multibodies.iter_mut().all(|driven| {
             let Some(multibody) = multibodies.get_multibody(driven.index) else {
                 return false;
             };
@@ -420,6 +424,8 @@ impl Actuation {
             if driven.free {
                 return !root_stays_put(multibody, bodies);
             }
+            let asleep = &mut driven.asleep;
+            *asleep = false;
             multibody.links().zip(&driven.links).all(|(link, planned)| {
                 if link.rigid_body_handle() != planned.body
                     || link.joint.data.locked_axes.bits() != planned.locked_axes
@@ -451,6 +457,8 @@ impl Actuation {
                     load.dynamic = dynamic;
                     load.sleeping = body.is_sleeping();
                     load.link = planned_load.link;
+                    // As `drive_joints` counts it: over the driven links (not the root).
+                    *asleep |= load.sleeping && !is_root;
                 }
                 true
             })
@@ -482,6 +490,12 @@ impl Actuation {
             // A joint-space path only uses links of driven multibodies; should a load be on none,
             // `read_bodies` reads it.
             load.world_space |= !on_a_link;
+        }
+        for driven in &mut self.plan.multibodies {
+            let loads = driven.loads.iter().map(|planned| &self.loads[planned.slot]);
+            driven.joint_space_only = loads.clone().all(|l| !l.world_space);
+            // This step's (the loads were read in full for the new plan).
+            driven.asleep = loads.clone().any(|l| !l.world_space && l.sleeping);
         }
         self.plan.only_joint_space_loads = self.loads.iter().all(|l| !l.world_space);
     }
@@ -564,8 +578,13 @@ impl Actuation {
             let ndofs = driven.ndofs;
             // `prepare` sized it; a mismatch would only drop terms, never misplace them.
             let generalized = &mut driven.tau[..];
-            let mut asleep = false;
-            for planned in &driven.loads {
+            let mut asleep = driven.asleep;
+            let world_space_loads = if driven.joint_space_only {
+                &[][..]
+            } else {
+                &driven.loads[..]
+            };
+            for planned in world_space_loads {
                 let load = &self.loads[planned.slot];
                 asleep |= load.sleeping;
                 if load.force == Vector::ZERO && load.torque == 0.0 {
@@ -686,6 +705,8 @@ impl Actuation {
                         links,
                         loads: Vec::new(),
                         dofs,
+                        joint_space_only: false,
+                        asleep: false,
                         tau: Vec::new(),
                     });
                     self.plan.multibodies.last_mut().expect("just pushed")

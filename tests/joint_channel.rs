@@ -256,6 +256,58 @@ fn a_sleeping_arm_wakes_when_its_muscles_pull() {
     );
 }
 
+/// The arm falls asleep while its muscles are stepped (idle: no activation, slack), so the set's
+/// joint plan is long made when they start to pull; the first pull must still wake it.
+#[test]
+fn an_arm_asleep_under_idle_muscles_wakes_when_they_pull() {
+    let mut world = PhysicsWorld::new();
+    world.gravity = Vector::ZERO;
+    let ground = world.bodies.insert(RigidBodyBuilder::fixed());
+    let limb = world.bodies.insert(
+        RigidBodyBuilder::dynamic().additional_mass_properties(MassProperties::new(
+            Vector::new(0.2, 0.0),
+            0.03,
+            4e-4,
+        )),
+    );
+    world
+        .multibody_joints
+        .insert(ground, limb, RevoluteJointBuilder::new(), true);
+    let mut muscles = MuscleSet::new();
+    let flexor = muscles.insert(
+        MuscleBuilder::new("flexor")
+            .attach(ground, Vector::new(0.0, 0.1))
+            .attach(limb, Vector::new(0.3, 0.0))
+            .build(&world.bodies)
+            .unwrap(),
+    );
+    let mut steps = 0;
+    while !world.bodies[limb].is_sleeping() {
+        step_muscles_in(&mut muscles, &mut world);
+        world.step();
+        steps += 1;
+        assert!(steps < 2000, "the idle arm never fell asleep");
+    }
+    assert_eq!(
+        muscles[flexor].tension(),
+        0.0,
+        "an idle muscle pulls nothing"
+    );
+    muscles.set_activation(flexor, 0.5).unwrap();
+    let start = world.bodies[limb].rotation().angle();
+    step_muscles_in(&mut muscles, &mut world);
+    world.step();
+    assert!(!world.bodies[limb].is_sleeping(), "woken by the first pull");
+    for _ in 0..30 {
+        step_muscles_in(&mut muscles, &mut world);
+        world.step();
+    }
+    assert!(
+        (world.bodies[limb].rotation().angle() - start).abs() > 1e-3,
+        "the arm moved"
+    );
+}
+
 #[test]
 fn a_free_floating_multibody_takes_body_forces() {
     // Its root moves by itself: joint springs cannot express a force on the root, so every link
