@@ -16,6 +16,9 @@ fn sqrt_tenth() -> Real {
 }
 
 #[test]
+// The spot values keep the digits they were given with; the f32 build rounds them (and its
+// tolerance is set for that).
+#[allow(clippy::excessive_precision)]
 fn one_dof_at_zero_has_the_papers_lengths_and_moment_arms() {
     let rig = Rig::from_spec(&preset("one-dof").unwrap()).unwrap();
     for length in rig.muscle_lengths().unwrap() {

@@ -15,6 +15,9 @@ fn rest(arm: &str, activations: &[f64]) -> rapier_muscles::analysis::RestState {
 }
 
 #[test]
+// The spot values keep the digits they were given with; the f32 build rounds them (and its
+// tolerance is set for that).
+#[allow(clippy::excessive_precision)]
 fn one_dof_spot_values() {
     let t = tol(1e-7, 2e-4);
     let s = rest("one-dof", &[0.5, 0.5]);
