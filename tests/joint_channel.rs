@@ -211,8 +211,9 @@ fn switching_channels_moves_the_force_and_leaves_nothing_behind() {
     assert!(spring_force(&rig, limb).abs() > 1e-3);
 }
 
-#[test]
-fn a_sleeping_arm_wakes_when_its_muscles_pull() {
+/// A limb on a revolute joint to the ground, no gravity, bodies free to sleep: `(world, ground,
+/// limb)`.
+fn one_limb_world() -> (PhysicsWorld, RigidBodyHandle, RigidBodyHandle) {
     let mut world = PhysicsWorld::new();
     world.gravity = Vector::ZERO;
     let ground = world.bodies.insert(RigidBodyBuilder::fixed());
@@ -226,6 +227,12 @@ fn a_sleeping_arm_wakes_when_its_muscles_pull() {
     world
         .multibody_joints
         .insert(ground, limb, RevoluteJointBuilder::new(), true);
+    (world, ground, limb)
+}
+
+#[test]
+fn a_sleeping_arm_wakes_when_its_muscles_pull() {
+    let (mut world, ground, limb) = one_limb_world();
     for _ in 0..300 {
         world.step();
     }
@@ -260,19 +267,7 @@ fn a_sleeping_arm_wakes_when_its_muscles_pull() {
 /// joint plan is long made when they start to pull; the first pull must still wake it.
 #[test]
 fn an_arm_asleep_under_idle_muscles_wakes_when_they_pull() {
-    let mut world = PhysicsWorld::new();
-    world.gravity = Vector::ZERO;
-    let ground = world.bodies.insert(RigidBodyBuilder::fixed());
-    let limb = world.bodies.insert(
-        RigidBodyBuilder::dynamic().additional_mass_properties(MassProperties::new(
-            Vector::new(0.2, 0.0),
-            0.03,
-            4e-4,
-        )),
-    );
-    world
-        .multibody_joints
-        .insert(ground, limb, RevoluteJointBuilder::new(), true);
+    let (mut world, ground, limb) = one_limb_world();
     let mut muscles = MuscleSet::new();
     let flexor = muscles.insert(
         MuscleBuilder::new("flexor")
