@@ -288,15 +288,26 @@ impl Actuation {
     /// every load's if `every_load`, else the loads a world-space path uses (the plan check reads
     /// the others, see [`Self::prepare`]; no force is ever added to them, so their sums stay
     /// zero).
+    #[inline]
     pub(crate) fn read_bodies(
         &mut self,
         bodies: &RigidBodySet,
         multibodies: &MultibodyJointSet,
         every_load: bool,
     ) {
-        if !every_load && self.plan.only_joint_space_loads {
-            return;
+        // Checked here, inline: with only joint-space loads the call costs nothing.
+        if every_load || !self.plan.only_joint_space_loads {
+            self.read_loads(bodies, multibodies, every_load);
         }
+    }
+
+    /// The pass of [`Self::read_bodies`].
+    fn read_loads(
+        &mut self,
+        bodies: &RigidBodySet,
+        multibodies: &MultibodyJointSet,
+        every_load: bool,
+    ) {
         for load in &mut self.loads {
             if !(every_load || load.world_space) {
                 continue;

@@ -555,7 +555,9 @@ impl MuscleSet {
         bodies: &mut RigidBodySet,
         multibodies: &mut MultibodyJointSet,
     ) -> Result<(), MuscleError> {
-        if !(dt_secs.is_finite() && dt_secs > 0.0) {
+        // Positive and finite (NaN fails both comparisons): two comparisons, where
+        // `is_finite() && > 0.0` compiles to a dozen instructions.
+        if !(dt_secs > 0.0 && dt_secs < Real::INFINITY) {
             return Err(MuscleError::InvalidTimeStep { dt_secs });
         }
         if self.loads_dirty {

@@ -370,7 +370,14 @@ fn activations_outside_the_range_are_refused_and_change_nothing() {
 #[test]
 fn invalid_time_steps_are_refused() {
     let mut rig = Rig::from_spec(&preset("one-dof").unwrap()).unwrap();
-    for dt in [0.0, -0.01, Real::NAN, Real::INFINITY] {
+    for dt in [
+        0.0,
+        -0.0,
+        -0.01,
+        Real::NAN,
+        Real::INFINITY,
+        Real::NEG_INFINITY,
+    ] {
         let err = rig
             .muscles
             .step(dt, &mut rig.world.bodies, &mut rig.world.multibody_joints)
