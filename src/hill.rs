@@ -204,8 +204,29 @@ impl HillStep {
         stretch_rate: Real,
         activation: Real,
     ) -> Real {
+        let tension = tension.max(0.0);
         let step = LinearStep::new(self, stretch, stretch_rate, activation);
-        step.advance(tension.max(0.0), self.dt_secs, self.decay_m1)
+        match step.advance_taut(tension, self.dt_secs, self.decay_m1) {
+            Some(at_end) => at_end,
+            None => self.step_tension_general(tension, stretch, stretch_rate, activation),
+        }
+    }
+
+    /// [`Self::step_tension`] in every case, out of line: it makes the step again from its
+    /// inputs, so the common case keeps the step in registers (see [`LinearStep::advance_taut`]).
+    #[inline(never)]
+    fn step_tension_general(
+        &self,
+        tension: Real,
+        stretch: Real,
+        stretch_rate: Real,
+        activation: Real,
+    ) -> Real {
+        LinearStep::new(self, stretch, stretch_rate, activation).advance_general(
+            tension,
+            self.dt_secs,
+            self.decay_m1,
+        )
     }
 }
 
@@ -254,25 +275,25 @@ impl LinearStep {
         tension + self.drive_slope * elapsed + offset * (-self.rate * elapsed).exp_m1()
     }
 
-    /// The tension after `dt`, with `decay_m1 = expm1(-rate dt)`: the common case (taut over the
-    /// whole step, which the cheap bound of [`Self::first_zero`] proves) inline, everything else
-    /// in [`Self::advance_general`]. The same result as `advance_general`, bit for bit.
+    /// The tension after `dt`, with `decay_m1 = expm1(-rate dt)`, in the common case: taut over
+    /// the whole step, which the cheap bound of [`Self::first_zero`] proves. `None` otherwise
+    /// ([`Self::advance_general`] then has the answer). Where it answers, the same result as
+    /// `advance_general`, bit for bit.
     #[inline]
-    fn advance(&self, tension: Real, dt: Real, decay_m1: Real) -> Real {
+    fn advance_taut(&self, tension: Real, dt: Real, decay_m1: Real) -> Option<Real> {
         if dt > 0.0 && (tension > 0.0 || self.drive_start > 0.0) {
             let offset = tension - self.drive_start + self.lag;
             let at_end = tension + self.drive_slope * dt + offset * decay_m1;
             let p_start = self.drive_start - self.lag;
             let p_end = p_start + self.drive_slope * dt;
             if at_end >= 0.0 && p_start >= 0.0 && p_end >= 0.0 {
-                return at_end.max(0.0);
+                return Some(at_end.max(0.0));
             }
         }
-        self.advance_general(tension, dt, decay_m1)
+        None
     }
 
-    /// The tension after `dt`, every case (see [`Self::advance`]).
-    #[inline(never)]
+    /// The tension after `dt`, every case (see [`Self::advance_taut`]).
     fn advance_general(&self, tension: Real, dt: Real, decay_m1: Real) -> Real {
         if dt.is_nan() || dt <= 0.0 {
             return tension;

@@ -43,7 +43,16 @@ pub(crate) struct JointPath {
     pub(crate) driven: usize,
     /// The total length of the segments that lie on one link, m.
     fixed_length_m: Real,
-    hinges: Vec<Hinge>,
+    hinges: Hinges,
+}
+
+/// A path's hinges: most muscles span one joint, which is kept inline (no loop and no
+/// indirection in the step; see BENCHMARKS.md).
+#[derive(Clone, Debug, PartialEq)]
+enum Hinges {
+    One(Hinge),
+    /// None or several.
+    Many(Vec<Hinge>),
 }
 
 /// `true` if the link's joint is a revolute joint (one angular degree of freedom).
@@ -59,18 +68,15 @@ impl JointPath {
         multibody: &Multibody,
         points: impl Iterator<Item = (usize, Vector)>,
     ) -> Option<Self> {
-        let mut path = Self {
-            driven,
-            fixed_length_m: 0.0,
-            hinges: Vec::new(),
-        };
+        let mut fixed_length_m = 0.0;
+        let mut hinges = Vec::new();
         let mut previous: Option<(usize, Vector)> = None;
         for (link_id, point) in points {
             let link = multibody.link(link_id)?;
             if let Some((previous_id, previous_point)) = previous {
                 let previous_link = multibody.link(previous_id)?;
                 let (child_id, child, parent_point, child_point) = if previous_id == link_id {
-                    path.fixed_length_m += (point - previous_point).length();
+                    fixed_length_m += (point - previous_point).length();
                     previous = Some((link_id, point));
                     continue;
                 } else if link.parent_id() == Some(previous_id) {
@@ -83,7 +89,7 @@ impl JointPath {
                 if !is_revolute(child) {
                     return None;
                 }
-                path.hinges.push(Hinge {
+                hinges.push(Hinge {
                     link_id: child_id,
                     dof: child.assembly_id(),
                     parent_point,
@@ -93,7 +99,15 @@ impl JointPath {
             }
             previous = Some((link_id, point));
         }
-        Some(path)
+        let hinges = match <[Hinge; 1]>::try_from(hinges) {
+            Ok([hinge]) => Hinges::One(hinge),
+            Err(hinges) => Hinges::Many(hinges),
+        };
+        Some(Self {
+            driven,
+            fixed_length_m,
+            hinges,
+        })
     }
 
     /// The path's length (m) and lengthening velocity (m/s) in the multibody's current pose and
@@ -103,33 +117,65 @@ impl JointPath {
     pub(crate) fn sample(&mut self, multibody: &Multibody) -> Option<(Real, Real)> {
         let velocities = multibody.generalized_velocity();
         let velocities = velocities.as_slice();
-        let mut length_m = self.fixed_length_m;
-        let mut velocity = 0.0;
-        for hinge in &mut self.hinges {
-            let link = multibody.link(hinge.link_id)?;
-            let child_in_parent = link.local_to_parent().transform_point(hinge.child_point);
-            let anchor = link.joint.data.local_frame1.translation;
-            let delta = child_in_parent - hinge.parent_point;
-            let segment_length = delta.length();
-            length_m += segment_length;
-            hinge.dl_dq = if segment_length > 0.0 {
-                cross(child_in_parent - anchor, delta) / segment_length
-            } else {
-                0.0
-            };
-            velocity += hinge.dl_dq * velocities.get(hinge.dof).copied().unwrap_or(0.0);
+        match &mut self.hinges {
+            Hinges::One(hinge) => {
+                let (segment_length, velocity) = hinge.sample(multibody, velocities)?;
+                // The same sums as the loop below, in the same order (the bits match).
+                Some((self.fixed_length_m + segment_length, 0.0 + velocity))
+            }
+            Hinges::Many(hinges) => {
+                let mut length_m = self.fixed_length_m;
+                let mut velocity = 0.0;
+                for hinge in hinges {
+                    let (segment_length, segment_velocity) = hinge.sample(multibody, velocities)?;
+                    length_m += segment_length;
+                    velocity += segment_velocity;
+                }
+                Some((length_m, velocity))
+            }
         }
-        Some((length_m, velocity))
     }
 
     /// Adds the generalized forces `-tension dl/dq` (N m) of the last [`Self::sample`] to `tau`
     /// (one entry per degree of freedom of the multibody).
     #[inline]
     pub(crate) fn add_generalized_forces(&self, tension: Real, tau: &mut [Real]) {
-        for hinge in &self.hinges {
-            if let Some(total) = tau.get_mut(hinge.dof) {
-                *total -= tension * hinge.dl_dq;
+        match &self.hinges {
+            Hinges::One(hinge) => hinge.add_generalized_force(tension, tau),
+            Hinges::Many(hinges) => {
+                for hinge in hinges {
+                    hinge.add_generalized_force(tension, tau);
+                }
             }
+        }
+    }
+}
+
+impl Hinge {
+    /// The segment's length (m) and lengthening velocity (m/s) in the multibody's current pose
+    /// and motion (`velocities` its generalized velocities); keeps `dl/dq`. `None` if the
+    /// multibody no longer has the child link.
+    #[inline]
+    fn sample(&mut self, multibody: &Multibody, velocities: &[Real]) -> Option<(Real, Real)> {
+        let link = multibody.link(self.link_id)?;
+        let child_in_parent = link.local_to_parent().transform_point(self.child_point);
+        let anchor = link.joint.data.local_frame1.translation;
+        let delta = child_in_parent - self.parent_point;
+        let segment_length = delta.length();
+        self.dl_dq = if segment_length > 0.0 {
+            cross(child_in_parent - anchor, delta) / segment_length
+        } else {
+            0.0
+        };
+        let velocity = self.dl_dq * velocities.get(self.dof).copied().unwrap_or(0.0);
+        Some((segment_length, velocity))
+    }
+
+    /// Adds `-tension dl/dq` (N m) to the joint's entry of `tau`.
+    #[inline]
+    fn add_generalized_force(&self, tension: Real, tau: &mut [Real]) {
+        if let Some(total) = tau.get_mut(self.dof) {
+            *total -= tension * self.dl_dq;
         }
     }
 }

@@ -429,6 +429,10 @@ fn needs_rebuild() -> bool {
     true
 }
 
+fn no_time_step() -> Real {
+    Real::NAN
+}
+
 /// A value no muscle set has had before (see [`MuscleSet::removal_epoch`]).
 fn fresh_epoch() -> u64 {
     static NEXT: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::new(1);
@@ -446,6 +450,9 @@ pub struct MuscleSet {
     /// Changes whenever a muscle is removed; unique across sets (a restored set gets a new one).
     #[serde(skip, default = "fresh_epoch")]
     removal_epoch: u64,
+    /// The last time step that passed the check (NaN before the first), s.
+    #[serde(skip, default = "no_time_step")]
+    checked_dt_secs: Real,
 }
 
 impl Default for MuscleSet {
@@ -455,6 +462,7 @@ impl Default for MuscleSet {
             actuation: Actuation::default(),
             loads_dirty: false,
             removal_epoch: fresh_epoch(),
+            checked_dt_secs: no_time_step(),
         }
     }
 }
@@ -555,10 +563,14 @@ impl MuscleSet {
         bodies: &mut RigidBodySet,
         multibodies: &mut MultibodyJointSet,
     ) -> Result<(), MuscleError> {
-        // Positive and finite (NaN fails both comparisons): two comparisons, where
-        // `is_finite() && > 0.0` compiles to a dozen instructions.
-        if !(dt_secs > 0.0 && dt_secs < Real::INFINITY) {
-            return Err(MuscleError::InvalidTimeStep { dt_secs });
+        // Positive and finite (NaN fails both comparisons), checked when it differs from the
+        // last step's (NaN differs from everything): one comparison in the usual case, where the
+        // check itself compiles to more than a dozen instructions.
+        if dt_secs != self.checked_dt_secs {
+            if !(dt_secs > 0.0 && dt_secs < Real::INFINITY) {
+                return Err(MuscleError::InvalidTimeStep { dt_secs });
+            }
+            self.checked_dt_secs = dt_secs;
         }
         if self.loads_dirty {
             self.rebuild_loads();

@@ -370,6 +370,7 @@ fn activations_outside_the_range_are_refused_and_change_nothing() {
 #[test]
 fn invalid_time_steps_are_refused() {
     let mut rig = Rig::from_spec(&preset("one-dof").unwrap()).unwrap();
+    let dt_secs = rig.dt_secs();
     for dt in [
         0.0,
         -0.0,
@@ -378,11 +379,27 @@ fn invalid_time_steps_are_refused() {
         Real::INFINITY,
         Real::NEG_INFINITY,
     ] {
-        let err = rig
-            .muscles
-            .step(dt, &mut rig.world.bodies, &mut rig.world.multibody_joints)
-            .unwrap_err();
-        assert!(matches!(err, MuscleError::InvalidTimeStep { .. }));
+        // Before any valid step and right after one (the step only checks a time step that
+        // differs from the last one that passed).
+        for after_a_valid_step in [false, true] {
+            if after_a_valid_step {
+                rig.muscles
+                    .step(
+                        dt_secs,
+                        &mut rig.world.bodies,
+                        &mut rig.world.multibody_joints,
+                    )
+                    .unwrap();
+            }
+            let tensions: Vec<Real> = rig.muscles.iter().map(|(_, m)| m.tension()).collect();
+            let err = rig
+                .muscles
+                .step(dt, &mut rig.world.bodies, &mut rig.world.multibody_joints)
+                .unwrap_err();
+            assert!(matches!(err, MuscleError::InvalidTimeStep { .. }), "{dt}");
+            let after: Vec<Real> = rig.muscles.iter().map(|(_, m)| m.tension()).collect();
+            assert_eq!(after, tensions, "a refused step changed a tension ({dt})");
+        }
     }
 }
 
