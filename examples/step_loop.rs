@@ -155,7 +155,9 @@ fn main() -> ExitCode {
     }
     println!(
         "{steps} steps ({mode}), final angles {:?}, velocities {:?}, tensions {:?}",
-        rig.joint_angles(),
+        (0..rig.joints().len())
+            .map(|j| rig.joint_angle(j))
+            .collect::<Vec<_>>(),
         (0..rig.joints().len())
             .map(|j| rig.joint_velocity(j))
             .collect::<Vec<_>>(),
@@ -175,7 +177,7 @@ fn settle(rig: &mut Rig) -> Result<(), String> {
     let dt_secs = rig.dt_secs();
     for taken in 0..MAX_SETTLE_STEPS {
         let fastest = (0..rig.joints().len())
-            .map(|j| rig.joint_velocity(j).abs())
+            .map(|j| rig.joint_velocity(j).map_or(Real::INFINITY, Real::abs))
             .fold(0.0, Real::max);
         if taken >= MIN_SETTLE_STEPS && fastest * dt_secs < 1e-4 {
             eprintln!("settled in {taken} steps");
@@ -193,5 +195,5 @@ fn rest_angles(spec: &ArmSpec, activations: &[Real]) -> Result<Vec<Real>, String
     rig.set_activations(activations)
         .map_err(|e| e.to_string())?;
     settle(&mut rig)?;
-    Ok(rig.joint_angles())
+    rig.joint_angles().map_err(|e| e.to_string())
 }

@@ -58,10 +58,13 @@ pub fn arm_svg(rig: &Rig) -> String {
         svg,
         r#"<text x="10" y="24" font-family="sans-serif" font-size="16">{} — angles (rad): {}</text>"#,
         xml_escape(&spec.name),
-        rig.joint_angles()
-            .iter()
+        (0..rig.joints().len())
+            .map(|j| rig.joint_angle(j))
             .zip(spec.joint_names())
-            .map(|(a, n)| format!("{n} {a:.6}"))
+            .map(|(a, n)| match a {
+                Some(a) => format!("{n} {a:.6}"),
+                None => format!("{n} (not in the world)"),
+            })
             .collect::<Vec<_>>()
             .join(", ")
     );

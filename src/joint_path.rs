@@ -56,7 +56,7 @@ enum Hinges {
 }
 
 /// `true` if the link's joint is a revolute joint (one angular degree of freedom).
-fn is_revolute(link: &MultibodyLink) -> bool {
+pub(crate) fn is_revolute(link: &MultibodyLink) -> bool {
     link.joint().ndofs() == 1 && link.joint.data.locked_axes == JointAxesMask::LOCKED_REVOLUTE_AXES
 }
 

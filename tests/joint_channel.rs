@@ -60,7 +60,7 @@ fn spring_force(rig: &Rig, joint_body: RigidBodyHandle) -> Real {
         .iter()
         .position(|j| j.child == joint_body)
         .unwrap();
-    -stiffness * (rig.joint_angle(index) - rest)
+    -stiffness * (rig.joint_angle(index).unwrap() - rest)
 }
 
 fn step_muscles(rig: &mut Rig) {
@@ -100,7 +100,12 @@ fn both_channels_drive_the_arm_alike() {
         for _ in 0..600 {
             joint.step().unwrap();
             body.step().unwrap();
-            for (a, b) in joint.joint_angles().iter().zip(body.joint_angles()) {
+            for (a, b) in joint
+                .joint_angles()
+                .unwrap()
+                .iter()
+                .zip(body.joint_angles().unwrap())
+            {
                 largest = largest.max((a - b).abs());
             }
         }
@@ -110,7 +115,10 @@ fn both_channels_drive_the_arm_alike() {
             "{arm}: angles differ by {largest} rad"
         );
         // The arm moved: the comparison is not between two resting arms.
-        assert!(joint.joint_angles().iter().any(|a| a.abs() > 0.05), "{arm}");
+        assert!(
+            joint.joint_angles().unwrap().iter().any(|a| a.abs() > 0.05),
+            "{arm}"
+        );
         // Joint channel: no body holds a force; body channel: no joint holds a spring.
         for (j, k) in joint.joints().iter().zip(body.joints()) {
             assert_eq!(joint.world.bodies[j.child].user_force(), Vector::ZERO);
@@ -128,7 +136,7 @@ fn the_users_spring_is_kept_and_restored_exactly() {
     set_spring(&mut rig, limb, 0.05, 0.3);
     for step in 0..200 {
         step_muscles(&mut rig);
-        let q = rig.joint_angle(0);
+        let q = rig.joint_angle(0).unwrap();
         let tau = rig.joint_torques().unwrap()[0];
         let expected = -0.05 * (q - 0.3) + tau;
         assert_close(
@@ -144,7 +152,7 @@ fn the_users_spring_is_kept_and_restored_exactly() {
     set_spring(&mut rig, limb, 0.02, -0.1);
     step_muscles(&mut rig);
     assert_eq!(rig.muscles.user_spring(limb, ANGULAR), Some((0.02, -0.1)));
-    let expected = -0.02 * (rig.joint_angle(0) + 0.1) + rig.joint_torques().unwrap()[0];
+    let expected = -0.02 * (rig.joint_angle(0).unwrap() + 0.1) + rig.joint_torques().unwrap()[0];
     assert_close(
         "replaced spring",
         spring_force(&rig, limb),
@@ -513,8 +521,9 @@ fn with_substeps_the_channels_agree_to_first_order_in_dt() {
             let largest_gap = |joint: &Rig, body: &Rig| {
                 joint
                     .joint_angles()
+                    .unwrap()
                     .iter()
-                    .zip(body.joint_angles())
+                    .zip(body.joint_angles().unwrap())
                     .map(|(a, b)| (a - b).abs())
                     .fold(0.0, Real::max)
             };

@@ -148,7 +148,7 @@ fn exercise(parsed: Result<ArmSpec, rapier_muscles::arm::SpecError>) -> Result<(
                     for _ in 0..3 {
                         rig.step().map_err(|e| TestCaseError::fail(e.to_string()))?;
                     }
-                    for angle in rig.joint_angles() {
+                    for angle in rig.joint_angles().unwrap() {
                         prop_assert!(angle.is_finite());
                     }
                     let settings = SolverSettings {

@@ -53,7 +53,7 @@ fn the_runtime_controller_drives_a_game_loop() {
         assert_eq!(command.clamped_count(), 0);
         rig.step().unwrap();
     }
-    let angle = rig.joint_angle(0);
+    let angle = rig.joint_angle(0).unwrap();
     assert!(angle > 0.2 && angle.is_finite(), "{angle}");
     assert!((rig.muscles[handles[0]].activation() - 0.65).abs() < 1e-6);
 }

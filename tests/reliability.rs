@@ -13,6 +13,7 @@ use rapier_muscles::rapier::data::Index;
 fn snapshot_positions(rig: &Rig) -> Vec<u64> {
     let mut bits: Vec<u64> = rig
         .joint_angles()
+        .unwrap()
         .iter()
         .map(|a| (*a as f64).to_bits())
         .collect();
@@ -23,7 +24,7 @@ fn snapshot_positions(rig: &Rig) -> Vec<u64> {
 /// Joint angles, tensions and joint velocities, bit for bit.
 fn snapshot(rig: &Rig) -> Vec<u64> {
     let mut bits = snapshot_positions(rig);
-    bits.extend((0..rig.joints().len()).map(|j| (rig.joint_velocity(j) as f64).to_bits()));
+    bits.extend((0..rig.joints().len()).map(|j| (rig.joint_velocity(j).unwrap() as f64).to_bits()));
     bits
 }
 
@@ -249,12 +250,12 @@ fn a_long_run_with_random_activations_stays_finite_inside_the_limits_and_bounded
         }
         rig.step().unwrap();
         for j in 0..2 {
-            let angle = rig.joint_angle(j);
+            let angle = rig.joint_angle(j).unwrap();
             assert!(
                 angle.is_finite() && angle.abs() <= limit + tolerance,
                 "step {step}: angle {angle}"
             );
-            assert!(rig.joint_velocity(j).is_finite());
+            assert!(rig.joint_velocity(j).unwrap().is_finite());
         }
         for &h in &handles {
             let m = &rig.muscles[h];
@@ -272,5 +273,189 @@ fn a_long_run_with_random_activations_stays_finite_inside_the_limits_and_bounded
                 "step {step}: T {t} > {drive_max}"
             );
         }
+    }
+}
+
+/// Every body's pose and velocity, bit for bit (readable whatever the joints).
+fn body_bits(rig: &Rig) -> Vec<u64> {
+    let mut bits = Vec::new();
+    for (_, body) in rig.world.bodies.iter() {
+        let pose = body.position();
+        for v in [
+            pose.translation.x,
+            pose.translation.y,
+            pose.rotation.angle(),
+            body.linvel().x,
+            body.linvel().y,
+            body.angvel(),
+        ] {
+            bits.push((v as f64).to_bits());
+        }
+    }
+    bits
+}
+
+/// The two-dof arm's revolute joint `index`, as the spec builds it.
+fn spec_revolute(
+    spec: &rapier_muscles::arm::ArmSpec,
+    index: usize,
+) -> rapier_muscles::rapier::dynamics::RevoluteJointBuilder {
+    let joint = &spec.joints[index];
+    rapier_muscles::rapier::dynamics::RevoluteJointBuilder::new()
+        .local_anchor1(joint.parent_anchor.into())
+        .local_anchor2(joint.child_anchor.into())
+        .limits(joint.limits_rad)
+}
+
+#[test]
+fn a_joint_removed_from_the_world_is_an_error_that_names_it() {
+    let spec = preset("two-dof").unwrap();
+    let mut rig = Rig::from_spec(&spec).unwrap();
+    rig.set_activations(&[0.6, 0.2, 0.4, 0.3]).unwrap();
+    for _ in 0..20 {
+        rig.step().unwrap();
+    }
+    let elbow = rig.joints()[1].clone();
+    rig.world.multibody_joints.remove(elbow.handle, true);
+    // Before, the rig read 0 rad from the stale link (and the muscles' loop went on).
+    assert_eq!(rig.joint_angle(1), None);
+    assert_eq!(rig.joint_velocity(1), None);
+    assert!(rig.joint_angle(0).is_some(), "the shoulder is still there");
+    assert_eq!(rig.joint_angle(7), None, "no such joint: None, not a panic");
+    for err in [
+        rig.joint_angles().unwrap_err(),
+        rig.check_intact().unwrap_err(),
+        rig.moment_arms().unwrap_err(),
+        rig.joint_torques().unwrap_err(),
+        rig.set_joint_angles(&[0.1, 0.2]).unwrap_err(),
+    ] {
+        assert!(
+            matches!(&err, rapier_muscles::arm::RigError::MissingJoint { joint, .. } if *joint == elbow.name),
+            "{err}"
+        );
+        assert!(err.to_string().contains("rebuild the rig"), "{err}");
+    }
+    // The step still steps the muscles and the world (as the muscle set steps what it can),
+    // then names the joint it could not follow.
+    let before = body_bits(&rig);
+    let err = rig.step().unwrap_err();
+    assert!(err.to_string().contains(&elbow.name), "{err}");
+    assert_ne!(body_bits(&rig), before, "the world was not stepped");
+    assert!(rig
+        .world
+        .bodies
+        .iter()
+        .all(|(_, b)| b.position().translation.is_finite()));
+    assert!(rapier_muscles::analysis::simulate_to_rest(
+        &mut rig,
+        &[0.5, 0.5, 0.5, 0.5],
+        &Default::default()
+    )
+    .is_err());
+    let _ = rapier_muscles::draw::arm_svg(&rig);
+
+    // A different joint between the same bodies (a prismatic one) is not the arm's elbow either.
+    let upper = rig.body(&spec.joints[1].parent).unwrap();
+    let prismatic = rapier_muscles::rapier::dynamics::PrismaticJointBuilder::new(
+        rapier_muscles::math::Vector::X,
+    );
+    assert!(rig
+        .world
+        .multibody_joints
+        .insert(upper, elbow.child, prismatic, true)
+        .is_some());
+    assert_eq!(rig.joint_angle(1), None);
+    assert!(rig.step().is_err());
+
+    // The elbow put back as the spec builds it: the rig drives it again.
+    let prismatic = rig
+        .world
+        .multibody_joints
+        .rigid_body_link(elbow.child)
+        .copied();
+    assert!(prismatic.is_some());
+    rig.world.multibody_joints.remove(
+        rapier_muscles::rapier::dynamics::MultibodyJointHandle(elbow.child.0),
+        true,
+    );
+    assert!(rig
+        .world
+        .multibody_joints
+        .insert(upper, elbow.child, spec_revolute(&spec, 1), true)
+        .is_some());
+    rig.step().unwrap();
+    assert!(rig.joint_angles().is_ok());
+}
+
+#[test]
+fn joints_moved_by_a_world_edit_are_followed_to_their_new_multibody_and_links() {
+    // Removing the shoulder and inserting it again gives the arm a new multibody (and Rapier
+    // re-roots it): the rig used to keep reading the old index and reported 0 rad forever.
+    let spec = preset("two-dof").unwrap();
+    let mut rig = Rig::from_spec(&spec).unwrap();
+    let angles = [0.3, 0.5];
+    rig.set_joint_angles(&angles).unwrap();
+    let arms_before = rig.moment_arms().unwrap();
+    let old = rig.multibody();
+    let shoulder = rig.joints()[0].clone();
+    let ground = rig.body("ground").unwrap();
+    rig.world.multibody_joints.remove(shoulder.handle, true);
+    assert!(rig
+        .world
+        .multibody_joints
+        .insert(ground, shoulder.child, spec_revolute(&spec, 0), true)
+        .is_some());
+    let live = |rig: &Rig, index: usize| {
+        let child = rig.joints()[index].child;
+        let id = *rig.world.multibody_joints.rigid_body_link(child).unwrap();
+        let multibody = rig
+            .world
+            .multibody_joints
+            .get_multibody(id.multibody)
+            .unwrap();
+        (
+            id.multibody,
+            multibody.link(id.id).unwrap().joint().coords()[2],
+        )
+    };
+    let (new, _) = live(&rig, 0);
+    assert_ne!(
+        new, old,
+        "the edit is meant to move the arm to another multibody"
+    );
+    // Read live before any step: the angles of the multibody the joints are in now.
+    for j in 0..2 {
+        assert_eq!(rig.joint_angle(j), Some(live(&rig, j).1));
+    }
+    rig.check_intact().unwrap();
+    // Set the pose again and everything is as before the edit.
+    rig.set_joint_angles(&angles).unwrap();
+    assert_eq!(rig.multibody(), new, "set_joint_angles follows the joints");
+    assert_eq!(rig.joint_angles().unwrap(), angles.to_vec());
+    for (after, before) in rig.moment_arms().unwrap().iter().zip(&arms_before) {
+        for (a, b) in after.iter().zip(before) {
+            // Same pose, same geometry: the Jacobians of a rebuilt multibody agree to rounding.
+            assert!((a - b).abs() <= 1e-12, "moment arm {a} vs {b}");
+        }
+    }
+    rig.set_activations(&[0.6, 0.2, 0.4, 0.3]).unwrap();
+    for _ in 0..30 {
+        rig.step().unwrap();
+    }
+    assert!(
+        rig.joint_angles()
+            .unwrap()
+            .iter()
+            .any(|a| (a - 0.3).abs() > 1e-3 && (a - 0.5).abs() > 1e-3),
+        "the muscles move the re-inserted arm"
+    );
+    for j in 0..2 {
+        let joint = &rig.joints()[j];
+        let id = rig
+            .world
+            .multibody_joints
+            .rigid_body_link(joint.child)
+            .unwrap();
+        assert_eq!((id.multibody, id.id), (rig.multibody(), joint.link_id));
     }
 }

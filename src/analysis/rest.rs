@@ -111,7 +111,7 @@ pub fn simulate_to_rest(
     let joint_count = rig.joints().len();
     let mut tensions = rig.tensions();
     let mut lengths = rig.muscle_lengths()?;
-    let mut angles = rig.joint_angles();
+    let mut angles = rig.joint_angles()?;
     let max_steps = (criterion.max_time_secs / rig.dt_secs()).ceil().max(1.0) as usize;
     let mut held = 0usize;
     let mut steps = 0usize;
@@ -131,7 +131,7 @@ pub fn simulate_to_rest(
             lengths[i] = length;
         }
         for (j, angle) in angles.iter_mut().enumerate().take(joint_count) {
-            let now = rig.joint_angle(j);
+            let now = rig.joint_angle(j).ok_or_else(|| rig.missing_joint(j))?;
             changes.angle_rad = changes.angle_rad.max((now - *angle).abs());
             *angle = now;
         }
@@ -146,7 +146,7 @@ pub fn simulate_to_rest(
     }
     Ok(RestState {
         activations: activations.to_vec(),
-        angles_rad: rig.joint_angles(),
+        angles_rad: rig.joint_angles()?,
         tensions_n: rig.tensions(),
         spindles: rig
             .muscle_handles()

@@ -2,10 +2,12 @@
 
 use super::spec::{ArmSpec, SpecError, GROUND};
 use crate::error::MuscleError;
+use crate::joint_path::is_revolute;
 use crate::math::{Real, Vector};
 use crate::muscle::{MuscleBuilder, MuscleHandle, MuscleSet, RestLength};
 use crate::rapier::dynamics::{
-    MultibodyIndex, MultibodyJointHandle, RevoluteJointBuilder, RigidBodyBuilder, RigidBodyHandle,
+    Multibody, MultibodyIndex, MultibodyJointHandle, MultibodyLink, RevoluteJointBuilder,
+    RigidBodyBuilder, RigidBodyHandle,
 };
 use crate::rapier::pipeline::PhysicsWorld;
 use crate::rapier::prelude::MassProperties;
@@ -44,6 +46,16 @@ pub enum RigError {
         /// The arm.
         arm: String,
     },
+    /// A joint of the arm is no longer where the rig can drive it: its multibody joint was
+    /// removed from (or replaced in) the rig's world, or the arm's joints no longer form one
+    /// multibody.
+    #[error("joint `{joint}` of arm `{arm}` is no longer a revolute joint of the arm's multibody in the rig's world (its multibody joint was removed or replaced, or the arm was split): put it back as it was, or rebuild the rig from its spec")]
+    MissingJoint {
+        /// The joint's name in the spec.
+        joint: String,
+        /// The arm.
+        arm: String,
+    },
     /// A saved rig state could not be written or read back.
     #[error("rig state: {message}")]
     State {
@@ -61,6 +73,12 @@ pub enum RigError {
 }
 
 /// A joint of a rig: where its degree of freedom lives in the multibody.
+///
+/// `link_id`, `parent_link` and `dof` are where the joint was at the rig's last look: at build,
+/// at every [`Rig::set_joint_angles`] and [`Rig::from_json`], and at a [`Rig::step`] after an
+/// edit of [`Rig::world`] moved the arm to another multibody (e.g. a multibody joint removed and
+/// inserted again). The rig's accessors ([`Rig::joint_angle`], [`Rig::moment_arms`], ...) always
+/// look the joints up in the world as it is.
 #[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct RigJoint {
     /// The joint's name in the spec.
@@ -71,12 +89,22 @@ pub struct RigJoint {
     pub child: RigidBodyHandle,
     /// The multibody link of the child body.
     pub link_id: usize,
+    /// The multibody link of the parent body.
+    #[serde(default)]
+    pub parent_link: usize,
     /// The index of the joint's angle among the multibody's generalized coordinates.
     pub dof: usize,
     /// Index (into the rig's joints) of the parent joint, if the parent is not the ground.
     pub parent_joint: Option<usize>,
     /// Lower and upper limits, rad.
     pub limits_rad: [Real; 2],
+}
+
+/// Where a joint is in its multibody (see [`RigJoint`]).
+struct JointPlace {
+    link_id: usize,
+    parent_link: usize,
+    dof: usize,
 }
 
 /// A Rapier world holding an arm, its muscles, and the joints by name.
@@ -195,16 +223,11 @@ impl Rig {
                 .ok_or_else(|| SpecError::NotATree {
                     joint: joint_spec.name.clone(),
                 })?;
-            let link_id = world
+            let (link_id, parent_link, dof) = world
                 .multibody_joints
                 .rigid_body_link(child)
-                .map(|l| l.id)
-                .ok_or_else(|| SpecError::NotATree {
-                    joint: joint_spec.name.clone(),
-                })?;
-            let dof = mb_ref(&world, multibody)
-                .and_then(|mb| mb.link(link_id))
-                .map(|l| l.assembly_id())
+                .and_then(|l| Some((l.id, mb_ref(&world, multibody)?.link(l.id)?)))
+                .and_then(|(id, l)| Some((id, l.parent_id()?, l.assembly_id())))
                 .ok_or_else(|| SpecError::NotATree {
                     joint: joint_spec.name.clone(),
                 })?;
@@ -217,6 +240,7 @@ impl Rig {
                 handle,
                 child,
                 link_id,
+                parent_link,
                 dof,
                 parent_joint,
                 limits_rad: joint_spec.limits_rad,
@@ -286,6 +310,8 @@ impl Rig {
         rig.spec.validate().map_err(|e| RigError::State {
             message: e.to_string(),
         })?;
+        let mut rig = rig;
+        rig.follow_joints()?;
         Ok(rig)
     }
 
@@ -301,7 +327,7 @@ impl Rig {
         self.world.integration_parameters.dt
     }
 
-    /// The joints, in spec order.
+    /// The joints, in spec order, as the rig last found them in the world (see [`RigJoint`]).
     #[must_use]
     pub fn joints(&self) -> &[RigJoint] {
         &self.joints
@@ -335,15 +361,37 @@ impl Rig {
         self.bodies.iter().find(|(n, _)| n == name).map(|(_, h)| *h)
     }
 
-    /// The multibody holding the arm.
+    /// The multibody holding the arm, as the rig last found it (see [`RigJoint`]).
     #[must_use]
     pub fn multibody(&self) -> MultibodyIndex {
         self.multibody
     }
 
-    /// Checks that every muscle of the spec is still in the muscle set (the set is public, so a
-    /// caller may have removed one).
+    /// Checks that every muscle of the spec is still in the muscle set and every joint still a
+    /// revolute joint of one multibody between its spec's bodies (the set and the world are
+    /// public, so a caller may have removed or replaced one).
     pub fn check_intact(&self) -> Result<(), RigError> {
+        self.check_muscles()?;
+        if self.joints_in_place() {
+            return Ok(());
+        }
+        self.locate_joints().map(drop)
+    }
+
+    /// The arm's multibody and each joint's degree of freedom in it (spec order), in the world as
+    /// it is (see [`Self::locate_joints`]).
+    fn joint_dofs(&self) -> Result<(MultibodyIndex, Vec<usize>), RigError> {
+        if self.joints_in_place() {
+            return Ok((self.multibody, self.joints.iter().map(|j| j.dof).collect()));
+        }
+        let (multibody, places) = self.locate_joints()?;
+        Ok((
+            multibody,
+            places.into_iter().map(|place| place.dof).collect(),
+        ))
+    }
+
+    fn check_muscles(&self) -> Result<(), RigError> {
         match self
             .muscle_handles
             .iter()
@@ -357,9 +405,99 @@ impl Rig {
         }
     }
 
+    /// `true` if every joint is still where the rig last found it: the recorded link holds the
+    /// joint's child body, under the recorded parent link, as the recorded degree of freedom of
+    /// a revolute joint (a few comparisons per joint).
+    #[inline]
+    fn joints_in_place(&self) -> bool {
+        let Some(multibody) = mb_ref(&self.world, self.multibody) else {
+            return false;
+        };
+        self.joints.iter().all(|joint| {
+            multibody
+                .link(joint.link_id)
+                .is_some_and(|link| joint_is_at(joint, link))
+        })
+    }
+
+    /// Finds every joint in the world as it is: the arm's multibody (that of the first joint)
+    /// and where each joint is in it, spec order. An error names the first joint that is not a
+    /// revolute joint between its spec's parent and child bodies in that multibody.
+    fn locate_joints(&self) -> Result<(MultibodyIndex, Vec<JointPlace>), RigError> {
+        let mut arm = None;
+        let places = (0..self.joints.len())
+            .map(|index| {
+                let (_, link) = self
+                    .locate_joint(index)
+                    .filter(|(multibody, _)| *arm.get_or_insert(*multibody) == *multibody)
+                    .ok_or_else(|| self.missing_joint(index))?;
+                Ok(JointPlace {
+                    link_id: link.link_id(),
+                    parent_link: link.parent_id().unwrap_or_default(),
+                    dof: link.assembly_id(),
+                })
+            })
+            .collect::<Result<Vec<_>, RigError>>()?;
+        // `None` only without joints.
+        Ok((arm.unwrap_or(self.multibody), places))
+    }
+
+    /// Joint `index`'s multibody and link, looked up from its child body in the world as it is,
+    /// if that is a revolute joint from its spec's parent body.
+    fn locate_joint(&self, index: usize) -> Option<(MultibodyIndex, &MultibodyLink)> {
+        let joint = self.joints.get(index)?;
+        let multibodies = &self.world.multibody_joints;
+        let id = multibodies.rigid_body_link(joint.child)?;
+        let link = multibodies.get_multibody(id.multibody)?.link(id.id)?;
+        let parent = multibodies
+            .get_multibody(id.multibody)?
+            .link(link.parent_id()?)?
+            .rigid_body_handle();
+        let parent_spec = &self.spec.joints.get(index)?.parent;
+        (is_revolute(link) && Some(parent) == self.body(parent_spec))
+            .then_some((id.multibody, link))
+    }
+
+    /// Records where the joints are now (see [`Self::locate_joints`]), if they moved.
+    #[inline]
+    fn follow_joints(&mut self) -> Result<(), RigError> {
+        if self.joints_in_place() {
+            Ok(())
+        } else {
+            self.relocate_joints()
+        }
+    }
+
+    /// The part of [`Self::follow_joints`] after an edit of the world.
+    #[cold]
+    #[inline(never)]
+    fn relocate_joints(&mut self) -> Result<(), RigError> {
+        let (multibody, places) = self.locate_joints()?;
+        self.multibody = multibody;
+        for (joint, place) in self.joints.iter_mut().zip(places) {
+            joint.link_id = place.link_id;
+            joint.parent_link = place.parent_link;
+            joint.dof = place.dof;
+        }
+        Ok(())
+    }
+
+    /// Joint `index`'s multibody and link in the world as it is, if it is still a revolute joint
+    /// between its spec's bodies: where the rig last found it, or else wherever it is now.
+    fn joint_link(&self, index: usize) -> Option<(&Multibody, &MultibodyLink)> {
+        let joint = self.joints.get(index)?;
+        let recorded = mb_ref(&self.world, self.multibody)
+            .and_then(|mb| Some((mb, mb.link(joint.link_id)?)))
+            .filter(|(_, link)| joint_is_at(joint, link));
+        recorded.or_else(|| {
+            let (multibody, link) = self.locate_joint(index)?;
+            Some((mb_ref(&self.world, multibody)?, link))
+        })
+    }
+
     /// Sets every activation (spec order), N. All are checked first: on error nothing changes.
     pub fn set_activations(&mut self, activations: &[Real]) -> Result<(), RigError> {
-        self.check_intact()?;
+        self.check_muscles()?;
         self.check_count("activations", activations.len(), self.muscle_handles.len())?;
         for (&handle, &a) in self.muscle_handles.iter().zip(activations) {
             let muscle = &self.muscles[handle];
@@ -396,52 +534,94 @@ impl Rig {
             .collect()
     }
 
-    /// One step: the muscles, then the physics (see [`MuscleSet::step`]), then velocities too
-    /// small to be normal floats set to zero ([`flush_subnormal_velocities`]).
+    /// One step: the muscles, then the physics (see [`MuscleSet::step`]), then the arm's
+    /// velocities too small to be normal floats set to zero ([`flush_subnormal_velocities`]).
+    ///
+    /// When an edit of [`Rig::world`] has moved the arm to another multibody, the step follows
+    /// the joints there (see [`RigJoint`]); if one of them is gone from the world it returns
+    /// [`RigError::MissingJoint`], after the muscles and the world were stepped (as
+    /// [`MuscleSet::step`] steps the muscles it can): only the arm's flush was not done. Other
+    /// edits are found by the accessors, which look the joints up as the world is.
     pub fn step(&mut self) -> Result<(), RigError> {
         // Handles only go stale when a muscle is removed: check again after a removal (or a
         // replaced muscle set) only.
         let epoch = self.muscles.removal_epoch();
         if self.intact_at_epoch != Some(epoch) {
-            self.check_intact()?;
+            self.check_muscles()?;
             self.intact_at_epoch = Some(epoch);
         }
         let dt = self.dt_secs();
         self.muscles
             .step(dt, &mut self.world.bodies, &mut self.world.multibody_joints)?;
         self.world.step();
-        flush_subnormal_velocities(&mut self.world.multibody_joints, self.multibody);
+        if !self.flush_arm() {
+            // The arm's multibody is gone: an edit of the world moved the joints to another (or
+            // removed one). Follow them.
+            self.relocate_joints()?;
+            self.flush_arm();
+        }
         Ok(())
     }
 
-    /// The joint angles, spec order, rad (exact multibody coordinates).
-    #[must_use]
-    pub fn joint_angles(&self) -> Vec<Real> {
+    /// [`flush_subnormal_velocities`] on the arm's multibody; `false` if the world has no
+    /// multibody of that index any more (Rapier's indices are generational, so a stale one never
+    /// finds another multibody).
+    #[inline]
+    fn flush_arm(&mut self) -> bool {
+        match self
+            .world
+            .multibody_joints
+            .get_multibody_mut(self.multibody)
+        {
+            Some(multibody) => {
+                flush_velocities(multibody);
+                true
+            }
+            None => false,
+        }
+    }
+
+    /// The joint angles, spec order, rad (exact multibody coordinates). An error names a joint
+    /// that is no longer in the world (see [`RigError::MissingJoint`]).
+    pub fn joint_angles(&self) -> Result<Vec<Real>, RigError> {
         (0..self.joints.len())
-            .map(|i| self.joint_angle(i))
+            .map(|i| self.joint_angle(i).ok_or_else(|| self.missing_joint(i)))
             .collect()
     }
 
-    /// The angle of joint `index`, rad.
-    #[must_use]
-    pub fn joint_angle(&self, index: usize) -> Real {
-        let joint = &self.joints[index];
-        mb_ref(&self.world, self.multibody)
-            .and_then(|mb| mb.link(joint.link_id))
-            .map_or(0.0, |link| link.joint().coords()[2])
+    /// The error for joint `index` (which exists) gone from the world.
+    pub(crate) fn missing_joint(&self, index: usize) -> RigError {
+        RigError::MissingJoint {
+            joint: self.joints[index].name.clone(),
+            arm: self.spec.name.clone(),
+        }
     }
 
-    /// The angular velocity of joint `index`, rad/s.
+    /// The angle of joint `index` (spec order), rad; `None` if there is no such joint or it is
+    /// no longer in the world.
     #[must_use]
-    pub fn joint_velocity(&self, index: usize) -> Real {
-        mb_ref(&self.world, self.multibody)
-            .map_or(0.0, |mb| mb.generalized_velocity()[self.joints[index].dof])
+    pub fn joint_angle(&self, index: usize) -> Option<Real> {
+        self.joint_link(index)
+            .map(|(_, link)| link.joint().coords()[2])
+    }
+
+    /// The angular velocity of joint `index` (spec order), rad/s; `None` as for
+    /// [`Self::joint_angle`].
+    #[must_use]
+    pub fn joint_velocity(&self, index: usize) -> Option<Real> {
+        self.joint_link(index).and_then(|(multibody, link)| {
+            multibody
+                .generalized_velocity()
+                .get(link.assembly_id())
+                .copied()
+        })
     }
 
     /// Sets the joint angles (rad, spec order) exactly, zeroes every joint velocity and updates
     /// the bodies' poses and the multibody Jacobians.
     pub fn set_joint_angles(&mut self, angles_rad: &[Real]) -> Result<(), RigError> {
-        self.check_intact()?;
+        self.check_muscles()?;
+        self.follow_joints()?;
         self.check_count("joint angles", angles_rad.len(), self.joints.len())?;
         for (joint, &angle) in self.joints.iter().zip(angles_rad) {
             if !angle.is_finite() {
@@ -493,7 +673,7 @@ impl Rig {
 
     /// Path lengths in the current pose, spec order, m.
     pub fn muscle_lengths(&self) -> Result<Vec<Real>, RigError> {
-        self.check_intact()?;
+        self.check_muscles()?;
         self.muscle_handles
             .iter()
             .map(|&h| Ok(self.muscles[h].length_in(&self.world.bodies)?))
@@ -503,7 +683,8 @@ impl Rig {
     /// Moment arms `r = -dl/dtheta` (m) in the current pose: `[muscle][joint]`, by virtual work
     /// through Rapier's body Jacobians.
     pub fn moment_arms(&self) -> Result<Vec<Vec<Real>>, RigError> {
-        self.check_intact()?;
+        self.check_muscles()?;
+        let (multibody, dofs) = self.joint_dofs()?;
         let mut generalized = Vec::new();
         self.muscle_handles
             .iter()
@@ -511,13 +692,12 @@ impl Rig {
                 self.muscles[h].moment_arms_in(
                     &self.world.bodies,
                     &self.world.multibody_joints,
-                    self.multibody,
+                    multibody,
                     &mut generalized,
                 )?;
-                Ok(self
-                    .joints
+                Ok(dofs
                     .iter()
-                    .map(|j| generalized.get(j.dof).copied().unwrap_or(0.0))
+                    .map(|&dof| generalized.get(dof).copied().unwrap_or(0.0))
                     .collect())
             })
             .collect()
@@ -527,13 +707,10 @@ impl Rig {
     /// the given tensions (N, spec order): `tau_j = sum_m T_m r_mj`, by virtual work of the forces
     /// `T d_i` at the path points through Rapier's body Jacobians (what the physics applies).
     pub fn joint_torques_for(&self, tensions_n: &[Real]) -> Result<Vec<Real>, RigError> {
-        self.check_intact()?;
+        self.check_muscles()?;
         self.check_count("tensions", tensions_n.len(), self.muscle_handles.len())?;
-        let ndofs = self
-            .world
-            .multibody_joints
-            .get_multibody(self.multibody)
-            .map_or(0, |mb| mb.ndofs());
+        let (multibody, dofs) = self.joint_dofs()?;
+        let ndofs = mb_ref(&self.world, multibody).map_or(0, |mb| mb.ndofs());
         let mut generalized = vec![0.0; ndofs];
         let mut samples = Vec::new();
         for (&handle, &tension) in self.muscle_handles.iter().zip(tensions_n) {
@@ -546,7 +723,7 @@ impl Rig {
                 if let Some(body) = self.world.bodies.get(attachment.body) {
                     crate::path::add_generalized_force(
                         &self.world.multibody_joints,
-                        self.multibody,
+                        multibody,
                         attachment.body,
                         body,
                         sample.point_in_world,
@@ -556,10 +733,9 @@ impl Rig {
                 }
             }
         }
-        Ok(self
-            .joints
+        Ok(dofs
             .iter()
-            .map(|j| generalized.get(j.dof).copied().unwrap_or(0.0))
+            .map(|&dof| generalized.get(dof).copied().unwrap_or(0.0))
             .collect())
     }
 
@@ -605,12 +781,26 @@ pub fn flush_subnormal_velocities(
     multibody: MultibodyIndex,
 ) {
     if let Some(mb) = multibodies.get_multibody_mut(multibody) {
-        for velocity in mb.generalized_velocity_mut().as_mut_slice() {
-            if velocity.abs() < Real::MIN_POSITIVE {
-                *velocity = 0.0;
-            }
+        flush_velocities(mb);
+    }
+}
+
+/// The pass of [`flush_subnormal_velocities`].
+fn flush_velocities(multibody: &mut Multibody) {
+    for velocity in multibody.generalized_velocity_mut().as_mut_slice() {
+        if velocity.abs() < Real::MIN_POSITIVE {
+            *velocity = 0.0;
         }
     }
+}
+
+/// `true` if `link` is where `joint` was recorded: its child body, under the recorded parent
+/// link, as the recorded degree of freedom of a revolute joint.
+fn joint_is_at(joint: &RigJoint, link: &MultibodyLink) -> bool {
+    link.rigid_body_handle() == joint.child
+        && link.parent_id() == Some(joint.parent_link)
+        && link.assembly_id() == joint.dof
+        && is_revolute(link)
 }
 
 fn mb_ref(
