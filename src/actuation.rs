@@ -173,6 +173,16 @@ pub(crate) struct JointLoad {
     user_spring: (Real, Real),
     /// The joint's spring right after the last write.
     written_spring: (Real, Real),
+    /// The inputs of the last write besides the user's spring: the generalized force it carried
+    /// (N m) and the joint's coordinate then. NaN before the first (and after a restore).
+    #[serde(skip, default = "no_input")]
+    written_tau: Real,
+    #[serde(skip, default = "no_input")]
+    written_coordinate: Real,
+}
+
+fn no_input() -> Real {
+    Real::NAN
 }
 
 /// The muscles' loads on the world's bodies and joints, and the scratch space to write them.
@@ -224,8 +234,11 @@ struct DrivenMultibody {
     /// This step: a link with a load only joint-space paths use sleeps (from the plan check).
     asleep: bool,
     /// This step's generalized forces: those of the muscles evaluated in joint space (from
-    /// `prepare`), then the other loads' `J^T w` (in `drive_joints`).
+    /// `prepare`), then the other loads' `J^T w` (in `drive_joints`, which takes them out as it
+    /// writes them).
     tau: Vec<Real>,
+    /// Every entry of `tau` is zero: the last `drive_joints` took them all.
+    tau_taken: bool,
 }
 
 /// One load on a link of a driven multibody.
@@ -253,13 +266,12 @@ struct PlannedLink {
     joint_space_load: Option<JointSpaceLoad>,
 }
 
-/// A load only joint-space paths use: its slot, and its link in the plan (`JointPlan::links`,
-/// kept here too so the per-step check reads it next to the link it checks: 22 instructions
-/// less per two-dof step).
+/// A load only joint-space paths use: its slot, and whether the plan drives its link (its body
+/// was dynamic when the plan was made; the root's never is).
 #[derive(Clone, Copy, Debug)]
 struct JointSpaceLoad {
     slot: usize,
-    link: Option<MultibodyLinkId>,
+    driven: bool,
 }
 
 /// One free degree of freedom of a driven multibody.
@@ -405,10 +417,11 @@ impl Actuation {
             self.rebuild_plan(bodies, multibodies);
         }
         for driven in &mut self.plan.multibodies {
-            if driven.tau.len() != driven.ndofs {
+            if driven.tau.len() != driven.ndofs || !driven.tau_taken {
+                driven.tau.clear();
                 driven.tau.resize(driven.ndofs, 0.0);
             }
-            driven.tau.fill(0.0);
+            driven.tau_taken = false;
         }
         rebuilt
     }
@@ -457,23 +470,19 @@ impl Actuation {
                 if is_root && (dynamic || link.joint().ndofs() != 0) {
                     return false;
                 }
-                if let Some(JointSpaceLoad {
-                    slot,
-                    link: planned_link,
-                }) = planned.joint_space_load
-                {
+                if let Some(JointSpaceLoad { slot, driven }) = planned.joint_space_load {
                     let Some(load) = loads.get_mut(slot) else {
                         return false;
                     };
-                    if dynamic != planned_link.is_some() {
+                    if dynamic != driven {
                         // A link is driven while its body is dynamic (the root never): a new
                         // plan.
                         return false;
                     }
-                    load.present = true;
-                    load.dynamic = dynamic;
+                    // The load's presence, type and link are still what the plan was made from
+                    // (`read_loads` set them, and any change fails this check); its sleep state
+                    // is this step's.
                     load.sleeping = body.is_sleeping();
-                    load.link = planned_link;
                     // As `drive_joints` counts it: over the driven links (not the root).
                     *asleep |= load.sleeping && !is_root;
                 }
@@ -496,7 +505,7 @@ impl Actuation {
                     on_a_link[slot] = true;
                     JointSpaceLoad {
                         slot,
-                        link: self.plan.links.get(slot).copied().flatten(),
+                        driven: self.plan.links.get(slot).copied().flatten().is_some(),
                     }
                 });
             }
@@ -619,12 +628,16 @@ impl Actuation {
                 }
             }
             let mut changed = false;
+            // Each entry of `tau` is one degree of freedom's (the plan has one per entry).
+            let mut all_taken = driven.dofs.len() == driven.tau.len();
             for planned in &mut driven.dofs {
                 let Some(link) = multibody.link_mut(planned.link_id) else {
                     matched = false;
+                    all_taken = false;
                     continue;
                 };
-                let tau = driven.tau.get(planned.dof).copied().unwrap_or(0.0);
+                // Taken out, so that the next step starts from zero (see `tau_taken`).
+                let tau = driven.tau.get_mut(planned.dof).map_or(0.0, std::mem::take);
                 let slot = match planned.joint {
                     Some(slot) => slot,
                     None if tau == 0.0 => continue,
@@ -636,6 +649,8 @@ impl Actuation {
                             applied: 0.0,
                             user_spring: spring,
                             written_spring: spring,
+                            written_tau: no_input(),
+                            written_coordinate: no_input(),
                         });
                         *planned.joint.insert(self.joints.len() - 1)
                     }
@@ -644,6 +659,7 @@ impl Actuation {
                 changed |= tau != joint.applied;
                 write_spring(&mut link.joint, joint, tau);
             }
+            driven.tau_taken = all_taken;
             if asleep && changed {
                 // Rapier does not wake a body for a spring change: wake the multibody's links.
                 for planned in &driven.loads {
@@ -723,6 +739,7 @@ impl Actuation {
                         joint_space_only: false,
                         asleep: false,
                         tau: Vec::new(),
+                        tau_taken: false,
                     });
                     self.plan.multibodies.last_mut().expect("just pushed")
                 }
@@ -892,12 +909,19 @@ fn write_spring(
 ) {
     let axis = joint.axis;
     let current = target.spring(axis);
+    let q = target.coords()[axis];
+    if current == joint.written_spring && tau == joint.written_tau && q == joint.written_coordinate
+    {
+        // The joint holds what the last write left, so the user's spring is what it was then,
+        // and the other inputs are the same: the write would be the same, bit for bit (a
+        // resting arm's usually is).
+        return;
+    }
     if current != joint.written_spring {
         // The user set a spring (or cleared it) since our last write: it is theirs.
         joint.user_spring = current;
     }
     let (user_stiffness, user_rest) = joint.user_spring;
-    let q = target.coords()[axis];
     // -k (q - rest) = -k_user (q - rest_user) + tau, with k = k_user + k_carrier.
     let stiffness = user_stiffness + CARRIER_STIFFNESS;
     let rest = if user_stiffness == 0.0 {
@@ -918,6 +942,8 @@ fn write_spring(
         tau
     };
     joint.written_spring = spring;
+    joint.written_tau = tau;
+    joint.written_coordinate = q;
 }
 
 /// The user's own part of a body's user force (or torque), given what the body holds now.

@@ -628,13 +628,11 @@ impl MuscleSet {
                 length_m,
                 lengthening_velocity: velocity,
             };
-            if hill_step
-                .as_ref()
-                .is_some_and(|step| step.dt_secs() != dt_secs)
-            {
-                *hill_step = None;
-            }
-            let hill = hill_step.get_or_insert_with(|| HillStep::new(*params, dt_secs));
+            // The cached step, if it is for this time step (one test and one comparison).
+            let hill = match hill_step {
+                Some(step) if step.dt_secs() == dt_secs => step,
+                _ => hill_step.insert(HillStep::new(*params, dt_secs)),
+            };
             let new_tension =
                 hill.step_tension(*tension, length_m - *rest_length_m, velocity, *activation);
             *tension = if new_tension.is_finite() {
