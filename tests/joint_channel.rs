@@ -191,6 +191,86 @@ fn the_users_spring_is_kept_and_restored_exactly() {
     assert_eq!(rig.muscles.user_spring(limb, ANGULAR), None);
 }
 
+/// One muscle step from the given tensions, with the pose and motion as they are.
+fn step_muscles_from(rig: &mut Rig, tensions: &[Real]) {
+    for (handle, &tension) in rig.muscle_handles().to_vec().iter().zip(tensions) {
+        rig.muscles
+            .get_mut(*handle)
+            .unwrap()
+            .set_tension(tension)
+            .unwrap();
+    }
+    step_muscles(rig);
+}
+
+/// A write with the inputs of the last one (what a resting arm makes) leaves the joint as it is;
+/// the user's spring, a new pose and a new force still reach it.
+#[test]
+fn a_repeated_write_changes_nothing_and_any_change_still_reaches_the_joint() {
+    let mut rig = Rig::from_spec(&preset("one-dof").unwrap()).unwrap();
+    let limb = joint_of(&rig, "base");
+    rig.set_activations(&[0.8, 0.1]).unwrap();
+    // A few steps: the tensions have risen, the arm has not reached its rest (no net torque).
+    for _ in 0..5 {
+        rig.step().unwrap();
+    }
+    let tensions = rig.tensions();
+    // The same tensions, pose and motion: the same force, so the same spring, bit for bit.
+    step_muscles_from(&mut rig, &tensions);
+    let written = spring(&rig, limb);
+    let tau = rig.joint_torques().unwrap()[0];
+    assert!(tau.abs() > 1e-3, "the muscles pull: {tau}");
+    assert_close(
+        "the spring's force",
+        spring_force(&rig, limb),
+        tau,
+        tol(1e-14, 1e-6),
+    );
+    step_muscles_from(&mut rig, &tensions);
+    assert_eq!(spring(&rig, limb), written);
+    assert_eq!(rig.joint_torques().unwrap()[0], tau);
+    // The user's spring, set between two such steps, is theirs: the joint carries it and the
+    // muscles' force.
+    set_spring(&mut rig, limb, 0.05, 0.3);
+    step_muscles_from(&mut rig, &tensions);
+    assert_eq!(rig.muscles.user_spring(limb, ANGULAR), Some((0.05, 0.3)));
+    let q = rig.joint_angle(0).unwrap();
+    assert_close(
+        "user's spring + muscles",
+        spring_force(&rig, limb),
+        -0.05 * (q - 0.3) + tau,
+        tol(1e-14, 1e-6),
+    );
+    let written = spring(&rig, limb);
+    step_muscles_from(&mut rig, &tensions);
+    assert_eq!(spring(&rig, limb), written);
+    // A new pose, the same tensions: the force of the new pose.
+    rig.set_joint_angles(&[q + 0.1]).unwrap();
+    step_muscles_from(&mut rig, &tensions);
+    let moved_tau = rig.joint_torques().unwrap()[0];
+    assert!(
+        (moved_tau - tau).abs() > 1e-3 * tau.abs(),
+        "the moment arms change with the pose: {moved_tau} against {tau}"
+    );
+    assert_close(
+        "user's spring + muscles, new pose",
+        spring_force(&rig, limb),
+        -0.05 * (q + 0.1 - 0.3) + moved_tau,
+        tol(1e-14, 1e-6),
+    );
+    // New tensions, the same pose: their force.
+    let halved: Vec<Real> = tensions.iter().map(|t| t / 2.0).collect();
+    step_muscles_from(&mut rig, &halved);
+    let halved_tau = rig.joint_torques().unwrap()[0];
+    assert!((halved_tau - moved_tau).abs() > 1e-3 * moved_tau.abs());
+    assert_close(
+        "user's spring + halved muscles",
+        spring_force(&rig, limb),
+        -0.05 * (q + 0.1 - 0.3) + halved_tau,
+        tol(1e-14, 1e-6),
+    );
+}
+
 #[test]
 fn switching_channels_moves_the_force_and_leaves_nothing_behind() {
     let mut rig = Rig::from_spec(&preset("one-dof").unwrap()).unwrap();
