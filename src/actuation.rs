@@ -198,6 +198,15 @@ pub(crate) struct Actuation {
     plan: JointPlan,
 }
 
+/// Where a step's joint-space paths find their multibodies.
+#[derive(Clone, Copy)]
+pub(crate) enum DrivenMultibodies<'m> {
+    /// The plan's only driven multibody (see [`Actuation::only_driven_multibody`]).
+    One(&'m Multibody),
+    /// The world's multibodies, looked up through the plan.
+    Set(&'m MultibodyJointSet),
+}
+
 /// The multibodies the joint channel drives, compiled from the loads' links: which loads sit on
 /// which link, and every free degree of freedom with the joint load that drives it. Checked
 /// against the world every step (cheaply); rebuilt when anything it relies on changed.
@@ -363,6 +372,25 @@ impl Actuation {
         multibodies: &mut MultibodyJointSet,
     ) -> bool {
         self.write_joints(bodies, multibodies);
+        self.write_bodies(bodies)
+    }
+
+    /// [`Self::write`] when the plan drives only `multibody` (the multibody of
+    /// [`Self::only_driven_multibody`], looked up once for the step).
+    #[must_use]
+    pub(crate) fn write_driving(
+        &mut self,
+        bodies: &mut RigidBodySet,
+        multibody: &mut Multibody,
+    ) -> bool {
+        if let [driven] = self.plan.multibodies.as_mut_slice() {
+            let matched =
+                drive_multibody(driven, multibody, &mut self.loads, &mut self.joints, bodies);
+            debug_assert!(
+                matched,
+                "`prepare` checked the joint plan against the world"
+            );
+        }
         self.write_bodies(bodies)
     }
 
@@ -568,6 +596,17 @@ impl Actuation {
         multibodies.get_multibody(self.plan.multibodies.get(driven)?.index)
     }
 
+    /// The plan's multibody if it drives exactly one, with a fixed root (the usual case): the
+    /// step then looks it up once, for its joint-space paths ([`DrivenMultibodies::One`]) and
+    /// its write ([`Self::write_driving`]).
+    #[inline]
+    pub(crate) fn only_driven_multibody(&self) -> Option<MultibodyIndex> {
+        match self.plan.multibodies.as_slice() {
+            [driven] if !driven.free => Some(driven.index),
+            _ => None,
+        }
+    }
+
     /// Adds a joint-space path's generalized forces at `tension` (N) to this step's sums.
     #[inline]
     pub(crate) fn add_joint_path_tension(&mut self, path: &JointPath, tension: Real) {
@@ -597,80 +636,8 @@ impl Actuation {
                 }
                 continue;
             }
-            // tau = the joint-space paths' part + sum over the links of J^T (force, torque about
-            // the centre of mass).
-            let ndofs = driven.ndofs;
-            // `prepare` sized it; a mismatch would only drop terms, never misplace them.
-            let generalized = &mut driven.tau[..];
-            let mut asleep = driven.asleep;
-            let world_space_loads = if driven.joint_space_only {
-                &[][..]
-            } else {
-                &driven.loads[..]
-            };
-            for planned in world_space_loads {
-                let load = &self.loads[planned.slot];
-                asleep |= load.sleeping;
-                if load.force == Vector::ZERO && load.torque == 0.0 {
-                    // No world-space path pulls on it (joint-space paths are already in `tau`).
-                    continue;
-                }
-                let (force, torque) = load.muscle_load();
-                // Column-major 3 x ndofs: each column is one DoF's (vx, vy, w).
-                let jacobian = multibody.body_jacobian(planned.link_id).as_slice();
-                if jacobian.len() != 3 * ndofs || planned.columns > ndofs {
-                    matched = false;
-                    continue;
-                }
-                let jacobian = &jacobian[..3 * planned.columns];
-                for (tau, column) in generalized.iter_mut().zip(jacobian.chunks_exact(3)) {
-                    *tau += column[0] * force.x + column[1] * force.y + column[2] * torque;
-                }
-            }
-            let mut changed = false;
-            // Each entry of `tau` is one degree of freedom's (the plan has one per entry).
-            let mut all_taken = driven.dofs.len() == driven.tau.len();
-            for planned in &mut driven.dofs {
-                let Some(link) = multibody.link_mut(planned.link_id) else {
-                    matched = false;
-                    all_taken = false;
-                    continue;
-                };
-                // Taken out, so that the next step starts from zero (see `tau_taken`).
-                let tau = driven.tau.get_mut(planned.dof).map_or(0.0, std::mem::take);
-                let slot = match planned.joint {
-                    Some(slot) => slot,
-                    None if tau == 0.0 => continue,
-                    None => {
-                        let spring = link.joint.spring(planned.axis);
-                        self.joints.push(JointLoad {
-                            body: planned.body,
-                            axis: planned.axis,
-                            applied: 0.0,
-                            user_spring: spring,
-                            written_spring: spring,
-                            written_tau: no_input(),
-                            written_coordinate: no_input(),
-                        });
-                        *planned.joint.insert(self.joints.len() - 1)
-                    }
-                };
-                let joint = &mut self.joints[slot];
-                changed |= tau != joint.applied;
-                write_spring(&mut link.joint, joint, tau);
-            }
-            driven.tau_taken = all_taken;
-            if asleep && changed {
-                // Rapier does not wake a body for a spring change: wake the multibody's links.
-                for planned in &driven.loads {
-                    if let Some(body) = self.loads[planned.slot]
-                        .body
-                        .and_then(|h| bodies.get_mut(h))
-                    {
-                        body.wake_up(true);
-                    }
-                }
-            }
+            matched &=
+                drive_multibody(driven, multibody, &mut self.loads, &mut self.joints, bodies);
         }
         matched
     }
@@ -889,6 +856,91 @@ impl Actuation {
         }
         any_dropped
     }
+}
+
+/// [`Actuation::drive_joints`] for one driven multibody with a fixed root, `multibody` its
+/// multibody in the world. Returns `false` if the world does not match the plan after all.
+#[inline(always)]
+fn drive_multibody(
+    driven: &mut DrivenMultibody,
+    multibody: &mut Multibody,
+    loads: &mut [BodyLoad],
+    joints: &mut Vec<JointLoad>,
+    bodies: &mut RigidBodySet,
+) -> bool {
+    let mut matched = true;
+    // tau = the joint-space paths' part + sum over the links of J^T (force, torque about
+    // the centre of mass).
+    let ndofs = driven.ndofs;
+    // `prepare` sized it; a mismatch would only drop terms, never misplace them.
+    let generalized = &mut driven.tau[..];
+    let mut asleep = driven.asleep;
+    let world_space_loads = if driven.joint_space_only {
+        &[][..]
+    } else {
+        &driven.loads[..]
+    };
+    for planned in world_space_loads {
+        let load = &loads[planned.slot];
+        asleep |= load.sleeping;
+        if load.force == Vector::ZERO && load.torque == 0.0 {
+            // No world-space path pulls on it (joint-space paths are already in `tau`).
+            continue;
+        }
+        let (force, torque) = load.muscle_load();
+        // Column-major 3 x ndofs: each column is one DoF's (vx, vy, w).
+        let jacobian = multibody.body_jacobian(planned.link_id).as_slice();
+        if jacobian.len() != 3 * ndofs || planned.columns > ndofs {
+            matched = false;
+            continue;
+        }
+        let jacobian = &jacobian[..3 * planned.columns];
+        for (tau, column) in generalized.iter_mut().zip(jacobian.chunks_exact(3)) {
+            *tau += column[0] * force.x + column[1] * force.y + column[2] * torque;
+        }
+    }
+    let mut changed = false;
+    // Each entry of `tau` is one degree of freedom's (the plan has one per entry).
+    let mut all_taken = driven.dofs.len() == driven.tau.len();
+    for planned in &mut driven.dofs {
+        let Some(link) = multibody.link_mut(planned.link_id) else {
+            matched = false;
+            all_taken = false;
+            continue;
+        };
+        // Taken out, so that the next step starts from zero (see `tau_taken`).
+        let tau = driven.tau.get_mut(planned.dof).map_or(0.0, std::mem::take);
+        let slot = match planned.joint {
+            Some(slot) => slot,
+            None if tau == 0.0 => continue,
+            None => {
+                let spring = link.joint.spring(planned.axis);
+                joints.push(JointLoad {
+                    body: planned.body,
+                    axis: planned.axis,
+                    applied: 0.0,
+                    user_spring: spring,
+                    written_spring: spring,
+                    written_tau: no_input(),
+                    written_coordinate: no_input(),
+                });
+                *planned.joint.insert(joints.len() - 1)
+            }
+        };
+        let joint = &mut joints[slot];
+        changed |= tau != joint.applied;
+        write_spring(&mut link.joint, joint, tau);
+    }
+    driven.tau_taken = all_taken;
+    if asleep && changed {
+        // Rapier does not wake a body for a spring change: wake the multibody's links.
+        for planned in &driven.loads {
+            if let Some(body) = loads[planned.slot].body.and_then(|h| bodies.get_mut(h)) {
+                body.wake_up(true);
+            }
+        }
+    }
+    matched
 }
 
 /// `true` if the multibody's root neither is dynamic nor has degrees of freedom of its own: the

@@ -113,7 +113,7 @@ impl JointPath {
     /// The path's length (m) and lengthening velocity (m/s) in the multibody's current pose and
     /// motion; keeps each hinge's `dl/dq` for [`Self::add_generalized_forces`]. `None` if the
     /// multibody no longer has a planned link.
-    #[inline]
+    #[inline(always)]
     pub(crate) fn sample(&mut self, multibody: &Multibody) -> Option<(Real, Real)> {
         let velocities = multibody.generalized_velocity();
         let velocities = velocities.as_slice();

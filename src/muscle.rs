@@ -18,7 +18,7 @@
 //! step: if you step muscles before that, call `recompute_mass_properties_from_colliders` on the
 //! bodies first (as [`crate::arm::Rig`] does).
 
-use crate::actuation::{Actuation, BodyLoad, ForceChannel};
+use crate::actuation::{Actuation, BodyLoad, DrivenMultibodies, ForceChannel};
 use crate::error::{MuscleError, ParameterError};
 use crate::hill::{HillParams, HillStep};
 use crate::joint_path::JointPath;
@@ -583,79 +583,30 @@ impl MuscleSet {
             // which bodies `read_bodies` reads from the next step on.
             self.plan_joint_paths(multibodies);
         }
-        let mut missing: Vec<String> = Vec::new();
-        let actuation = &mut self.actuation;
-        // The multibody of the last joint-space path (muscles usually share one).
-        let mut path_multibody: Option<(usize, &Multibody)> = None;
-        for (_, muscle) in self.muscles.iter_mut() {
-            let Muscle {
-                params,
-                rest_length_m,
-                activation,
-                tension,
-                spindle,
-                points,
-                hill_step,
-                name,
-                joint_path,
-                ..
-            } = muscle;
-            let sampled = match joint_path {
-                Some(path) => {
-                    let multibody = match path_multibody {
-                        Some((driven, multibody)) if driven == path.driven => Some(multibody),
-                        _ => actuation.driven_multibody(multibodies, path.driven),
-                    };
-                    path_multibody = multibody.map(|multibody| (path.driven, multibody));
-                    multibody.and_then(|multibody| path.sample(multibody))
-                }
-                None => {
-                    let loads = &actuation.loads;
-                    let path = points.iter_mut().map(|point| {
-                        let load = &loads[point.load_slot];
-                        let state = load.present.then_some(&load.frame);
-                        (point.local_point, state, &mut point.sample)
-                    });
-                    path::sample_moving_points(path).ok()
-                }
-            };
-            let Some((length_m, velocity)) = sampled else {
-                *tension = 0.0;
-                missing.push(name.clone());
-                continue;
-            };
-            *spindle = Spindle {
-                length_m,
-                lengthening_velocity: velocity,
-            };
-            // The cached step, if it is for this time step (one test and one comparison).
-            let hill = match hill_step {
-                Some(step) if step.dt_secs() == dt_secs => step,
-                _ => hill_step.insert(HillStep::new(*params, dt_secs)),
-            };
-            let new_tension =
-                hill.step_tension(*tension, length_m - *rest_length_m, velocity, *activation);
-            *tension = if new_tension.is_finite() {
-                new_tension
-            } else {
-                0.0
-            };
-            if *tension == 0.0 {
-                continue;
+        // The driven multibody, when there is one only (the usual case): looked up once, for the
+        // paths and for the write.
+        let only_driven = self.actuation.only_driven_multibody();
+        let (missing, dropped) = match only_driven.and_then(|i| multibodies.get_multibody_mut(i)) {
+            Some(multibody) => {
+                let missing = step_muscles(
+                    &mut self.muscles,
+                    &mut self.actuation,
+                    dt_secs,
+                    DrivenMultibodies::One(multibody),
+                );
+                (missing, self.actuation.write_driving(bodies, multibody))
             }
-            if let Some(path) = joint_path {
-                actuation.add_joint_path_tension(path, *tension);
-                continue;
+            None => {
+                let missing = step_muscles(
+                    &mut self.muscles,
+                    &mut self.actuation,
+                    dt_secs,
+                    DrivenMultibodies::Set(multibodies),
+                );
+                (missing, self.actuation.write(bodies, multibodies))
             }
-            for point in points.iter() {
-                let load = &mut actuation.loads[point.load_slot];
-                if load.dynamic {
-                    let sample = &point.sample;
-                    load.add_force_at(*tension * sample.force_direction, sample.point_in_world);
-                }
-            }
-        }
-        if self.actuation.write(bodies, multibodies) {
+        };
+        if dropped {
             self.loads_dirty = true;
         }
         if missing.is_empty() {
@@ -790,6 +741,96 @@ impl MuscleSet {
         }
         self.loads_dirty = false;
     }
+}
+
+/// The muscle pass of [`MuscleSet::step`]: samples every path, steps every muscle's Hill model
+/// and adds its tension to the loads. Returns the names of the muscles whose bodies are gone.
+#[inline(always)]
+fn step_muscles(
+    muscles: &mut Arena<Muscle>,
+    actuation: &mut Actuation,
+    dt_secs: Real,
+    multibodies: DrivenMultibodies<'_>,
+) -> Vec<String> {
+    let mut missing: Vec<String> = Vec::new();
+    // The multibody of the last joint-space path (muscles usually share one).
+    let mut path_multibody: Option<(usize, &Multibody)> = None;
+    for (_, muscle) in muscles.iter_mut() {
+        let Muscle {
+            params,
+            rest_length_m,
+            activation,
+            tension,
+            spindle,
+            points,
+            hill_step,
+            name,
+            joint_path,
+            ..
+        } = muscle;
+        let sampled = match joint_path {
+            Some(path) => {
+                let multibody = match multibodies {
+                    // The plan's only driven multibody is its multibody 0.
+                    DrivenMultibodies::One(multibody) => (path.driven == 0).then_some(multibody),
+                    DrivenMultibodies::Set(set) => {
+                        let multibody = match path_multibody {
+                            Some((driven, multibody)) if driven == path.driven => Some(multibody),
+                            _ => actuation.driven_multibody(set, path.driven),
+                        };
+                        path_multibody = multibody.map(|multibody| (path.driven, multibody));
+                        multibody
+                    }
+                };
+                multibody.and_then(|multibody| path.sample(multibody))
+            }
+            None => {
+                let loads = &actuation.loads;
+                let path = points.iter_mut().map(|point| {
+                    let load = &loads[point.load_slot];
+                    let state = load.present.then_some(&load.frame);
+                    (point.local_point, state, &mut point.sample)
+                });
+                path::sample_moving_points(path).ok()
+            }
+        };
+        let Some((length_m, velocity)) = sampled else {
+            *tension = 0.0;
+            missing.push(name.clone());
+            continue;
+        };
+        *spindle = Spindle {
+            length_m,
+            lengthening_velocity: velocity,
+        };
+        // The cached step, if it is for this time step (one test and one comparison).
+        let hill = match hill_step {
+            Some(step) if step.dt_secs() == dt_secs => step,
+            _ => hill_step.insert(HillStep::new(*params, dt_secs)),
+        };
+        let new_tension =
+            hill.step_tension(*tension, length_m - *rest_length_m, velocity, *activation);
+        *tension = if new_tension.is_finite() {
+            new_tension
+        } else {
+            0.0
+        };
+        if *tension == 0.0 {
+            continue;
+        }
+        if let Some(path) = joint_path {
+            actuation.add_joint_path_tension(path, *tension);
+            continue;
+        }
+        for point in points.iter() {
+            let load = &mut actuation.loads[point.load_slot];
+            if load.dynamic {
+                let sample = &point.sample;
+                load.add_force_at(*tension * sample.force_direction, sample.point_in_world);
+            }
+        }
+    }
+    missing
 }
 
 impl std::ops::Index<MuscleHandle> for MuscleSet {

@@ -844,3 +844,90 @@ fn a_removed_link_reports_its_muscles_and_the_rest_of_the_arm_stays_driven() {
     );
     assert!(angle.is_finite() && angle.abs() > 0.01, "{angle}");
 }
+
+/// A limb on a revolute joint to its own fixed ground at `x`, with a flexor and an extensor at
+/// `activations`: its own multibody.
+fn add_arm(
+    world: &mut PhysicsWorld,
+    muscles: &mut MuscleSet,
+    x: Real,
+    activations: [Real; 2],
+) -> RigidBodyHandle {
+    let ground = world
+        .bodies
+        .insert(RigidBodyBuilder::fixed().translation(Vector::new(x, 0.0)));
+    let limb = world.bodies.insert(
+        RigidBodyBuilder::dynamic()
+            .translation(Vector::new(x, 0.0))
+            .additional_mass_properties(MassProperties::new(Vector::new(0.2, 0.0), 0.03, 4e-4)),
+    );
+    world
+        .multibody_joints
+        .insert(ground, limb, RevoluteJointBuilder::new(), true);
+    for (name, side, activation) in [
+        ("flexor", 1.0, activations[0]),
+        ("extensor", -1.0, activations[1]),
+    ] {
+        muscles.insert(
+            MuscleBuilder::new(name)
+                .attach(ground, Vector::new(0.0, 0.1 * side))
+                .attach(limb, Vector::new(0.3, 0.0))
+                .activation(activation)
+                .build(&world.bodies)
+                .unwrap(),
+        );
+    }
+    limb
+}
+
+/// Two arms, each its own multibody, driven by one muscle set (the plan drives two multibodies):
+/// each moves exactly as it does alone in its world (one driven multibody, looked up once per
+/// step).
+#[test]
+fn two_arms_driven_by_one_set_move_as_each_does_alone() {
+    let arms = [(0.0, [0.7, 0.2]), (2.0, [0.1, 0.6])];
+    let mut world = PhysicsWorld::new();
+    world.gravity = Vector::ZERO;
+    let mut muscles = MuscleSet::new();
+    let limbs: Vec<_> = arms
+        .iter()
+        .map(|&(x, activations)| add_arm(&mut world, &mut muscles, x, activations))
+        .collect();
+    let mut alone: Vec<_> = arms
+        .iter()
+        .map(|&(x, activations)| {
+            let mut world = PhysicsWorld::new();
+            world.gravity = Vector::ZERO;
+            let mut muscles = MuscleSet::new();
+            let limb = add_arm(&mut world, &mut muscles, x, activations);
+            (world, muscles, limb)
+        })
+        .collect();
+    for step in 0..200 {
+        step_muscles_in(&mut muscles, &mut world);
+        world.step();
+        for ((own_world, own_muscles, own_limb), limb) in alone.iter_mut().zip(&limbs) {
+            step_muscles_in(own_muscles, own_world);
+            own_world.step();
+            assert_eq!(
+                world.bodies[*limb].rotation().angle(),
+                own_world.bodies[*own_limb].rotation().angle(),
+                "step {step}"
+            );
+        }
+    }
+    for (_, limb) in alone.iter().zip(&limbs) {
+        assert!(
+            world.bodies[*limb].rotation().angle().abs() > 1e-2,
+            "the muscles turn each arm"
+        );
+    }
+    let turned: Vec<Real> = limbs
+        .iter()
+        .map(|limb| world.bodies[*limb].rotation().angle())
+        .collect();
+    assert!(
+        turned[0] * turned[1] < 0.0,
+        "opposite activations turn the arms opposite ways: {turned:?}"
+    );
+}
