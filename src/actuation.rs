@@ -225,6 +225,11 @@ struct JointPlan {
     /// `only_joint_space_loads` (every load's state then comes from the plan check, and any
     /// change of it makes a new plan).
     bodies_idle: bool,
+    /// The plan's multibody while it drives exactly one, with a fixed root, for the automatic
+    /// channel (set by `rebuild_plan`, cleared with the plan and by a change of channel). While
+    /// it is set, the plan holds unless a load a world-space path uses moved to another link or
+    /// the world changed: what [`Actuation::prepare_driving`] checks.
+    single: Option<MultibodyIndex>,
 }
 
 #[derive(Clone, Debug)]
@@ -302,7 +307,11 @@ impl Actuation {
     }
 
     pub(crate) fn set_channel(&mut self, channel: ForceChannel) {
-        self.channel = channel;
+        if channel != self.channel {
+            self.channel = channel;
+            // The next step makes a new plan for it.
+            self.invalidate_plan();
+        }
     }
 
     /// Reads the loads' bodies for this step (pose, motion, channel) and clears their sums:
@@ -378,6 +387,7 @@ impl Actuation {
     /// [`Self::write`] when the plan drives only `multibody` (the multibody of
     /// [`Self::only_driven_multibody`], looked up once for the step).
     #[must_use]
+    #[inline(always)]
     pub(crate) fn write_driving(
         &mut self,
         bodies: &mut RigidBodySet,
@@ -429,34 +439,59 @@ impl Actuation {
         bodies: &RigidBodySet,
         multibodies: &mut MultibodyJointSet,
     ) -> bool {
-        let loads_moved = !self.plan.built
-            || self.plan.links.len() != self.loads.len()
-            || (self.channel != ForceChannel::Automatic && !self.plan.multibodies.is_empty())
-            || (!self.plan.only_joint_space_loads
-                && self
-                    .plan
-                    .links
-                    .iter()
-                    .zip(&self.loads)
-                    .any(|(planned, load)| load.world_space && *planned != load.link));
-        let rebuilt = loads_moved || !self.check_plan(bodies, multibodies);
+        let rebuilt = self.loads_moved() || !self.check_plan(bodies, multibodies);
         if rebuilt {
             self.read_bodies(bodies, multibodies, true);
             self.rebuild_plan(bodies, multibodies);
         }
         for driven in &mut self.plan.multibodies {
-            if driven.tau.len() != driven.ndofs || !driven.tau_taken {
-                driven.tau.clear();
-                driven.tau.resize(driven.ndofs, 0.0);
-            }
-            driven.tau_taken = false;
+            clear_tau(driven);
         }
         rebuilt
+    }
+
+    /// [`Self::prepare`] when the plan drives only `multibody` (the multibody of
+    /// [`Self::only_driven_multibody`], looked up once for the step), if the plan holds: `true`
+    /// if it does, and the step goes on with it; `false` if anything it relies on changed
+    /// (nothing was done: call [`Self::prepare`]).
+    #[inline]
+    pub(crate) fn prepare_driving(&mut self, bodies: &RigidBodySet, multibody: &Multibody) -> bool {
+        // `single` is set: the plan was made for these loads and this channel, and drives one
+        // multibody with a fixed root (see `JointPlan::single`).
+        let world_space_moved = !self.plan.only_joint_space_loads && self.world_space_loads_moved();
+        let [driven] = self.plan.multibodies.as_mut_slice() else {
+            return false;
+        };
+        if world_space_moved || !check_driven(driven, multibody, bodies, &mut self.loads) {
+            return false;
+        }
+        clear_tau(driven);
+        true
+    }
+
+    /// `true` if the plan cannot hold: never made, made for other loads, for another channel, or
+    /// a load a world-space path uses moved to another link.
+    #[inline]
+    fn loads_moved(&self) -> bool {
+        !self.plan.built
+            || self.plan.links.len() != self.loads.len()
+            || (self.channel != ForceChannel::Automatic && !self.plan.multibodies.is_empty())
+            || (!self.plan.only_joint_space_loads && self.world_space_loads_moved())
+    }
+
+    /// A load a world-space path uses is on another link than when the plan was made.
+    fn world_space_loads_moved(&self) -> bool {
+        self.plan
+            .links
+            .iter()
+            .zip(&self.loads)
+            .any(|(planned, load)| load.world_space && *planned != load.link)
     }
 
     /// Forgets the joint plan: the next `prepare` builds it again.
     pub(crate) fn invalidate_plan(&mut self) {
         self.plan.built = false;
+        self.plan.single = None;
         self.plan.only_joint_space_loads = false;
         self.plan.bodies_idle = false;
     }
@@ -471,51 +506,7 @@ impl Actuation {
             let Some(multibody) = multibodies.get_multibody(driven.index) else {
                 return false;
             };
-            if multibody.ndofs() != driven.ndofs || multibody.num_links() != driven.links.len() {
-                return false;
-            }
-            if driven.free {
-                return !root_stays_put(multibody, bodies);
-            }
-            let asleep = &mut driven.asleep;
-            *asleep = false;
-            multibody.links().zip(&driven.links).all(|(link, planned)| {
-                if link.rigid_body_handle() != planned.body
-                    || link.joint.data.locked_axes.bits() != planned.locked_axes
-                    || link.parent_id() != planned.parent
-                {
-                    return false;
-                }
-                let is_root = planned.parent.is_none();
-                if !is_root && planned.joint_space_load.is_none() {
-                    return true;
-                }
-                let Some(body) = bodies.get(planned.body) else {
-                    return false;
-                };
-                let dynamic = body.is_dynamic();
-                // The root must stay put (see `root_stays_put`).
-                if is_root && (dynamic || link.joint().ndofs() != 0) {
-                    return false;
-                }
-                if let Some(JointSpaceLoad { slot, driven }) = planned.joint_space_load {
-                    let Some(load) = loads.get_mut(slot) else {
-                        return false;
-                    };
-                    if dynamic != driven {
-                        // A link is driven while its body is dynamic (the root never): a new
-                        // plan.
-                        return false;
-                    }
-                    // The load's presence, type and link are still what the plan was made from
-                    // (`read_loads` set them, and any change fails this check); its sleep state
-                    // is this step's.
-                    load.sleeping = body.is_sleeping();
-                    // As `drive_joints` counts it: over the driven links (not the root).
-                    *asleep |= load.sleeping && !is_root;
-                }
-                true
-            })
+            check_driven(driven, multibody, bodies, loads)
         })
     }
 
@@ -597,14 +588,11 @@ impl Actuation {
     }
 
     /// The plan's multibody if it drives exactly one, with a fixed root (the usual case): the
-    /// step then looks it up once, for its joint-space paths ([`DrivenMultibodies::One`]) and
-    /// its write ([`Self::write_driving`]).
+    /// step then looks it up once, for the plan check ([`Self::prepare_driving`]), its
+    /// joint-space paths ([`DrivenMultibodies::One`]) and its write ([`Self::write_driving`]).
     #[inline]
     pub(crate) fn only_driven_multibody(&self) -> Option<MultibodyIndex> {
-        match self.plan.multibodies.as_slice() {
-            [driven] if !driven.free => Some(driven.index),
-            _ => None,
-        }
+        self.plan.single
     }
 
     /// Adds a joint-space path's generalized forces at `tension` (N) to this step's sums.
@@ -646,6 +634,7 @@ impl Actuation {
     /// get the user's spring back.
     fn rebuild_plan(&mut self, bodies: &RigidBodySet, multibodies: &mut MultibodyJointSet) {
         self.plan.built = true;
+        self.plan.single = None;
         // Until `plan_joint_space_loads` says otherwise.
         self.plan.only_joint_space_loads = false;
         self.plan.bodies_idle = false;
@@ -766,6 +755,12 @@ impl Actuation {
                     .position(|j| j.body == planned.body && j.axis == planned.axis);
             }
         }
+        self.plan.single = match self.plan.multibodies.as_slice() {
+            [driven] if !driven.free && self.channel == ForceChannel::Automatic => {
+                Some(driven.index)
+            }
+            _ => None,
+        };
     }
 
     fn write_bodies(&mut self, bodies: &mut RigidBodySet) -> bool {
@@ -856,6 +851,75 @@ impl Actuation {
         }
         any_dropped
     }
+}
+
+/// [`Actuation::check_plan`] for one driven multibody, `multibody` its multibody in the world.
+#[inline(always)]
+fn check_driven(
+    driven: &mut DrivenMultibody,
+    multibody: &Multibody,
+    bodies: &RigidBodySet,
+    loads: &mut [BodyLoad],
+) -> bool {
+    if multibody.ndofs() != driven.ndofs || multibody.num_links() != driven.links.len() {
+        return false;
+    }
+    if driven.free {
+        return !root_stays_put(multibody, bodies);
+    }
+    let asleep = &mut driven.asleep;
+    *asleep = false;
+    // A loop, not `all` with a closure: with two callers LLVM kept the closure's fold out of line.
+    for (link, planned) in multibody.links().zip(&driven.links) {
+        if link.rigid_body_handle() != planned.body
+            || link.joint.data.locked_axes.bits() != planned.locked_axes
+            || link.parent_id() != planned.parent
+        {
+            return false;
+        }
+        let is_root = planned.parent.is_none();
+        if !is_root && planned.joint_space_load.is_none() {
+            continue;
+        }
+        let Some(body) = bodies.get(planned.body) else {
+            return false;
+        };
+        let dynamic = body.is_dynamic();
+        // The root must stay put (see `root_stays_put`). That its joint has no degree of
+        // freedom was checked when the plan was made, and its locked axes, which decide that, are
+        // checked above.
+        if is_root && dynamic {
+            return false;
+        }
+        if let Some(JointSpaceLoad { slot, driven }) = planned.joint_space_load {
+            let Some(load) = loads.get_mut(slot) else {
+                return false;
+            };
+            if dynamic != driven {
+                // A link is driven while its body is dynamic (the root never): a new
+                // plan.
+                return false;
+            }
+            // The load's presence, type and link are still what the plan was made from
+            // (`read_loads` set them, and any change fails this check); its sleep state
+            // is this step's.
+            load.sleeping = body.is_sleeping();
+            // As `drive_joints` counts it: over the driven links (not the root).
+            *asleep |= load.sleeping && !is_root;
+        }
+    }
+    true
+}
+
+/// Zeroes a driven multibody's generalized forces for a new step (sized for its degrees of
+/// freedom), unless the last step's write took them all out.
+#[inline]
+fn clear_tau(driven: &mut DrivenMultibody) {
+    if driven.tau.len() != driven.ndofs || !driven.tau_taken {
+        driven.tau.clear();
+        driven.tau.resize(driven.ndofs, 0.0);
+    }
+    driven.tau_taken = false;
 }
 
 /// [`Actuation::drive_joints`] for one driven multibody with a fixed root, `multibody` its
@@ -954,6 +1018,7 @@ fn root_stays_put(multibody: &Multibody, bodies: &RigidBodySet) -> bool {
 }
 
 /// Writes the spring that carries `tau` on `joint.axis`, on top of the user's own spring.
+#[inline(always)]
 fn write_spring(
     target: &mut crate::rapier::dynamics::MultibodyJoint,
     joint: &mut JointLoad,

@@ -578,34 +578,42 @@ impl MuscleSet {
         // Each body's pose and motion once per step, whatever the number of attachments (the
         // bodies world-space paths use; the plan check reads the others).
         self.actuation.read_bodies(bodies, multibodies, false);
+        // The usual case: the plan drives one multibody, and it still holds. The multibody is
+        // looked up once, for the plan check, the paths and the write.
+        if let Some(index) = self.actuation.only_driven_multibody() {
+            if let Some(multibody) = multibodies.get_multibody_mut(index) {
+                if self.actuation.prepare_driving(bodies, multibody) {
+                    let missing = step_muscles(
+                        &mut self.muscles,
+                        &mut self.actuation,
+                        dt_secs,
+                        DrivenMultibodies::One(multibody),
+                    );
+                    let dropped = self.actuation.write_driving(bodies, multibody);
+                    return self.finish_step(missing, dropped);
+                }
+            }
+        }
+        // Any other: every multibody is looked up through the plan (made again if needed).
         if self.actuation.prepare(bodies, multibodies) {
             // A new joint plan (every load was read for it): which paths go in joint space, so
             // which bodies `read_bodies` reads from the next step on.
             self.plan_joint_paths(multibodies);
         }
-        // The driven multibody, when there is one only (the usual case): looked up once, for the
-        // paths and for the write.
-        let only_driven = self.actuation.only_driven_multibody();
-        let (missing, dropped) = match only_driven.and_then(|i| multibodies.get_multibody_mut(i)) {
-            Some(multibody) => {
-                let missing = step_muscles(
-                    &mut self.muscles,
-                    &mut self.actuation,
-                    dt_secs,
-                    DrivenMultibodies::One(multibody),
-                );
-                (missing, self.actuation.write_driving(bodies, multibody))
-            }
-            None => {
-                let missing = step_muscles(
-                    &mut self.muscles,
-                    &mut self.actuation,
-                    dt_secs,
-                    DrivenMultibodies::Set(multibodies),
-                );
-                (missing, self.actuation.write(bodies, multibodies))
-            }
-        };
+        let missing = step_muscles(
+            &mut self.muscles,
+            &mut self.actuation,
+            dt_secs,
+            DrivenMultibodies::Set(multibodies),
+        );
+        let dropped = self.actuation.write(bodies, multibodies);
+        self.finish_step(missing, dropped)
+    }
+
+    /// The end of [`Self::step`]: the load slots are made again if loads were dropped, and the
+    /// muscles whose bodies are gone are named.
+    #[inline(always)]
+    fn finish_step(&mut self, missing: Vec<String>, dropped: bool) -> Result<(), MuscleError> {
         if dropped {
             self.loads_dirty = true;
         }

@@ -931,3 +931,30 @@ fn two_arms_driven_by_one_set_move_as_each_does_alone() {
         "opposite activations turn the arms opposite ways: {turned:?}"
     );
 }
+
+/// Switching the channel away and back between two steps changes nothing: the plan is made
+/// again for the same channel, and the arm moves bit for bit as its untouched twin.
+#[test]
+fn a_channel_switched_away_and_back_between_steps_changes_nothing() {
+    let spec = preset("two-dof").unwrap();
+    let mut switched = Rig::from_spec(&spec).unwrap();
+    let mut twin = Rig::from_spec(&spec).unwrap();
+    for rig in [&mut switched, &mut twin] {
+        rig.set_activations(&[0.7, 0.3, 0.2, 0.6]).unwrap();
+    }
+    for step in 0..120 {
+        if step % 7 == 3 {
+            switched.muscles.set_force_channel(ForceChannel::BodyForces);
+            switched.muscles.set_force_channel(ForceChannel::Automatic);
+        }
+        switched.step().unwrap();
+        twin.step().unwrap();
+        assert_eq!(
+            switched.joint_angles().unwrap(),
+            twin.joint_angles().unwrap(),
+            "step {step}"
+        );
+        assert_eq!(switched.tensions(), twin.tensions(), "step {step}");
+    }
+    assert!(twin.joint_angles().unwrap().iter().any(|q| q.abs() > 1e-3));
+}
