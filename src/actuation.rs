@@ -12,9 +12,11 @@
 //!   (`MultibodyJoint::set_spring`). The spring is written with [`CARRIER_STIFFNESS`] (plus any
 //!   stiffness of your own) and a rest position that makes its force `tau` in the current pose;
 //!   the carrier stiffness is far below the last bit of any inertia and damping term it enters,
-//!   so the joint feels a pure generalized force. Rigid bodies are never touched, which matters
-//!   for speed: Rapier marks a body modified on every mutable access, and the next physics step
-//!   then rebuilds cached solver data (about 10% of a two-link arm's step).
+//!   so the joint feels a pure generalized force. A write whose inputs are those of the last one
+//!   (the same force and joint coordinate, and the joint still holding that write, as a resting
+//!   arm's often are) is left out: it would write the same bits. Rigid bodies are never touched,
+//!   which matters for speed: Rapier marks a body modified on every mutable access, and the next
+//!   physics step then rebuilds cached solver data (about 10% of a two-link arm's step).
 //! - **Body channel** (every other body, or every body with [`ForceChannel::BodyForces`]): the
 //!   sums are written into the bodies' user force and torque.
 //!
