@@ -277,16 +277,12 @@ struct PlannedLink {
     body: RigidBodyHandle,
     locked_axes: u8,
     parent: Option<usize>,
-    /// The load on the link's body that only joint-space paths use: the plan check reads that
-    /// body instead of `read_bodies`.
-    joint_space_load: Option<JointSpaceLoad>,
-}
-
-/// A load only joint-space paths use: its slot, and whether the plan drives its link (its body
-/// was dynamic when the plan was made; the root's never is).
-#[derive(Clone, Copy, Debug)]
-struct JointSpaceLoad {
-    slot: usize,
+    /// A load only joint-space paths use is on the link's body: the plan check reads that body
+    /// instead of `read_bodies` (its sleep state goes into `DrivenMultibody::asleep`, not into
+    /// the load).
+    joint_space_load: bool,
+    /// The plan drives the link: its body was dynamic when the plan was made (the root's never
+    /// is).
     driven: bool,
 }
 
@@ -464,7 +460,7 @@ impl Actuation {
         let [driven] = self.plan.multibodies.as_mut_slice() else {
             return false;
         };
-        if world_space_moved || !check_driven(driven, multibody, bodies, &mut self.loads) {
+        if world_space_moved || !check_driven(driven, multibody, bodies) {
             return false;
         }
         clear_tau(driven);
@@ -503,12 +499,11 @@ impl Actuation {
     /// needs anyway. Each such body is its planned link's: a body is in one multibody at most, so
     /// its link is the planned one while that link holds it.
     fn check_plan(&mut self, bodies: &RigidBodySet, multibodies: &MultibodyJointSet) -> bool {
-        let loads = &mut self.loads;
         self.plan.multibodies.iter_mut().all(|driven| {
             let Some(multibody) = multibodies.get_multibody(driven.index) else {
                 return false;
             };
-            check_driven(driven, multibody, bodies, loads)
+            check_driven(driven, multibody, bodies)
         })
     }
 
@@ -522,13 +517,12 @@ impl Actuation {
                     .loads
                     .iter()
                     .position(|l| !l.world_space && l.body == Some(planned.body));
-                planned.joint_space_load = slot.map(|slot| {
+                planned.joint_space_load = slot.is_some();
+                planned.driven = false;
+                if let Some(slot) = slot {
                     on_a_link[slot] = true;
-                    JointSpaceLoad {
-                        slot,
-                        driven: self.plan.links.get(slot).copied().flatten().is_some(),
-                    }
-                });
+                    planned.driven = self.plan.links.get(slot).copied().flatten().is_some();
+                }
             }
         }
         for (load, on_a_link) in self.loads.iter_mut().zip(on_a_link) {
@@ -670,7 +664,8 @@ impl Actuation {
                             body: mb_link.rigid_body_handle(),
                             locked_axes,
                             parent: mb_link.parent_id(),
-                            joint_space_load: None,
+                            joint_space_load: false,
+                            driven: false,
                         });
                         let mut dof = mb_link.assembly_id();
                         for axis in 0..SPATIAL_DIM {
@@ -861,7 +856,6 @@ fn check_driven(
     driven: &mut DrivenMultibody,
     multibody: &Multibody,
     bodies: &RigidBodySet,
-    loads: &mut [BodyLoad],
 ) -> bool {
     if multibody.ndofs() != driven.ndofs || multibody.num_links() != driven.links.len() {
         return false;
@@ -880,35 +874,22 @@ fn check_driven(
             return false;
         }
         let is_root = planned.parent.is_none();
-        if !is_root && planned.joint_space_load.is_none() {
+        if !is_root && !planned.joint_space_load {
             continue;
         }
         let Some(body) = bodies.get(planned.body) else {
             return false;
         };
-        let dynamic = body.is_dynamic();
-        // The root must stay put (see `root_stays_put`). That its joint has no degree of
-        // freedom was checked when the plan was made, and its locked axes, which decide that, are
-        // checked above.
-        if is_root && dynamic {
+        // A link is driven while its body is dynamic, and the root, never driven, must stay put
+        // (see `root_stays_put`; that its joint has no degree of freedom was checked when the
+        // plan was made, and its locked axes, which decide that, are checked above): else a new
+        // plan. The presence, type and link of a load only joint-space paths use are then still
+        // what the plan was made from (`read_loads` set them).
+        if body.is_dynamic() != planned.driven {
             return false;
         }
-        if let Some(JointSpaceLoad { slot, driven }) = planned.joint_space_load {
-            let Some(load) = loads.get_mut(slot) else {
-                return false;
-            };
-            if dynamic != driven {
-                // A link is driven while its body is dynamic (the root never): a new
-                // plan.
-                return false;
-            }
-            // The load's presence, type and link are still what the plan was made from
-            // (`read_loads` set them, and any change fails this check); its sleep state
-            // is this step's.
-            load.sleeping = body.is_sleeping();
-            // As `drive_joints` counts it: over the driven links (not the root).
-            *asleep |= load.sleeping && !is_root;
-        }
+        // As `drive_multibody` counts it: over the driven links (not the root).
+        *asleep |= body.is_sleeping() && !is_root;
     }
     true
 }
@@ -948,7 +929,8 @@ fn drive_multibody(
     };
     for planned in world_space_loads {
         let load = &loads[planned.slot];
-        asleep |= load.sleeping;
+        // A load only joint-space paths use is in `driven.asleep` (its own flag is the plan's).
+        asleep |= load.sleeping && load.world_space;
         if load.force == Vector::ZERO && load.torque == 0.0 {
             // No world-space path pulls on it (joint-space paths are already in `tau`).
             continue;

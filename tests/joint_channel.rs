@@ -7,7 +7,7 @@ use common::{assert_close, tol};
 use rapier_muscles::actuation::ForceChannel;
 use rapier_muscles::arm::{preset, Rig};
 use rapier_muscles::math::{Real, Vector};
-use rapier_muscles::muscle::{MuscleBuilder, MuscleSet};
+use rapier_muscles::muscle::{MuscleBuilder, MuscleHandle, MuscleSet};
 use rapier_muscles::rapier::prelude::*;
 
 /// The revolute axis of a 2D joint in Rapier's spatial layout.
@@ -957,4 +957,89 @@ fn a_channel_switched_away_and_back_between_steps_changes_nothing() {
         assert_eq!(switched.tensions(), twin.tensions(), "step {step}");
     }
     assert!(twin.joint_angles().unwrap().iter().any(|q| q.abs() > 1e-3));
+}
+
+/// A two-link arm on a fixed ground, no gravity, bodies free to sleep, with an idle muscle over
+/// the shoulder (evaluated in joint space) and an idle one from the ground to the forearm over
+/// both joints (in world space): `(world, muscles, [shoulder muscle, two-joint muscle],
+/// [upper arm, forearm])`.
+fn sleepy_two_link_arm() -> (
+    PhysicsWorld,
+    MuscleSet,
+    [MuscleHandle; 2],
+    [RigidBodyHandle; 2],
+) {
+    let mut world = PhysicsWorld::new();
+    world.gravity = Vector::ZERO;
+    let ground = world.bodies.insert(RigidBodyBuilder::fixed());
+    let mass = MassProperties::new(Vector::new(0.15, 0.0), 0.03, 3e-4);
+    let upper = world
+        .bodies
+        .insert(RigidBodyBuilder::dynamic().additional_mass_properties(mass));
+    let fore = world.bodies.insert(
+        RigidBodyBuilder::dynamic()
+            .translation(Vector::new(0.3, 0.0))
+            .additional_mass_properties(mass),
+    );
+    world
+        .multibody_joints
+        .insert(ground, upper, RevoluteJointBuilder::new(), true);
+    world.multibody_joints.insert(
+        upper,
+        fore,
+        RevoluteJointBuilder::new().local_anchor1(Vector::new(0.3, 0.0)),
+        true,
+    );
+    let mut muscles = MuscleSet::new();
+    let shoulder = muscles.insert(
+        MuscleBuilder::new("shoulder")
+            .attach(ground, Vector::new(0.0, 0.08))
+            .attach(upper, Vector::new(0.2, 0.0))
+            .build(&world.bodies)
+            .unwrap(),
+    );
+    let two_joint = muscles.insert(
+        MuscleBuilder::new("two-joint")
+            .attach(ground, Vector::new(0.0, -0.08))
+            .attach(fore, Vector::new(0.2, 0.0))
+            .build(&world.bodies)
+            .unwrap(),
+    );
+    (world, muscles, [shoulder, two_joint], [upper, fore])
+}
+
+/// Whichever muscle of a sleeping arm starts to pull, the one evaluated in joint space or the
+/// one in world space, the arm wakes at the first step and moves.
+#[test]
+fn a_sleeping_arm_wakes_for_a_joint_space_and_for_a_world_space_muscle() {
+    for pulling in 0..2 {
+        let (mut world, mut muscles, handles, links) = sleepy_two_link_arm();
+        let mut steps = 0;
+        while !links.iter().all(|&link| world.bodies[link].is_sleeping()) {
+            step_muscles_in(&mut muscles, &mut world);
+            world.step();
+            steps += 1;
+            assert!(steps < 3000, "the idle arm never fell asleep");
+        }
+        let start: Vec<Real> = links
+            .iter()
+            .map(|&link| world.bodies[link].rotation().angle())
+            .collect();
+        muscles.set_activation(handles[pulling], 0.6).unwrap();
+        step_muscles_in(&mut muscles, &mut world);
+        world.step();
+        assert!(
+            links.iter().all(|&link| !world.bodies[link].is_sleeping()),
+            "muscle {pulling}: woken by the first pull"
+        );
+        for _ in 0..30 {
+            step_muscles_in(&mut muscles, &mut world);
+            world.step();
+        }
+        let moved = links
+            .iter()
+            .zip(&start)
+            .any(|(&link, start)| (world.bodies[link].rotation().angle() - start).abs() > 1e-3);
+        assert!(moved, "muscle {pulling}: the arm moved");
+    }
 }
