@@ -250,10 +250,10 @@ struct DrivenMultibody {
     /// This step: a link with a load only joint-space paths use sleeps (from the plan check).
     asleep: bool,
     /// This step's generalized forces: those of the muscles evaluated in joint space (from
-    /// `prepare`), then the other loads' `J^T w` (in `drive_joints`, which takes them out as it
-    /// writes them).
+    /// `prepare`), then the other loads' `J^T w` (in `drive_multibody`, which takes them out as
+    /// it writes them).
     tau: Vec<Real>,
-    /// Every entry of `tau` is zero: the last `drive_joints` took them all.
+    /// Every entry of `tau` is zero: the last `drive_multibody` took them all.
     tau_taken: bool,
 }
 
