@@ -1,0 +1,133 @@
+//! Wall-clock cost of the muscles on a step, measured against the same world without them in one
+//! process: `cargo run --release --example step_ab -- ARM [ROUNDS]` with `ARM` a preset name or
+//! `chain-N`.
+//!
+//! Three worlds of the arm are stepped in interleaved chunks of 5000 steps, `ROUNDS` times each
+//! (default 400), in a rotating order, so that the machine's drifts and bursts of load hit all
+//! three alike:
+//! - `rapier`: the world alone, at its initial pose (what the criterion `rapier_only` benches
+//!   step);
+//! - `muscles`: `Rig::step` (muscles, world, subnormal flush) with the activations of
+//!   `step_loop` (0.7/0.3 alternating), brought to rest first;
+//! - `frozen`: a world brought to rest by its muscles as `muscles`, then stepped without them (the
+//!   physics step and the subnormal flush `Rig::step` does, without which a resting arm's step
+//!   slows down, see `arm::flush_subnormal_velocities`): the joint springs keep the muscles' last
+//!   generalized forces, so this is Rapier's own step in the muscle world, at the rest pose.
+//!
+//! It prints the per-step time of each (the fastest chunk, and the 10th and 50th percentiles) and
+//! the ratios `muscles / rapier`, `frozen / rapier` and `muscles / frozen`. On a shared machine
+//! criterion's separate runs of each bench drift by more than the effect; chunks interleaved in
+//! one process do not (see BENCHMARKS.md).
+use rapier_muscles::arm::{chain, flush_subnormal_velocities, preset, ArmSpec, Rig};
+use rapier_muscles::math::Real;
+use std::process::ExitCode;
+use std::time::Instant;
+
+const CHUNK_STEPS: usize = 5000;
+
+fn main() -> ExitCode {
+    let args: Vec<String> = std::env::args().skip(1).collect();
+    let (arm, rounds) = match args.as_slice() {
+        [arm] => (arm, "400"),
+        [arm, rounds] => (arm, rounds.as_str()),
+        _ => {
+            eprintln!("usage: step_ab ARM (preset or chain-N) [ROUNDS]");
+            return ExitCode::from(2);
+        }
+    };
+    let Ok(rounds @ 1..) = rounds.parse::<usize>() else {
+        eprintln!("ROUNDS must be a whole number above 0, got {rounds:?}");
+        return ExitCode::from(2);
+    };
+    let spec = match arm.strip_prefix("chain-").map(str::parse::<usize>) {
+        Some(Ok(links)) => chain(links),
+        Some(Err(e)) => {
+            eprintln!("bad chain length in {arm:?}: {e}");
+            return ExitCode::from(2);
+        }
+        None => match preset(arm) {
+            Some(spec) => spec,
+            None => {
+                eprintln!("unknown preset {arm:?}");
+                return ExitCode::from(2);
+            }
+        },
+    };
+    match measure(&spec, rounds) {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("{e}");
+            ExitCode::FAILURE
+        }
+    }
+}
+
+/// A rig of `spec` whose muscles at `step_loop`'s activations have brought it to rest.
+fn resting_rig(spec: &ArmSpec) -> Result<Rig, String> {
+    let mut rig = Rig::from_spec(spec).map_err(|e| e.to_string())?;
+    let activations: Vec<Real> = (0..spec.muscles.len())
+        .map(|i| if i % 2 == 0 { 0.7 } else { 0.3 })
+        .collect();
+    rig.set_activations(&activations)
+        .map_err(|e| e.to_string())?;
+    for _ in 0..3000 {
+        rig.step().map_err(|e| e.to_string())?;
+    }
+    Ok(rig)
+}
+
+fn measure(spec: &ArmSpec, rounds: usize) -> Result<(), String> {
+    let mut bare = Rig::from_spec(spec).map_err(|e| e.to_string())?;
+    let mut muscles = resting_rig(spec)?;
+    let mut frozen = resting_rig(spec)?;
+    let frozen_arm = frozen
+        .joints()
+        .first()
+        .and_then(|joint| frozen.world.multibody_joints.rigid_body_link(joint.child))
+        .map(|link| link.multibody)
+        .ok_or("the arm has no joint")?;
+    let names = ["rapier", "muscles", "frozen"];
+    let mut times_us: [Vec<f64>; 3] = Default::default();
+    for round in 0..rounds {
+        for offset in 0..3 {
+            let which = (round + offset) % 3;
+            let start = Instant::now();
+            for _ in 0..CHUNK_STEPS {
+                match which {
+                    0 => bare.world.step(),
+                    1 => muscles.step().map_err(|e| e.to_string())?,
+                    _ => {
+                        frozen.world.step();
+                        flush_subnormal_velocities(&mut frozen.world.multibody_joints, frozen_arm);
+                    }
+                }
+            }
+            times_us[which].push(start.elapsed().as_secs_f64() / CHUNK_STEPS as f64 * 1e6);
+        }
+    }
+    for times in &mut times_us {
+        times.sort_by(f64::total_cmp);
+    }
+    let at = |which: usize, fraction: f64| {
+        let times = &times_us[which];
+        times[((times.len() - 1) as f64 * fraction) as usize]
+    };
+    println!("us per step over {rounds} chunks of {CHUNK_STEPS} steps each:");
+    for (which, name) in names.iter().enumerate() {
+        println!(
+            "  {name:8} fastest {:.4}  p10 {:.4}  p50 {:.4}",
+            at(which, 0.0),
+            at(which, 0.1),
+            at(which, 0.5)
+        );
+    }
+    for (label, fraction) in [("fastest", 0.0), ("p10", 0.1), ("p50", 0.5)] {
+        println!(
+            "  {label:8} muscles / rapier {:.4}  frozen / rapier {:.4}  muscles / frozen {:.4}",
+            at(1, fraction) / at(0, fraction),
+            at(2, fraction) / at(0, fraction),
+            at(1, fraction) / at(2, fraction)
+        );
+    }
+    Ok(())
+}
