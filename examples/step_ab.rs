@@ -18,7 +18,9 @@
 //! the ratios `muscles / rapier`, `frozen / rapier` and `muscles / frozen`. On a shared machine
 //! criterion's separate runs of each bench drift by more than the effect; chunks interleaved in
 //! one process do not (see BENCHMARKS.md).
-use rapier_muscles::arm::{chain, flush_subnormal_velocities, preset, ArmSpec, Rig};
+use rapier_muscles::arm::{
+    flush_subnormal_velocities, preset_or_chain, ArmSpec, Rig, PRESET_NAMES,
+};
 use rapier_muscles::math::Real;
 use std::process::ExitCode;
 use std::time::Instant;
@@ -39,19 +41,12 @@ fn main() -> ExitCode {
         eprintln!("ROUNDS must be a whole number above 0, got {rounds:?}");
         return ExitCode::from(2);
     };
-    let spec = match arm.strip_prefix("chain-").map(str::parse::<usize>) {
-        Some(Ok(links)) => chain(links),
-        Some(Err(e)) => {
-            eprintln!("bad chain length in {arm:?}: {e}");
-            return ExitCode::from(2);
-        }
-        None => match preset(arm) {
-            Some(spec) => spec,
-            None => {
-                eprintln!("unknown preset {arm:?}");
-                return ExitCode::from(2);
-            }
-        },
+    let Some(spec) = preset_or_chain(arm) else {
+        eprintln!(
+            "unknown arm {arm:?}: a preset ({}) or chain-N",
+            PRESET_NAMES.join(", ")
+        );
+        return ExitCode::from(2);
     };
     match measure(&spec, rounds) {
         Ok(()) => ExitCode::SUCCESS,

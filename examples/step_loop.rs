@@ -22,7 +22,7 @@
 //! the `Collected` totals (see BENCHMARKS.md); the difference of two step counts divided by their
 //! difference is the cost of one step, set-up cancelled.
 use rapier_muscles::actuation::{ForceChannel, CARRIER_STIFFNESS};
-use rapier_muscles::arm::{chain, preset, ArmSpec, Rig};
+use rapier_muscles::arm::{preset_or_chain, ArmSpec, Rig, PRESET_NAMES};
 use rapier_muscles::math::Real;
 use std::process::ExitCode;
 
@@ -38,19 +38,12 @@ fn main() -> ExitCode {
             return ExitCode::from(2);
         }
     };
-    let spec = match arm.strip_prefix("chain-").map(str::parse::<usize>) {
-        Some(Ok(links)) => chain(links),
-        Some(Err(e)) => {
-            eprintln!("bad chain length in {arm:?}: {e}");
-            return ExitCode::from(2);
-        }
-        None => match preset(arm) {
-            Some(spec) => spec,
-            None => {
-                eprintln!("unknown preset {arm:?}");
-                return ExitCode::from(2);
-            }
-        },
+    let Some(spec) = preset_or_chain(arm) else {
+        eprintln!(
+            "unknown arm {arm:?}: a preset ({}) or chain-N",
+            PRESET_NAMES.join(", ")
+        );
+        return ExitCode::from(2);
     };
     let Ok(steps) = steps.parse::<usize>() else {
         eprintln!("STEPS must be a whole number, got {steps:?}");
