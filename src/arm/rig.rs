@@ -448,11 +448,9 @@ impl Rig {
         let joint = self.joints.get(index)?;
         let multibodies = &self.world.multibody_joints;
         let id = multibodies.rigid_body_link(joint.child)?;
-        let link = multibodies.get_multibody(id.multibody)?.link(id.id)?;
-        let parent = multibodies
-            .get_multibody(id.multibody)?
-            .link(link.parent_id()?)?
-            .rigid_body_handle();
+        let multibody = multibodies.get_multibody(id.multibody)?;
+        let link = multibody.link(id.id)?;
+        let parent = multibody.link(link.parent_id()?)?.rigid_body_handle();
         let parent_spec = &self.spec.joints.get(index)?.parent;
         (is_revolute(link) && Some(parent) == self.body(parent_spec))
             .then_some((id.multibody, link))
