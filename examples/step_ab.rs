@@ -2,9 +2,9 @@
 //! process: `cargo run --release --example step_ab -- ARM [ROUNDS]` with `ARM` a preset name or
 //! `chain-N`.
 //!
-//! Three worlds of the arm are stepped in interleaved chunks of 5000 steps, `ROUNDS` times each
+//! Five worlds of the arm are stepped in interleaved chunks of 5000 steps, `ROUNDS` times each
 //! (default 400), in a rotating order, so that the machine's drifts and bursts of load hit all
-//! three alike:
+//! five alike:
 //! - `rapier`: the world alone, at its initial pose (what the criterion `rapier_only` benches
 //!   step);
 //! - `muscles`: `Rig::step` (muscles, world, subnormal flush) with the activations of
@@ -12,10 +12,19 @@
 //! - `frozen`: a world brought to rest by its muscles as `muscles`, then stepped without them (the
 //!   physics step and the subnormal flush `Rig::step` does, without which a resting arm's step
 //!   slows down, see `arm::flush_subnormal_velocities`): the joint springs keep the muscles' last
-//!   generalized forces, so this is Rapier's own step in the muscle world, at the rest pose.
+//!   generalized forces, so this is Rapier's own step in the muscle world, at the rest pose;
+//! - `posed`: the world alone, posed at the angles where `muscles` rests (whether Rapier's own
+//!   step depends on the pose);
+//! - `twice`: as `muscles`, with one more `MuscleSet::step` right before `Rig::step`'s. The
+//!   second call finds the muscle step's code and data where the first left them, so
+//!   `twice - muscles` is what a muscle step costs in a warm cache, and `muscles - frozen` what
+//!   it costs between physics steps (with `Rig::step`'s own work). At rest the extra Hill step
+//!   holds each tension where it is (the rest tension is the fixed point of either), so the arm
+//!   rests where `muscles` does.
 //!
-//! It prints the per-step time of each (the fastest chunk, and the 10th and 50th percentiles) and
-//! the ratios `muscles / rapier`, `frozen / rapier` and `muscles / frozen`. On a shared machine
+//! It prints the per-step time of each (the fastest chunk, and the 10th and 50th percentiles),
+//! the ratios `muscles / rapier`, `frozen / rapier`, `muscles / frozen` and `posed / rapier`,
+//! and the differences `muscles - frozen` and `twice - muscles` in ns. On a shared machine
 //! criterion's separate runs of each bench drift by more than the effect; chunks interleaved in
 //! one process do not (see BENCHMARKS.md).
 use rapier_muscles::arm::{
@@ -81,19 +90,35 @@ fn measure(spec: &ArmSpec, rounds: usize) -> Result<(), String> {
         .and_then(|joint| frozen.world.multibody_joints.rigid_body_link(joint.child))
         .map(|link| link.multibody)
         .ok_or("the arm has no joint")?;
-    let names = ["rapier", "muscles", "frozen"];
-    let mut times_us: [Vec<f64>; 3] = Default::default();
+    let mut posed = Rig::from_spec(spec).map_err(|e| e.to_string())?;
+    let rest_angles = muscles.joint_angles().map_err(|e| e.to_string())?;
+    posed
+        .set_joint_angles(&rest_angles)
+        .map_err(|e| e.to_string())?;
+    let mut twice = resting_rig(spec)?;
+    let dt_secs = twice.dt_secs();
+    let names = ["rapier", "muscles", "frozen", "posed", "twice"];
+    let mut times_us: [Vec<f64>; 5] = Default::default();
     for round in 0..rounds {
-        for offset in 0..3 {
-            let which = (round + offset) % 3;
+        for offset in 0..names.len() {
+            let which = (round + offset) % names.len();
             let start = Instant::now();
             for _ in 0..CHUNK_STEPS {
                 match which {
                     0 => bare.world.step(),
                     1 => muscles.step().map_err(|e| e.to_string())?,
-                    _ => {
+                    2 => {
                         frozen.world.step();
                         flush_subnormal_velocities(&mut frozen.world.multibody_joints, frozen_arm);
+                    }
+                    3 => posed.world.step(),
+                    _ => {
+                        let world = &mut twice.world;
+                        twice
+                            .muscles
+                            .step(dt_secs, &mut world.bodies, &mut world.multibody_joints)
+                            .map_err(|e| e.to_string())?;
+                        twice.step().map_err(|e| e.to_string())?;
                     }
                 }
             }
@@ -118,10 +143,18 @@ fn measure(spec: &ArmSpec, rounds: usize) -> Result<(), String> {
     }
     for (label, fraction) in [("fastest", 0.0), ("p10", 0.1), ("p50", 0.5)] {
         println!(
-            "  {label:8} muscles / rapier {:.4}  frozen / rapier {:.4}  muscles / frozen {:.4}",
+            "  {label:8} muscles / rapier {:.4}  frozen / rapier {:.4}  muscles / frozen {:.4}  \
+             posed / rapier {:.4}",
             at(1, fraction) / at(0, fraction),
             at(2, fraction) / at(0, fraction),
-            at(1, fraction) / at(2, fraction)
+            at(1, fraction) / at(2, fraction),
+            at(3, fraction) / at(0, fraction)
+        );
+        println!(
+            "  {:8} muscles - frozen {:.1} ns  twice - muscles {:.1} ns",
+            "",
+            (at(1, fraction) - at(2, fraction)) * 1e3,
+            (at(4, fraction) - at(1, fraction)) * 1e3
         );
     }
     Ok(())
