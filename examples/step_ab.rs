@@ -31,7 +31,8 @@
 //! It prints the per-step time of each (the fastest chunk, and the 10th and 50th percentiles),
 //! the ratios `muscles / rapier`, `frozen / rapier`, `muscles / frozen`, `posed / rapier` and
 //! `floor / rapier`, the differences `muscles - frozen`, `twice - muscles` and `floor - frozen`
-//! in ns, and how far the `floor` world rests from the `muscles` one. On a shared machine
+//! in ns, and how far the `floor` world rests from the `muscles` one (it fails if that is more
+//! than rounding: the floor would not be the same physics). On a shared machine
 //! criterion's separate runs of each bench drift by more than the effect; chunks interleaved in
 //! one process do not (see BENCHMARKS.md).
 use rapier_muscles::actuation::CARRIER_STIFFNESS;
@@ -47,6 +48,13 @@ use std::process::ExitCode;
 use std::time::Instant;
 
 const CHUNK_STEPS: usize = 5000;
+
+/// How far the `floor` world may rest from the `muscles` one, rad: 64 ulps of 1 rad (1.4e-14 in
+/// f64, 7.6e-6 in f32). Both evaluate the same formulas, so an order of operations that differs
+/// would move a rest by a few ulps, and they rest at the same angles to the bit in both
+/// precisions. A physics that differs moves it by far more: an error of 1 um in one two-dof
+/// muscle's stretch moves the floor world 7.6e-6 rad within one round (f64).
+const FLOOR_REST_TOLERANCE_RAD: Real = 64.0 * Real::EPSILON;
 
 fn main() -> ExitCode {
     let args: Vec<String> = std::env::args().skip(1).collect();
@@ -207,6 +215,17 @@ fn measure(spec: &ArmSpec, rounds: usize) -> Result<(), String> {
             .map(|(a, b)| (a - b).abs())
             .fold(0.0, Real::max);
         println!("  the floor world rests {apart_rad:e} rad from the muscles one (largest joint)");
+        let all_finite = floor_angles
+            .iter()
+            .chain(&muscle_angles)
+            .all(|a| a.is_finite());
+        if !all_finite || apart_rad > FLOOR_REST_TOLERANCE_RAD {
+            return Err(format!(
+                "the floor world rests at {floor_angles:?} rad, the muscles one at \
+                 {muscle_angles:?}: the floor is not the muscle step's physics, and its figures \
+                 mean nothing"
+            ));
+        }
     }
     Ok(())
 }
