@@ -100,16 +100,20 @@ fn resting_rig(spec: &ArmSpec) -> Result<Rig, String> {
     Ok(rig)
 }
 
+/// The multibody of `rig`'s arm (the one its first joint is in).
+fn arm_multibody(rig: &Rig) -> Result<MultibodyIndex, String> {
+    rig.joints()
+        .first()
+        .and_then(|joint| rig.world.multibody_joints.rigid_body_link(joint.child))
+        .map(|link| link.multibody)
+        .ok_or_else(|| "the arm has no joint".to_string())
+}
+
 fn measure(spec: &ArmSpec, rounds: usize) -> Result<(), String> {
     let mut bare = Rig::from_spec(spec).map_err(|e| e.to_string())?;
     let mut muscles = resting_rig(spec)?;
     let mut frozen = resting_rig(spec)?;
-    let frozen_arm = frozen
-        .joints()
-        .first()
-        .and_then(|joint| frozen.world.multibody_joints.rigid_body_link(joint.child))
-        .map(|link| link.multibody)
-        .ok_or("the arm has no joint")?;
+    let frozen_arm = arm_multibody(&frozen)?;
     let mut posed = Rig::from_spec(spec).map_err(|e| e.to_string())?;
     let rest_angles = muscles.joint_angles().map_err(|e| e.to_string())?;
     posed
@@ -269,12 +273,7 @@ impl Floor {
     /// what it cannot compile.
     fn new(rig: &Rig) -> Result<Self, String> {
         let set = &rig.world.multibody_joints;
-        let arm = rig
-            .joints()
-            .first()
-            .and_then(|joint| set.rigid_body_link(joint.child))
-            .map(|link| link.multibody)
-            .ok_or("the arm has no joint")?;
+        let arm = arm_multibody(rig)?;
         let multibody = set.get_multibody(arm).ok_or("the arm has no multibody")?;
         let muscles = rig
             .muscles
