@@ -212,6 +212,40 @@ impl HillStep {
         }
     }
 
+    /// [`Self::step_tension`] and how the end tension depends on the motion over the step:
+    /// `(T, dT/dx, dT/dv)`, the partial derivatives in the start stretch `x` (N/m) and the
+    /// stretch rate `v` (N s/m) while the muscle stays taut over the whole step, zeros otherwise
+    /// (a slack or slackening muscle: its end tension does not depend smoothly on the motion).
+    ///
+    /// With `e = exp(-lambda dt)`: `dT/dx = g Kp (1 - e)` and
+    /// `dT/dv = g Kp dt + g (b - Kp / lambda) (1 - e)`, both positive.
+    #[inline]
+    #[must_use]
+    pub fn step_tension_with_slopes(
+        &self,
+        tension: Real,
+        stretch: Real,
+        stretch_rate: Real,
+        activation: Real,
+    ) -> (Real, Real, Real) {
+        let tension = tension.max(0.0);
+        let step = LinearStep::new(self, stretch, stretch_rate, activation);
+        match step.advance_taut(tension, self.dt_secs, self.decay_m1) {
+            Some(at_end) if at_end > 0.0 => {
+                let (kp, b) = (self.params.kp, self.params.b);
+                let d_dx = -self.gain * kp * self.decay_m1;
+                let d_dv = self.gain * kp * self.dt_secs - self.gain * (b - kp / self.rate) * self.decay_m1;
+                (at_end, d_dx, d_dv)
+            }
+            Some(at_end) => (at_end, 0.0, 0.0),
+            None => (
+                self.step_tension_general(tension, stretch, stretch_rate, activation),
+                0.0,
+                0.0,
+            ),
+        }
+    }
+
     /// [`Self::step_tension`] in every case, out of line: it makes the step again from its
     /// inputs, so the common case keeps the step in registers (see [`LinearStep::advance_taut`]).
     #[inline(never)]
@@ -445,6 +479,24 @@ mod tests {
         assert!(coarse > 0.0);
         let tol = if cfg!(feature = "f64") { 1e-10 } else { 1e-4 };
         assert!((coarse - fine).abs() <= tol * coarse, "{coarse} vs {fine}");
+    }
+
+    #[test]
+    fn slopes_equal_finite_differences_of_the_step() {
+        let step = HillStep::new(HillParams::new(750.0, 1360.0, 500.0).unwrap(), 1.0 / 60.0);
+        let (t0, x, v, a) = (20.0, 0.01, -0.05, 30.0);
+        let (tension, d_dx, d_dv) = step.step_tension_with_slopes(t0, x, v, a);
+        assert_eq!(tension, step.step_tension(t0, x, v, a));
+        // The taut step is affine in x and v: central differences are exact to rounding.
+        let h = 1e-3;
+        // Rounding of T (20 N) over 2h: 1e-11 relative in f64, 1e-4 in f32.
+        let tolerance = if cfg!(feature = "f64") { 1e-8 } else { 1e-3 };
+        let fd_x = (step.step_tension(t0, x + h, v, a) - step.step_tension(t0, x - h, v, a)) / (2.0 * h);
+        let fd_v = (step.step_tension(t0, x, v + h, a) - step.step_tension(t0, x, v - h, a)) / (2.0 * h);
+        assert!((fd_x - d_dx).abs() <= tolerance * d_dx, "{fd_x} {d_dx}");
+        assert!((fd_v - d_dv).abs() <= tolerance * d_dv, "{fd_v} {d_dv}");
+        // Slack: no slope.
+        assert_eq!(step.step_tension_with_slopes(0.0, -0.5, 0.0, 0.0), (0.0, 0.0, 0.0));
     }
 
     #[test]

@@ -34,6 +34,8 @@ struct Hinge {
     child_point: Vector,
     /// This step: `dl/dq`, m/rad.
     dl_dq: Real,
+    /// This step: `d^2 l / dq^2`, m/rad^2.
+    d2l_dq2: Real,
 }
 
 /// A muscle path in joint coordinates (see the module docs).
@@ -95,6 +97,7 @@ impl JointPath {
                     parent_point,
                     child_point,
                     dl_dq: 0.0,
+                    d2l_dq2: 0.0,
                 });
             }
             previous = Some((link_id, point));
@@ -151,6 +154,38 @@ impl JointPath {
     }
 }
 
+impl JointPath {
+    /// Adds, for the last [`Self::sample`], the linearisation of each spanned joint's
+    /// generalized force `tau = -T dl/dq` in its own coordinate and velocity: the stiffness
+    /// `-dtau/dq = dT/dx (dl/dq)^2 + T d^2l/dq^2` (N m/rad) and the damping
+    /// `-dtau/dq_dot = dT/dv_end (dl/dq)^2` (N m s/rad), given the Hill step's slopes in the
+    /// stretch at the step's end (`dt_dx`, N/m) and in the stretch rate at a fixed end stretch
+    /// (`dt_dv`, N s/m). Cross terms between joints are not added (they stay explicit).
+    #[inline]
+    pub(crate) fn add_slopes(
+        &self,
+        tension: Real,
+        dt_dx: Real,
+        dt_dv: Real,
+        stiffness: &mut [Real],
+        damping: &mut [Real],
+    ) {
+        let mut add = |hinge: &Hinge| {
+            let r2 = hinge.dl_dq * hinge.dl_dq;
+            if let Some(k) = stiffness.get_mut(hinge.dof) {
+                *k += dt_dx * r2 + tension * hinge.d2l_dq2;
+            }
+            if let Some(d) = damping.get_mut(hinge.dof) {
+                *d += dt_dv * r2;
+            }
+        };
+        match &self.hinges {
+            Hinges::One(hinge) => add(hinge),
+            Hinges::Many(hinges) => hinges.iter().for_each(add),
+        }
+    }
+}
+
 impl Hinge {
     /// The segment's length (m) and lengthening velocity (m/s) in the multibody's current pose
     /// and motion (`velocities` its generalized velocities); keeps `dl/dq`. `None` if the
@@ -162,10 +197,14 @@ impl Hinge {
         let anchor = link.joint.data.local_frame1.translation;
         let delta = child_in_parent - self.parent_point;
         let segment_length = delta.length();
-        self.dl_dq = if segment_length > 0.0 {
-            cross(child_in_parent - anchor, delta) / segment_length
+        let arm = child_in_parent - anchor;
+        (self.dl_dq, self.d2l_dq2) = if segment_length > 0.0 {
+            let dl_dq = cross(arm, delta) / segment_length;
+            // d/dq of (arm x delta) / l, with d(arm)/dq = d(delta)/dq = perp(arm).
+            let d2l_dq2 = (arm.length_squared() - arm.dot(delta) - dl_dq * dl_dq) / segment_length;
+            (dl_dq, d2l_dq2)
         } else {
-            0.0
+            (0.0, 0.0)
         };
         let velocity = self.dl_dq * velocities.get(self.dof).copied().unwrap_or(0.0);
         Some((segment_length, velocity))

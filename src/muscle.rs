@@ -18,7 +18,7 @@
 //! step: if you step muscles before that, call `recompute_mass_properties_from_colliders` on the
 //! bodies first (as [`crate::arm::Rig`] does).
 
-use crate::actuation::{Actuation, BodyLoad, DrivenMultibodies, ForceChannel};
+use crate::actuation::{Actuation, BodyLoad, Coupling, DrivenMultibodies, ForceChannel};
 use crate::error::{MuscleError, ParameterError};
 use crate::hill::{HillParams, HillStep};
 use crate::joint_path::JointPath;
@@ -692,6 +692,19 @@ impl MuscleSet {
         self.actuation.set_channel(channel);
     }
 
+    /// How the muscles' dependence on the motion within a step reaches the solver (see
+    /// [`crate::actuation`]).
+    #[must_use]
+    pub fn coupling(&self) -> Coupling {
+        self.actuation.coupling
+    }
+
+    /// Chooses the coupling from the next [`Self::step`] on. [`Coupling::Implicit`] (the default)
+    /// is what keeps strong muscles on light limbs stable; rest states do not depend on it.
+    pub fn set_coupling(&mut self, coupling: Coupling) {
+        self.actuation.coupling = coupling;
+    }
+
     /// Your own spring `(stiffness, rest)` on `axis` of the multibody joint whose child body is
     /// `joint_body`, if the set drives that joint (joint channel): the joint holds this spring
     /// plus the muscles' generalized force.
@@ -816,8 +829,12 @@ fn step_muscles(
             Some(step) if step.dt_secs() == dt_secs => step,
             _ => hill_step.insert(HillStep::new(*params, dt_secs)),
         };
-        let new_tension =
-            hill.step_tension(*tension, length_m - *rest_length_m, velocity, *activation);
+        let stretch = length_m - *rest_length_m;
+        let (new_tension, dt_dx, dt_dv) = if joint_path.is_some() {
+            hill.step_tension_with_slopes(*tension, stretch, velocity, *activation)
+        } else {
+            (hill.step_tension(*tension, stretch, velocity, *activation), 0.0, 0.0)
+        };
         *tension = if new_tension.is_finite() {
             new_tension
         } else {
@@ -827,7 +844,9 @@ fn step_muscles(
             continue;
         }
         if let Some(path) = joint_path {
-            actuation.add_joint_path_tension(path, *tension);
+            // The slopes in the end stretch and, at a fixed end stretch, in the stretch rate.
+            let slopes = (dt_dx, dt_dv - dt_dx * dt_secs);
+            actuation.add_joint_path_tension(path, *tension, slopes);
             continue;
         }
         for point in points.iter() {

@@ -4,14 +4,28 @@
 
 mod common;
 use common::{assert_close, tol};
-use rapier_muscles::actuation::ForceChannel;
-use rapier_muscles::arm::{preset, Rig};
+use rapier_muscles::actuation::{Coupling, ForceChannel};
+use rapier_muscles::arm::{preset, ArmSpec, Rig};
 use rapier_muscles::math::{Real, Vector};
 use rapier_muscles::muscle::{MuscleBuilder, MuscleHandle, MuscleSet};
 use rapier_muscles::rapier::prelude::*;
 
 /// The revolute axis of a 2D joint in Rapier's spatial layout.
 const ANGULAR: usize = 2;
+
+/// A rig whose muscles act explicitly: the body channel has no implicit terms, so the two
+/// channels (and the user-spring bookkeeping) are compared with the tension held over the step.
+fn explicit_rig(spec: &ArmSpec) -> Result<Rig, rapier_muscles::arm::SpecError> {
+    let mut rig = Rig::from_spec(spec)?;
+    rig.muscles.set_coupling(Coupling::Explicit);
+    Ok(rig)
+}
+
+fn explicit_set() -> MuscleSet {
+    let mut muscles = MuscleSet::new();
+    muscles.set_coupling(Coupling::Explicit);
+    muscles
+}
 
 fn joint_of(rig: &Rig, body: &str) -> RigidBodyHandle {
     rig.body(body).unwrap()
@@ -84,7 +98,7 @@ fn both_channels_drive_the_arm_alike() {
     // same motion to rounding (the carrier stiffness changes no inertia or damping term).
     for arm in ["one-dof", "two-dof", "two-dof-biarticular"] {
         let make = |channel| {
-            let mut rig = Rig::from_spec(&preset(arm).unwrap()).unwrap();
+            let mut rig = explicit_rig(&preset(arm).unwrap()).unwrap();
             rig.muscles.set_force_channel(channel);
             let activations: Vec<Real> = (0..rig.muscle_handles().len())
                 .map(|i| [0.9, 0.1, 0.3, 0.8, 0.5, 0.2][i])
@@ -130,7 +144,7 @@ fn both_channels_drive_the_arm_alike() {
 
 #[test]
 fn the_users_spring_is_kept_and_restored_exactly() {
-    let mut rig = Rig::from_spec(&preset("one-dof").unwrap()).unwrap();
+    let mut rig = explicit_rig(&preset("one-dof").unwrap()).unwrap();
     let limb = joint_of(&rig, "base");
     rig.set_activations(&[0.8, 0.1]).unwrap();
     set_spring(&mut rig, limb, 0.05, 0.3);
@@ -207,7 +221,7 @@ fn step_muscles_from(rig: &mut Rig, tensions: &[Real]) {
 /// the user's spring, a new pose and a new force still reach it.
 #[test]
 fn a_repeated_write_changes_nothing_and_any_change_still_reaches_the_joint() {
-    let mut rig = Rig::from_spec(&preset("one-dof").unwrap()).unwrap();
+    let mut rig = explicit_rig(&preset("one-dof").unwrap()).unwrap();
     let limb = joint_of(&rig, "base");
     rig.set_activations(&[0.8, 0.1]).unwrap();
     // A few steps: the tensions have risen, the arm has not reached its rest (no net torque).
@@ -273,7 +287,7 @@ fn a_repeated_write_changes_nothing_and_any_change_still_reaches_the_joint() {
 
 #[test]
 fn switching_channels_moves_the_force_and_leaves_nothing_behind() {
-    let mut rig = Rig::from_spec(&preset("one-dof").unwrap()).unwrap();
+    let mut rig = explicit_rig(&preset("one-dof").unwrap()).unwrap();
     let limb = joint_of(&rig, "base");
     rig.set_activations(&[0.8, 0.1]).unwrap();
     let user_force = Vector::new(0.01, -0.02);
@@ -328,7 +342,7 @@ fn a_sleeping_arm_wakes_when_its_muscles_pull() {
         world.bodies[limb].is_sleeping(),
         "the idle arm falls asleep"
     );
-    let mut muscles = MuscleSet::new();
+    let mut muscles = explicit_set();
     muscles.insert(
         MuscleBuilder::new("flexor")
             .attach(ground, Vector::new(0.0, 0.1))
@@ -356,7 +370,7 @@ fn a_sleeping_arm_wakes_when_its_muscles_pull() {
 #[test]
 fn an_arm_asleep_under_idle_muscles_wakes_when_they_pull() {
     let (mut world, ground, limb) = one_limb_world();
-    let mut muscles = MuscleSet::new();
+    let mut muscles = explicit_set();
     let flexor = muscles.insert(
         MuscleBuilder::new("flexor")
             .attach(ground, Vector::new(0.0, 0.1))
@@ -412,7 +426,7 @@ fn a_free_floating_multibody_takes_body_forces() {
     let hinge = RevoluteJointBuilder::new().local_anchor1(Vector::new(0.4, 0.0));
     world.multibody_joints.insert(root, limb, hinge, true);
     world.step();
-    let mut muscles = MuscleSet::new();
+    let mut muscles = explicit_set();
     muscles.insert(
         MuscleBuilder::new("m")
             .attach(root, Vector::new(0.1, 0.1))
@@ -477,7 +491,7 @@ fn branching_tree(channel: ForceChannel) -> (PhysicsWorld, MuscleSet, [RigidBody
     joints.insert(trunk, branch_b, hinge(0.4), true).unwrap();
     joints.insert(branch_a, tip, hinge(0.4), true).unwrap();
     world.step();
-    let mut muscles = MuscleSet::new();
+    let mut muscles = explicit_set();
     muscles.set_force_channel(channel);
     // (attachments, activation) per muscle.
     type Path<'a> = &'a [(RigidBodyHandle, [Real; 2])];
@@ -586,7 +600,7 @@ fn with_substeps_the_channels_agree_to_first_order_in_dt() {
                 let mut spec = preset(arm).unwrap();
                 spec.simulation.substeps = 4; // Rapier's default
                 spec.simulation.dt_secs /= divisor as Real;
-                let mut rig = Rig::from_spec(&spec).unwrap();
+                let mut rig = explicit_rig(&spec).unwrap();
                 rig.muscles.set_force_channel(channel);
                 let activations: Vec<Real> = (0..rig.muscle_handles().len())
                     .map(|i| [0.9, 0.1, 0.3, 0.8][i])
@@ -676,7 +690,7 @@ fn joint_space_paths_match_the_body_jacobians_in_any_pose_and_motion() {
             let velocities: Vec<Real> = spec.joints.iter().map(|_| uniform(-3.0, 3.0)).collect();
             let activations: Vec<Real> = spec.muscles.iter().map(|_| uniform(0.0, 1.0)).collect();
             let make = |channel| {
-                let mut rig = Rig::from_spec(spec).unwrap();
+                let mut rig = explicit_rig(spec).unwrap();
                 rig.muscles.set_force_channel(channel);
                 rig.set_activations(&activations).unwrap();
                 rig.set_joint_angles(&angles).unwrap();
@@ -759,7 +773,7 @@ fn a_joint_moved_to_another_parent_takes_its_paths_out_of_joint_space() {
     // case an edit ever keeps the index.) The muscles are at zero activation in the pose they were
     // built in (zero tension: neither channel writes anything, so both worlds stay alike).
     let make = |channel| {
-        let mut rig = Rig::from_spec(&rapier_muscles::arm::chain(3)).unwrap();
+        let mut rig = explicit_rig(&rapier_muscles::arm::chain(3)).unwrap();
         rig.muscles.set_force_channel(channel);
         step_muscles(&mut rig);
         let (link0, link2) = (rig.body("link0").unwrap(), rig.body("link2").unwrap());
@@ -809,7 +823,7 @@ fn a_joint_moved_to_another_parent_takes_its_paths_out_of_joint_space() {
 
 #[test]
 fn a_removed_link_reports_its_muscles_and_the_rest_of_the_arm_stays_driven() {
-    let mut rig = Rig::from_spec(&preset("two-dof").unwrap()).unwrap();
+    let mut rig = explicit_rig(&preset("two-dof").unwrap()).unwrap();
     rig.set_activations(&[0.7, 0.3, 0.6, 0.4]).unwrap();
     for _ in 0..20 {
         rig.step().unwrap();
@@ -888,7 +902,7 @@ fn two_arms_driven_by_one_set_move_as_each_does_alone() {
     let arms = [(0.0, [0.7, 0.2]), (2.0, [0.1, 0.6])];
     let mut world = PhysicsWorld::new();
     world.gravity = Vector::ZERO;
-    let mut muscles = MuscleSet::new();
+    let mut muscles = explicit_set();
     let limbs: Vec<_> = arms
         .iter()
         .map(|&(x, activations)| add_arm(&mut world, &mut muscles, x, activations))
@@ -898,7 +912,7 @@ fn two_arms_driven_by_one_set_move_as_each_does_alone() {
         .map(|&(x, activations)| {
             let mut world = PhysicsWorld::new();
             world.gravity = Vector::ZERO;
-            let mut muscles = MuscleSet::new();
+            let mut muscles = explicit_set();
             let limb = add_arm(&mut world, &mut muscles, x, activations);
             (world, muscles, limb)
         })
@@ -937,8 +951,8 @@ fn two_arms_driven_by_one_set_move_as_each_does_alone() {
 #[test]
 fn a_channel_switched_away_and_back_between_steps_changes_nothing() {
     let spec = preset("two-dof").unwrap();
-    let mut switched = Rig::from_spec(&spec).unwrap();
-    let mut twin = Rig::from_spec(&spec).unwrap();
+    let mut switched = explicit_rig(&spec).unwrap();
+    let mut twin = explicit_rig(&spec).unwrap();
     for rig in [&mut switched, &mut twin] {
         rig.set_activations(&[0.7, 0.3, 0.2, 0.6]).unwrap();
     }
@@ -990,7 +1004,7 @@ fn sleepy_two_link_arm() -> (
         RevoluteJointBuilder::new().local_anchor1(Vector::new(0.3, 0.0)),
         true,
     );
-    let mut muscles = MuscleSet::new();
+    let mut muscles = explicit_set();
     let shoulder = muscles.insert(
         MuscleBuilder::new("shoulder")
             .attach(ground, Vector::new(0.0, 0.08))
