@@ -187,12 +187,6 @@ pub(crate) struct JointLoad {
     applied: Real,
     /// The user's own spring `(stiffness, rest)`, as last seen.
     user_spring: (Real, Real),
-    /// The user's own damping of the degree of freedom (N m s/rad), as last seen.
-    #[serde(default)]
-    user_damping: Real,
-    /// The degree of freedom's damping right after the last write.
-    #[serde(default)]
-    written_damping: Real,
     /// The joint's spring right after the last write.
     written_spring: (Real, Real),
     /// The inputs of the last write besides the user's spring: the generalized force it carried
@@ -201,18 +195,13 @@ pub(crate) struct JointLoad {
     written_tau: Real,
     #[serde(skip, default = "no_input")]
     written_coordinate: Real,
-    /// The muscles' stiffness and damping (and the velocity they were linearised at) of the last
-    /// write.
-    #[serde(skip, default = "no_slopes")]
-    written_slopes: (Real, Real, Real),
+    /// The muscles' stiffness of the last write, N m/rad.
+    #[serde(skip, default = "no_input")]
+    written_stiffness: Real,
 }
 
 fn no_input() -> Real {
     Real::NAN
-}
-
-fn no_slopes() -> (Real, Real, Real) {
-    (Real::NAN, Real::NAN, Real::NAN)
 }
 
 /// The muscles' loads on the world's bodies and joints, and the scratch space to write them.
@@ -283,10 +272,9 @@ struct DrivenMultibody {
     /// `prepare`), then the other loads' `J^T w` (in `drive_multibody`, which takes them out as
     /// it writes them).
     tau: Vec<Real>,
-    /// This step's linearisation of the joint-space paths' generalized forces per degree of
-    /// freedom: stiffness `-dtau/dq` and damping `-dtau/dq_dot` (see `JointPath::add_slopes`).
+    /// This step's stiffness `-dtau/dq` of the joint-space paths' generalized forces over the
+    /// step, per degree of freedom (see `JointPath::add_step_stiffness`).
     stiffness: Vec<Real>,
-    damping: Vec<Real>,
     /// Every entry of `tau` is zero: the last `drive_multibody` took them all.
     tau_taken: bool,
 }
@@ -627,11 +615,18 @@ impl Actuation {
 
     /// Adds a joint-space path's generalized forces at `tension` (N) to this step's sums.
     #[inline]
-    pub(crate) fn add_joint_path_tension(&mut self, path: &JointPath, tension: Real, slopes: (Real, Real)) {
+    /// `step_stiffness` (N/m) is the tension's slope in the path length over the step (see
+    /// [`crate::hill::HillStep::step_tension_with_slope`]), zero for an explicit muscle.
+    pub(crate) fn add_joint_path_tension(
+        &mut self,
+        path: &JointPath,
+        tension: Real,
+        step_stiffness: Real,
+    ) {
         if let Some(driven) = self.plan.multibodies.get_mut(path.driven) {
             path.add_generalized_forces(tension, &mut driven.tau);
             if self.coupling == Coupling::Implicit {
-                path.add_slopes(tension, slopes.0, slopes.1, &mut driven.stiffness, &mut driven.damping);
+                path.add_step_stiffness(tension, step_stiffness, &mut driven.stiffness);
             }
         }
     }
@@ -730,7 +725,6 @@ impl Actuation {
                         asleep: false,
                         tau: Vec::new(),
                         stiffness: Vec::new(),
-                        damping: Vec::new(),
                         tau_taken: false,
                     });
                     self.plan.multibodies.last_mut().expect("just pushed")
@@ -779,12 +773,6 @@ impl Actuation {
             if link.joint.spring(joint.axis) == joint.written_spring {
                 let (stiffness, rest) = joint.user_spring;
                 link.joint.set_spring(joint.axis, stiffness, rest);
-            }
-            let dof = dof_of_axis(link, joint.axis);
-            if let Some(damping) = dof.and_then(|dof| multibody.damping_mut().get_mut(dof)) {
-                if *damping == joint.written_damping {
-                    *damping = joint.user_damping;
-                }
             }
         }
         let mut kept = kept.into_iter();
@@ -947,10 +935,8 @@ fn clear_tau(driven: &mut DrivenMultibody) {
         driven.tau.clear();
         driven.tau.resize(driven.ndofs, 0.0);
     }
-    for slopes in [&mut driven.stiffness, &mut driven.damping] {
-        slopes.clear();
-        slopes.resize(driven.ndofs, 0.0);
-    }
+    driven.stiffness.clear();
+    driven.stiffness.resize(driven.ndofs, 0.0);
     driven.tau_taken = false;
 }
 
@@ -1003,9 +989,6 @@ fn drive_multibody(
         // The solver takes only a restoring stiffness and a positive damping: a destabilising
         // part of the linearisation stays explicit.
         let stiffness = driven.stiffness.get(planned.dof).map_or(0.0, |k| k.max(0.0));
-        let damping = driven.damping.get(planned.dof).map_or(0.0, |d| d.max(0.0));
-        let velocity = multibody.generalized_velocity().get(planned.dof).copied().unwrap_or(0.0);
-        let damping_now = multibody.damping().get(planned.dof).copied().unwrap_or(0.0);
         let Some(link) = multibody.link_mut(planned.link_id) else {
             matched = false;
             all_taken = false;
@@ -1015,7 +998,7 @@ fn drive_multibody(
         let tau = driven.tau.get_mut(planned.dof).map_or(0.0, std::mem::take);
         let slot = match planned.joint {
             Some(slot) => slot,
-            None if tau == 0.0 && stiffness == 0.0 && damping == 0.0 => continue,
+            None if tau == 0.0 && stiffness == 0.0 => continue,
             None => {
                 let spring = link.joint.spring(planned.axis);
                 joints.push(JointLoad {
@@ -1024,28 +1007,16 @@ fn drive_multibody(
                     applied: 0.0,
                     user_spring: spring,
                     written_spring: spring,
-                    user_damping: damping_now,
-                    written_damping: damping_now,
                     written_tau: no_input(),
                     written_coordinate: no_input(),
-                    written_slopes: no_slopes(),
+                    written_stiffness: no_input(),
                 });
                 *planned.joint.insert(joints.len() - 1)
             }
         };
         let joint = &mut joints[slot];
         changed |= tau != joint.applied;
-        let muscle = MuscleSpring {
-            tau,
-            stiffness,
-            damping,
-            velocity,
-        };
-        if let Some(new_damping) = write_spring(&mut link.joint, joint, muscle, damping_now) {
-            if let Some(d) = multibody.damping_mut().get_mut(planned.dof) {
-                *d = new_damping;
-            }
-        }
+        write_spring(&mut link.joint, joint, tau, stiffness);
     }
     driven.tau_taken = all_taken;
     if asleep && changed {
@@ -1059,16 +1030,6 @@ fn drive_multibody(
     matched
 }
 
-/// The index among the multibody's generalized coordinates of a link's free `axis`.
-fn dof_of_axis(link: &crate::rapier::dynamics::MultibodyLink, axis: usize) -> Option<usize> {
-    let locked = link.joint.data.locked_axes.bits();
-    if (locked >> axis) & 1 != 0 {
-        return None;
-    }
-    let free_before = (0..axis).filter(|a| (locked >> a) & 1 == 0).count();
-    Some(link.assembly_id() + free_before)
-}
-
 /// `true` if the multibody's root neither is dynamic nor has degrees of freedom of its own: the
 /// generalized forces of its joints then describe every effect of a force on its links.
 fn root_stays_put(multibody: &Multibody, bodies: &RigidBodySet) -> bool {
@@ -1079,65 +1040,48 @@ fn root_stays_put(multibody: &Multibody, bodies: &RigidBodySet) -> bool {
             .is_some_and(|b| !b.is_dynamic())
 }
 
-/// The muscles' part of one degree of freedom's force law for the coming step:
-/// `tau - stiffness (q - q0) - damping (q_dot - velocity)` with `q0` the coordinate now (N m,
-/// N m/rad, N m s/rad, rad/s).
-#[derive(Clone, Copy, Debug, PartialEq)]
-struct MuscleSpring {
-    tau: Real,
-    stiffness: Real,
-    damping: Real,
-    velocity: Real,
-}
-
-/// Writes the spring that carries the muscles' force law on `joint.axis`, on top of the user's
-/// own spring; returns the degree of freedom's damping to write, if it changes (`damping_now`
-/// is what it holds).
+/// Writes the spring that carries the muscles' force law for the coming step,
+/// `tau - stiffness (q' - q)` with `q` the coordinate now (N m, N m/rad), on `joint.axis`, on
+/// top of the user's own spring.
 #[inline(always)]
 fn write_spring(
     target: &mut crate::rapier::dynamics::MultibodyJoint,
     joint: &mut JointLoad,
-    muscle: MuscleSpring,
-    damping_now: Real,
-) -> Option<Real> {
+    tau: Real,
+    muscle_stiffness: Real,
+) {
     let axis = joint.axis;
     let current = target.spring(axis);
     let q = target.coords()[axis];
-    let slopes = (muscle.stiffness, muscle.damping, muscle.velocity);
     if current == joint.written_spring
-        && muscle.tau == joint.written_tau
+        && tau == joint.written_tau
         && q == joint.written_coordinate
-        && damping_now == joint.written_damping
-        && slopes == joint.written_slopes
+        && muscle_stiffness == joint.written_stiffness
     {
-        // The joint holds what the last write left, so the user's spring and damping are what
-        // they were then, and the other inputs are the same: the write would be the same, bit
-        // for bit (a resting arm's usually is).
-        return None;
+        // The joint holds what the last write left, so the user's spring is what it was then,
+        // and the other inputs are the same: the write would be the same, bit for bit (a
+        // resting arm's usually is).
+        return;
     }
     if current != joint.written_spring {
         // The user set a spring (or cleared it) since our last write: it is theirs.
         joint.user_spring = current;
     }
-    if damping_now != joint.written_damping {
-        joint.user_damping = damping_now;
-    }
     let (user_stiffness, user_rest) = joint.user_spring;
-    let carried = muscle.tau + muscle.damping * muscle.velocity;
-    // -k (q' - rest) = -k_user (q' - rest_user) - k_muscle (q' - q) + carried, with
+    // -k (q' - rest) = -k_user (q' - rest_user) - k_muscle (q' - q) + tau, with
     // k = k_user + k_muscle (the carrier stiffness when the muscles have none).
-    let muscle_stiffness = if muscle.stiffness > 0.0 {
-        muscle.stiffness
+    let carrier = if muscle_stiffness > 0.0 {
+        muscle_stiffness
     } else {
         CARRIER_STIFFNESS
     };
-    let stiffness = user_stiffness + muscle_stiffness;
+    let stiffness = user_stiffness + carrier;
     let rest = if user_stiffness == 0.0 {
-        q + carried / muscle_stiffness
+        q + tau / carrier
     } else {
-        (user_stiffness * user_rest + muscle_stiffness * q + carried) / stiffness
+        (user_stiffness * user_rest + carrier * q + tau) / stiffness
     };
-    let idle = muscle.tau == 0.0 && muscle.stiffness == 0.0 && muscle.damping == 0.0;
+    let idle = tau == 0.0 && muscle_stiffness == 0.0;
     let spring = if idle || !all_finite([stiffness, rest]) {
         // Nothing to carry (or nothing representable): the user's spring alone.
         joint.user_spring
@@ -1145,19 +1089,11 @@ fn write_spring(
         (stiffness, rest)
     };
     target.set_spring(axis, spring.0, spring.1);
-    joint.applied = if spring == joint.user_spring {
-        0.0
-    } else {
-        muscle.tau
-    };
-    let damping = joint.user_damping + muscle.damping;
-    let damping = if damping.is_finite() { damping } else { joint.user_damping };
+    joint.applied = if spring == joint.user_spring { 0.0 } else { tau };
     joint.written_spring = spring;
-    joint.written_damping = damping;
-    joint.written_tau = muscle.tau;
+    joint.written_tau = tau;
     joint.written_coordinate = q;
-    joint.written_slopes = slopes;
-    (damping != damping_now).then_some(damping)
+    joint.written_stiffness = muscle_stiffness;
 }
 
 /// The user's own part of a body's user force (or torque), given what the body holds now.

@@ -75,6 +75,26 @@ impl HillParams {
         Ok(params)
     }
 
+    /// The constants multiplied by `factor` (Kp, Ks and b alike): every time constant stays,
+    /// every force scales by `factor` (with the activation range scaled by the same factor; see
+    /// [`crate::muscle::MuscleBuilder::strength`]).
+    ///
+    /// # Example
+    /// ```
+    /// use rapier_muscles::hill::HillParams;
+    /// let game = HillParams::CAT_FEMUR.scaled(100.0);
+    /// assert_eq!(game.kp, 750.0);
+    /// assert!((game.time_constant_secs() - HillParams::CAT_FEMUR.time_constant_secs()).abs() < 1e-12);
+    /// ```
+    #[must_use]
+    pub fn scaled(&self, factor: Real) -> Self {
+        Self {
+            kp: self.kp * factor,
+            ks: self.ks * factor,
+            b: self.b * factor,
+        }
+    }
+
     /// Checks that every constant is finite and strictly positive.
     pub fn validate(&self) -> Result<(), ParameterError> {
         positive("kp", self.kp)?;
@@ -212,35 +232,32 @@ impl HillStep {
         }
     }
 
-    /// [`Self::step_tension`] and how the end tension depends on the motion over the step:
-    /// `(T, dT/dx, dT/dv)`, the partial derivatives in the start stretch `x` (N/m) and the
-    /// stretch rate `v` (N s/m) while the muscle stays taut over the whole step, zeros otherwise
-    /// (a slack or slackening muscle: its end tension does not depend smoothly on the motion).
-    ///
-    /// With `e = exp(-lambda dt)`: `dT/dx = g Kp (1 - e)` and
-    /// `dT/dv = g Kp dt + g (b - Kp / lambda) (1 - e)`, both positive.
+    /// [`Self::step_tension`] and the end tension's slope in the length change over the step,
+    /// `(T, dT/dl)` (N, N/m): a muscle held over one step is a spring of this stiffness about
+    /// the length it reaches at the stretch rate given. It is `(dT/dv) / dt` with
+    /// `dT/dv = g Kp dt + g (b - Kp / lambda) (1 - e)`, `e = exp(-lambda dt)` (about `Ks` for a
+    /// short step), while the muscle stays taut over the step; zero otherwise (a slack or
+    /// slackening muscle's end tension does not depend smoothly on the motion).
     #[inline]
     #[must_use]
-    pub fn step_tension_with_slopes(
+    pub fn step_tension_with_slope(
         &self,
         tension: Real,
         stretch: Real,
         stretch_rate: Real,
         activation: Real,
-    ) -> (Real, Real, Real) {
+    ) -> (Real, Real) {
         let tension = tension.max(0.0);
         let step = LinearStep::new(self, stretch, stretch_rate, activation);
         match step.advance_taut(tension, self.dt_secs, self.decay_m1) {
             Some(at_end) if at_end > 0.0 => {
-                let (kp, b) = (self.params.kp, self.params.b);
-                let d_dx = -self.gain * kp * self.decay_m1;
-                let d_dv = self.gain * kp * self.dt_secs - self.gain * (b - kp / self.rate) * self.decay_m1;
-                (at_end, d_dx, d_dv)
+                let (kp, b, g) = (self.params.kp, self.params.b, self.gain);
+                let d_dv = g * kp * self.dt_secs - g * (b - kp / self.rate) * self.decay_m1;
+                (at_end, d_dv / self.dt_secs)
             }
-            Some(at_end) => (at_end, 0.0, 0.0),
+            Some(at_end) => (at_end, 0.0),
             None => (
                 self.step_tension_general(tension, stretch, stretch_rate, activation),
-                0.0,
                 0.0,
             ),
         }
@@ -482,21 +499,24 @@ mod tests {
     }
 
     #[test]
-    fn slopes_equal_finite_differences_of_the_step() {
-        let step = HillStep::new(HillParams::new(750.0, 1360.0, 500.0).unwrap(), 1.0 / 60.0);
+    fn the_step_slope_equals_finite_differences_of_the_step() {
+        let dt = 1.0 / 60.0;
+        let step = HillStep::new(HillParams::new(750.0, 1360.0, 500.0).unwrap(), dt);
         let (t0, x, v, a) = (20.0, 0.01, -0.05, 30.0);
-        let (tension, d_dx, d_dv) = step.step_tension_with_slopes(t0, x, v, a);
+        let (tension, slope) = step.step_tension_with_slope(t0, x, v, a);
         assert_eq!(tension, step.step_tension(t0, x, v, a));
-        // The taut step is affine in x and v: central differences are exact to rounding.
+        // The taut step is affine in v: a central difference is exact to rounding. A length
+        // change dl over the step is a rate change dl / dt.
         let h = 1e-3;
-        // Rounding of T (20 N) over 2h: 1e-11 relative in f64, 1e-4 in f32.
-        let tolerance = if cfg!(feature = "f64") { 1e-8 } else { 1e-3 };
-        let fd_x = (step.step_tension(t0, x + h, v, a) - step.step_tension(t0, x - h, v, a)) / (2.0 * h);
-        let fd_v = (step.step_tension(t0, x, v + h, a) - step.step_tension(t0, x, v - h, a)) / (2.0 * h);
-        assert!((fd_x - d_dx).abs() <= tolerance * d_dx, "{fd_x} {d_dx}");
-        assert!((fd_v - d_dv).abs() <= tolerance * d_dv, "{fd_v} {d_dv}");
+        let fd = (step.step_tension(t0, x, v + h, a) - step.step_tension(t0, x, v - h, a))
+            / (2.0 * h * dt);
+        // Rounding of T (20 N) over 2h dt: 1e-10 relative in f64, 1e-3 in f32.
+        let tolerance = if cfg!(feature = "f64") { 1e-8 } else { 1e-2 };
+        assert!((fd - slope).abs() <= tolerance * slope, "{fd} {slope}");
+        // About Ks for a step much shorter than the time constant.
+        assert!((slope / 1360.0 - 1.0).abs() < 0.05, "{slope}");
         // Slack: no slope.
-        assert_eq!(step.step_tension_with_slopes(0.0, -0.5, 0.0, 0.0), (0.0, 0.0, 0.0));
+        assert_eq!(step.step_tension_with_slope(0.0, -0.5, 0.0, 0.0), (0.0, 0.0));
     }
 
     #[test]

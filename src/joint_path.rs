@@ -155,33 +155,20 @@ impl JointPath {
 }
 
 impl JointPath {
-    /// Adds, for the last [`Self::sample`], the linearisation of each spanned joint's
-    /// generalized force `tau = -T dl/dq` in its own coordinate and velocity: the stiffness
-    /// `-dtau/dq = dT/dx (dl/dq)^2 + T d^2l/dq^2` (N m/rad) and the damping
-    /// `-dtau/dq_dot = dT/dv_end (dl/dq)^2` (N m s/rad), given the Hill step's slopes in the
-    /// stretch at the step's end (`dt_dx`, N/m) and in the stretch rate at a fixed end stretch
-    /// (`dt_dv`, N s/m). Cross terms between joints are not added (they stay explicit).
+    /// Adds, for the last [`Self::sample`], each spanned joint's stiffness over the step,
+    /// `-dtau/dq = s (dl/dq)^2 + T d^2l/dq^2` (N m/rad), of `tau = -T dl/dq` with the tension's
+    /// slope `s` (N/m) in the path length over the step. Cross terms between joints are not
+    /// added (they stay explicit).
     #[inline]
-    pub(crate) fn add_slopes(
-        &self,
-        tension: Real,
-        dt_dx: Real,
-        dt_dv: Real,
-        stiffness: &mut [Real],
-        damping: &mut [Real],
-    ) {
-        let mut add = |hinge: &Hinge| {
-            let r2 = hinge.dl_dq * hinge.dl_dq;
+    pub(crate) fn add_step_stiffness(&self, tension: Real, slope: Real, stiffness: &mut [Real]) {
+        let add = |hinge: &Hinge, stiffness: &mut [Real]| {
             if let Some(k) = stiffness.get_mut(hinge.dof) {
-                *k += dt_dx * r2 + tension * hinge.d2l_dq2;
-            }
-            if let Some(d) = damping.get_mut(hinge.dof) {
-                *d += dt_dv * r2;
+                *k += slope * hinge.dl_dq * hinge.dl_dq + tension * hinge.d2l_dq2;
             }
         };
         match &self.hinges {
-            Hinges::One(hinge) => add(hinge),
-            Hinges::Many(hinges) => hinges.iter().for_each(add),
+            Hinges::One(hinge) => add(hinge, stiffness),
+            Hinges::Many(hinges) => hinges.iter().for_each(|h| add(h, stiffness)),
         }
     }
 }

@@ -21,6 +21,7 @@ pub mod arm;
 pub mod draw;
 pub mod error;
 pub mod hill;
+pub(crate) mod impulse;
 pub(crate) mod joint_path;
 pub mod math;
 pub mod muscle;

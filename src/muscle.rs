@@ -21,13 +21,15 @@
 use crate::actuation::{Actuation, BodyLoad, Coupling, DrivenMultibodies, ForceChannel};
 use crate::error::{MuscleError, ParameterError};
 use crate::hill::{HillParams, HillStep};
+use crate::impulse::{ImpulseDrive, ImpulsePath};
 use crate::joint_path::JointPath;
 use crate::math::{is_finite_vector, Real, Vector};
 use crate::path::{self, Attachment, PathSample};
 use crate::rapier::data::{Arena, Index};
 use crate::rapier::dynamics::{
-    Multibody, MultibodyIndex, MultibodyJointSet, RigidBodyHandle, RigidBodySet,
+    ImpulseJointSet, Multibody, MultibodyIndex, MultibodyJointSet, RigidBodyHandle, RigidBodySet,
 };
+use crate::rapier::pipeline::PhysicsWorld;
 use serde::{Deserialize, Serialize};
 
 /// The handle of a muscle in a [`MuscleSet`].
@@ -76,6 +78,23 @@ pub struct Muscle {
     /// joint plan, see [`crate::joint_path`]).
     #[serde(skip)]
     joint_path: Option<JointPath>,
+    /// The path over impulse revolute joints, if the set drives it through their motors (see
+    /// [`crate::impulse`]).
+    #[serde(skip)]
+    impulse_path: Option<ImpulsePath>,
+    /// The start of the last step of an implicitly coupled muscle: its tension is made again
+    /// from it with the length change the step really had.
+    #[serde(default)]
+    step_start: Option<StepStart>,
+}
+
+/// A muscle's state at the start of a step (see [`Muscle::step_start`]).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+struct StepStart {
+    tension: Real,
+    stretch: Real,
+    activation: Real,
+    dt_secs: Real,
 }
 
 impl Muscle {
@@ -98,6 +117,7 @@ impl Muscle {
             .map_err(|source| self.parameter_error(source))?;
         self.params = params;
         self.hill_step = None;
+        self.step_start = None;
         Ok(())
     }
 
@@ -112,6 +132,7 @@ impl Muscle {
         check_positive("rest_length", rest_length_m)
             .map_err(|source| self.parameter_error(source))?;
         self.rest_length_m = rest_length_m;
+        self.step_start = None;
         Ok(())
     }
 
@@ -152,6 +173,7 @@ impl Muscle {
     pub fn set_tension(&mut self, tension: Real) -> Result<(), MuscleError> {
         check_non_negative("tension", tension).map_err(|source| self.parameter_error(source))?;
         self.tension = tension;
+        self.step_start = None;
         Ok(())
     }
 
@@ -406,6 +428,8 @@ impl MuscleBuilder {
             points: Vec::new(),
             hill_step: None,
             joint_path: None,
+            impulse_path: None,
+            step_start: None,
         };
         muscle.set_activation(self.activation)?;
         Ok(muscle)
@@ -453,6 +477,12 @@ pub struct MuscleSet {
     /// The last time step that passed the check (NaN before the first), s.
     #[serde(skip, default = "no_time_step")]
     checked_dt_secs: Real,
+    /// The impulse joints the muscles drive (planned again after a restore).
+    #[serde(skip)]
+    impulse: ImpulseDrive,
+    /// Scratch: the torques the impulse motors could not carry, per body.
+    #[serde(skip)]
+    explicit_torques: Vec<(RigidBodyHandle, Real)>,
 }
 
 impl Default for MuscleSet {
@@ -463,6 +493,8 @@ impl Default for MuscleSet {
             loads_dirty: false,
             removal_epoch: fresh_epoch(),
             checked_dt_secs: no_time_step(),
+            impulse: ImpulseDrive::default(),
+            explicit_torques: Vec::new(),
         }
     }
 }
@@ -563,6 +595,41 @@ impl MuscleSet {
         bodies: &mut RigidBodySet,
         multibodies: &mut MultibodyJointSet,
     ) -> Result<(), MuscleError> {
+        self.step_sets(dt_secs, bodies, None, multibodies)
+    }
+
+    /// [`Self::step`] for a world with impulse joints: a muscle whose segments each lie on one
+    /// body or span one revolute impulse joint drives those joints' motors (implicitly, see
+    /// [`crate::impulse`]) instead of pushing on its bodies. Use this or [`Self::step_world`]
+    /// for every step of such a world.
+    pub fn step_with_impulse_joints(
+        &mut self,
+        dt_secs: Real,
+        bodies: &mut RigidBodySet,
+        impulse_joints: &mut ImpulseJointSet,
+        multibodies: &mut MultibodyJointSet,
+    ) -> Result<(), MuscleError> {
+        self.step_sets(dt_secs, bodies, Some(impulse_joints), multibodies)
+    }
+
+    /// [`Self::step_with_impulse_joints`] on a whole [`PhysicsWorld`], with its time step.
+    pub fn step_world(&mut self, world: &mut PhysicsWorld) -> Result<(), MuscleError> {
+        let dt_secs = world.integration_parameters.dt;
+        self.step_sets(
+            dt_secs,
+            &mut world.bodies,
+            Some(&mut world.impulse_joints),
+            &mut world.multibody_joints,
+        )
+    }
+
+    fn step_sets(
+        &mut self,
+        dt_secs: Real,
+        bodies: &mut RigidBodySet,
+        mut impulse_joints: Option<&mut ImpulseJointSet>,
+        multibodies: &mut MultibodyJointSet,
+    ) -> Result<(), MuscleError> {
         // Positive and finite (NaN fails both comparisons), checked when it differs from the
         // last step's (NaN differs from everything): one comparison in the usual case, where the
         // check itself compiles to more than a dozen instructions.
@@ -574,18 +641,21 @@ impl MuscleSet {
         }
         if self.loads_dirty {
             self.rebuild_loads();
+            self.impulse.invalidate();
         }
         // Each body's pose and motion once per step, whatever the number of attachments (the
         // bodies world-space paths use; the plan check reads the others).
         self.actuation.read_bodies(bodies, multibodies, false);
-        // The usual case: the plan drives one multibody, and it still holds. The multibody is
-        // looked up once, for the plan check, the paths and the write.
-        if let Some(index) = self.actuation.only_driven_multibody() {
+        // The usual case: the plan drives one multibody, and it still holds, and no impulse
+        // joint. The multibody is looked up once, for the plan check, the paths and the write.
+        let no_impulse_joints = impulse_joints.as_ref().is_none_or(|j| j.is_empty());
+        if let (Some(index), true) = (self.actuation.only_driven_multibody(), no_impulse_joints) {
             if let Some(multibody) = multibodies.get_multibody_mut(index) {
-                if self.actuation.prepare_driving(bodies, multibody) {
+                if self.impulse.is_idle() && self.actuation.prepare_driving(bodies, multibody) {
                     let missing = step_muscles(
                         &mut self.muscles,
                         &mut self.actuation,
+                        None,
                         dt_secs,
                         DrivenMultibodies::One(multibody),
                     );
@@ -595,19 +665,50 @@ impl MuscleSet {
             }
         }
         // Any other: every multibody is looked up through the plan (made again if needed).
-        if self.actuation.prepare(bodies, multibodies) {
+        let replanned = self.actuation.prepare(bodies, multibodies);
+        if replanned {
             // A new joint plan (every load was read for it): which paths go in joint space, so
             // which bodies `read_bodies` reads from the next step on.
             self.plan_joint_paths(multibodies);
         }
+        if let Some(joints) = impulse_joints.as_deref() {
+            if replanned || self.impulse.needs_plan(joints) {
+                self.plan_impulse_paths(joints);
+            }
+        }
+        self.impulse.clear();
         let missing = step_muscles(
             &mut self.muscles,
             &mut self.actuation,
+            impulse_joints.is_some().then_some(&mut self.impulse),
             dt_secs,
             DrivenMultibodies::Set(multibodies),
         );
+        if let Some(joints) = impulse_joints.as_deref_mut() {
+            self.impulse.write(bodies, joints, &mut self.explicit_torques);
+            for &(body, torque) in &self.explicit_torques {
+                if let Some(load) = self.actuation.loads.iter_mut().find(|l| l.body == Some(body)) {
+                    load.torque += torque;
+                }
+            }
+        }
         let dropped = self.actuation.write(bodies, multibodies);
         self.finish_step(missing, dropped)
+    }
+
+    /// Decides which muscles (of those not in joint space) drive impulse joints.
+    fn plan_impulse_paths(&mut self, impulse_joints: &ImpulseJointSet) {
+        self.impulse.begin_plan(impulse_joints);
+        let mut bodies = Vec::new();
+        for (_, muscle) in self.muscles.iter_mut() {
+            muscle.impulse_path = None;
+            if muscle.joint_path.is_some() || self.actuation.coupling == Coupling::Explicit {
+                continue;
+            }
+            bodies.clear();
+            bodies.extend(muscle.attachments.iter().map(|a| a.body));
+            muscle.impulse_path = self.impulse.plan_path(impulse_joints, &bodies);
+        }
     }
 
     /// The end of [`Self::step`]: the load slots are made again if loads were dropped, and the
@@ -770,6 +871,7 @@ impl MuscleSet {
 fn step_muscles(
     muscles: &mut Arena<Muscle>,
     actuation: &mut Actuation,
+    mut impulse: Option<&mut ImpulseDrive>,
     dt_secs: Real,
     multibodies: DrivenMultibodies<'_>,
 ) -> Vec<String> {
@@ -787,6 +889,8 @@ fn step_muscles(
             hill_step,
             name,
             joint_path,
+            impulse_path,
+            step_start,
             ..
         } = muscle;
         let sampled = match joint_path {
@@ -817,6 +921,7 @@ fn step_muscles(
         };
         let Some((length_m, velocity)) = sampled else {
             *tension = 0.0;
+            *step_start = None;
             missing.push(name.clone());
             continue;
         };
@@ -830,10 +935,31 @@ fn step_muscles(
             _ => hill_step.insert(HillStep::new(*params, dt_secs)),
         };
         let stretch = length_m - *rest_length_m;
-        let (new_tension, dt_dx, dt_dv) = if joint_path.is_some() {
-            hill.step_tension_with_slopes(*tension, stretch, velocity, *activation)
+        let implicit = actuation.coupling == Coupling::Implicit
+            && (joint_path.is_some() || impulse_path.is_some());
+        let (new_tension, slope) = if implicit {
+            // The last step's tension as the motion really went: the solver moved the joints
+            // along the muscle's linearisation, not at the velocity it was predicted with.
+            if let Some(start) = step_start.take().filter(|s| s.dt_secs == dt_secs) {
+                let rate = (stretch - start.stretch) / dt_secs;
+                let redone = hill.step_tension(start.tension, start.stretch, rate, start.activation);
+                if redone.is_finite() {
+                    *tension = redone;
+                }
+            }
+            *step_start = Some(StepStart {
+                tension: *tension,
+                stretch,
+                activation: *activation,
+                dt_secs,
+            });
+            // Predicted at rest: the motion within the step is the solver's, through the slope
+            // (the taut step is affine in the rate, so this is no approximation; and reported
+            // body velocities need not be the motion: impulse joints show velocities at rest).
+            hill.step_tension_with_slope(*tension, stretch, 0.0, *activation)
         } else {
-            (hill.step_tension(*tension, stretch, velocity, *activation), 0.0, 0.0)
+            *step_start = None;
+            (hill.step_tension(*tension, stretch, velocity, *activation), 0.0)
         };
         *tension = if new_tension.is_finite() {
             new_tension
@@ -844,9 +970,18 @@ fn step_muscles(
             continue;
         }
         if let Some(path) = joint_path {
-            // The slopes in the end stretch and, at a fixed end stretch, in the stretch rate.
-            let slopes = (dt_dx, dt_dv - dt_dx * dt_secs);
-            actuation.add_joint_path_tension(path, *tension, slopes);
+            actuation.add_joint_path_tension(path, *tension, slope);
+            continue;
+        }
+        if let (Some(path), Some(drive)) = (impulse_path.as_ref(), impulse.as_deref_mut()) {
+            let loads = &actuation.loads;
+            drive.add(
+                path,
+                |i| points[i].sample.point_in_world,
+                |i, local| loads[points[i].load_slot].frame.point(local),
+                *tension,
+                slope,
+            );
             continue;
         }
         for point in points.iter() {

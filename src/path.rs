@@ -126,6 +126,12 @@ impl MovingFrame {
         }
     }
 
+    /// The world point of `local`.
+    #[inline]
+    pub(crate) fn point(&self, local: Vector) -> Vector {
+        self.point_and_velocity(local).0
+    }
+
     /// The world point of `local` and its velocity.
     #[inline(always)]
     fn point_and_velocity(&self, local: Vector) -> (Vector, Vector) {

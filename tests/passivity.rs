@@ -1,7 +1,10 @@
 //! Passivity: with every activation 0 and the arm set moving, kinetic energy plus the muscles'
-//! stored elastic energy (`HillParams::stored_energy`) never increases, over 1e5 steps.
+//! stored elastic energy (`HillParams::stored_energy`) never increases, over 1e5 steps, with the
+//! tension held over each step (explicit) and with the muscles' linearisation solved by Rapier
+//! (implicit).
 #![cfg(feature = "f64")]
 
+use rapier_muscles::actuation::Coupling;
 use rapier_muscles::arm::{preset, Rig};
 use rapier_muscles::path::body_twist;
 
@@ -28,15 +31,21 @@ fn total_energy(rig: &Rig) -> f64 {
 }
 
 #[test]
-fn no_energy_from_nothing() {
-    for (arm, pose, speeds) in [
+fn no_energy_from_nothing_with_either_coupling() {
+    let arms = [
         ("one-dof", vec![0.0], vec![3.0]),
         ("one-dof", vec![0.6], vec![-2.0]),
         ("two-dof", vec![0.0, 0.0], vec![3.0, -2.0]),
         ("two-dof", vec![-0.5, 0.8], vec![1.0, 4.0]),
         ("two-dof-biarticular", vec![0.3, -0.3], vec![-2.5, 2.5]),
-    ] {
-        let mut rig = Rig::from_spec(&preset(arm).unwrap()).unwrap();
+    ];
+    let cases = [Coupling::Explicit, Coupling::Implicit]
+        .into_iter()
+        .flat_map(|c| arms.iter().cloned().map(move |a| (c, a)));
+    for (coupling, (arm, pose, speeds)) in cases {
+        let mut spec = preset(arm).unwrap();
+        spec.simulation.coupling = coupling;
+        let mut rig = Rig::from_spec(&spec).unwrap();
         rig.set_joint_angles(&pose).unwrap();
         let dofs: Vec<usize> = rig.joints().iter().map(|j| j.dof).collect();
         let multibody = rig.multibody();
@@ -58,7 +67,7 @@ fn no_energy_from_nothing() {
             largest_increase = largest_increase.max(now - previous);
             assert!(
                 now <= previous + 1e-12 * start,
-                "{arm} {pose:?}: energy rose from {previous} to {now} at step {step}"
+                "{arm} {pose:?} {coupling:?}: energy rose from {previous} to {now} at step {step}"
             );
             previous = now;
         }
@@ -66,6 +75,6 @@ fn no_energy_from_nothing() {
             previous < 1e-6 * start,
             "{arm}: energy did not dissipate ({previous})"
         );
-        eprintln!("{arm} {pose:?}: E0 = {start:.3e} J, largest one-step increase {largest_increase:.1e} J");
+        eprintln!("{arm} {pose:?} {coupling:?}: E0 = {start:.3e} J, largest one-step increase {largest_increase:.1e} J");
     }
 }

@@ -1,9 +1,11 @@
 //! Arms: the serde model ([`ArmSpec`]), the paper's presets, and the [`Rig`] built from a spec.
 
+mod game;
 mod presets;
 mod rig;
 mod spec;
 
+pub use game::{GameArm, GameArmBuilder, GameJoint, JointKind};
 pub use presets::{
     chain, one_dof, preset, preset_or_chain, two_dof, two_dof_biarticular, LIMB_LENGTH_M,
     LIMB_MASS_KG, PRESET_NAMES,

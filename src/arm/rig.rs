@@ -254,6 +254,7 @@ impl Rig {
         }
 
         let mut muscles = MuscleSet::new();
+        muscles.set_coupling(sim.coupling);
         let mut muscle_handles = Vec::with_capacity(spec.muscles.len());
         for muscle_spec in &spec.muscles {
             let mut builder = MuscleBuilder::new(muscle_spec.name.clone())

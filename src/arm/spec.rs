@@ -9,6 +9,7 @@
 //! substeps = 1            # Rapier solver substeps per step
 //! joint_damping = 0.003   # default viscous joint damping, N m s/rad
 //! joint_friction = 0.0    # default Coulomb joint friction, N m
+//! coupling = "explicit"   # or "implicit" (see `actuation::Coupling`)
 //!
 //! [[bodies]]              # the ground is the implicit fixed body "ground" at the origin
 //! name = "base"
@@ -37,6 +38,7 @@
 //! path = [ { body = "ground", point = [0.0, 0.1] }, { body = "base", point = [0.3, 0.0] } ]
 //! ```
 
+use crate::actuation::Coupling;
 use crate::error::ParameterError;
 use crate::hill::HillParams;
 use crate::math::Real;
@@ -77,6 +79,11 @@ pub struct SimulationSpec {
     /// Default Coulomb joint friction, N m (0: none). Friction stops the arm anywhere in its
     /// stiction band, so keep it 0 for equilibrium and stiffness analysis.
     pub joint_friction: Real,
+    /// How the muscles' dependence on the motion within a step reaches the solver (default
+    /// `explicit`, the paper's protocol: its outputs do not depend on this choice at true rests,
+    /// but the dynamics-dependent rests of slack intervals do; `implicit` is what strong muscles
+    /// on light limbs need, see [`crate::actuation::Coupling`]).
+    pub coupling: Coupling,
 }
 
 /// A rigid limb.
@@ -709,6 +716,7 @@ impl Default for SimulationSpec {
             substeps: DEFAULT_SUBSTEPS,
             joint_damping: DEFAULT_JOINT_DAMPING,
             joint_friction: 0.0,
+            coupling: Coupling::Explicit,
         }
     }
 }
