@@ -45,6 +45,27 @@
 //! dt / 64, the angles are off by up to 0.020 rad through the joint channel and 0.031 rad through
 //! body forces (0.029 rad through either at one substep).
 //!
+//! **Coupling.** A muscle's tension depends on how its length moves: handed to Rapier as a
+//! constant force for the step, a strong muscle on a light limb rings or runs away (above all on
+//! impulse joints). With [`Coupling::Implicit`] (the default of a [`crate::muscle::MuscleSet`])
+//! a muscle over one step is a spring: its end tension is affine in the length change, with the
+//! slope of the exact Hill step (about `Ks`), so each spanned joint gets the stiffness
+//! `s (dl/dq)^2 + T d^2l/dq^2` about its present angle and Rapier solves it implicitly. After the
+//! step the tension is made again from the length change the step really had, so the state
+//! follows the motion the solver made. Rest states are fixed points of both couplings.
+//! - Multibody joints: the stiffness goes into the joint spring (with the constant torque in its
+//!   rest position; the carrier stiffness stands in when there is none).
+//! - Impulse revolute joints ([`crate::muscle::MuscleSet::step_world`]): a muscle whose segments
+//!   each lie on one body or span one such joint drives the joint's motor, with
+//!   `MotorModel::ForceBased`, target `q + tau / k` (at most 1 rad away: Rapier wraps angle
+//!   errors; the rest is a body torque pair), and does not push on its bodies. The muscle's
+//!   forces are that torque pair plus a force pair at the joint, which the joint takes up. A
+//!   joint whose motor the user set is left to body forces.
+//! - Explicit everywhere: cross terms between joints (a muscle over two joints), a negative
+//!   (destabilising) stiffness, world-space paths (segments over two joints, over prismatic or
+//!   free joints, or between bodies no revolute joint joins) and the body channel. Their
+//!   tensions act as constant forces over the step.
+//!
 //! Either way the set **replaces** its previous contribution and keeps yours: Rapier keeps user
 //! forces and joint springs across steps, so the set remembers what it wrote and what was yours.
 //! - Body channel: forces you add to a body on top of the muscles' are kept; a body whose forces you
@@ -988,7 +1009,10 @@ fn drive_multibody(
     for planned in &mut driven.dofs {
         // The solver takes only a restoring stiffness and a positive damping: a destabilising
         // part of the linearisation stays explicit.
-        let stiffness = driven.stiffness.get(planned.dof).map_or(0.0, |k| k.max(0.0));
+        let stiffness = driven
+            .stiffness
+            .get(planned.dof)
+            .map_or(0.0, |k| k.max(0.0));
         let Some(link) = multibody.link_mut(planned.link_id) else {
             matched = false;
             all_taken = false;
@@ -1089,7 +1113,11 @@ fn write_spring(
         (stiffness, rest)
     };
     target.set_spring(axis, spring.0, spring.1);
-    joint.applied = if spring == joint.user_spring { 0.0 } else { tau };
+    joint.applied = if spring == joint.user_spring {
+        0.0
+    } else {
+        tau
+    };
     joint.written_spring = spring;
     joint.written_tau = tau;
     joint.written_coordinate = q;

@@ -516,7 +516,10 @@ mod tests {
         // About Ks for a step much shorter than the time constant.
         assert!((slope / 1360.0 - 1.0).abs() < 0.05, "{slope}");
         // Slack: no slope.
-        assert_eq!(step.step_tension_with_slope(0.0, -0.5, 0.0, 0.0), (0.0, 0.0));
+        assert_eq!(
+            step.step_tension_with_slope(0.0, -0.5, 0.0, 0.0),
+            (0.0, 0.0)
+        );
     }
 
     #[test]

@@ -168,7 +168,10 @@ impl ImpulseDrive {
     ) {
         for hinge in &path.hinges {
             let joint = &mut self.joints[hinge.entry];
-            let (a, b) = (points_in_world(hinge.first), points_in_world(hinge.first + 1));
+            let (a, b) = (
+                points_in_world(hinge.first),
+                points_in_world(hinge.first + 1),
+            );
             // `child` on the second body, which the joint angle turns about the anchor.
             let (parent, child, child_attachment) = if hinge.second_on_child {
                 (a, b, hinge.first + 1)
@@ -178,7 +181,7 @@ impl ImpulseDrive {
             let anchor = point_on(child_attachment, joint.anchor2);
             let (arm, delta) = (child - anchor, child - parent);
             let length = delta.length();
-            if !(length > 0.0) {
+            if length.is_nan() || length <= 0.0 {
                 continue;
             }
             let dl_dq = cross(arm, delta) / length;
@@ -258,8 +261,15 @@ impl ImpulseDrive {
 fn motor_for(joint: &DrivenJoint, angle: Real) -> (Option<JointMotor>, Real) {
     let stiffness = joint.stiffness.max(0.0);
     let finite = [joint.tau, stiffness, angle].iter().all(|v| v.is_finite());
-    if !(stiffness > 0.0 && finite) {
-        return (None, if joint.tau.is_finite() { joint.tau } else { 0.0 });
+    if stiffness <= 0.0 || !finite {
+        return (
+            None,
+            if joint.tau.is_finite() {
+                joint.tau
+            } else {
+                0.0
+            },
+        );
     }
     // tau - k (q' - q) = k (q + offset - q'), offset = tau / k.
     let offset = (joint.tau / stiffness).clamp(-MAX_TARGET_OFFSET_RAD, MAX_TARGET_OFFSET_RAD);

@@ -360,6 +360,48 @@ impl MuscleBuilder {
         self
     }
 
+    /// Makes the muscle `factor` times as strong: Kp, Ks, b, the maximum and the initial
+    /// activation set so far are all multiplied by it ([`HillParams::scaled`]), so every time
+    /// constant stays and every force scales. A factor that is not finite and positive makes
+    /// [`Self::build`] fail.
+    ///
+    /// | constant | sets | scaled |
+    /// |---|---|---|
+    /// | `b / (Ks + Kp)` | tension time constant, s | no |
+    /// | `Ks Kp / (Ks + Kp)` | steady tension per m of stretch, N/m | yes |
+    /// | `Ks / (Ks + Kp)` | steady tension per N of activation | no |
+    /// | `max_activation` | largest steady pull at rest length, `g A_max`, N | yes |
+    ///
+    /// Recipe for a limb of mass `m` (kg) and length `L` (m) under gravity `g0` with moment arms
+    /// of about `r` (m): the muscle must hold `m g0 L / 2` N m, so a strength of about
+    /// `m g0 L / (2 r g A_max)` with the paper's constants (`A_max = 1 N`, `g = 0.64`), and two
+    /// to five times that for room to move (the 0.96 kg, 0.4 m limbs of the game tests with
+    /// `r = 0.1 m` want 30 to 150; they use 100).
+    ///
+    /// # Example
+    /// ```
+    /// use rapier_muscles::prelude::*;
+    /// use rapier_muscles::rapier::prelude::*;
+    ///
+    /// let mut bodies = RigidBodySet::new();
+    /// let ground = bodies.insert(RigidBodyBuilder::fixed());
+    /// let limb = bodies.insert(RigidBodyBuilder::dynamic());
+    /// let muscle = MuscleBuilder::new("biceps")
+    ///     .attach(ground, Vector::new(0.0, 0.1))
+    ///     .attach(limb, Vector::new(0.3, 0.0))
+    ///     .strength(100.0)
+    ///     .build(&bodies)
+    ///     .unwrap();
+    /// assert_eq!(muscle.max_activation(), 100.0);
+    /// assert_eq!(muscle.params().ks, 1360.0);
+    /// ```
+    pub fn strength(mut self, factor: Real) -> Self {
+        self.params = self.params.scaled(factor);
+        self.max_activation *= factor;
+        self.activation *= factor;
+        self
+    }
+
     /// Validates everything and builds the muscle; a balanced rest length is measured in the
     /// current pose of `bodies`.
     pub fn build(self, bodies: &RigidBodySet) -> Result<Muscle, MuscleError> {
@@ -600,7 +642,7 @@ impl MuscleSet {
 
     /// [`Self::step`] for a world with impulse joints: a muscle whose segments each lie on one
     /// body or span one revolute impulse joint drives those joints' motors (implicitly, see
-    /// [`crate::impulse`]) instead of pushing on its bodies. Use this or [`Self::step_world`]
+    /// [`crate::actuation`]) instead of pushing on its bodies. Use this or [`Self::step_world`]
     /// for every step of such a world.
     pub fn step_with_impulse_joints(
         &mut self,
@@ -627,7 +669,7 @@ impl MuscleSet {
         &mut self,
         dt_secs: Real,
         bodies: &mut RigidBodySet,
-        mut impulse_joints: Option<&mut ImpulseJointSet>,
+        impulse_joints: Option<&mut ImpulseJointSet>,
         multibodies: &mut MultibodyJointSet,
     ) -> Result<(), MuscleError> {
         // Positive and finite (NaN fails both comparisons), checked when it differs from the
@@ -684,10 +726,16 @@ impl MuscleSet {
             dt_secs,
             DrivenMultibodies::Set(multibodies),
         );
-        if let Some(joints) = impulse_joints.as_deref_mut() {
-            self.impulse.write(bodies, joints, &mut self.explicit_torques);
+        if let Some(joints) = impulse_joints {
+            self.impulse
+                .write(bodies, joints, &mut self.explicit_torques);
             for &(body, torque) in &self.explicit_torques {
-                if let Some(load) = self.actuation.loads.iter_mut().find(|l| l.body == Some(body)) {
+                if let Some(load) = self
+                    .actuation
+                    .loads
+                    .iter_mut()
+                    .find(|l| l.body == Some(body))
+                {
                     load.torque += torque;
                 }
             }
@@ -942,7 +990,8 @@ fn step_muscles(
             // along the muscle's linearisation, not at the velocity it was predicted with.
             if let Some(start) = step_start.take().filter(|s| s.dt_secs == dt_secs) {
                 let rate = (stretch - start.stretch) / dt_secs;
-                let redone = hill.step_tension(start.tension, start.stretch, rate, start.activation);
+                let redone =
+                    hill.step_tension(start.tension, start.stretch, rate, start.activation);
                 if redone.is_finite() {
                     *tension = redone;
                 }
@@ -959,7 +1008,10 @@ fn step_muscles(
             hill.step_tension_with_slope(*tension, stretch, 0.0, *activation)
         } else {
             *step_start = None;
-            (hill.step_tension(*tension, stretch, velocity, *activation), 0.0)
+            (
+                hill.step_tension(*tension, stretch, velocity, *activation),
+                0.0,
+            )
         };
         *tension = if new_tension.is_finite() {
             new_tension

@@ -181,13 +181,19 @@ impl GameArmBuilder {
                     None => RestLength::Balanced,
                 });
             for point in &muscle.path {
-                let &(_, body, _) = named.iter().find(|(n, _, _)| *n == point.body).ok_or_else(
-                    || SpecError::UnknownBody {
-                        place: format!("muscle `{}`", muscle.name),
-                        body: point.body.clone(),
-                        known: named.iter().map(|(n, _, _)| *n).collect::<Vec<_>>().join(", "),
-                    },
-                )?;
+                let &(_, body, _) =
+                    named
+                        .iter()
+                        .find(|(n, _, _)| *n == point.body)
+                        .ok_or_else(|| SpecError::UnknownBody {
+                            place: format!("muscle `{}`", muscle.name),
+                            body: point.body.clone(),
+                            known: named
+                                .iter()
+                                .map(|(n, _, _)| *n)
+                                .collect::<Vec<_>>()
+                                .join(", "),
+                        })?;
                 builder = builder.attach(body, Vector::from(point.point));
             }
             handles.push(muscles.insert(builder.build(&world.bodies)?));

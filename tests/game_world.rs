@@ -1,0 +1,259 @@
+//! Muscles in a game's world: Rapier's own loop (dt 1/60, 4 or 1 solver iterations), gravity,
+//! cuboid colliders, impulse or multibody revolute joints, muscles 100x the paper's. With the
+//! implicit coupling the arm comes to rest; with the tension held over the step (explicit) the
+//! impulse-jointed arm does not.
+#![allow(clippy::unnecessary_cast)] // casts are needed in the f32 build
+
+use rapier_muscles::actuation::Coupling;
+use rapier_muscles::arm::{two_dof, GameArm, GameArmBuilder, JointKind};
+use rapier_muscles::math::Real;
+use rapier_muscles::muscle::MuscleSet;
+use rapier_muscles::rapier::prelude::*;
+
+/// How a run ended: the largest joint-angle rate from the poses (rad/s) and tension (N) over
+/// the last second, and the largest tension over the whole run.
+#[derive(Debug)]
+struct Outcome {
+    pose_rate_last_second: Real,
+    tension_last_second: Real,
+    tension_max: Real,
+    finite: bool,
+}
+
+struct Setup {
+    kind: JointKind,
+    iterations: usize,
+    dt_secs: Real,
+    strength: Real,
+    limb_mass_kg: Real,
+    coupling: Coupling,
+}
+
+impl Setup {
+    fn game(kind: JointKind, iterations: usize, coupling: Coupling) -> Self {
+        Self {
+            kind,
+            iterations,
+            dt_secs: 1.0 / 60.0,
+            strength: 100.0,
+            limb_mass_kg: 0.96,
+            coupling,
+        }
+    }
+}
+
+fn build(setup: &Setup) -> (PhysicsWorld, MuscleSet, GameArm) {
+    let mut spec = two_dof();
+    for body in &mut spec.bodies {
+        body.mass_kg = setup.limb_mass_kg;
+    }
+    let mut world = PhysicsWorld::new();
+    world.integration_parameters.dt = setup.dt_secs;
+    world.integration_parameters.num_solver_iterations = setup.iterations;
+    let mut muscles = MuscleSet::new();
+    muscles.set_coupling(setup.coupling);
+    let arm = GameArmBuilder::new(spec)
+        .joint_kind(setup.kind)
+        .strength(setup.strength)
+        .build(&mut world, &mut muscles)
+        .unwrap();
+    for (&muscle, activation) in arm.muscles.iter().zip([0.8, 0.2, 0.3, 0.6]) {
+        muscles
+            .set_activation(muscle, activation * setup.strength)
+            .unwrap();
+    }
+    (world, muscles, arm)
+}
+
+/// The limbs' world angles, rad.
+fn angles(world: &PhysicsWorld, arm: &GameArm) -> Vec<Real> {
+    arm.bodies
+        .iter()
+        .map(|&b| world.bodies[b].rotation().angle())
+        .collect()
+}
+
+fn run(setup: &Setup, duration_secs: Real) -> Outcome {
+    let (mut world, mut muscles, arm) = build(setup);
+    let steps = (duration_secs / setup.dt_secs).round() as usize;
+    let last_second = (1.0 / setup.dt_secs).round() as usize;
+    let mut outcome = Outcome {
+        pose_rate_last_second: 0.0,
+        tension_last_second: 0.0,
+        tension_max: 0.0,
+        finite: true,
+    };
+    let mut previous = angles(&world, &arm);
+    for step in 0..steps {
+        muscles.step_world(&mut world).unwrap();
+        world.step();
+        let now = angles(&world, &arm);
+        let tension = muscles
+            .iter()
+            .map(|(_, m)| m.tension())
+            .fold(0.0, Real::max);
+        outcome.finite &= now.iter().all(|a| a.is_finite()) && tension.is_finite();
+        outcome.tension_max = outcome.tension_max.max(tension);
+        if step + last_second >= steps {
+            for (a, b) in now.iter().zip(&previous) {
+                // Angles in [-pi, pi]: a wrap is not motion.
+                let turn = (a - b + 3.0 * std::f64::consts::PI as Real)
+                    .rem_euclid(2.0 * std::f64::consts::PI as Real)
+                    - std::f64::consts::PI as Real;
+                outcome.pose_rate_last_second = outcome
+                    .pose_rate_last_second
+                    .max((turn / setup.dt_secs).abs());
+            }
+            outcome.tension_last_second = outcome.tension_last_second.max(tension);
+        }
+        previous = now;
+    }
+    outcome
+}
+
+#[test]
+fn a_strong_arm_rests_in_rapiers_default_loop_on_both_joint_kinds() {
+    for kind in [JointKind::Impulse, JointKind::Multibody] {
+        for iterations in [4, 1] {
+            let outcome = run(&Setup::game(kind, iterations, Coupling::Implicit), 30.0);
+            eprintln!("{kind:?}, {iterations} iterations: {outcome:?}");
+            assert!(outcome.finite);
+            assert!(
+                outcome.pose_rate_last_second < 1e-3,
+                "{kind:?}, {iterations} iterations: still moving, {outcome:?}"
+            );
+            assert!(outcome.tension_max < 1e3, "{outcome:?}");
+        }
+    }
+}
+
+#[test]
+fn held_over_the_step_the_same_muscles_keep_an_impulse_jointed_arm_moving() {
+    // The check above can fail: the explicit coupling of the same arm does not settle.
+    let outcome = run(
+        &Setup::game(JointKind::Impulse, 4, Coupling::Explicit),
+        30.0,
+    );
+    eprintln!("explicit: {outcome:?}");
+    assert!(outcome.pose_rate_last_second > 1e-2, "{outcome:?}");
+}
+
+#[test]
+fn the_multibody_rest_is_the_static_equilibrium_under_gravity() {
+    // Independent statics: the muscles' steady tensions, T* = g (Kp x + A) on each taut path,
+    // balance gravity at the rest pose. Checked by virtual work with finite differences of the
+    // potential-free torque balance: tau_muscles(q) + tau_gravity(q) = 0.
+    let setup = Setup::game(JointKind::Multibody, 4, Coupling::Implicit);
+    let (mut world, mut muscles, arm) = build(&setup);
+    for _ in 0..(30.0 / setup.dt_secs) as usize {
+        muscles.step_world(&mut world).unwrap();
+        world.step();
+    }
+    let q = angles(&world, &arm);
+    let residual = static_residual(&setup, &[q[0], q[1] - q[0]]);
+    let scale = 0.96 * 9.81 * 0.8;
+    eprintln!("rest {q:?}, residual torques {residual:?} N m");
+    // The residual of a 1e-6 rad pose error times the arm's stiffness (about 10 N m/rad).
+    let tolerance = if cfg!(feature = "f64") { 1e-8 } else { 1e-3 };
+    for r in residual {
+        assert!(r.abs() < tolerance * scale, "{r}");
+    }
+}
+
+/// The generalized torques (N m) at joint angles `q` (base, outer relative) of the steady
+/// muscle tensions plus gravity, from the paper's geometry written out here.
+fn static_residual(setup: &Setup, q: &[Real]) -> Vec<Real> {
+    let (base, outer) = (q[0] as f64, q[1] as f64);
+    let rot = |a: f64, p: [f64; 2]| {
+        [
+            a.cos() * p[0] - a.sin() * p[1],
+            a.sin() * p[0] + a.cos() * p[1],
+        ]
+    };
+    let add = |a: [f64; 2], b: [f64; 2]| [a[0] + b[0], a[1] + b[1]];
+    let point = |body: usize, local: [f64; 2], q: [f64; 2]| match body {
+        0 => local,
+        1 => rot(q[0], local),
+        _ => add(rot(q[0], [0.4, 0.0]), rot(q[0] + q[1], local)),
+    };
+    let paths: [&[(usize, [f64; 2])]; 4] = [
+        &[(0, [0.0, 0.1]), (1, [0.3, 0.0])],
+        &[(0, [0.0, -0.1]), (1, [0.3, 0.0])],
+        &[(1, [0.1, 0.0]), (1, [0.4, 0.1]), (2, [0.3, 0.0])],
+        &[(1, [0.1, 0.0]), (1, [0.4, -0.1]), (2, [0.3, 0.0])],
+    ];
+    let length = |path: &[(usize, [f64; 2])], q: [f64; 2]| {
+        path.windows(2)
+            .map(|w| {
+                let (a, b) = (point(w[0].0, w[0].1, q), point(w[1].0, w[1].1, q));
+                (b[0] - a[0]).hypot(b[1] - a[1])
+            })
+            .sum::<f64>()
+    };
+    let s = setup.strength as f64;
+    let (kp, ks) = (7.5 * s, 13.6 * s);
+    let activations = [0.8 * s, 0.2 * s, 0.3 * s, 0.6 * s];
+    let h = 1e-6;
+    let mut torques = vec![0.0; 2];
+    let zero = [0.0, 0.0];
+    for (j, torque) in torques.iter_mut().enumerate() {
+        let mut plus = [base, outer];
+        let mut minus = [base, outer];
+        plus[j] += h;
+        minus[j] -= h;
+        for (path, a) in paths.iter().zip(activations) {
+            let rest = length(path, zero);
+            let l = length(path, [base, outer]);
+            let tension = (ks / (ks + kp) * (kp * (l - rest) + a)).max(0.0);
+            let dl_dq = (length(path, plus) - length(path, minus)) / (2.0 * h);
+            *torque -= tension * dl_dq;
+        }
+        // Gravity on each limb's centre (a uniform cuboid), -m g dy/dq.
+        let m = setup.limb_mass_kg as f64;
+        let height = |q: [f64; 2]| point(1, [0.2, 0.0], q)[1] + point(2, [0.2, 0.0], q)[1];
+        *torque -= m * 9.81 * (height(plus) - height(minus)) / (2.0 * h);
+    }
+    torques.into_iter().map(|t| t as Real).collect()
+}
+
+#[test]
+fn the_stability_map_has_no_blow_up() {
+    // Strength x1 to x1000, limb mass 0.1 to 10 kg, dt 1/30 to 1/240, 1 to 8 iterations, both
+    // joint kinds: every run stays finite, and no tension exceeds the Hill model's steady bound
+    // over any pose of the arm, g (Kp l_max + A_max) with l_max = 1.2 m (twice the reach), by
+    // more than its dynamic part allows (a factor 2 here).
+    let mut rows = Vec::new();
+    for kind in [JointKind::Impulse, JointKind::Multibody] {
+        for strength in [1.0, 100.0, 1000.0] {
+            for limb_mass_kg in [0.1, 10.0] {
+                for dt_secs in [1.0 / 30.0, 1.0 / 240.0] {
+                    for iterations in [1, 8] {
+                        let setup = Setup {
+                            kind,
+                            iterations,
+                            dt_secs,
+                            strength,
+                            limb_mass_kg,
+                            coupling: Coupling::Implicit,
+                        };
+                        let outcome = run(&setup, 5.0);
+                        let (kp, ks) = (7.5 * strength, 13.6 * strength);
+                        let bound = ks / (ks + kp) * (kp * 1.2 + strength);
+                        assert!(outcome.finite, "{kind:?} x{strength} {limb_mass_kg} kg");
+                        assert!(
+                            outcome.tension_max <= 2.0 * bound,
+                            "{kind:?} x{strength} {limb_mass_kg} kg dt {dt_secs} it {iterations}: {outcome:?}"
+                        );
+                        rows.push(format!(
+                            "{kind:?} x{strength} {limb_mass_kg} kg dt 1/{:.0} it {iterations}: rate {:.1e} rad/s, T_max / bound {:.2}",
+                            1.0 / dt_secs,
+                            outcome.pose_rate_last_second,
+                            outcome.tension_max / bound
+                        ));
+                    }
+                }
+            }
+        }
+    }
+    eprintln!("{}", rows.join("\n"));
+}
