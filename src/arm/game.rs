@@ -3,7 +3,7 @@
 
 use super::spec::{ArmSpec, SpecError, GROUND};
 use crate::math::{Real, Vector};
-use crate::muscle::{MuscleBuilder, MuscleHandle, MuscleSet, RestLength};
+use crate::muscle::{MuscleHandle, MuscleSet};
 use crate::rapier::prelude::*;
 
 /// Which of Rapier's joint sets an arm's revolute joints go in.
@@ -171,31 +171,9 @@ impl GameArmBuilder {
         }
         joints.sort_by_key(|(index, _)| *index);
         let mut handles = Vec::with_capacity(spec.muscles.len());
+        let named: Vec<(&str, RigidBodyHandle)> = named.iter().map(|&(n, h, _)| (n, h)).collect();
         for muscle in &spec.muscles {
-            let params = muscle.params().scaled(self.strength);
-            let mut builder = MuscleBuilder::new(muscle.name.clone())
-                .params(params)
-                .max_activation(muscle.max_activation * self.strength)
-                .rest_length(match muscle.rest_length {
-                    Some(m) => RestLength::Meters(m),
-                    None => RestLength::Balanced,
-                });
-            for point in &muscle.path {
-                let &(_, body, _) =
-                    named
-                        .iter()
-                        .find(|(n, _, _)| *n == point.body)
-                        .ok_or_else(|| SpecError::UnknownBody {
-                            place: format!("muscle `{}`", muscle.name),
-                            body: point.body.clone(),
-                            known: named
-                                .iter()
-                                .map(|(n, _, _)| *n)
-                                .collect::<Vec<_>>()
-                                .join(", "),
-                        })?;
-                builder = builder.attach(body, Vector::from(point.point));
-            }
+            let builder = muscle.builder(&named)?.strength(self.strength);
             handles.push(muscles.insert(builder.build(&world.bodies)?));
         }
         Ok(GameArm {

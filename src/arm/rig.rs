@@ -4,7 +4,7 @@ use super::spec::{ArmSpec, SpecError, GROUND};
 use crate::error::MuscleError;
 use crate::joint_path::is_revolute;
 use crate::math::{Real, Vector};
-use crate::muscle::{MuscleBuilder, MuscleHandle, MuscleSet, RestLength};
+use crate::muscle::{MuscleHandle, MuscleSet};
 use crate::rapier::dynamics::{
     Multibody, MultibodyIndex, MultibodyJointHandle, MultibodyLink, RevoluteJointBuilder,
     RigidBodyBuilder, RigidBodyHandle,
@@ -256,30 +256,10 @@ impl Rig {
         let mut muscles = MuscleSet::new();
         muscles.set_coupling(sim.coupling);
         let mut muscle_handles = Vec::with_capacity(spec.muscles.len());
+        let named: Vec<(&str, RigidBodyHandle)> =
+            bodies.iter().map(|(n, h)| (n.as_str(), *h)).collect();
         for muscle_spec in &spec.muscles {
-            let mut builder = MuscleBuilder::new(muscle_spec.name.clone())
-                .params(muscle_spec.params())
-                .max_activation(muscle_spec.max_activation)
-                .rest_length(match muscle_spec.rest_length {
-                    Some(m) => RestLength::Meters(m),
-                    None => RestLength::Balanced,
-                });
-            for point in &muscle_spec.path {
-                let body = bodies
-                    .iter()
-                    .find(|(n, _)| *n == point.body)
-                    .map(|(_, h)| *h)
-                    .ok_or_else(|| SpecError::UnknownBody {
-                        place: format!("muscle `{}`", muscle_spec.name),
-                        body: point.body.clone(),
-                        known: bodies
-                            .iter()
-                            .map(|(n, _)| n.as_str())
-                            .collect::<Vec<_>>()
-                            .join(", "),
-                    })?;
-                builder = builder.attach(body, Vector::from(point.point));
-            }
+            let builder = muscle_spec.builder(&named)?;
             muscle_handles.push(muscles.insert(builder.build(&world.bodies)?));
         }
         Ok(Self {

@@ -42,6 +42,9 @@ use crate::actuation::Coupling;
 use crate::error::ParameterError;
 use crate::hill::HillParams;
 use crate::math::Real;
+use crate::math::Vector;
+use crate::muscle::{MuscleBuilder, RestLength};
+use crate::rapier::dynamics::RigidBodyHandle;
 use serde::{Deserialize, Serialize};
 use thiserror::Error;
 
@@ -202,6 +205,36 @@ impl MuscleSpec {
             ks: self.ks,
             b: self.b,
         }
+    }
+
+    /// A builder of this muscle, its path on the bodies `bodies` names (spec name, handle).
+    pub(crate) fn builder(
+        &self,
+        bodies: &[(&str, RigidBodyHandle)],
+    ) -> Result<MuscleBuilder, SpecError> {
+        let mut builder = MuscleBuilder::new(self.name.clone())
+            .params(self.params())
+            .max_activation(self.max_activation)
+            .rest_length(match self.rest_length {
+                Some(m) => RestLength::Meters(m),
+                None => RestLength::Balanced,
+            });
+        for point in &self.path {
+            let &(_, body) = bodies
+                .iter()
+                .find(|(n, _)| *n == point.body)
+                .ok_or_else(|| SpecError::UnknownBody {
+                    place: format!("muscle `{}`", self.name),
+                    body: point.body.clone(),
+                    known: bodies
+                        .iter()
+                        .map(|(n, _)| *n)
+                        .collect::<Vec<_>>()
+                        .join(", "),
+                })?;
+            builder = builder.attach(body, Vector::from(point.point));
+        }
+        Ok(builder)
     }
 }
 
