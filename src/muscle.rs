@@ -37,6 +37,19 @@ use serde::{Deserialize, Serialize};
 #[repr(transparent)]
 pub struct MuscleHandle(pub Index);
 
+/// What [`MuscleSet::step`] does with a muscle whose body is gone (a despawned limb).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum MissingBodyPolicy {
+    /// Skip it (tension 0, no force) and return [`MuscleError::MissingBodies`] naming it.
+    #[default]
+    Error,
+    /// Skip it and return `Ok`; [`MuscleSet::last_missing`] lists it.
+    Skip,
+    /// Remove it from the set and return `Ok`; [`MuscleSet::last_missing`] lists it.
+    Remove,
+}
+
 /// How a muscle's rest length is chosen.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
@@ -522,6 +535,11 @@ pub struct MuscleSet {
     /// The impulse joints the muscles drive (planned again after a restore).
     #[serde(skip)]
     impulse: ImpulseDrive,
+    #[serde(default)]
+    missing_body_policy: MissingBodyPolicy,
+    /// The muscles the last step found without a body.
+    #[serde(skip)]
+    missing: Vec<MuscleHandle>,
     /// Scratch: the torques the impulse motors could not carry, per body.
     #[serde(skip)]
     explicit_torques: Vec<(RigidBodyHandle, Real)>,
@@ -536,6 +554,8 @@ impl Default for MuscleSet {
             removal_epoch: fresh_epoch(),
             checked_dt_secs: no_time_step(),
             impulse: ImpulseDrive::default(),
+            missing_body_policy: MissingBodyPolicy::default(),
+            missing: Vec::new(),
             explicit_torques: Vec::new(),
         }
     }
@@ -694,15 +714,16 @@ impl MuscleSet {
         if let (Some(index), true) = (self.actuation.only_driven_multibody(), no_impulse_joints) {
             if let Some(multibody) = multibodies.get_multibody_mut(index) {
                 if self.impulse.is_idle() && self.actuation.prepare_driving(bodies, multibody) {
-                    let missing = step_muscles(
+                    step_muscles(
                         &mut self.muscles,
                         &mut self.actuation,
                         None,
                         dt_secs,
                         DrivenMultibodies::One(multibody),
+                        &mut self.missing,
                     );
                     let dropped = self.actuation.write_driving(bodies, multibody);
-                    return self.finish_step(missing, dropped);
+                    return self.finish_step(dropped);
                 }
             }
         }
@@ -719,12 +740,13 @@ impl MuscleSet {
             }
         }
         self.impulse.clear();
-        let missing = step_muscles(
+        step_muscles(
             &mut self.muscles,
             &mut self.actuation,
             impulse_joints.is_some().then_some(&mut self.impulse),
             dt_secs,
             DrivenMultibodies::Set(multibodies),
+            &mut self.missing,
         );
         if let Some(joints) = impulse_joints {
             self.impulse
@@ -741,7 +763,7 @@ impl MuscleSet {
             }
         }
         let dropped = self.actuation.write(bodies, multibodies);
-        self.finish_step(missing, dropped)
+        self.finish_step(dropped)
     }
 
     /// Decides which muscles (of those not in joint space) drive impulse joints.
@@ -760,17 +782,68 @@ impl MuscleSet {
     }
 
     /// The end of [`Self::step`]: the load slots are made again if loads were dropped, and the
-    /// muscles whose bodies are gone are named.
+    /// muscles whose bodies are gone are dealt with as the [`MissingBodyPolicy`] says.
     #[inline(always)]
-    fn finish_step(&mut self, missing: Vec<String>, dropped: bool) -> Result<(), MuscleError> {
+    fn finish_step(&mut self, dropped: bool) -> Result<(), MuscleError> {
         if dropped {
             self.loads_dirty = true;
         }
-        if missing.is_empty() {
-            Ok(())
-        } else {
-            Err(MuscleError::MissingBodies { muscles: missing })
+        if self.missing.is_empty() {
+            return Ok(());
         }
+        match self.missing_body_policy {
+            MissingBodyPolicy::Error => Err(MuscleError::MissingBodies {
+                muscles: self
+                    .missing
+                    .iter()
+                    .filter_map(|&h| self.get(h).map(|m| m.name.clone()))
+                    .collect(),
+            }),
+            MissingBodyPolicy::Skip => Ok(()),
+            MissingBodyPolicy::Remove => {
+                for handle in std::mem::take(&mut self.missing) {
+                    self.remove(handle);
+                    self.missing.push(handle);
+                }
+                Ok(())
+            }
+        }
+    }
+
+    /// The muscles the last step found with a body gone: skipped (tension 0, no force), or
+    /// removed under [`MissingBodyPolicy::Remove`].
+    #[must_use]
+    pub fn last_missing(&self) -> &[MuscleHandle] {
+        &self.missing
+    }
+
+    /// What [`Self::step`] does with a muscle whose body is gone.
+    #[must_use]
+    pub fn missing_body_policy(&self) -> MissingBodyPolicy {
+        self.missing_body_policy
+    }
+
+    /// Chooses what [`Self::step`] does with a muscle whose body is gone (default
+    /// [`MissingBodyPolicy::Error`]).
+    pub fn set_missing_body_policy(&mut self, policy: MissingBodyPolicy) {
+        self.missing_body_policy = policy;
+    }
+
+    /// The muscles with an attachment on `body`.
+    pub fn muscles_on(&self, body: RigidBodyHandle) -> impl Iterator<Item = MuscleHandle> + '_ {
+        self.iter()
+            .filter(move |(_, m)| m.attachments.iter().any(|a| a.body == body))
+            .map(|(h, _)| h)
+    }
+
+    /// Removes every muscle with an attachment on `body` (call it when you despawn the body);
+    /// returns them. Their forces are withdrawn at the next [`Self::step`].
+    pub fn remove_muscles_on(&mut self, body: RigidBodyHandle) -> Vec<(MuscleHandle, Muscle)> {
+        let handles: Vec<MuscleHandle> = self.muscles_on(body).collect();
+        handles
+            .into_iter()
+            .filter_map(|h| self.remove(h).map(|m| (h, m)))
+            .collect()
     }
 
     /// The generalized forces of the muscles' current tensions on every degree of freedom of
@@ -922,11 +995,12 @@ fn step_muscles(
     mut impulse: Option<&mut ImpulseDrive>,
     dt_secs: Real,
     multibodies: DrivenMultibodies<'_>,
-) -> Vec<String> {
-    let mut missing: Vec<String> = Vec::new();
+    missing: &mut Vec<MuscleHandle>,
+) {
+    missing.clear();
     // The multibody of the last joint-space path (muscles usually share one).
     let mut path_multibody: Option<(usize, &Multibody)> = None;
-    for (_, muscle) in muscles.iter_mut() {
+    for (index, muscle) in muscles.iter_mut() {
         let Muscle {
             params,
             rest_length_m,
@@ -935,7 +1009,6 @@ fn step_muscles(
             spindle,
             points,
             hill_step,
-            name,
             joint_path,
             impulse_path,
             step_start,
@@ -970,7 +1043,7 @@ fn step_muscles(
         let Some((length_m, velocity)) = sampled else {
             *tension = 0.0;
             *step_start = None;
-            missing.push(name.clone());
+            missing.push(MuscleHandle(index));
             continue;
         };
         *spindle = Spindle {
@@ -1044,9 +1117,11 @@ fn step_muscles(
             }
         }
     }
-    missing
 }
 
+/// # Panics
+/// On a handle of a removed muscle, as Rapier's sets do; [`MuscleSet::get`] returns `None`
+/// instead.
 impl std::ops::Index<MuscleHandle> for MuscleSet {
     type Output = Muscle;
 
