@@ -157,9 +157,9 @@ fn a_resting_arm_holds_exact_zero_velocities_instead_of_subnormal_ones_and_nothi
     // found by a search over a grid of activations (a change of arithmetic can move them: then
     // the assertion at the end fails, and the search must be made again).
     let activations = if core::mem::size_of::<Real>() == 8 {
-        [0.1, 0.4, 0.1, 0.7]
+        [0.2, 0.5, 0.7, 0.3]
     } else {
-        [0.1, 0.2, 0.5, 0.1]
+        [0.2, 0.4, 0.5, 0.7]
     };
     flushed.set_activations(&activations).unwrap();
     // After ~10k steps the tensions are steady to the bit and only the damping acts on the

@@ -14,7 +14,9 @@
 
 use super::geometry::path_derivatives;
 use super::rest::RestState;
-use super::stiffness::{static_muscles, stiffness_from, stiffness_matrix, Stiffness};
+use super::stiffness::{
+    static_muscles, stiffness_from, stiffness_matrix, torques_with_gravity, Stiffness,
+};
 use crate::arm::{Rig, RigError};
 use crate::math::{na, Real};
 use serde::{Deserialize, Serialize};
@@ -111,9 +113,11 @@ fn evaluate(rig: &mut Rig, angles: &[Real]) -> Result<Evaluation, RigError> {
     let paths = path_derivatives(rig);
     let muscles = static_muscles(rig, &paths);
     let tensions: Vec<Real> = muscles.iter().map(|m| m.tension_n).collect();
-    let torques = rig.joint_torques_for(&tensions)?;
+    let torques = torques_with_gravity(rig, &tensions)?;
     let n = angles.len();
-    let mut torque_scale = 0.0;
+    // Gravity's part of the scale: each joint's largest possible gravity torque.
+    let gravity = rig.gravity_stiffness();
+    let mut torque_scale: Real = (0..n).map(|j| gravity[j][j].abs()).sum();
     let mut slack = vec![true; n];
     for (path, state) in paths.iter().zip(&muscles) {
         for j in 0..n {

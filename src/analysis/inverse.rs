@@ -28,16 +28,21 @@ pub struct InverseSettings {
     pub k_scale: Real,
     /// Largest number of least-squares iterations.
     pub max_iterations: usize,
-    /// A goal counts as reached when both errors are below this (rad and N m/rad).
+    /// A goal counts as reached when both errors are below this (rad and N m/rad). Default:
+    /// [`DEFAULT_INVERSE_TOLERANCE`], which fits the precision.
     pub tolerance: Real,
 }
+
+/// The inverse's default tolerance: 1e-10 in f64; in f32, whose angles resolve about 1e-7 rad
+/// and whose static solver settles to about 1e-5, 1e-4.
+pub const DEFAULT_INVERSE_TOLERANCE: Real = if cfg!(feature = "f64") { 1e-10 } else { 1e-4 };
 
 impl Default for InverseSettings {
     fn default() -> Self {
         Self {
             k_scale: 0.1,
             max_iterations: 60,
-            tolerance: 1e-10,
+            tolerance: DEFAULT_INVERSE_TOLERANCE,
         }
     }
 }
@@ -177,7 +182,8 @@ pub fn inverse(
     while iterations < settings.max_iterations && !met(&now) {
         iterations += 1;
         // Forward-difference Jacobian of the residual over the free activations.
-        let h = 1e-7;
+        // Above the static solver's noise: about 1e-14 in f64, 1e-6 in f32.
+        let h = if cfg!(feature = "f64") { 1e-7 } else { 1e-3 };
         let mut jac = na::DMatrix::<Real>::zeros(r.len(), free.len());
         for (col, &m) in free.iter().enumerate() {
             let mut probe = activations.clone();

@@ -6,7 +6,8 @@
 //! | torque | `tau = sum_m T_m r_m`, `r_m = -dl_m/dtheta` | N m |
 //! | elastic term | `-sum_m keff_m r_m r_m^T`, `keff = Ks Kp / (Ks + Kp)` (taut muscles) | N m/rad |
 //! | geometric term | `sum_m T_m dr_m/dtheta = -sum_m T_m Hess(l_m)` | N m/rad |
-//! | stiffness | elastic + geometric | N m/rad |
+//! | gravity term | `-sum_b m_b g . (p_b - c_deeper(i,j))` ([`Rig::gravity_stiffness`]) | N m/rad |
+//! | stiffness | elastic + geometric + gravity | N m/rad |
 //!
 //! Negative = restoring. A muscle that is slack at the rest state (drive `Kp x + A <= 0`, so
 //! `T = 0`) contributes nothing. A muscle exactly on its slack threshold (drive 0 within
@@ -50,6 +51,10 @@ pub struct Stiffness {
     pub elastic: Vec<Vec<Real>>,
     /// The geometric part `sum T dr/dtheta`, N m/rad.
     pub geometric: Vec<Vec<Real>>,
+    /// The part of gravity (see [`Rig::gravity_stiffness`]), N m/rad; not written when the arm
+    /// has no gravity.
+    #[serde(default, skip_serializing_if = "all_zero")]
+    pub gravity: Vec<Vec<Real>>,
     /// Steady tensions, N, spec order.
     pub tensions_n: Vec<Real>,
     /// Per muscle: on its slack threshold (the matrix is one-sided there).
@@ -151,8 +156,13 @@ pub fn stiffness_from(rig: &Rig, paths: &[PathDerivatives], muscles: &[StaticMus
             }
         }
     }
+    let gravity = rig.gravity_stiffness();
     let matrix: Vec<Vec<Real>> = (0..n)
-        .map(|i| (0..n).map(|j| elastic[i][j] + geometric[i][j]).collect())
+        .map(|i| {
+            (0..n)
+                .map(|j| elastic[i][j] + geometric[i][j] + gravity[i][j])
+                .collect()
+        })
         .collect();
     for i in 0..n {
         diagonal_left[i] += matrix[i][i];
@@ -164,6 +174,7 @@ pub fn stiffness_from(rig: &Rig, paths: &[PathDerivatives], muscles: &[StaticMus
         matrix,
         elastic,
         geometric,
+        gravity,
         tensions_n: muscles.iter().map(|m| m.tension_n).collect(),
         on_threshold,
         diagonal_left,
@@ -171,15 +182,20 @@ pub fn stiffness_from(rig: &Rig, paths: &[PathDerivatives], muscles: &[StaticMus
     }
 }
 
-/// The stiffness matrix alone (`elastic + geometric`, N m/rad), without the breakdown.
+fn all_zero(matrix: &[Vec<Real>]) -> bool {
+    matrix.iter().flatten().all(|&k| k == 0.0)
+}
+
+/// The stiffness matrix alone (`elastic + geometric + gravity`, N m/rad), without the
+/// breakdown.
 #[must_use]
 pub fn stiffness_matrix(
     rig: &Rig,
     paths: &[PathDerivatives],
     muscles: &[StaticMuscle],
 ) -> Vec<Vec<Real>> {
-    let n = rig.joints().len();
-    let mut matrix = vec![vec![0.0; n]; n];
+    let mut matrix = rig.gravity_stiffness();
+    let n = matrix.len();
     for ((keff, path), state) in effective_stiffnesses(rig).zip(paths).zip(muscles) {
         let (true, Some(keff)) = (state.taut, keff) else {
             continue;
@@ -195,17 +211,26 @@ pub fn stiffness_matrix(
     matrix
 }
 
-/// The steady-state joint torques (N m, spec order) at the rig's current pose, through Rapier's
-/// body Jacobians (the mapping the physics applies to the muscle forces).
+/// The steady-state joint torques of the muscles and gravity (N m, spec order) at the rig's
+/// current pose, through Rapier's body Jacobians (the mapping the physics applies to forces).
 pub fn static_torques(rig: &Rig) -> Result<Vec<Real>, RigError> {
     let paths = path_derivatives(rig);
     let muscles = static_muscles(rig, &paths);
     let tensions: Vec<Real> = muscles.iter().map(|m| m.tension_n).collect();
-    rig.joint_torques_for(&tensions)
+    torques_with_gravity(rig, &tensions)
+}
+
+/// The muscles' torques at `tensions_n` plus gravity's, N m, spec order.
+pub(crate) fn torques_with_gravity(rig: &Rig, tensions_n: &[Real]) -> Result<Vec<Real>, RigError> {
+    let mut torques = rig.joint_torques_for(tensions_n)?;
+    for (total, gravity) in torques.iter_mut().zip(rig.gravity_torques()?) {
+        *total += gravity;
+    }
+    Ok(torques)
 }
 
 /// The stiffness matrix at `angles_rad` by fourth-order central differences of the world's
-/// generalized torques, with each muscle's taut/slack state frozen as it is at `angles_rad` (the
+/// generalized torques (muscles and gravity), with each muscle's taut/slack state frozen as it is at `angles_rad` (the
 /// rule of [`stiffness_at`]). Step `step_rad` (1e-3 suits f64). Leaves the rig at `angles_rad`
 /// with zero velocities.
 pub fn finite_difference_stiffness(
@@ -237,7 +262,7 @@ pub fn finite_difference_stiffness(
                 }
             })
             .collect();
-        rig.joint_torques_for(&tensions)
+        torques_with_gravity(rig, &tensions)
     };
     for j in 0..n {
         let mut at = |offset: Real| -> Result<Vec<Real>, RigError> {

@@ -133,7 +133,7 @@ impl Rig {
         spec.validate()?;
         let sim = &spec.simulation;
         let mut world = PhysicsWorld::new();
-        world.gravity = Vector::ZERO;
+        world.gravity = sim.gravity.map_or(Vector::ZERO, Vector::from);
         world.integration_parameters.dt = sim.dt_secs;
         world.integration_parameters.num_solver_iterations = sim.substeps;
         let any_friction = sim.joint_friction > 0.0
@@ -716,6 +716,90 @@ impl Rig {
             .iter()
             .map(|&dof| generalized.get(dof).copied().unwrap_or(0.0))
             .collect())
+    }
+
+    /// The generalized torques of gravity on each joint (N m, spec order) in the current pose,
+    /// from the bodies' masses and centres of mass as Rapier has them, through Rapier's body
+    /// Jacobians (zero without gravity).
+    pub fn gravity_torques(&self) -> Result<Vec<Real>, RigError> {
+        let (multibody, dofs) = self.joint_dofs()?;
+        let ndofs = mb_ref(&self.world, multibody).map_or(0, |mb| mb.ndofs());
+        let mut generalized = vec![0.0; ndofs];
+        let gravity = self.world.gravity;
+        if gravity != Vector::ZERO {
+            for &(_, handle) in &self.bodies[1..] {
+                if let Some(body) = self.world.bodies.get(handle) {
+                    crate::path::add_generalized_force(
+                        &self.world.multibody_joints,
+                        multibody,
+                        handle,
+                        body,
+                        crate::path::center_of_mass_in_world(body),
+                        body.mass() * gravity,
+                        &mut generalized,
+                    );
+                }
+            }
+        }
+        Ok(dofs
+            .iter()
+            .map(|&dof| generalized.get(dof).copied().unwrap_or(0.0))
+            .collect())
+    }
+
+    /// The stiffness of gravity `d tau_g,i / d theta_j` (N m/rad, spec order) in the current
+    /// pose: `-sum_b m_b g . (p_b - c_deeper(i, j))` over the bodies `b` below both joints, with
+    /// `p_b` a body's centre of mass and `c` a joint's anchor in world coordinates (a turn of
+    /// joint `i` moves `p_b` by `perp(p_b - c_i)`). Symmetric.
+    #[must_use]
+    pub fn gravity_stiffness(&self) -> Vec<Vec<Real>> {
+        let n = self.joints.len();
+        let mut matrix = vec![vec![0.0; n]; n];
+        let gravity = self.world.gravity;
+        if gravity == Vector::ZERO {
+            return matrix;
+        }
+        let bodies = &self.world.bodies;
+        let anchors: Vec<Option<Vector>> = self
+            .joints
+            .iter()
+            .zip(&self.spec.joints)
+            .map(|(joint, spec)| {
+                let child = bodies.get(joint.child)?;
+                Some(
+                    child
+                        .position()
+                        .transform_point(Vector::from(spec.child_anchor)),
+                )
+            })
+            .collect();
+        // The joints above each joint's child body, itself first.
+        let chain = |mut joint: usize| {
+            let mut chain = vec![joint];
+            while let Some(parent) = self.joints[joint].parent_joint {
+                chain.push(parent);
+                joint = parent;
+            }
+            chain
+        };
+        for (below, joint) in self.joints.iter().enumerate() {
+            let Some(body) = bodies.get(joint.child) else {
+                continue;
+            };
+            let weight = body.mass() * gravity;
+            let com = crate::path::center_of_mass_in_world(body);
+            let above = chain(below);
+            // `above` runs from the body up: of two joints in it the deeper comes first.
+            for (depth_i, &i) in above.iter().enumerate() {
+                for (depth_j, &j) in above.iter().enumerate() {
+                    let deeper = above[depth_i.min(depth_j)];
+                    if let Some(anchor) = anchors[deeper] {
+                        matrix[i][j] -= weight.dot(com - anchor);
+                    }
+                }
+            }
+        }
+        matrix
     }
 
     /// The muscles' generalized torques on each joint for their current tensions, N m.

@@ -10,6 +10,7 @@
 //! joint_damping = 0.003   # default viscous joint damping, N m s/rad
 //! joint_friction = 0.0    # default Coulomb joint friction, N m
 //! coupling = "explicit"   # or "implicit" (see `actuation::Coupling`)
+//! # gravity = [0.0, -9.81] # m/s^2 (default none: a horizontal plane)
 //!
 //! [[bodies]]              # the ground is the implicit fixed body "ground" at the origin
 //! name = "base"
@@ -87,6 +88,10 @@ pub struct SimulationSpec {
     /// but the dynamics-dependent rests of slack intervals do; `implicit` is what strong muscles
     /// on light limbs need, see [`crate::actuation::Coupling`]).
     pub coupling: Coupling,
+    /// Gravity, m/s^2 (default none: the paper's arms move in a horizontal plane). The rest
+    /// states, stiffness, static solver, inverse and PPS all include it.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub gravity: Option<[Real; 2]>,
 }
 
 /// A rigid limb.
@@ -485,6 +490,12 @@ impl ArmSpec {
                 max: MAX_SUBSTEPS as Real,
             });
         }
+        if let Some(gravity) = sim.gravity {
+            finite2("simulation", "gravity", gravity)?;
+            for g in gravity {
+                at_most("simulation", "gravity", g.abs(), MAX_MAGNITUDE)?;
+            }
+        }
         non_negative("simulation", "joint_damping", sim.joint_damping)?;
         non_negative("simulation", "joint_friction", sim.joint_friction)?;
         at_most(
@@ -750,6 +761,7 @@ impl Default for SimulationSpec {
             joint_damping: DEFAULT_JOINT_DAMPING,
             joint_friction: 0.0,
             coupling: Coupling::Explicit,
+            gravity: None,
         }
     }
 }
