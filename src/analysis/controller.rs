@@ -1,0 +1,619 @@
+//! A goal controller for an arm in your own world: a wanted angle and stiffness per joint become
+//! activations, fast enough to run every frame for many arms.
+//!
+//! At a goal pose the static model is linear in the activations: each taut muscle pulls with
+//! `T = g (Kp x + A)`, so the torque balance `sum_m -T_m dl_m/dq_j + G_j = 0` and the stiffness
+//! `k_jj = sum_m (-keff_m (dl_m/dq_j)^2 - T_m d^2l_m/dq_j^2) + Kg_jj` (see
+//! [`super::stiffness`], gravity included) are linear equations in `A`. They are solved by least
+//! squares with the bounds `0 <= A <= A_max` (an active set, started from the last solve's) and
+//! slack muscles taken out. The pose is the goal, so nothing is iterated over angles: the answer
+//! is exact for the static model, and the arm rests at the goal wherever that rest is stable.
+//!
+//! The arm is a chain (or tree) of revolute joints, impulse or multibody, from a fixed body,
+//! read from the world once ([`ArmModel::new`]): frames, masses and centres of mass as Rapier
+//! has them, the muscles' attachments and constants.
+
+use crate::arm::GameJoint;
+use crate::math::{cross, na, Real, Vector};
+use crate::muscle::{MuscleHandle, MuscleSet};
+use crate::rapier::math::{Pose, Rotation};
+use crate::rapier::prelude::*;
+use thiserror::Error;
+
+/// Why an [`ArmModel`] cannot be made.
+#[derive(Debug, Error, PartialEq)]
+#[non_exhaustive]
+pub enum ControllerError {
+    /// A joint handle is not in the world.
+    #[error("joint {index} of the arm is not in the world; pass the arm's joints, root first")]
+    MissingJoint {
+        /// Its index in the list given.
+        index: usize,
+    },
+    /// A joint is not revolute.
+    #[error("joint {index} of the arm is not a revolute joint; the controller drives revolute joints only")]
+    NotRevolute {
+        /// Its index in the list given.
+        index: usize,
+    },
+    /// A joint's parent body is neither the root nor the child of an earlier joint.
+    #[error("joint {index}'s parent body is not on the arm; list the joints root first")]
+    NotAChain {
+        /// Its index in the list given.
+        index: usize,
+    },
+    /// The root body moves by itself.
+    #[error("the arm's root body is dynamic; the controller needs a fixed or kinematic root")]
+    FreeRoot,
+    /// A muscle handle is not in the set.
+    #[error("muscle {index} of the arm is not in the muscle set")]
+    MissingMuscle {
+        /// Its index in the list given.
+        index: usize,
+    },
+    /// A muscle attaches to a body that is neither the root nor on the arm.
+    #[error("muscle `{muscle}` attaches to a body off the arm")]
+    AttachmentOffArm {
+        /// The muscle's name.
+        muscle: String,
+    },
+    /// The goals do not match the joints.
+    #[error("{got} goals for an arm of {expected} joints")]
+    WrongGoalCount {
+        /// Goals given.
+        got: usize,
+        /// Joints of the arm.
+        expected: usize,
+    },
+    /// A goal is not finite.
+    #[error("goal {index} is not finite: give an angle in rad and a stiffness in N m/rad")]
+    NonFiniteGoal {
+        /// Its joint.
+        index: usize,
+    },
+}
+
+#[derive(Clone, Debug)]
+struct ModelJoint {
+    /// The joint whose child carries this joint (`None`: the root).
+    parent: Option<usize>,
+    /// The joint's frames in its parent and child body.
+    frame1: Pose,
+    frame2: Pose,
+    handle: GameJoint,
+    /// The child body: mass (kg) and centre of mass in its frame (m).
+    mass: Real,
+    local_com: Vector,
+}
+
+#[derive(Clone, Debug)]
+struct ModelMuscle {
+    handle: MuscleHandle,
+    /// Attachment points: the body (`None` the root, else the joint whose child it is) and the
+    /// point in its frame.
+    points: Vec<(Option<usize>, Vector)>,
+    rest_length_m: Real,
+    kp: Real,
+    gain: Real,
+    effective_stiffness: Real,
+    max_activation: Real,
+}
+
+/// The static model of an arm in a world: its kinematics, masses and muscles.
+#[derive(Clone, Debug)]
+pub struct ArmModel {
+    root_pose: Pose,
+    gravity: Vector,
+    joints: Vec<ModelJoint>,
+    muscles: Vec<ModelMuscle>,
+}
+
+/// The controller's answer for one set of goals.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ControlOutput {
+    /// Activations, N, in the order of the arm's muscles.
+    pub activations: Vec<Real>,
+    /// Every goal is met by the static model within the precision's tolerance.
+    pub reachable: bool,
+    /// The largest remaining torque at the goal pose, N m (0 when reachable).
+    pub torque_residual_nm: Real,
+    /// The largest remaining stiffness error, N m/rad.
+    pub stiffness_residual_nm_per_rad: Real,
+}
+
+/// A goal at or below this relative residual counts as reached: about the rounding of the
+/// equations in the precision.
+pub const CONTROL_TOLERANCE: Real = if cfg!(feature = "f64") { 1e-9 } else { 1e-4 };
+
+/// The geometry of the model at one pose: joint anchors and every muscle's length and
+/// derivatives per joint.
+struct Pose2Eval {
+    /// Per muscle: length (m), `dl/dq_j` (m/rad), `d^2 l/dq_j^2` (m/rad^2).
+    muscles: Vec<(Real, Vec<Real>, Vec<Real>)>,
+    /// Per joint: gravity's torque (N m) and stiffness diagonal (N m/rad).
+    gravity: Vec<(Real, Real)>,
+}
+
+fn perp(v: Vector) -> Vector {
+    Vector::new(-v.y, v.x)
+}
+
+impl ArmModel {
+    /// Reads the arm of `joints` (root first; each joint's parent body is the root or an earlier
+    /// joint's child) and its muscles `arm_muscles` from the world.
+    pub fn new(
+        world: &PhysicsWorld,
+        muscles: &MuscleSet,
+        joints: &[GameJoint],
+        arm_muscles: &[MuscleHandle],
+    ) -> Result<Self, ControllerError> {
+        let mut model = Vec::with_capacity(joints.len());
+        let mut children = Vec::with_capacity(joints.len());
+        let mut root = None;
+        for (index, &handle) in joints.iter().enumerate() {
+            let (body1, body2, data) = match handle {
+                GameJoint::Impulse(h) => {
+                    let joint = world
+                        .impulse_joints
+                        .get(h)
+                        .ok_or(ControllerError::MissingJoint { index })?;
+                    (joint.body1(), joint.body2(), joint.data)
+                }
+                GameJoint::Multibody(h) => {
+                    let (multibody, link) = world
+                        .multibody_joints
+                        .get(h)
+                        .ok_or(ControllerError::MissingJoint { index })?;
+                    let link = multibody
+                        .link(link)
+                        .ok_or(ControllerError::MissingJoint { index })?;
+                    let parent = link
+                        .parent_id()
+                        .and_then(|p| multibody.link(p))
+                        .ok_or(ControllerError::NotAChain { index })?;
+                    (
+                        parent.rigid_body_handle(),
+                        link.rigid_body_handle(),
+                        link.joint.data,
+                    )
+                }
+            };
+            if data.locked_axes != JointAxesMask::LOCKED_REVOLUTE_AXES {
+                return Err(ControllerError::NotRevolute { index });
+            }
+            let parent = match children.iter().position(|&c| c == body1) {
+                Some(p) => Some(p),
+                None if index == 0 => None,
+                None if root == Some(body1) => None,
+                None => return Err(ControllerError::NotAChain { index }),
+            };
+            if index == 0 {
+                root = Some(body1);
+            }
+            let child = world
+                .bodies
+                .get(body2)
+                .ok_or(ControllerError::MissingJoint { index })?;
+            model.push(ModelJoint {
+                parent,
+                frame1: data.local_frame1,
+                frame2: data.local_frame2,
+                handle,
+                mass: child.mass(),
+                local_com: child.mass_properties().local_mprops.local_com,
+            });
+            children.push(body2);
+        }
+        let root = root.ok_or(ControllerError::MissingJoint { index: 0 })?;
+        let root_body = world.bodies.get(root).ok_or(ControllerError::FreeRoot)?;
+        if root_body.is_dynamic() {
+            return Err(ControllerError::FreeRoot);
+        }
+        let mut model_muscles = Vec::with_capacity(arm_muscles.len());
+        for (index, &handle) in arm_muscles.iter().enumerate() {
+            let muscle = muscles
+                .get(handle)
+                .ok_or(ControllerError::MissingMuscle { index })?;
+            let points = muscle
+                .attachments()
+                .iter()
+                .map(|a| {
+                    if a.body == root {
+                        Ok((None, a.local_point))
+                    } else {
+                        let joint =
+                            children.iter().position(|&c| c == a.body).ok_or_else(|| {
+                                ControllerError::AttachmentOffArm {
+                                    muscle: muscle.name().to_string(),
+                                }
+                            })?;
+                        Ok((Some(joint), a.local_point))
+                    }
+                })
+                .collect::<Result<Vec<_>, _>>()?;
+            let params = muscle.params();
+            model_muscles.push(ModelMuscle {
+                handle,
+                points,
+                rest_length_m: muscle.rest_length_m(),
+                kp: params.kp,
+                gain: params.gain(),
+                effective_stiffness: params.effective_stiffness(),
+                max_activation: muscle.max_activation(),
+            });
+        }
+        Ok(Self {
+            root_pose: *root_body.position(),
+            gravity: world.gravity,
+            joints: model,
+            muscles: model_muscles,
+        })
+    }
+
+    /// The number of joints.
+    #[must_use]
+    pub fn joint_count(&self) -> usize {
+        self.joints.len()
+    }
+
+    /// The joints' angles in `world` now (rad, Rapier's revolute angle of each joint).
+    #[must_use]
+    pub fn joint_angles(&self, world: &PhysicsWorld) -> Vec<Real> {
+        self.joints
+            .iter()
+            .map(|joint| match joint.handle {
+                GameJoint::Impulse(h) => {
+                    world.impulse_joints.get(h).map_or(Real::NAN, |j| {
+                        match (world.bodies.get(j.body1()), world.bodies.get(j.body2())) {
+                            (Some(b1), Some(b2)) => {
+                                let frame1 = b1.rotation() * j.data.local_frame1.rotation;
+                                let frame2 = b2.rotation() * j.data.local_frame2.rotation;
+                                (frame1.inverse() * frame2).angle()
+                            }
+                            _ => Real::NAN,
+                        }
+                    })
+                }
+                GameJoint::Multibody(h) => world
+                    .multibody_joints
+                    .get(h)
+                    .and_then(|(mb, link)| mb.link(link))
+                    .map_or(Real::NAN, |l| l.joint().coords()[2]),
+            })
+            .collect()
+    }
+
+    /// The world pose of each joint's child body and each joint's anchor at `angles`.
+    fn forward(&self, angles: &[Real]) -> (Vec<Pose>, Vec<Vector>) {
+        let mut poses: Vec<Pose> = Vec::with_capacity(self.joints.len());
+        let mut anchors = Vec::with_capacity(self.joints.len());
+        for (joint, &q) in self.joints.iter().zip(angles) {
+            let parent = joint.parent.map_or(self.root_pose, |p| poses[p]);
+            let at_joint = parent * joint.frame1;
+            anchors.push(at_joint.translation);
+            let turned = at_joint * Pose::from_rotation(Rotation::new(q));
+            poses.push(turned * joint.frame2.inverse());
+        }
+        (poses, anchors)
+    }
+
+    /// The static torques (muscles at steady tension plus gravity, N m) and the stiffness
+    /// diagonal `k_jj` (N m/rad) at joint `angles` (rad) for `activations` (N, the arm's muscle
+    /// order): zero torques mean a rest.
+    #[must_use]
+    pub fn static_state(&self, angles: &[Real], activations: &[Real]) -> (Vec<Real>, Vec<Real>) {
+        let eval = self.evaluate(angles);
+        let n = self.joints.len();
+        let mut torques: Vec<Real> = eval.gravity.iter().map(|g| g.0).collect();
+        let mut stiffness: Vec<Real> = eval.gravity.iter().map(|g| g.1).collect();
+        for ((muscle, (length, gradient, curvature)), &activation) in
+            self.muscles.iter().zip(&eval.muscles).zip(activations)
+        {
+            let drive = muscle.kp * (length - muscle.rest_length_m) + activation;
+            if drive <= 0.0 {
+                continue;
+            }
+            let tension = muscle.gain * drive;
+            for j in 0..n {
+                torques[j] -= tension * gradient[j];
+                stiffness[j] -=
+                    muscle.effective_stiffness * gradient[j] * gradient[j] + tension * curvature[j];
+            }
+        }
+        (torques, stiffness)
+    }
+
+    /// `true` if joint `j` is `body`'s joint or one of its ancestors.
+    fn moves(&self, j: usize, body: Option<usize>) -> bool {
+        let mut at = body;
+        while let Some(b) = at {
+            if b == j {
+                return true;
+            }
+            at = self.joints[b].parent;
+        }
+        false
+    }
+
+    fn evaluate(&self, angles: &[Real]) -> Pose2Eval {
+        let n = self.joints.len();
+        let (poses, anchors) = self.forward(angles);
+        let world_point = |body: Option<usize>, local: Vector| match body {
+            None => self.root_pose.transform_point(local),
+            Some(b) => poses[b].transform_point(local),
+        };
+        let muscles = self
+            .muscles
+            .iter()
+            .map(|muscle| {
+                let mut length = 0.0;
+                let mut gradient = vec![0.0; n];
+                let mut curvature = vec![0.0; n];
+                for pair in muscle.points.windows(2) {
+                    let (a, b) = (
+                        world_point(pair[0].0, pair[0].1),
+                        world_point(pair[1].0, pair[1].1),
+                    );
+                    let delta = b - a;
+                    let l = delta.length();
+                    length += l;
+                    if l <= 0.0 {
+                        continue;
+                    }
+                    let unit = delta / l;
+                    for j in 0..n {
+                        // d(point)/dq_j = perp(p - c_j) and d^2(point)/dq_j^2 = -(p - c_j) for a
+                        // point the joint moves.
+                        let d = |body, p: Vector| {
+                            if self.moves(j, body) {
+                                (perp(p - anchors[j]), anchors[j] - p)
+                            } else {
+                                (Vector::ZERO, Vector::ZERO)
+                            }
+                        };
+                        let (da, dda) = d(pair[0].0, a);
+                        let (db, ddb) = d(pair[1].0, b);
+                        let (dd, ddd) = (db - da, ddb - dda);
+                        let along = unit.dot(dd);
+                        gradient[j] += along;
+                        curvature[j] += (dd.length_squared() - along * along) / l + unit.dot(ddd);
+                    }
+                }
+                (length, gradient, curvature)
+            })
+            .collect();
+        let gravity = (0..n)
+            .map(|j| {
+                let mut torque = 0.0;
+                let mut stiffness = 0.0;
+                for (b, body) in self.joints.iter().enumerate() {
+                    if self.moves(j, Some(b)) {
+                        let weight = body.mass * self.gravity;
+                        let arm = poses[b].transform_point(body.local_com) - anchors[j];
+                        torque += cross(arm, weight);
+                        stiffness -= weight.dot(arm);
+                    }
+                }
+                (torque, stiffness)
+            })
+            .collect();
+        Pose2Eval { muscles, gravity }
+    }
+}
+
+/// Goals to activations for one arm, warm-started from its last answer (see the module docs).
+///
+/// # Example
+/// ```
+/// use rapier_muscles::analysis::controller::{ArmModel, GoalController};
+/// use rapier_muscles::arm::{two_dof, GameArmBuilder, JointKind};
+/// use rapier_muscles::prelude::*;
+/// use rapier_muscles::rapier::prelude::*;
+///
+/// let mut world = PhysicsWorld::new();
+/// let mut muscles = MuscleSet::new();
+/// let arm = GameArmBuilder::new(two_dof()).joint_kind(JointKind::Impulse).build(&mut world, &mut muscles).unwrap();
+/// let model = ArmModel::new(&world, &muscles, &arm.joints, &arm.muscles).unwrap();
+/// let mut controller = GoalController::new(model);
+/// // Each frame: goals in, activations out (the nearest within the bounds if unreachable).
+/// let output = controller.solve(&[(-0.8, -8.0), (-0.3, -6.0)]).unwrap();
+/// controller.apply(&output, &mut muscles).unwrap();
+/// muscles.step_world(&mut world).unwrap();
+/// world.step();
+/// println!("reachable: {}, activations {:?}", output.reachable, output.activations);
+/// ```
+#[derive(Clone, Debug)]
+pub struct GoalController {
+    model: ArmModel,
+    /// The muscles held at a bound by the last solve: `Some(false)` at 0, `Some(true)` at max.
+    held: Vec<Option<bool>>,
+}
+
+impl GoalController {
+    /// A controller for `model`.
+    #[must_use]
+    pub fn new(model: ArmModel) -> Self {
+        let held = vec![None; model.muscles.len()];
+        Self { model, held }
+    }
+
+    /// The arm's model.
+    #[must_use]
+    pub fn model(&self) -> &ArmModel {
+        &self.model
+    }
+
+    /// The activations that hold the arm at `goals` (per joint: angle in rad, stiffness
+    /// `k_jj` in N m/rad, negative = restoring), or the nearest the bounds allow (least squares,
+    /// torque in N m and stiffness in N m/rad weighed alike) with `reachable = false`.
+    pub fn solve(&mut self, goals: &[(Real, Real)]) -> Result<ControlOutput, ControllerError> {
+        let n = self.model.joints.len();
+        if goals.len() != n {
+            return Err(ControllerError::WrongGoalCount {
+                got: goals.len(),
+                expected: n,
+            });
+        }
+        if let Some(index) = goals
+            .iter()
+            .position(|g| !(g.0.is_finite() && g.1.is_finite()))
+        {
+            return Err(ControllerError::NonFiniteGoal { index });
+        }
+        let angles: Vec<Real> = goals.iter().map(|g| g.0).collect();
+        let eval = self.model.evaluate(&angles);
+        // Warm: the bounds the last answer held; if that does not reach the goals, cold.
+        let warm = self.solve_at(&eval, goals);
+        if warm.reachable || self.held.iter().all(Option::is_none) {
+            return Ok(warm);
+        }
+        self.held.iter_mut().for_each(|h| *h = None);
+        Ok(self.solve_at(&eval, goals))
+    }
+
+    /// [`Self::solve`] at the goal pose's geometry `eval`, from the held bounds `self.held`.
+    fn solve_at(&mut self, eval: &Pose2Eval, goals: &[(Real, Real)]) -> ControlOutput {
+        let n = goals.len();
+        let muscles = &self.model.muscles;
+        let m = muscles.len();
+        let stretch: Vec<Real> = muscles
+            .iter()
+            .zip(&eval.muscles)
+            .map(|(muscle, (l, _, _))| l - muscle.rest_length_m)
+            .collect();
+        let mut activations = vec![0.0; m];
+        for _ in 0..=m {
+            for (k, held) in self.held.iter().enumerate() {
+                if let Some(at_max) = held {
+                    activations[k] = if *at_max {
+                        muscles[k].max_activation
+                    } else {
+                        0.0
+                    };
+                }
+            }
+            let free: Vec<usize> = (0..m).filter(|&k| self.held[k].is_none()).collect();
+            // Equations: torque_j = 0 and k_jj = goal, as `rows * A_free = rhs`.
+            let mut rows = na::DMatrix::<Real>::zeros(2 * n, free.len());
+            let mut rhs = na::DVector::<Real>::zeros(2 * n);
+            for j in 0..n {
+                rhs[j] = -eval.gravity[j].0;
+                rhs[n + j] = goals[j].1 - eval.gravity[j].1;
+            }
+            for (k, muscle) in muscles.iter().enumerate() {
+                let (_, gradient, curvature) = &eval.muscles[k];
+                let base = muscle.gain * muscle.kp * stretch[k];
+                let column = free.iter().position(|&f| f == k);
+                // A muscle held at 0 whose stretch cannot make it pull is slack: no terms.
+                let drive = muscle.kp * stretch[k] + activations[k];
+                if column.is_none() && drive <= 0.0 {
+                    continue;
+                }
+                let fixed_tension = base
+                    + muscle.gain
+                        * if column.is_some() {
+                            0.0
+                        } else {
+                            activations[k]
+                        };
+                for j in 0..n {
+                    rhs[j] += fixed_tension * gradient[j];
+                    rhs[n + j] += muscle.effective_stiffness * gradient[j] * gradient[j]
+                        + fixed_tension * curvature[j];
+                    if let Some(c) = column {
+                        rows[(j, c)] = -muscle.gain * gradient[j];
+                        rows[(n + j, c)] = -muscle.gain * curvature[j];
+                    }
+                }
+            }
+            let solution = if free.is_empty() {
+                na::DVector::zeros(0)
+            } else {
+                rows.svd(true, true)
+                    .solve(&rhs, Real::EPSILON)
+                    .unwrap_or_else(|_| na::DVector::zeros(free.len()))
+            };
+            for (c, &k) in free.iter().enumerate() {
+                activations[k] = solution[c];
+            }
+            // The worst bound violation is held at its bound, and the rest solved again.
+            let worst = free
+                .iter()
+                .map(|&k| {
+                    let a = activations[k];
+                    let over = (a - muscles[k].max_activation).max(-a);
+                    (k, over, a > muscles[k].max_activation)
+                })
+                .filter(|(_, over, _)| *over > 0.0)
+                .max_by(|x, y| x.1.total_cmp(&y.1));
+            match worst {
+                Some((k, _, at_max)) => self.held[k] = Some(at_max),
+                None => break,
+            }
+        }
+        for (k, muscle) in muscles.iter().enumerate() {
+            activations[k] = activations[k].clamp(0.0, muscle.max_activation);
+        }
+        let (torque_residual, stiffness_residual, scale) =
+            self.residuals(eval, &stretch, &activations, goals);
+        let reachable = torque_residual.max(stiffness_residual) <= CONTROL_TOLERANCE * scale;
+        ControlOutput {
+            activations,
+            reachable,
+            torque_residual_nm: torque_residual,
+            stiffness_residual_nm_per_rad: stiffness_residual,
+        }
+    }
+
+    /// The largest torque and stiffness errors of `activations` at the goal pose, and their
+    /// scale (N m): the model evaluated with `max(0, .)` tensions.
+    fn residuals(
+        &self,
+        eval: &Pose2Eval,
+        stretch: &[Real],
+        activations: &[Real],
+        goals: &[(Real, Real)],
+    ) -> (Real, Real, Real) {
+        let n = goals.len();
+        let mut torque: Vec<Real> = eval.gravity.iter().map(|g| g.0).collect();
+        let mut stiffness: Vec<Real> = eval.gravity.iter().map(|g| g.1).collect();
+        let mut scale: Real = eval.gravity.iter().map(|g| g.0.abs() + g.1.abs()).sum();
+        for (k, muscle) in self.model.muscles.iter().enumerate() {
+            let drive = muscle.kp * stretch[k] + activations[k];
+            if drive <= 0.0 {
+                continue;
+            }
+            let tension = muscle.gain * drive;
+            let (_, gradient, curvature) = &eval.muscles[k];
+            for j in 0..n {
+                torque[j] -= tension * gradient[j];
+                stiffness[j] -=
+                    muscle.effective_stiffness * gradient[j] * gradient[j] + tension * curvature[j];
+                scale += tension * gradient[j].abs();
+            }
+        }
+        let torque_residual = torque.iter().map(|t| t.abs()).fold(0.0, Real::max);
+        let stiffness_residual = stiffness
+            .iter()
+            .zip(goals)
+            .map(|(k, g)| (k - g.1).abs())
+            .fold(0.0, Real::max);
+        (
+            torque_residual,
+            stiffness_residual,
+            scale.max(Real::MIN_POSITIVE),
+        )
+    }
+
+    /// Sets the arm's muscles to `output`'s activations.
+    pub fn apply(
+        &self,
+        output: &ControlOutput,
+        muscles: &mut MuscleSet,
+    ) -> Result<(), crate::error::MuscleError> {
+        for (muscle, &activation) in self.model.muscles.iter().zip(&output.activations) {
+            muscles.set_activation(muscle.handle, activation)?;
+        }
+        Ok(())
+    }
+}

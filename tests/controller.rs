@@ -1,0 +1,151 @@
+//! The goal controller on an arm in the user's own world (gravity, colliders, Rapier's default
+//! loop): its static model agrees with the simulated rest, its inverse recovers the activations
+//! of a rest, a goal it reaches holds when simulated, and it agrees with the rig's inverse.
+#![allow(clippy::unnecessary_cast)] // casts are needed in the f32 build
+
+use rapier_muscles::analysis::controller::{ArmModel, ControllerError, GoalController};
+use rapier_muscles::analysis::inverse::{inverse, InverseSettings};
+use rapier_muscles::analysis::{solve_equilibrium, SolverSettings};
+use rapier_muscles::arm::{preset, two_dof, GameArm, GameArmBuilder, GameJoint, JointKind, Rig};
+use rapier_muscles::math::Real;
+use rapier_muscles::muscle::MuscleSet;
+use rapier_muscles::rapier::prelude::*;
+
+const ACTIVATIONS: [Real; 4] = [240.0, 60.0, 90.0, 180.0];
+
+/// Agreement of a simulated rest with the static model, rad: the multibody rest is exact to
+/// rounding in f64; f32 resolves angles to about 1e-7 and rests to about 1e-5.
+const ANGLE_TOLERANCE: Real = if cfg!(feature = "f64") { 1e-8 } else { 1e-4 };
+
+/// A 0.96 kg-limb two-link arm on multibody joints, 300x the paper's muscles, under gravity.
+fn game_arm() -> (PhysicsWorld, MuscleSet, GameArm) {
+    let mut spec = two_dof();
+    for body in &mut spec.bodies {
+        body.mass_kg = 0.96;
+    }
+    let mut world = PhysicsWorld::new();
+    let mut muscles = MuscleSet::new();
+    let arm = GameArmBuilder::new(spec)
+        .joint_kind(JointKind::Multibody)
+        .strength(300.0)
+        .build(&mut world, &mut muscles)
+        .unwrap();
+    (world, muscles, arm)
+}
+
+fn settle(world: &mut PhysicsWorld, muscles: &mut MuscleSet, secs: Real) {
+    for _ in 0..(secs * 60.0) as usize {
+        muscles.step_world(world).unwrap();
+        world.step();
+    }
+}
+
+#[test]
+fn the_static_model_of_a_world_arm_balances_at_its_simulated_rest() {
+    let (mut world, mut muscles, arm) = game_arm();
+    let model = ArmModel::new(&world, &muscles, &arm.joints, &arm.muscles).unwrap();
+    for (&m, a) in arm.muscles.iter().zip(ACTIVATIONS) {
+        muscles.set_activation(m, a).unwrap();
+    }
+    settle(&mut world, &mut muscles, 30.0);
+    let rest = model.joint_angles(&world);
+    let (torques, stiffness) = model.static_state(&rest, &ACTIVATIONS);
+    // Gravity alone is about 0.96 * 9.81 * 0.6 = 5.7 N m on the base joint.
+    let tolerance = if cfg!(feature = "f64") { 1e-9 } else { 1e-3 };
+    for t in &torques {
+        assert!(t.abs() < tolerance, "{torques:?} at {rest:?}");
+    }
+    assert!(stiffness.iter().all(|&k| k < -1.0), "{stiffness:?}");
+}
+
+#[test]
+fn the_inverse_of_a_rest_gives_back_its_activations_and_holds_when_simulated() {
+    let (mut world, mut muscles, arm) = game_arm();
+    let model = ArmModel::new(&world, &muscles, &arm.joints, &arm.muscles).unwrap();
+    for (&m, a) in arm.muscles.iter().zip(ACTIVATIONS) {
+        muscles.set_activation(m, a).unwrap();
+    }
+    settle(&mut world, &mut muscles, 30.0);
+    let rest = model.joint_angles(&world);
+    let (_, stiffness) = model.static_state(&rest, &ACTIVATIONS);
+    let goals: Vec<(Real, Real)> = rest.iter().copied().zip(stiffness).collect();
+    let mut controller = GoalController::new(model);
+    let output = controller.solve(&goals).unwrap();
+    assert!(output.reachable, "{output:?}");
+    let relative = if cfg!(feature = "f64") { 1e-9 } else { 1e-3 };
+    for (a, b) in output.activations.iter().zip(ACTIVATIONS) {
+        assert!((a - b).abs() < relative * 300.0, "{:?}", output.activations);
+    }
+    // From another pose: the arm comes back to the goal.
+    for (&m, a) in arm.muscles.iter().zip([0.0, 300.0, 300.0, 0.0]) {
+        muscles.set_activation(m, a).unwrap();
+    }
+    settle(&mut world, &mut muscles, 5.0);
+    controller.apply(&output, &mut muscles).unwrap();
+    settle(&mut world, &mut muscles, 30.0);
+    let reached = controller.model().joint_angles(&world);
+    for (angle, goal) in reached.iter().zip(&goals) {
+        assert!(
+            (angle - goal.0).abs() < ANGLE_TOLERANCE,
+            "{reached:?} vs {goals:?}"
+        );
+    }
+}
+
+#[test]
+fn the_controller_agrees_with_the_rigs_inverse_under_gravity() {
+    let mut spec = preset("two-dof").unwrap();
+    spec.simulation.gravity = Some([0.3, -1.0]);
+    let mut rig = Rig::from_spec(&spec).unwrap();
+    let source =
+        solve_equilibrium(&mut rig, &[0.6, 0.3, 0.4, 0.5], &SolverSettings::default()).unwrap();
+    let goals: Vec<(Real, Real)> = (0..2)
+        .map(|j| (source.angles_rad[j], source.stiffness.matrix[j][j]))
+        .collect();
+    let joints: Vec<GameJoint> = rig
+        .joints()
+        .iter()
+        .map(|j| GameJoint::Multibody(j.handle))
+        .collect();
+    let model = ArmModel::new(&rig.world, &rig.muscles, &joints, rig.muscle_handles()).unwrap();
+    let mut controller = GoalController::new(model);
+    let output = controller.solve(&goals).unwrap();
+    assert!(output.reachable, "{output:?}");
+    let lm = inverse(&mut rig, &goals, &InverseSettings::default()).unwrap();
+    let tolerance = if cfg!(feature = "f64") { 1e-8 } else { 1e-2 };
+    for ((a, b), c) in output
+        .activations
+        .iter()
+        .zip(&lm.activations)
+        .zip(&source.activations)
+    {
+        assert!((a - c).abs() < tolerance, "controller {a}, source {c}");
+        assert!((a - b).abs() < tolerance, "controller {a}, rig inverse {b}");
+    }
+}
+
+#[test]
+fn an_unreachable_goal_says_so_within_the_bounds_and_bad_goals_are_errors() {
+    let (world, muscles, arm) = game_arm();
+    let model = ArmModel::new(&world, &muscles, &arm.joints, &arm.muscles).unwrap();
+    let mut controller = GoalController::new(model);
+    // Far stiffer than 300x muscles can make.
+    let output = controller.solve(&[(0.2, -1e4), (0.1, -1e4)]).unwrap();
+    assert!(!output.reachable);
+    for &a in &output.activations {
+        assert!((0.0..=300.0).contains(&a), "{a}");
+    }
+    assert_eq!(
+        controller.solve(&[(0.2, -10.0)]).unwrap_err(),
+        ControllerError::WrongGoalCount {
+            got: 1,
+            expected: 2
+        }
+    );
+    assert_eq!(
+        controller
+            .solve(&[(Real::NAN, -10.0), (0.0, -5.0)])
+            .unwrap_err(),
+        ControllerError::NonFiniteGoal { index: 0 }
+    );
+}
