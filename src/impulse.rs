@@ -48,6 +48,9 @@ struct DrivenJoint {
     handle: ImpulseJointHandle,
     body1: RigidBodyHandle,
     body2: RigidBodyHandle,
+    /// The two bodies' slots in the muscle set's load table (the plan is made again whenever
+    /// that table is).
+    slots: (usize, usize),
     /// The joint anchor on the second body, in its frame, m.
     anchor2: Vector,
     /// This step's sums: torque on the second body relative to the first (N m), stiffness
@@ -92,20 +95,21 @@ impl ImpulseDrive {
         self.planned_joint_count = None;
     }
 
-    /// The path of a muscle with attachments on `bodies` (in order), if every segment lies on one
-    /// body or spans one revolute impulse joint the set may drive.
+    /// The path of a muscle with attachments on `bodies` (in order: handle and load slot), if
+    /// every segment lies on one body or spans one revolute impulse joint the set may drive.
     pub(crate) fn plan_path(
         &mut self,
         impulse_joints: &ImpulseJointSet,
-        bodies: &[RigidBodyHandle],
+        bodies: &[(RigidBodyHandle, usize)],
     ) -> Option<ImpulsePath> {
         let mut hinges = Vec::new();
         for (first, pair) in bodies.windows(2).enumerate() {
-            if pair[0] == pair[1] {
+            let ((a, slot_a), (b, slot_b)) = (pair[0], pair[1]);
+            if a == b {
                 continue;
             }
             let (handle, joint) = impulse_joints
-                .joints_between(pair[0], pair[1])
+                .joints_between(a, b)
                 .find(|(_, j)| j.data.locked_axes == JointAxesMask::LOCKED_REVOLUTE_AXES)?;
             let entry = match self.joints.iter().position(|j| j.handle == handle) {
                 Some(entry) => entry,
@@ -118,6 +122,11 @@ impl ImpulseDrive {
                         handle,
                         body1: joint.body1(),
                         body2: joint.body2(),
+                        slots: if joint.body1() == a {
+                            (slot_a, slot_b)
+                        } else {
+                            (slot_b, slot_a)
+                        },
                         anchor2: joint.data.local_frame2.translation,
                         tau: 0.0,
                         stiffness: 0.0,
@@ -131,7 +140,7 @@ impl ImpulseDrive {
             hinges.push(ImpulseHinge {
                 entry,
                 first,
-                second_on_child: pair[1] == self.joints[entry].body2,
+                second_on_child: b == self.joints[entry].body2,
             });
         }
         for hinge in &hinges {
@@ -191,13 +200,13 @@ impl ImpulseDrive {
         }
     }
 
-    /// Writes each driven joint's motor; returns the explicit torques `(body, torque)` that the
-    /// motors cannot carry (to be applied as body torques).
+    /// Writes each driven joint's motor; returns the explicit torques `(load slot, torque)` that
+    /// the motors cannot carry (to be applied as body torques).
     pub(crate) fn write(
         &mut self,
         bodies: &RigidBodySet,
         impulse_joints: &mut ImpulseJointSet,
-        explicit: &mut Vec<(RigidBodyHandle, Real)>,
+        explicit: &mut Vec<(usize, Real)>,
     ) {
         explicit.clear();
         for joint in &mut self.joints {
@@ -218,8 +227,8 @@ impl ImpulseDrive {
                 (None, 0.0)
             };
             if remainder != 0.0 && remainder.is_finite() {
-                explicit.push((joint.body2, remainder));
-                explicit.push((joint.body1, -remainder));
+                explicit.push((joint.slots.1, remainder));
+                explicit.push((joint.slots.0, -remainder));
             }
             let holds = data.motors[JointAxis::AngX as usize];
             // Rapier keeps the motor's last impulse to warm-start the next step: leave it.

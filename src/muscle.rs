@@ -542,7 +542,7 @@ pub struct MuscleSet {
     missing: Vec<MuscleHandle>,
     /// Scratch: the torques the impulse motors could not carry, per body.
     #[serde(skip)]
-    explicit_torques: Vec<(RigidBodyHandle, Real)>,
+    explicit_torques: Vec<(usize, Real)>,
 }
 
 impl Default for MuscleSet {
@@ -751,13 +751,8 @@ impl MuscleSet {
         if let Some(joints) = impulse_joints {
             self.impulse
                 .write(bodies, joints, &mut self.explicit_torques);
-            for &(body, torque) in &self.explicit_torques {
-                if let Some(load) = self
-                    .actuation
-                    .loads
-                    .iter_mut()
-                    .find(|l| l.body == Some(body))
-                {
+            for &(slot, torque) in &self.explicit_torques {
+                if let Some(load) = self.actuation.loads.get_mut(slot) {
                     load.torque += torque;
                 }
             }
@@ -776,7 +771,13 @@ impl MuscleSet {
                 continue;
             }
             bodies.clear();
-            bodies.extend(muscle.attachments.iter().map(|a| a.body));
+            bodies.extend(
+                muscle
+                    .attachments
+                    .iter()
+                    .zip(&muscle.points)
+                    .map(|(a, p)| (a.body, p.load_slot)),
+            );
             muscle.impulse_path = self.impulse.plan_path(impulse_joints, &bodies);
         }
     }
