@@ -41,10 +41,8 @@ fn world_of_arms(kind: JointKind) -> (PhysicsWorld, MuscleSet, Vec<GameArm>) {
                 .unwrap()
         })
         .collect();
-    let mut frame = 0;
-    for _ in 0..60 {
+    for frame in 0..60 {
         drive(&mut muscles, &arms, frame);
-        frame += 1;
         muscles.step_world(&mut world).unwrap();
         world.step();
     }
