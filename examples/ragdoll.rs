@@ -1,0 +1,115 @@
+//! Game arms that hold a pose and follow a moving goal: three two-link arms on impulse revolute
+//! joints (how Rapier ragdolls are built), cuboid colliders, gravity, a ground, Rapier's default
+//! loop (dt 1/60 s, 4 solver iterations), muscles 300x the paper's. Each frame a goal controller
+//! turns the wanted angle and stiffness of each joint into activations.
+//!
+//! Impulse joints give a little under load (the elbow's anchors part by about a millimetre), which
+//! the controller's static model does not know; a slow integral term on each measured angle
+//! takes the remaining error out. Prints the tracking error each second and exits with status 1
+//! if the error at rest is not below 1e-3 rad.
+//!
+//! `cargo run --release --example ragdoll`
+#![allow(clippy::unnecessary_cast)] // casts are needed in the f32 build
+
+use rapier_muscles::analysis::controller::{ArmModel, GoalController};
+use rapier_muscles::arm::{two_dof, GameArmBuilder, JointKind};
+use rapier_muscles::math::{Real, Vector};
+use rapier_muscles::muscle::MuscleSet;
+use rapier_muscles::rapier::prelude::*;
+use std::process::ExitCode;
+
+/// Integral gain on the angle error, 1/s.
+const INTEGRAL_PER_SEC: Real = 2.0;
+
+/// One arm: its controller and the integral of its angle errors per joint (rad).
+struct Player {
+    controller: GoalController,
+    correction: Vec<Real>,
+}
+
+/// The wanted (angle, stiffness) per joint at time `t` for arm `i`: held, then swaying, then
+/// held again.
+fn goals(t: Real, i: usize) -> [(Real, Real); 2] {
+    let sway = if (5.0..15.0).contains(&t) {
+        // Two whole periods, so the goal comes back to the held pose smoothly.
+        0.25 * (std::f64::consts::TAU as Real * (t - 5.0) / 5.0).sin()
+    } else {
+        0.0
+    };
+    let offset = 0.1 * i as Real;
+    [(0.1 + offset + sway, -20.0), (-0.3 - sway, -16.0)]
+}
+
+fn main() -> ExitCode {
+    let mut world = PhysicsWorld::new();
+    let ground = world.insert_body(RigidBodyBuilder::fixed().translation(Vector::new(0.0, -1.2)));
+    world.insert_collider(ColliderBuilder::cuboid(20.0, 0.1), Some(ground));
+    let mut muscles = MuscleSet::new();
+    let mut spec = two_dof();
+    for body in &mut spec.bodies {
+        body.mass_kg = 0.96;
+    }
+    let mut players = Vec::new();
+    for i in 0..3 {
+        let arm = GameArmBuilder::new(spec.clone())
+            .joint_kind(JointKind::Impulse)
+            .strength(300.0)
+            .origin(Vector::new(1.5 * i as Real, 0.0))
+            .build(&mut world, &mut muscles)
+            .expect("the preset arm builds");
+        let model = ArmModel::new(&world, &muscles, &arm.joints, &arm.muscles)
+            .expect("the arm is a chain from a fixed body");
+        players.push(Player {
+            controller: GoalController::new(model),
+            correction: vec![0.0; 2],
+        });
+    }
+    let dt = world.integration_parameters.dt;
+    let frames = (30.0 / dt).round() as usize;
+    let mut worst_at_rest: Real = 0.0;
+    println!("  t (s)   largest |angle - goal| (rad)   reachable");
+    for frame in 0..frames {
+        let t = frame as Real * dt;
+        let mut error: Real = 0.0;
+        let mut all_reachable = true;
+        for (i, player) in players.iter_mut().enumerate() {
+            let wanted = goals(t, i);
+            let angles = player.controller.model().joint_angles(&world);
+            for j in 0..2 {
+                let e = wanted[j].0 - angles[j];
+                error = error.max(e.abs());
+                player.correction[j] += INTEGRAL_PER_SEC * e * dt;
+            }
+            let commanded: Vec<(Real, Real)> = (0..2)
+                .map(|j| (wanted[j].0 + player.correction[j], wanted[j].1))
+                .collect();
+            let output = player
+                .controller
+                .solve(&commanded)
+                .expect("two finite goals");
+            all_reachable &= output.reachable;
+            player
+                .controller
+                .apply(&output, &mut muscles)
+                .expect("activations within bounds");
+        }
+        if let Err(error) = muscles.step_world(&mut world) {
+            eprintln!("muscle step failed: {error}");
+            return ExitCode::FAILURE;
+        }
+        world.step();
+        if t >= 29.0 {
+            worst_at_rest = worst_at_rest.max(error);
+        }
+        if frame % 60 == 0 {
+            println!("{t:7.1}   {error:28.2e}   {all_reachable}");
+        }
+    }
+    println!("largest error over the last second, at rest: {worst_at_rest:.2e} rad");
+    if worst_at_rest < 1e-3 {
+        ExitCode::SUCCESS
+    } else {
+        eprintln!("the arms did not hold their goals to 1e-3 rad");
+        ExitCode::FAILURE
+    }
+}
