@@ -66,6 +66,12 @@
 //!   free joints, or between bodies no revolute joint joins) and the body channel. Their
 //!   tensions act as constant forces over the step.
 //!
+//! **Free roots.** A multibody whose root is dynamic (a free-floating creature) takes body forces,
+//! and Rapier's free-root multibody lets internal forces move its centre of mass (1.6 cm in 10 s
+//! at the paper's strength, a blow-up at 1000x, `tests/free_root.rs`); on impulse joints the same
+//! creature keeps it to rounding with either coupling. Build free-floating creatures on impulse
+//! joints.
+//!
 //! Either way the set **replaces** its previous contribution and keeps yours: Rapier keeps user
 //! forces and joint springs across steps, so the set remembers what it wrote and what was yours.
 //! - Body channel: forces you add to a body on top of the muscles' are kept; a body whose forces you
