@@ -19,6 +19,10 @@ const ANGLE_TOLERANCE: Real = if cfg!(feature = "f64") { 1e-8 } else { 1e-4 };
 
 /// A 0.96 kg-limb two-link arm on multibody joints, 300x the paper's muscles, under gravity.
 fn game_arm() -> (PhysicsWorld, MuscleSet, GameArm) {
+    game_arm_of(JointKind::Multibody)
+}
+
+fn game_arm_of(kind: JointKind) -> (PhysicsWorld, MuscleSet, GameArm) {
     let mut spec = two_dof();
     for body in &mut spec.bodies {
         body.mass_kg = 0.96;
@@ -26,7 +30,7 @@ fn game_arm() -> (PhysicsWorld, MuscleSet, GameArm) {
     let mut world = PhysicsWorld::new();
     let mut muscles = MuscleSet::new();
     let arm = GameArmBuilder::new(spec)
-        .joint_kind(JointKind::Multibody)
+        .joint_kind(kind)
         .strength(300.0)
         .build(&mut world, &mut muscles)
         .unwrap();
@@ -56,6 +60,38 @@ fn the_static_model_of_a_world_arm_balances_at_its_simulated_rest() {
         assert!(t.abs() < tolerance, "{torques:?} at {rest:?}");
     }
     assert!(stiffness.iter().all(|&k| k < -1.0), "{stiffness:?}");
+}
+
+#[test]
+fn the_static_rest_of_a_world_arm_is_where_it_comes_to_rest_on_both_joint_kinds() {
+    for kind in [JointKind::Multibody, JointKind::Impulse] {
+        let (mut world, mut muscles, arm) = game_arm_of(kind);
+        let model = ArmModel::new(&world, &muscles, &arm.joints, &arm.muscles).unwrap();
+        for (&m, a) in arm.muscles.iter().zip(ACTIVATIONS) {
+            muscles.set_activation(m, a).unwrap();
+        }
+        settle(&mut world, &mut muscles, 30.0);
+        let simulated = model.joint_angles(&world);
+        let solved = model.rest(&ACTIVATIONS, &[0.0, 0.0]);
+        assert!(solved.converged && solved.stable, "{solved:?}");
+        let error = simulated
+            .iter()
+            .zip(&solved.angles_rad)
+            .map(|(a, b)| (a - b).abs())
+            .fold(0.0, Real::max);
+        eprintln!(
+            "{kind:?}: simulated {simulated:?}, solved {:?}, error {error:.1e} rad",
+            solved.angles_rad
+        );
+        // Multibody joints hold their anchors exactly. Impulse joints give under load (the
+        // elbow's anchors part by about 1.3 mm at 4 solver iterations), which moves the rest by
+        // about 1e-2 rad: Rapier's joint, not the muscles (measured, not a target).
+        let tolerance = match kind {
+            JointKind::Multibody => ANGLE_TOLERANCE,
+            JointKind::Impulse => 3e-2,
+        };
+        assert!(error < tolerance, "{kind:?}: {error}");
+    }
 }
 
 #[test]

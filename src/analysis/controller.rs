@@ -84,6 +84,8 @@ struct ModelJoint {
     /// The child body: mass (kg) and centre of mass in its frame (m).
     mass: Real,
     local_com: Vector,
+    /// The angle limits, rad (infinite without limits).
+    limits_rad: [Real; 2],
 }
 
 #[derive(Clone, Debug)]
@@ -106,6 +108,25 @@ pub struct ArmModel {
     gravity: Vector,
     joints: Vec<ModelJoint>,
     muscles: Vec<ModelMuscle>,
+}
+
+/// A static rest of an [`ArmModel`] (see [`ArmModel::rest`]).
+#[derive(Clone, Debug, PartialEq)]
+pub struct ModelRest {
+    /// Joint angles, rad.
+    pub angles_rad: Vec<Real>,
+    /// Remaining static torques, N m (zero at free joints; at a limit, the push into it).
+    pub torques_nm: Vec<Real>,
+    /// The stiffness matrix there, N m/rad.
+    pub stiffness: Vec<Vec<Real>>,
+    /// Per joint: held at a limit.
+    pub at_limit: Vec<bool>,
+    /// Every free direction is restoring (eigenvalues of the symmetric stiffness negative).
+    pub stable: bool,
+    /// The torques fell below the tolerance within the iteration cap.
+    pub converged: bool,
+    /// Newton iterations.
+    pub iterations: usize,
 }
 
 /// The controller's answer for one set of goals.
@@ -201,6 +222,9 @@ impl ArmModel {
                 handle,
                 mass: child.mass(),
                 local_com: child.mass_properties().local_mprops.local_com,
+                limits_rad: data
+                    .limits(JointAxis::AngX)
+                    .map_or([-Real::INFINITY, Real::INFINITY], |l| [l.min, l.max]),
             });
             children.push(body2);
         }
@@ -321,6 +345,109 @@ impl ArmModel {
             }
         }
         (torques, stiffness)
+    }
+
+    /// The full stiffness matrix `d tau_i / d q_j` (N m/rad) of the static torques at `angles`
+    /// for `activations`, by central differences of [`Self::static_state`].
+    #[must_use]
+    pub fn stiffness_matrix(&self, angles: &[Real], activations: &[Real]) -> Vec<Vec<Real>> {
+        let n = self.joints.len();
+        let h: Real = if cfg!(feature = "f64") { 1e-6 } else { 1e-3 };
+        let mut matrix = vec![vec![0.0; n]; n];
+        for j in 0..n {
+            let at = |d: Real| {
+                let mut q = angles.to_vec();
+                q[j] += d;
+                self.static_state(&q, activations).0
+            };
+            let (plus, minus) = (at(h), at(-h));
+            for i in 0..n {
+                matrix[i][j] = (plus[i] - minus[i]) / (2.0 * h);
+            }
+        }
+        matrix
+    }
+
+    /// The static rest of the arm for held `activations` (N, the arm's muscle order): the pose
+    /// inside the joint limits where the muscles' steady torques balance gravity, by damped Newton
+    /// steps from `start_rad` (a joint pushed into a limit is held there). The static solver of
+    /// [`super::equilibrium`] for an arm in your own world.
+    #[must_use]
+    pub fn rest(&self, activations: &[Real], start_rad: &[Real]) -> ModelRest {
+        let n = self.joints.len();
+        let mut angles: Vec<Real> = (0..n)
+            .map(|j| start_rad.get(j).copied().unwrap_or(0.0))
+            .collect();
+        let tolerance = CONTROL_TOLERANCE * 1e-3;
+        let mut torques = self.static_state(&angles, activations).0;
+        let norm = |t: &[Real], held: &[bool]| {
+            t.iter()
+                .zip(held)
+                .filter(|(_, &h)| !h)
+                .map(|(t, _)| t.abs())
+                .fold(0.0, Real::max)
+        };
+        let mut held = vec![false; n];
+        let mut iterations = 0;
+        let mut converged = false;
+        while iterations < 200 {
+            // A joint at a limit whose torque pushes into it stays there.
+            for j in 0..n {
+                let [lo, hi] = self.joints[j].limits_rad;
+                held[j] =
+                    (angles[j] <= lo && torques[j] < 0.0) || (angles[j] >= hi && torques[j] > 0.0);
+            }
+            let scale = 1.0 + torques.iter().map(|t| t.abs()).sum::<Real>();
+            if norm(&torques, &held) <= tolerance * scale {
+                converged = true;
+                break;
+            }
+            iterations += 1;
+            let k = self.stiffness_matrix(&angles, activations);
+            let free: Vec<usize> = (0..n).filter(|&j| !held[j]).collect();
+            let jacobian = na::DMatrix::from_fn(free.len(), free.len(), |r, c| k[free[r]][free[c]]);
+            let rhs = na::DVector::from_fn(free.len(), |r, _| -torques[free[r]]);
+            let Some(step) = jacobian.lu().solve(&rhs) else {
+                break;
+            };
+            // Backtracking: accept the first step that lowers the free torques.
+            let before = norm(&torques, &held);
+            let mut fraction = 1.0;
+            let mut moved = false;
+            for _ in 0..30 {
+                let mut trial = angles.clone();
+                for (r, &j) in free.iter().enumerate() {
+                    let [lo, hi] = self.joints[j].limits_rad;
+                    trial[j] = (trial[j] + fraction * step[r]).clamp(lo, hi);
+                }
+                let trial_torques = self.static_state(&trial, activations).0;
+                if norm(&trial_torques, &held) < before {
+                    angles = trial;
+                    torques = trial_torques;
+                    moved = true;
+                    break;
+                }
+                fraction *= 0.5;
+            }
+            if !moved {
+                break;
+            }
+        }
+        let stiffness = self.stiffness_matrix(&angles, activations);
+        let free: Vec<usize> = (0..n).filter(|&j| !held[j]).collect();
+        let symmetric = na::DMatrix::from_fn(free.len(), free.len(), |r, c| {
+            0.5 * (stiffness[free[r]][free[c]] + stiffness[free[c]][free[r]])
+        });
+        let stable = symmetric.symmetric_eigenvalues().iter().all(|&e| e < 0.0);
+        ModelRest {
+            angles_rad: angles,
+            torques_nm: torques,
+            stiffness,
+            at_limit: held,
+            stable,
+            converged,
+            iterations,
+        }
     }
 
     /// `true` if joint `j` is `body`'s joint or one of its ancestors.
