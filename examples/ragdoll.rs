@@ -3,9 +3,11 @@
 //! loop (dt 1/60 s, 4 solver iterations), muscles 300x the paper's. Each frame a goal controller
 //! turns the wanted angle and stiffness of each joint into activations.
 //!
-//! Impulse joints give a little under load (the elbow's anchors part by about a millimetre), which
-//! the controller's static model does not know; a slow integral term on each measured angle
-//! takes the remaining error out. Prints the tracking error each second and exits with status 1
+//! With Rapier's default solver (one internal PGS iteration per substep) impulse joints give a
+//! little under load (the elbow's anchors part by about a millimetre), which the controller's
+//! static model does not know; a slow integral term on each measured angle takes the remaining
+//! error out (or raise `num_internal_pgs_iterations`: at 16 the rest matches the model to 1e-9
+//! rad, `tests/controller.rs`). Prints the tracking error each second and exits with status 1
 //! if the error at rest is not below 1e-3 rad.
 //!
 //! `cargo run --release --example ragdoll`

@@ -64,8 +64,17 @@ fn the_static_model_of_a_world_arm_balances_at_its_simulated_rest() {
 
 #[test]
 fn the_static_rest_of_a_world_arm_is_where_it_comes_to_rest_on_both_joint_kinds() {
-    for kind in [JointKind::Multibody, JointKind::Impulse] {
+    // Rapier's default solver (1 internal PGS iteration per substep) leaves impulse joints under
+    // load apart (the elbow's anchors by 1.3 mm at 4 substeps): their rest is off the static
+    // model by about 1e-2 rad, which is Rapier's, not the muscles': with 16 PGS iterations the
+    // anchors close to 1e-9 m and the rest matches to the same tolerance as multibody joints.
+    for (kind, pgs_iterations, tolerance) in [
+        (JointKind::Multibody, 1, ANGLE_TOLERANCE),
+        (JointKind::Impulse, 1, 3e-2),
+        (JointKind::Impulse, 16, ANGLE_TOLERANCE),
+    ] {
         let (mut world, mut muscles, arm) = game_arm_of(kind);
+        world.integration_parameters.num_internal_pgs_iterations = pgs_iterations;
         let model = ArmModel::new(&world, &muscles, &arm.joints, &arm.muscles).unwrap();
         for (&m, a) in arm.muscles.iter().zip(ACTIVATIONS) {
             muscles.set_activation(m, a).unwrap();
@@ -80,17 +89,10 @@ fn the_static_rest_of_a_world_arm_is_where_it_comes_to_rest_on_both_joint_kinds(
             .map(|(a, b)| (a - b).abs())
             .fold(0.0, Real::max);
         eprintln!(
-            "{kind:?}: simulated {simulated:?}, solved {:?}, error {error:.1e} rad",
+            "{kind:?}, {pgs_iterations} PGS: simulated {simulated:?}, solved {:?}, error {error:.1e} rad",
             solved.angles_rad
         );
-        // Multibody joints hold their anchors exactly. Impulse joints give under load (the
-        // elbow's anchors part by about 1.3 mm at 4 solver iterations), which moves the rest by
-        // about 1e-2 rad: Rapier's joint, not the muscles (measured, not a target).
-        let tolerance = match kind {
-            JointKind::Multibody => ANGLE_TOLERANCE,
-            JointKind::Impulse => 3e-2,
-        };
-        assert!(error < tolerance, "{kind:?}: {error}");
+        assert!(error < tolerance, "{kind:?}, {pgs_iterations} PGS: {error}");
     }
 }
 
