@@ -25,6 +25,26 @@ pub enum ParameterError {
     },
 }
 
+impl ParameterError {
+    /// `Ok` if `value` is finite and strictly positive, else [`Self::NotPositive`] naming it.
+    pub(crate) fn check_positive(name: &'static str, value: Real) -> Result<(), Self> {
+        if value.is_finite() && value > 0.0 {
+            Ok(())
+        } else {
+            Err(Self::NotPositive { name, value })
+        }
+    }
+
+    /// `Ok` if `value` is finite and not negative, else [`Self::Negative`] naming it.
+    pub(crate) fn check_non_negative(name: &'static str, value: Real) -> Result<(), Self> {
+        if value.is_finite() && value >= 0.0 {
+            Ok(())
+        } else {
+            Err(Self::Negative { name, value })
+        }
+    }
+}
+
 /// Why a muscle could not be built, changed or stepped.
 #[derive(Clone, Debug, PartialEq, Error)]
 #[non_exhaustive]

@@ -97,9 +97,9 @@ impl HillParams {
 
     /// Checks that every constant is finite and strictly positive.
     pub fn validate(&self) -> Result<(), ParameterError> {
-        positive("kp", self.kp)?;
-        positive("ks", self.ks)?;
-        positive("b", self.b)
+        ParameterError::check_positive("kp", self.kp)?;
+        ParameterError::check_positive("ks", self.ks)?;
+        ParameterError::check_positive("b", self.b)
     }
 
     /// The rate constant `lambda = (Ks + Kp) / b`, 1/s.
@@ -278,14 +278,6 @@ impl HillStep {
             self.dt_secs,
             self.decay_m1,
         )
-    }
-}
-
-fn positive(name: &'static str, value: Real) -> Result<(), ParameterError> {
-    if value.is_finite() && value > 0.0 {
-        Ok(())
-    } else {
-        Err(ParameterError::NotPositive { name, value })
     }
 }
 

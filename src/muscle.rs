@@ -142,7 +142,7 @@ impl Muscle {
 
     /// Replaces the rest length, m (finite, > 0; on error nothing changes).
     pub fn set_rest_length_m(&mut self, rest_length_m: Real) -> Result<(), MuscleError> {
-        check_positive("rest_length", rest_length_m)
+        ParameterError::check_positive("rest_length", rest_length_m)
             .map_err(|source| self.parameter_error(source))?;
         self.rest_length_m = rest_length_m;
         self.step_start = None;
@@ -184,7 +184,8 @@ impl Muscle {
     /// Sets the tension state, N (finite, >= 0; on error nothing changes). Use to restart a
     /// simulation from a known state; `0` is the paper's initial condition.
     pub fn set_tension(&mut self, tension: Real) -> Result<(), MuscleError> {
-        check_non_negative("tension", tension).map_err(|source| self.parameter_error(source))?;
+        ParameterError::check_non_negative("tension", tension)
+            .map_err(|source| self.parameter_error(source))?;
         self.tension = tension;
         self.step_start = None;
         Ok(())
@@ -276,22 +277,6 @@ impl Muscle {
             muscle: self.name.clone(),
             problem,
         }
-    }
-}
-
-fn check_positive(name: &'static str, value: Real) -> Result<(), ParameterError> {
-    if value.is_finite() && value > 0.0 {
-        Ok(())
-    } else {
-        Err(ParameterError::NotPositive { name, value })
-    }
-}
-
-fn check_non_negative(name: &'static str, value: Real) -> Result<(), ParameterError> {
-    if value.is_finite() && value >= 0.0 {
-        Ok(())
-    } else {
-        Err(ParameterError::Negative { name, value })
     }
 }
 
@@ -424,7 +409,8 @@ impl MuscleBuilder {
             problem,
         };
         self.params.validate().map_err(parameter_error)?;
-        check_positive("max_activation", self.max_activation).map_err(parameter_error)?;
+        ParameterError::check_positive("max_activation", self.max_activation)
+            .map_err(parameter_error)?;
         if self.attachments.len() < 2 {
             return Err(MuscleError::TooFewPoints {
                 muscle: name,
@@ -464,7 +450,7 @@ impl MuscleBuilder {
         let rest_length_m = match self.rest_length {
             RestLength::Balanced => length_m,
             RestLength::Meters(value) => {
-                check_positive("rest_length", value).map_err(parameter_error)?;
+                ParameterError::check_positive("rest_length", value).map_err(parameter_error)?;
                 value
             }
         };

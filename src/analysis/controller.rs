@@ -378,7 +378,14 @@ impl ArmModel {
         let mut angles: Vec<Real> = (0..n)
             .map(|j| start_rad.get(j).copied().unwrap_or(0.0))
             .collect();
-        let tolerance = CONTROL_TOLERANCE * 1e-3;
+        // Relative to the torques in play: the rounding of sums of terms of about that size.
+        let tolerance: Real = if cfg!(feature = "f64") { 1e-12 } else { 2e-5 };
+        let gravity_scale: Real = self
+            .evaluate(&angles)
+            .gravity
+            .iter()
+            .map(|g| g.0.abs())
+            .sum();
         let mut torques = self.static_state(&angles, activations).0;
         let norm = |t: &[Real], held: &[bool]| {
             t.iter()
@@ -397,7 +404,7 @@ impl ArmModel {
                 held[j] =
                     (angles[j] <= lo && torques[j] < 0.0) || (angles[j] >= hi && torques[j] > 0.0);
             }
-            let scale = 1.0 + torques.iter().map(|t| t.abs()).sum::<Real>();
+            let scale = 1.0 + gravity_scale;
             if norm(&torques, &held) <= tolerance * scale {
                 converged = true;
                 break;

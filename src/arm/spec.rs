@@ -721,25 +721,17 @@ fn unique<'a>(kind: &'static str, names: impl Iterator<Item = &'a str>) -> Resul
 }
 
 fn positive(place: &str, name: &'static str, value: Real) -> Result<(), SpecError> {
-    if value.is_finite() && value > 0.0 {
-        Ok(())
-    } else {
-        Err(SpecError::Parameter {
-            place: place.to_string(),
-            problem: ParameterError::NotPositive { name, value },
-        })
-    }
+    ParameterError::check_positive(name, value).map_err(|problem| SpecError::Parameter {
+        place: place.to_string(),
+        problem,
+    })
 }
 
 fn non_negative(place: &str, name: &'static str, value: Real) -> Result<(), SpecError> {
-    if value.is_finite() && value >= 0.0 {
-        Ok(())
-    } else {
-        Err(SpecError::Parameter {
-            place: place.to_string(),
-            problem: ParameterError::Negative { name, value },
-        })
-    }
+    ParameterError::check_non_negative(name, value).map_err(|problem| SpecError::Parameter {
+        place: place.to_string(),
+        problem,
+    })
 }
 
 fn finite2(place: &str, what: &'static str, value: [Real; 2]) -> Result<(), SpecError> {
