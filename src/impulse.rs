@@ -246,7 +246,9 @@ impl ImpulseDrive {
                 joint.written = wanted;
                 continue;
             }
-            let Some(target) = impulse_joints.get_mut(joint.handle, true) else {
+            // Waking goes through a hash set in Rapier: only when a body sleeps.
+            let wake = body1.is_sleeping() || body2.is_sleeping();
+            let Some(target) = impulse_joints.get_mut(joint.handle, wake) else {
                 continue;
             };
             match wanted {
