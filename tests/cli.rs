@@ -441,3 +441,52 @@ fn reruns_and_thread_counts_give_bit_identical_files() {
     assert_eq!(outputs[1], outputs[2], "rerun");
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+#[test]
+fn a_closed_pipe_ends_quietly_with_the_shells_status_and_a_full_disk_is_an_error() {
+    use std::process::Stdio;
+    // A reader that goes away at once: the write fails with a broken pipe.
+    let mut child = bin()
+        .args(["arm", "two-dof"])
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    drop(child.stdout.take());
+    let out = child.wait_with_output().unwrap();
+    assert_eq!(out.status.code(), Some(141), "{out:?}");
+    assert!(
+        out.stderr.is_empty(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    if Path::new("/dev/full").exists() {
+        let full = std::fs::OpenOptions::new()
+            .write(true)
+            .open("/dev/full")
+            .unwrap();
+        let out = bin()
+            .args(["arm", "two-dof"])
+            .stdout(full)
+            .output()
+            .unwrap();
+        assert_eq!(out.status.code(), Some(2));
+        let message = String::from_utf8_lossy(&out.stderr);
+        assert!(message.contains("No space left"), "{message}");
+    }
+}
+
+#[test]
+fn negative_numbers_parse_in_lists_and_a_missing_file_says_so() {
+    let out = run(&["rest", "--arm", "one-dof", "--act", "-0.1,0.5"]);
+    assert_eq!(out.status.code(), Some(2));
+    let message = String::from_utf8_lossy(&out.stderr);
+    assert!(message.contains("activation -0.1 is outside"), "{message}");
+    let out = run(&["rest", "--arm", "no/such/model.toml", "--act", "0.1,0.5"]);
+    assert_eq!(out.status.code(), Some(2));
+    let message = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        message.contains("file not found: no/such/model.toml"),
+        "{message}"
+    );
+}

@@ -2,6 +2,22 @@
 // Casts to f64 are no-ops in the f64 build and needed in the f32 one.
 #![allow(clippy::unnecessary_cast)]
 
+/// `println!` that returns the write's error instead of panicking (a closed pipe, a full disk).
+macro_rules! outln {
+    ($($arg:tt)*) => {{
+        use std::io::Write as _;
+        writeln!(std::io::stdout().lock(), $($arg)*)
+    }};
+}
+
+/// `print!` that returns the write's error instead of panicking.
+macro_rules! out {
+    ($($arg:tt)*) => {{
+        use std::io::Write as _;
+        write!(std::io::stdout().lock(), $($arg)*)
+    }};
+}
+
 mod output;
 mod plot;
 mod reproduce;
@@ -90,7 +106,7 @@ struct RestArgs {
     #[command(flatten)]
     arm: ArmChoice,
     /// Activations, one per muscle in model order, comma separated (N, within [0, max]).
-    #[arg(long, value_name = "A1,A2,...")]
+    #[arg(long, value_name = "A1,A2,...", allow_hyphen_values = true)]
     act: String,
     /// `simulate` or `static`.
     #[arg(long, value_enum, default_value_t = MethodArg::Simulate)]
@@ -188,15 +204,32 @@ struct ArmArgs {
     json: bool,
 }
 
+/// The status of a program whose reader went away (128 + SIGPIPE), as shells report it.
+const BROKEN_PIPE_STATUS: u8 = 141;
+
 fn main() -> ExitCode {
     let cli = Cli::parse();
-    match run(cli) {
+    let result = run(cli).and_then(|()| {
+        use std::io::Write as _;
+        std::io::stdout().flush().context("cannot write the output")
+    });
+    match result {
         Ok(()) => ExitCode::SUCCESS,
+        Err(error) if is_broken_pipe(&error) => ExitCode::from(BROKEN_PIPE_STATUS),
         Err(error) => {
             eprintln!("error: {error:#}");
             ExitCode::from(2)
         }
     }
+}
+
+/// `true` if the error is standard output's reader having closed the pipe: end quietly.
+fn is_broken_pipe(error: &anyhow::Error) -> bool {
+    error.chain().any(|cause| {
+        cause
+            .downcast_ref::<std::io::Error>()
+            .is_some_and(|e| e.kind() == std::io::ErrorKind::BrokenPipe)
+    })
 }
 
 fn run(cli: Cli) -> Result<()> {
@@ -222,16 +255,16 @@ fn run(cli: Cli) -> Result<()> {
                 )
             })?;
             if args.json {
-                println!("{}", spec.to_json_string());
+                outln!("{}", spec.to_json_string())?;
             } else {
-                println!("# rapier-muscles arm model `{}`. Units: m, kg, kg m^2, rad, N/m (kp, ks), N s/m (b), N (activations).", spec.name);
-                println!("# The ground is the implicit fixed body `ground`; joints are revolute, aligned at zero angle.");
-                println!("# Omit a muscle's rest_length for a balanced muscle (its path length at zero angles).");
-                println!(
+                outln!("# rapier-muscles arm model `{}`. Units: m, kg, kg m^2, rad, N/m (kp, ks), N s/m (b), N (activations).", spec.name)?;
+                outln!("# The ground is the implicit fixed body `ground`; joints are revolute, aligned at zero angle.")?;
+                outln!("# Omit a muscle's rest_length for a balanced muscle (its path length at zero angles).")?;
+                outln!(
                     "# Try it: rapier-muscles rest --arm this.toml --act {}",
                     vec!["0.5"; spec.muscles.len()].join(",")
-                );
-                print!("{}", spec.to_toml_string());
+                )?;
+                out!("{}", spec.to_toml_string())?;
             }
             Ok(())
         }
@@ -244,6 +277,14 @@ fn load_arm(choice: &ArmChoice) -> Result<ArmSpec> {
         Some(spec) => spec,
         None => {
             let path = PathBuf::from(&choice.arm);
+            let looks_like_a_path = choice.arm.contains(['/', '\\', '.']);
+            if !path.exists() && looks_like_a_path {
+                bail!(
+                    "file not found: {} (give a TOML/JSON model file, or one of the built-in arms {})",
+                    path.display(),
+                    PRESET_NAMES.join(", ")
+                );
+            }
             if !path.exists() {
                 bail!(
                     "unknown arm `{}`: use one of {} or a path to a TOML/JSON model file",
@@ -300,38 +341,48 @@ fn rest(args: RestArgs) -> Result<()> {
     };
     let point = analyse_point(&mut rig, &activations, &settings)?;
     if args.json {
-        println!(
+        outln!(
             "{}",
             serde_json::to_string_pretty(&point_record(&spec, &point))?
-        );
+        )?;
         return Ok(());
     }
-    println!(
+    outln!(
         "arm `{}` at rest ({}):",
         spec.name,
         RestMethod::from(args.method)
-    );
-    println!(
+    )?;
+    outln!(
         "{:<18} {:>10} {:>14}",
-        "muscle", "activation", "tension (N)"
-    );
+        "muscle",
+        "activation",
+        "tension (N)"
+    )?;
     for (i, m) in spec.muscles.iter().enumerate() {
-        println!(
+        outln!(
             "{:<18} {:>10.4} {:>14.8}",
-            m.name, point.activations[i], point.tensions_n[i]
-        );
+            m.name,
+            point.activations[i],
+            point.tensions_n[i]
+        )?;
     }
-    println!(
+    outln!(
         "{:<18} {:>14} {:>16} {:>9}",
-        "joint", "angle (rad)", "k_jj (N m/rad)", "at limit"
-    );
+        "joint",
+        "angle (rad)",
+        "k_jj (N m/rad)",
+        "at limit"
+    )?;
     for (j, joint) in spec.joints.iter().enumerate() {
-        println!(
+        outln!(
             "{:<18} {:>14.10} {:>16.10} {:>9}",
-            joint.name, point.angles_rad[j], point.stiffness.matrix[j][j], point.at_limit[j]
-        );
+            joint.name,
+            point.angles_rad[j],
+            point.stiffness.matrix[j][j],
+            point.at_limit[j]
+        )?;
     }
-    println!(
+    outln!(
         "stability: {:?}; {}; {} steps",
         point.stability,
         if point.converged {
@@ -340,7 +391,7 @@ fn rest(args: RestArgs) -> Result<()> {
             "NOT converged"
         },
         point.steps
-    );
+    )?;
     Ok(())
 }
 
@@ -369,13 +420,13 @@ fn sweep(args: SweepArgs) -> Result<()> {
             "arm": spec.name, "points": results.len(), "files": files,
             "converged": results.iter().filter(|p| p.converged).count(),
         });
-        println!("{}", serde_json::to_string_pretty(&summary)?);
+        outln!("{}", serde_json::to_string_pretty(&summary)?)?;
     } else {
-        println!(
+        outln!(
             "{} rest states -> {}",
             results.len(),
             args.out.join("sweep.csv").display()
-        );
+        )?;
     }
     Ok(())
 }
@@ -412,12 +463,12 @@ fn pps(args: PpsArgs) -> Result<()> {
     )?;
     out.commit()?;
     if args.json {
-        println!("{text}");
+        outln!("{text}")?;
     } else {
-        print!(
+        out!(
             "{}",
             output::pps_tables_markdown(&spec, &calibration, &evaluation, None)
-        );
+        )?;
     }
     Ok(())
 }
@@ -438,27 +489,31 @@ fn inverse_cmd(args: InverseArgs) -> Result<()> {
     let mut rig = Rig::from_spec(&spec)?;
     let result = inverse(&mut rig, &goals, &InverseSettings::default())?;
     if args.json {
-        println!(
+        outln!(
             "{}",
             serde_json::to_string_pretty(&output::inverse_record(&spec, &result))?
-        );
+        )?;
     } else {
-        println!(
+        outln!(
             "{}",
             if result.reachable {
                 "reachable"
             } else {
                 "UNREACHABLE: nearest reachable point shown"
             }
-        );
+        )?;
         for (m, a) in spec.muscles.iter().zip(&result.activations) {
-            println!("{:<18} {:>12.9}", m.name, a);
+            outln!("{:<18} {:>12.9}", m.name, a)?;
         }
         for (j, joint) in spec.joints.iter().enumerate() {
-            println!(
+            outln!(
                 "{:<18} goal ({:.6} rad, {:.6} N m/rad) reached ({:.10}, {:.10})",
-                joint.name, goals[j].0, goals[j].1, result.reached[j].0, result.reached[j].1
-            );
+                joint.name,
+                goals[j].0,
+                goals[j].1,
+                result.reached[j].0,
+                result.reached[j].1
+            )?;
         }
     }
     if !result.reachable {

@@ -328,16 +328,16 @@ pub fn run(options: &Options) -> Result<()> {
     )?;
     let files = out.commit()?;
     if options.json {
-        println!("{}", serde_json::to_string_pretty(&manifest)?);
+        outln!("{}", serde_json::to_string_pretty(&manifest)?)?;
     } else {
-        println!(
+        outln!(
             "reproduced {} files into {} in {:.2} s ({} of {} paper claims met; see report.md)",
             files.len(),
             options.out.display(),
             wall_total,
             claims.iter().filter(|c| c.met).count(),
             claims.len()
-        );
+        )?;
     }
     Ok(())
 }
