@@ -35,7 +35,8 @@ use serde::{Deserialize, Serialize};
 
 /// The three constants of the Hill model.
 ///
-/// Use [`HillParams::new`] to get validated parameters (finite and strictly positive).
+/// Use [`HillParams::new`] to get validated parameters (finite; Ks and b strictly positive, Kp at
+/// least 0: `Kp = 0` is a muscle without a parallel spring, whose steady tension is `A`).
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct HillParams {
@@ -61,7 +62,7 @@ impl HillParams {
         b: 5.0,
     };
 
-    /// Validated parameters: each must be finite and strictly positive.
+    /// Validated parameters: each must be finite, Ks and b strictly positive, Kp at least 0.
     ///
     /// # Example
     /// ```
@@ -95,9 +96,9 @@ impl HillParams {
         }
     }
 
-    /// Checks that every constant is finite and strictly positive.
+    /// Checks that every constant is finite, Ks and b strictly positive and Kp at least 0.
     pub fn validate(&self) -> Result<(), ParameterError> {
-        ParameterError::check_positive("kp", self.kp)?;
+        ParameterError::check_non_negative("kp", self.kp)?;
         ParameterError::check_positive("ks", self.ks)?;
         ParameterError::check_positive("b", self.b)
     }
@@ -515,9 +516,24 @@ mod tests {
     }
 
     #[test]
+    fn without_a_parallel_spring_the_tension_settles_to_the_activation() {
+        let params = HillParams::new(0.0, 13.6, 5.0).unwrap();
+        assert_eq!(params.effective_stiffness(), 0.0);
+        assert_eq!(params.steady_tension(0.05, 0.7), 0.7);
+        let step = HillStep::new(params, 0.1);
+        let mut tension = 0.0;
+        for _ in 0..200 {
+            tension = step.step_tension(tension, 0.05, 0.0, 0.7);
+        }
+        // 20 s against a 0.37 s time constant.
+        assert!((tension - 0.7).abs() < 1e-12, "{tension}");
+    }
+
+    #[test]
     fn invalid_parameters_are_rejected() {
         for (kp, ks, b) in [
-            (0.0, 1.0, 1.0),
+            (-1.0, 1.0, 1.0),
+            (1.0, 0.0, 1.0),
             (1.0, -1.0, 1.0),
             (1.0, 1.0, Real::NAN),
             (Real::INFINITY, 1.0, 1.0),

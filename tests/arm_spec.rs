@@ -98,7 +98,7 @@ fn bad_models_get_errors_that_say_what_to_fix() {
             edited(|s| s.muscles[1].name = "base_flexor".into()),
             "used twice",
         ),
-        (edited(|s| s.muscles[0].kp = 0.0), "greater than 0"),
+        (edited(|s| s.muscles[0].kp = -1.0), "at least 0"),
         (edited(|s| s.muscles[0].b = f64::NAN as _), "greater than 0"),
         (
             edited(|s| s.joints[1].parent = "outer".into()),

@@ -361,10 +361,7 @@ fn bad_input_ends_with_a_clear_message_and_status_2() {
         &["rest", "--arm", &undefined, "--act", "1,0"],
         "`forearm`, which is not defined",
     );
-    fails_with(
-        &["rest", "--act", "1,0", "--set", "kp=-1"],
-        "greater than 0",
-    );
+    fails_with(&["rest", "--act", "1,0", "--set", "kp=-1"], "at least 0");
     fails_with(&["rest", "--act", "1,0", "--set", "ks=0"], "greater than 0");
     fails_with(
         &["rest", "--act", "1,0", "--set", "b=NaN"],
@@ -474,6 +471,15 @@ fn a_closed_pipe_ends_quietly_with_the_shells_status_and_a_full_disk_is_an_error
         let message = String::from_utf8_lossy(&out.stderr);
         assert!(message.contains("No space left"), "{message}");
     }
+}
+
+#[test]
+fn an_arm_without_parallel_springs_rests() {
+    // kp = 0: each muscle's steady tension is its activation.
+    let out = json_of(&[
+        "rest", "--arm", "one-dof", "--act", "0.6,0.4", "--set", "kp=0", "--json",
+    ]);
+    assert_eq!(out["converged"], serde_json::Value::Bool(true), "{out}");
 }
 
 #[test]
