@@ -79,7 +79,8 @@ fn stale_handles_and_bad_values_are_errors_that_change_nothing() {
     let muscle = rig.muscles.get_mut(extensor).unwrap();
     let before = *muscle.params();
     for bad in [Real::NAN, Real::INFINITY, -1.0, 0.0] {
-        assert!(muscle.set_params(HillParams { kp: bad, ..before }).is_err());
+        // kp = 0 is a muscle without a parallel spring; ks = 0 is not a muscle.
+        assert!(muscle.set_params(HillParams { ks: bad, ..before }).is_err());
         assert!(muscle.set_rest_length_m(bad).is_err());
         assert!(muscle
             .set_activation(if bad == 0.0 { -0.5 } else { bad })
