@@ -441,16 +441,14 @@ fn reruns_and_thread_counts_give_bit_identical_files() {
 
 #[test]
 fn a_closed_pipe_ends_quietly_with_the_shells_status_and_a_full_disk_is_an_error() {
-    use std::process::Stdio;
-    // A reader that goes away at once: the write fails with a broken pipe.
-    let mut child = bin()
+    // A pipe whose reader is gone before the program starts: its first write fails.
+    let (reader, writer) = std::io::pipe().unwrap();
+    drop(reader);
+    let out = bin()
         .args(["arm", "two-dof"])
-        .stdout(Stdio::piped())
-        .stderr(Stdio::piped())
-        .spawn()
+        .stdout(writer)
+        .output()
         .unwrap();
-    drop(child.stdout.take());
-    let out = child.wait_with_output().unwrap();
     assert_eq!(out.status.code(), Some(141), "{out:?}");
     assert!(
         out.stderr.is_empty(),
