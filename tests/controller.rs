@@ -44,15 +44,25 @@ fn settle(world: &mut PhysicsWorld, muscles: &mut MuscleSet, secs: Real) {
     }
 }
 
-#[test]
-fn the_static_model_of_a_world_arm_balances_at_its_simulated_rest() {
-    let (mut world, mut muscles, arm) = game_arm();
-    let model = ArmModel::new(&world, &muscles, &arm.joints, &arm.muscles).unwrap();
+/// The arm's model, and its joint angles after 30 s at [`ACTIVATIONS`].
+fn model_and_rest(
+    world: &mut PhysicsWorld,
+    muscles: &mut MuscleSet,
+    arm: &GameArm,
+) -> (ArmModel, Vec<Real>) {
+    let model = ArmModel::new(world, muscles, &arm.joints, &arm.muscles).unwrap();
     for (&m, a) in arm.muscles.iter().zip(ACTIVATIONS) {
         muscles.set_activation(m, a).unwrap();
     }
-    settle(&mut world, &mut muscles, 30.0);
-    let rest = model.joint_angles(&world);
+    settle(world, muscles, 30.0);
+    let rest = model.joint_angles(world);
+    (model, rest)
+}
+
+#[test]
+fn the_static_model_of_a_world_arm_balances_at_its_simulated_rest() {
+    let (mut world, mut muscles, arm) = game_arm();
+    let (model, rest) = model_and_rest(&mut world, &mut muscles, &arm);
     let (torques, stiffness) = model.static_state(&rest, &ACTIVATIONS);
     // Gravity alone is about 0.96 * 9.81 * 0.6 = 5.7 N m on the base joint.
     let tolerance = if cfg!(feature = "f64") { 1e-9 } else { 1e-3 };
@@ -75,12 +85,7 @@ fn the_static_rest_of_a_world_arm_is_where_it_comes_to_rest_on_both_joint_kinds(
     ] {
         let (mut world, mut muscles, arm) = game_arm_of(kind);
         world.integration_parameters.num_internal_pgs_iterations = pgs_iterations;
-        let model = ArmModel::new(&world, &muscles, &arm.joints, &arm.muscles).unwrap();
-        for (&m, a) in arm.muscles.iter().zip(ACTIVATIONS) {
-            muscles.set_activation(m, a).unwrap();
-        }
-        settle(&mut world, &mut muscles, 30.0);
-        let simulated = model.joint_angles(&world);
+        let (model, simulated) = model_and_rest(&mut world, &mut muscles, &arm);
         let solved = model.rest(&ACTIVATIONS, &[0.0, 0.0]);
         assert!(solved.converged && solved.stable, "{solved:?}");
         let error = simulated
@@ -99,12 +104,7 @@ fn the_static_rest_of_a_world_arm_is_where_it_comes_to_rest_on_both_joint_kinds(
 #[test]
 fn the_inverse_of_a_rest_gives_back_its_activations_and_holds_when_simulated() {
     let (mut world, mut muscles, arm) = game_arm();
-    let model = ArmModel::new(&world, &muscles, &arm.joints, &arm.muscles).unwrap();
-    for (&m, a) in arm.muscles.iter().zip(ACTIVATIONS) {
-        muscles.set_activation(m, a).unwrap();
-    }
-    settle(&mut world, &mut muscles, 30.0);
-    let rest = model.joint_angles(&world);
+    let (model, rest) = model_and_rest(&mut world, &mut muscles, &arm);
     let (_, stiffness) = model.static_state(&rest, &ACTIVATIONS);
     let goals: Vec<(Real, Real)> = rest.iter().copied().zip(stiffness).collect();
     let mut controller = GoalController::new(model);
