@@ -1,15 +1,15 @@
 //! Muscle torques on impulse revolute joints, solved implicitly through force-based motors.
 //!
 //! A muscle whose every segment lies on one body or spans one revolute joint of the
-//! `ImpulseJointSet` (how Rapier ragdolls are built) does not push on its bodies: per spanned
-//! joint its generalized torque `tau = -T dl/dq`, stiffness `k = -dtau/dq` and damping
-//! `d = -dtau/dq_dot` (see [`crate::joint_path`] for the formulas) become the joint's motor with
-//! [`MotorModel::ForceBased`], whose force `k (q_target - q') + d (v_target - q_dot')` Rapier
-//! solves at the end of each substep. With `q_target = q0 + (tau + d v0) / k` it is
-//! `tau - k (q' - q0) - d (q_dot' - v0)`: the muscle's torque, linearised in the motion over the
-//! step. Only a restoring stiffness and a positive damping can go there; a destabilising part
-//! (the geometric term can be one) and a target more than [`MAX_TARGET_OFFSET_RAD`] away (Rapier
-//! wraps angle errors to `[-pi, pi]`) stay explicit, as a torque pair on the two bodies.
+//! `ImpulseJointSet` (how Rapier ragdolls are built) does not push on its bodies. Per spanned
+//! joint, its generalized torque `tau = -T dl/dq` and its stiffness over the step
+//! `k = s (dl/dq)^2 + T d^2l/dq^2` (`s` the Hill step's slope in the length, see
+//! [`crate::joint_path`]) become the joint's motor with [`MotorModel::ForceBased`] and target
+//! `q0 + tau / k`: Rapier solves its force `k (q_target - q')` at the end of each substep, which
+//! is `tau - k (q' - q0)`, the muscle's torque linearised in the motion. Only a restoring
+//! stiffness can go there; with none, and beyond a target [`MAX_TARGET_OFFSET_RAD`] away (Rapier
+//! wraps angle errors to `[-pi, pi]`), the torque stays explicit, as a torque pair on the two
+//! bodies.
 //!
 //! The muscle's forces at its points equal that torque pair plus a force pair at the joint,
 //! which the joint takes up; so the motion is the muscle's. A joint with a motor of the user's
