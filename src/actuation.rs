@@ -120,9 +120,9 @@ pub enum ForceChannel {
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum Coupling {
-    /// The linearisation of each joint's muscle torque in its own angle and velocity is solved
-    /// implicitly by Rapier (joint spring stiffness and damping on multibodies, a force-based
-    /// motor on impulse joints); the rest is a constant force over the step.
+    /// Each muscle over a step is a spring about the joints' present angles, of the Hill step's
+    /// stiffness, solved implicitly by Rapier (the joint spring on multibodies, a force-based
+    /// motor on impulse joints); what cannot go there is a constant force over the step.
     #[default]
     Implicit,
     /// The tension of the step's start acts as a constant force over the step.
@@ -1013,8 +1013,8 @@ fn drive_multibody(
     // Each entry of `tau` is one degree of freedom's (the plan has one per entry).
     let mut all_taken = driven.dofs.len() == driven.tau.len();
     for planned in &mut driven.dofs {
-        // The solver takes only a restoring stiffness and a positive damping: a destabilising
-        // part of the linearisation stays explicit.
+        // The solver takes only a restoring stiffness: a destabilising part of the linearisation
+        // stays explicit.
         let stiffness = driven
             .stiffness
             .get(planned.dof)
