@@ -525,8 +525,9 @@ mod tests {
         for _ in 0..200 {
             tension = step.step_tension(tension, 0.05, 0.0, 0.7);
         }
-        // 20 s against a 0.37 s time constant.
-        assert!((tension - 0.7).abs() < 1e-12, "{tension}");
+        // 20 s against a 0.37 s time constant: the activation to rounding (2 ulps in f32).
+        let tolerance = if cfg!(feature = "f64") { 1e-12 } else { 1e-6 };
+        assert!((tension - 0.7).abs() < tolerance, "{tension}");
     }
 
     #[test]
