@@ -526,7 +526,7 @@ pub struct MuscleSet {
     /// The muscles the last step found without a body.
     #[serde(skip)]
     missing: Vec<MuscleHandle>,
-    /// Scratch: the torques the impulse motors could not carry, per body.
+    /// Scratch: the torques the impulse motors could not carry, per load slot.
     #[serde(skip)]
     explicit_torques: Vec<(usize, Real)>,
 }
@@ -634,9 +634,10 @@ impl MuscleSet {
     /// Advances every muscle by `dt_secs` and applies the new forces (see the module docs for
     /// the order). Call it right before the physics step, with the same `dt`.
     ///
-    /// A muscle whose body is gone is skipped (tension 0, no force) and named in the returned
-    /// [`MuscleError::MissingBodies`]; all other muscles are stepped and applied. Once warmed up
-    /// this performs no heap allocation (unless it reports an error).
+    /// A muscle whose body is gone is skipped (tension 0, no force) and, by default, named in
+    /// the returned [`MuscleError::MissingBodies`] (see [`Self::set_missing_body_policy`]); all
+    /// other muscles are stepped and applied. Once warmed up this performs no heap allocation
+    /// (unless it reports an error).
     pub fn step(
         &mut self,
         dt_secs: Real,
