@@ -1,6 +1,7 @@
 //! Analysis from the physics world: rest states by simulation, stiffness, static equilibria,
 //! sweeps.
 
+pub mod arm_model;
 pub mod controller;
 pub mod equilibrium;
 pub mod geometry;
