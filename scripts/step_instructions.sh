@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# Instructions per step of `examples/step_loop.rs` under callgrind (needs valgrind; not part of CI).
+# Instructions per step of `benches/step_loop.rs` under callgrind (needs valgrind; not part of CI).
 #
 #   scripts/step_instructions.sh ARM MODE [--moving]
 #
@@ -17,8 +17,8 @@ if [ $# -lt 2 ]; then
     exit 2
 fi
 command -v valgrind >/dev/null || { echo "valgrind is needed (apt install valgrind)" >&2; exit 2; }
-cargo build --release --example step_loop -q
-bin=target/release/examples/step_loop
+bin=$(cargo bench --bench step_loop --no-run 2>&1 | sed -n 's/.*Executable.*(\(.*\)).*/\1/p')
+[ -x "$bin" ] || { echo "could not build benches/step_loop.rs" >&2; exit 2; }
 
 # count STEPS [FUNCTION]: instructions collected over STEPS steps (inside FUNCTION only, if given)
 count() {
@@ -39,7 +39,7 @@ step=$(per_step)
 echo "$ARM $MODE $MOVING: $step instructions per step"
 case $MODE in
 muscles | body-forces)
-    muscles=$(per_step 'rapier_muscles::muscle::MuscleSet::step')
+    muscles=$(per_step 'rapier_muscles::muscle::MuscleSet::step*')
     world=$(per_step '*PhysicsWorld::step')
     echo "  MuscleSet::step $muscles, PhysicsWorld::step $world: muscle share" \
         "$(awk -v m="$muscles" -v w="$world" 'BEGIN { printf "%.1f%%", 100 * m / (m + w) }')"

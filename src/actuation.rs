@@ -1,93 +1,68 @@
 //! How the muscles' forces reach a Rapier world, and how the user's own forces and joint springs
 //! are kept.
 //!
-//! A [`crate::muscle::MuscleSet`] sums, per body, the force and the torque (about the body's centre
-//! of mass) its muscles exert, then hands each body's sum to Rapier through one of two channels:
+//! Every step, [`crate::muscle::MuscleSet::step`] evaluates each muscle once and adds its
+//! tension to the set's sums, which are then written into the world in one place. Where a
+//! muscle's force goes:
 //!
-//! - **Joint channel** ([`ForceChannel::Automatic`], for a link of a multibody whose root does not
-//!   move by itself, i.e. is fixed or kinematic): the sums become the multibody's generalized
-//!   forces `tau = J^T w`, with `J` Rapier's body Jacobian of each link and `w` the link's force
-//!   and torque — what Rapier's multibody solver does with a user force on a link — and
-//!   reach the solver as the force term of each joint's implicit spring
-//!   (`MultibodyJoint::set_spring`). The spring is written with [`CARRIER_STIFFNESS`] (plus any
-//!   stiffness of your own) and a rest position that makes its force `tau` in the current pose;
-//!   the carrier stiffness is far below the last bit of any inertia and damping term it enters,
-//!   so the joint feels a pure generalized force. A write whose inputs are those of the last one
-//!   (the same force and joint coordinate, and the joint still holding that write, as a resting
-//!   arm's often are) is left out: it would write the same bits. Rigid bodies are never touched,
-//!   which matters for speed: Rapier marks a body modified on every mutable access, and the next
-//!   physics step then rebuilds cached solver data (about 10% of a two-link arm's step).
-//! - **Body channel** (every other body, or every body with [`ForceChannel::BodyForces`]): the
-//!   sums are written into the bodies' user force and torque.
+//! - **Joint channel** ([`ForceChannel::Automatic`], links of a multibody whose root does not
+//!   move by itself): generalized forces `tau = J^T w` (what Rapier's multibody solver makes of a
+//!   force on a link), carried by each joint's implicit spring (`MultibodyJoint::set_spring`),
+//!   with a rest position that makes the spring's force `tau` in the present pose. Rigid bodies
+//!   are not touched: Rapier marks a body modified on every mutable access and rebuilds cached
+//!   solver data for it.
+//! - **Joint-space paths**: on the joint channel, a muscle whose segments each lie on one link or
+//!   span one revolute joint is evaluated from the joints' poses in their parents' frames, with
+//!   no world poses or Jacobians; the same physics to rounding (`tests/joint_channel.rs`).
+//! - **Impulse revolute joints** ([`crate::muscle::MuscleSet::step_world`]): a muscle whose
+//!   segments each lie on one body or span one such joint drives the joint's motor
+//!   (`MotorModel::ForceBased`, target `q + tau / k`, at most 1 rad away since Rapier wraps angle
+//!   errors; the rest is a body torque pair) and does not push on its bodies. A joint whose motor
+//!   the user set is left to body forces.
+//! - **Body channel** (every other body, or all with [`ForceChannel::BodyForces`]): the bodies'
+//!   user force and torque.
 //!
-//! **Joint-space paths.** On the joint channel, a muscle whose path segments each lie on one link
-//! or span one revolute joint (from a link to its child) skips the per-body sums: its length,
-//! lengthening velocity and generalized forces come straight from each spanned joint's pose in
-//! its parent's frame (`dl/dq` by the joint's rotation about its anchor, `tau = -T dl/dq`), which
-//! needs no world poses, body velocities or Jacobians. It is the same physics to rounding
-//! (`tests/joint_channel.rs` compares the two in random poses and motions), and it took 30%
-//! (two-dof arm) to 53% (16-link chain) off `MuscleSet::step`. Any other path (a segment over
-//! two joints, over a prismatic or free joint, or to a body outside the multibody) goes through
-//! the sums as above. The bodies only joint-space paths use are read by the joint plan's check,
-//! which looks at every link of a driven multibody anyway (a body is in one multibody at most, so
-//! while its planned link holds it, that is its link). The geometry is the multibody's
-//! own (`MultibodyLink::local_to_parent`, what Rapier integrates), not the rigid bodies' poses,
-//! which Rapier overwrites from it at every step.
+//! **Joint plan.** Which loads sit on which links of which multibody is an immutable plan made
+//! from the world; each step checks it against the world once, and anything it relies on
+//! changing (a body moved to another link, a link added or removed, a root made dynamic, the
+//! channel) makes a new one.
 //!
-//! **Solver substeps.** With one solver substep (`IntegrationParameters::num_solver_iterations`
-//! = 1, the rig's default) both channels are the same computation and move an arm alike to
-//! rounding. With more, Rapier projects a body force through the Jacobian of every substep's
-//! pose, while the joint channel holds the generalized force of the step's start for the whole
-//! step. Both are first-order ways of holding a force over a step, but they are not the same:
-//! the transients differ by O(dt), and the rest poses agree to rounding. Measured at 4 substeps
-//! and dt = 1/30 s, the two-dof arm's angles differ by up to 0.04 rad while it moves; the
-//! difference halves with dt. It is within the time step's own error: against the same motion at
-//! dt / 64, the angles are off by up to 0.020 rad through the joint channel and 0.031 rad through
-//! body forces (0.029 rad through either at one substep).
+//! **Coupling.** With [`Coupling::Implicit`] (the default of a [`crate::muscle::MuscleSet`]) a
+//! muscle over one step is a spring: its tension is affine in the length change with the slope
+//! of the exact Hill step (about `Ks`), so each spanned joint gets the stiffness
+//! `s (dl/dq)^2 + T d^2l/dq^2` about its present angle and Rapier solves it implicitly; after the
+//! step the tension is made again from the length change the step really had. Rest states are
+//! fixed points of both couplings. These stay explicit (a constant force over the step): cross
+//! terms between joints (a muscle over two joints), a negative (destabilising) stiffness, paths
+//! evaluated in world space (segments over two joints, over prismatic or free joints, between
+//! bodies no revolute joint joins) and the body channel.
 //!
-//! **Coupling.** A muscle's tension depends on how its length moves: handed to Rapier as a
-//! constant force for the step, a strong muscle on a light limb rings or runs away (above all on
-//! impulse joints). With [`Coupling::Implicit`] (the default of a [`crate::muscle::MuscleSet`])
-//! a muscle over one step is a spring: its end tension is affine in the length change, with the
-//! slope of the exact Hill step (about `Ks`), so each spanned joint gets the stiffness
-//! `s (dl/dq)^2 + T d^2l/dq^2` about its present angle and Rapier solves it implicitly. After the
-//! step the tension is made again from the length change the step really had, so the state
-//! follows the motion the solver made. Rest states are fixed points of both couplings.
-//! - Multibody joints: the stiffness goes into the joint spring (with the constant torque in its
-//!   rest position; the carrier stiffness stands in when there is none).
-//! - Impulse revolute joints ([`crate::muscle::MuscleSet::step_world`]): a muscle whose segments
-//!   each lie on one body or span one such joint drives the joint's motor, with
-//!   `MotorModel::ForceBased`, target `q + tau / k` (at most 1 rad away: Rapier wraps angle
-//!   errors; the rest is a body torque pair), and does not push on its bodies. The muscle's
-//!   forces are that torque pair plus a force pair at the joint, which the joint takes up. A
-//!   joint whose motor the user set is left to body forces.
-//! - Explicit everywhere: cross terms between joints (a muscle over two joints), a negative
-//!   (destabilising) stiffness, world-space paths (segments over two joints, over prismatic or
-//!   free joints, or between bodies no revolute joint joins) and the body channel. Their
-//!   tensions act as constant forces over the step.
+//! **Free roots.** A multibody whose root is dynamic takes body forces, and Rapier's free-root
+//! multibody lets internal forces move its centre of mass; on impulse joints the same creature
+//! keeps it to rounding (`tests/free_root.rs`, `docs/game-worlds.md`). Build free-floating
+//! creatures on impulse joints.
 //!
-//! **Free roots.** A multibody whose root is dynamic (a free-floating creature) takes body forces,
-//! and Rapier's free-root multibody lets internal forces move its centre of mass (1.6 cm in 10 s
-//! at the paper's strength, a blow-up at 1000x, `tests/free_root.rs`); on impulse joints the same
-//! creature keeps it to rounding with either coupling. Build free-floating creatures on impulse
-//! joints.
+//! **Substeps.** With several solver substeps, a body force is projected through each substep's
+//! Jacobian while the joint channel holds the step's generalized force: transients differ by
+//! O(dt), rest poses agree to rounding.
 //!
-//! Either way the set **replaces** its previous contribution and keeps yours: Rapier keeps user
-//! forces and joint springs across steps, so the set remembers what it wrote and what was yours.
+//! The set **replaces** its previous contribution and keeps yours: Rapier keeps user forces and
+//! joint springs across steps, so the set remembers what it wrote and what was yours.
 //! - Body channel: forces you add to a body on top of the muscles' are kept; a body whose forces you
 //!   clear with `reset_forces` gets the muscles' alone at the next step. If you clear a body's
 //!   forces **and** add new ones before the next muscle step, call
 //!   [`crate::muscle::MuscleSet::forget_applied_forces`] for it.
 //! - Joint channel: a spring you set on a joint (`set_spring`) is kept and acts together with the
-//!   muscles' generalized force; read it back as the set's last write minus the muscles' part
-//!   ([`crate::muscle::MuscleSet::user_spring`]). When no muscle acts on a joint any more, your
-//!   spring (or none) is restored exactly.
+//!   muscles' generalized force; read it back with [`crate::muscle::MuscleSet::user_spring`].
+//!   When no muscle acts on a joint any more, your spring (or none) is restored exactly.
 
+use crate::impulse::{ImpulseDrive, ImpulsePath};
 use crate::joint_path::JointPath;
 use crate::math::{all_finite, cross, Real, Vector};
 use crate::path::{self, MovingFrame};
 use crate::rapier::dynamics::{
-    Multibody, MultibodyIndex, MultibodyJointSet, MultibodyLinkId, RigidBodyHandle, RigidBodySet,
+    ImpulseJointSet, Multibody, MultibodyIndex, MultibodyJoint, MultibodyJointSet, MultibodyLinkId,
+    RigidBodyHandle, RigidBodySet,
 };
 use crate::rapier::math::SPATIAL_DIM;
 use serde::{Deserialize, Serialize};
@@ -95,12 +70,11 @@ use serde::{Deserialize, Serialize};
 /// The stiffness (N m/rad for a revolute degree of freedom, N/m for a prismatic one) of the
 /// spring that carries the muscles' generalized force on a joint without a spring of its own.
 ///
-/// Rapier adds `k dt^2` to the joint's inertia and `k dt` to its damping for an implicit spring.
-/// At `1e-20` and `dt = 1/30 s` that is `1.1e-23 kg m^2`, below half an ulp of any inertia above
-/// `1e-7 kg m^2` in f64 (and far below in f32): the joint feels the generalized force and nothing
-/// else. The rest position `q + tau / k` stays finite for generalized forces up to about `1e18`
-/// (f32) or `1e288` (f64); a force beyond that is not written (never a non-finite value).
-pub const CARRIER_STIFFNESS: Real = 1e-20;
+/// Rapier adds `k dt^2` to the joint's inertia and `k dt` to its damping for an implicit spring:
+/// at `1e-20` that is below half an ulp of any inertia above `1e-7 kg m^2`, so the joint feels the
+/// generalized force alone. The rest position `q + tau / k` stays finite for generalized forces
+/// up to about `1e18` (f32); a force beyond that is not written (never a non-finite value).
+pub(crate) const CARRIER_STIFFNESS: Real = 1e-20;
 
 /// Which Rapier input the muscle forces are written to (see the module docs).
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
@@ -131,30 +105,33 @@ pub enum Coupling {
 
 /// One body the muscles attach to: its state read for the step, and what the set added to it.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
-pub(crate) struct BodyLoad {
-    pub(crate) body: Option<RigidBodyHandle>,
+struct BodyLoad {
+    body: Option<RigidBodyHandle>,
     /// This step: the body exists.
     #[serde(skip)]
-    pub(crate) present: bool,
+    present: bool,
     /// This step: the body is dynamic (forces act on it).
     #[serde(skip)]
-    pub(crate) dynamic: bool,
+    dynamic: bool,
     /// This step: the body sleeps.
     #[serde(skip)]
     sleeping: bool,
-    /// This step: the body's pose and motion, as the path evaluation uses them.
+    /// This step: the body's pose and motion (read for loads a world-space path uses).
     #[serde(skip)]
-    pub(crate) frame: MovingFrame,
+    frame: MovingFrame,
     /// This step: the world position of the body's centre of mass, m.
     #[serde(skip)]
     center_of_mass: Vector,
-    /// This step: the multibody link its load goes to (joint channel), if any.
+    /// This step: the body's multibody link, if the joint channel may carry its load.
     #[serde(skip)]
     link: Option<MultibodyLinkId>,
+    /// This step: the joint plan carries its load (a link of a driven multibody).
+    #[serde(skip)]
+    carried: bool,
     /// Muscle force accumulated this step, N.
-    pub(crate) force: Vector,
+    force: Vector,
     /// Muscle torque about the body's centre of mass accumulated this step, N m.
-    pub(crate) torque: Real,
+    torque: Real,
     /// The muscle force and torque written into the body's user force at the last write.
     applied_force: Vector,
     applied_torque: Real,
@@ -168,28 +145,19 @@ pub(crate) struct BodyLoad {
     /// The body holds a contribution of the set (body channel).
     has_written: bool,
     /// Still referenced by a muscle; unreferenced loads are retracted once, then dropped.
-    pub(crate) referenced: bool,
-    /// A muscle evaluated in world space attaches to it: `read_bodies` reads its pose and motion
-    /// (a body only joint-space paths use needs neither).
+    referenced: bool,
+    /// A muscle evaluated in world space attaches to it: its pose and motion are read.
     #[serde(skip)]
-    pub(crate) world_space: bool,
+    world_space: bool,
 }
 
 impl BodyLoad {
-    pub(crate) fn new(body: RigidBodyHandle) -> Self {
+    fn new(body: RigidBodyHandle) -> Self {
         Self {
             body: Some(body),
             world_space: true,
             ..Self::default()
         }
-    }
-
-    /// Adds a muscle force `force` (N) acting at `point_in_world`. Sums that are not finite are
-    /// never written into the world (see [`Self::muscle_load`]).
-    #[inline]
-    pub(crate) fn add_force_at(&mut self, force: Vector, point_in_world: Vector) {
-        self.force += force;
-        self.torque += cross(point_in_world - self.center_of_mass, force);
     }
 
     /// This step's muscle force and torque, or none if they are not finite (e.g. a body pose
@@ -201,11 +169,43 @@ impl BodyLoad {
             (Vector::ZERO, 0.0)
         }
     }
+
+    /// Reads the body for this step (its pose and motion only if a world-space path uses it)
+    /// and clears the sums.
+    #[inline]
+    fn read(&mut self, bodies: &RigidBodySet, multibodies: &MultibodyJointSet, joints: bool) {
+        self.force = Vector::ZERO;
+        self.torque = 0.0;
+        self.present = false;
+        self.link = None;
+        self.carried = false;
+        let Some(handle) = self.body else { return };
+        let Some(body) = bodies.get(handle) else {
+            return;
+        };
+        self.present = true;
+        self.dynamic = body.is_dynamic();
+        self.sleeping = body.is_sleeping();
+        let link = (!body.is_fixed())
+            .then(|| multibodies.rigid_body_link(handle))
+            .flatten()
+            .copied();
+        if self.world_space {
+            let multibody = link.and_then(|l| multibodies.get_multibody(l.multibody));
+            let twist = path::body_twist_in(body, multibody.zip(link.map(|l| l.id)));
+            self.center_of_mass = twist.center_of_mass;
+            self.frame = MovingFrame::new(body.position(), &twist);
+        }
+        if joints && self.dynamic && self.referenced {
+            // A link of a multibody that is gone is left out of the plan (body channel).
+            self.link = link;
+        }
+    }
 }
 
 /// One degree of freedom of a multibody joint the set drives through its spring.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
-pub(crate) struct JointLoad {
+struct JointLoad {
     /// The joint's child body (a `MultibodyJointHandle` is this body's handle).
     body: RigidBodyHandle,
     /// The spatial axis of the degree of freedom (2 for a revolute joint).
@@ -216,136 +216,163 @@ pub(crate) struct JointLoad {
     user_spring: (Real, Real),
     /// The joint's spring right after the last write.
     written_spring: (Real, Real),
-    /// The inputs of the last write besides the user's spring: the generalized force it carried
-    /// (N m) and the joint's coordinate then. NaN before the first (and after a restore).
-    #[serde(skip, default = "no_input")]
-    written_tau: Real,
-    #[serde(skip, default = "no_input")]
-    written_coordinate: Real,
-    /// The muscles' stiffness of the last write, N m/rad.
-    #[serde(skip, default = "no_input")]
-    written_stiffness: Real,
 }
 
-fn no_input() -> Real {
-    Real::NAN
-}
-
-/// The muscles' loads on the world's bodies and joints, and the scratch space to write them.
+/// The muscles' loads on the world's bodies and joints: what the muscle pass adds to, and the
+/// one writer that hands it to Rapier.
 #[derive(Clone, Debug, Default, Serialize, Deserialize)]
 pub(crate) struct Actuation {
-    pub(crate) loads: Vec<BodyLoad>,
+    loads: Vec<BodyLoad>,
     #[serde(default)]
     joints: Vec<JointLoad>,
     #[serde(default)]
     channel: ForceChannel,
     #[serde(default)]
-    pub(crate) coupling: Coupling,
-    /// How this step's loads map onto multibody joints (rebuilt when the topology changes).
+    coupling: Coupling,
+    /// How the loads map onto multibody joints; `None` until made (and after a restore).
     #[serde(skip)]
-    plan: JointPlan,
+    plan: Option<JointPlan>,
+    /// This step's sums per driven multibody of the plan.
+    #[serde(skip)]
+    driven: Vec<DrivenStep>,
+    /// The impulse joints the muscles drive (planned again after a restore).
+    #[serde(skip)]
+    impulse: ImpulseDrive,
 }
 
-/// Where a step's joint-space paths find their multibodies.
-#[derive(Clone, Copy)]
-pub(crate) enum DrivenMultibodies<'m> {
-    /// The plan's only driven multibody (see [`Actuation::only_driven_multibody`]).
-    One(&'m Multibody),
-    /// The world's multibodies, looked up through the plan.
-    Set(&'m MultibodyJointSet),
-}
-
-/// The multibodies the joint channel drives, compiled from the loads' links: which loads sit on
-/// which link, and every free degree of freedom with the joint load that drives it. Checked
-/// against the world every step (cheaply); rebuilt when anything it relies on changed.
-#[derive(Clone, Debug, Default)]
+/// The multibodies the joint channel drives, made from the loads' links and the world in one go
+/// and never changed after: [`JointPlan::holds`] checks it every step, and anything it relies on
+/// changing makes a new one.
+#[derive(Clone, Debug)]
 struct JointPlan {
-    /// Built at least once (a restored set starts without a plan).
-    built: bool,
-    /// Each load's link (as `read_bodies` found it) when the plan was built.
+    /// Each load's link when the plan was made.
     links: Vec<Option<MultibodyLinkId>>,
-    multibodies: Vec<DrivenMultibody>,
-    /// Only joint-space paths use the loads: the plan check reads all their bodies, and
-    /// `read_bodies` has nothing to do.
-    only_joint_space_loads: bool,
-    /// The last `write_bodies` touched no body and dropped no load, and nothing it looks at can
-    /// change before the plan does: the next one has nothing to do either. Only set with
-    /// `only_joint_space_loads` (every load's state then comes from the plan check, and any
-    /// change of it makes a new plan).
-    bodies_idle: bool,
-    /// The plan's multibody while it drives exactly one, with a fixed root, for the automatic
-    /// channel (set by `rebuild_plan`, cleared with the plan and by a change of channel). While
-    /// it is set, the plan holds unless a load a world-space path uses moved to another link or
-    /// the world changed: what [`Actuation::prepare_driving`] checks.
-    single: Option<MultibodyIndex>,
+    multibodies: Vec<PlannedMultibody>,
 }
 
 #[derive(Clone, Debug)]
-struct DrivenMultibody {
+struct PlannedMultibody {
     index: MultibodyIndex,
     /// The root moves by itself: its links take body forces instead.
     free: bool,
     ndofs: usize,
-    /// Every link, in Rapier's order (the root first).
-    links: Vec<PlannedLink>,
-    /// Every load on one of its links.
-    loads: Vec<DrivenLoad>,
-    dofs: Vec<DrivenDof>,
-    /// Every load on its links is one only joint-space paths use: no `J^T w` pass.
-    joint_space_only: bool,
-    /// This step: a link with a load only joint-space paths use sleeps (from the plan check).
-    asleep: bool,
-    /// This step's generalized forces: those of the muscles evaluated in joint space (from
-    /// `prepare`), then the other loads' `J^T w` (in `drive_multibody`, which takes them out as
-    /// it writes them).
-    tau: Vec<Real>,
-    /// This step's stiffness `-dtau/dq` of the joint-space paths' generalized forces over the
-    /// step, per degree of freedom (see `JointPath::add_step_stiffness`).
-    stiffness: Vec<Real>,
-    /// Every entry of `tau` is zero: the last `drive_multibody` took them all.
-    tau_taken: bool,
+    /// Every link, in Rapier's order (the root first): its body, locked axes and parent.
+    links: Vec<(RigidBodyHandle, u8, Option<usize>)>,
+    /// Every load on one of its links: `(load slot, link id)`.
+    loads: Vec<(usize, usize)>,
+    dofs: Vec<PlannedDof>,
 }
 
-/// One load on a link of a driven multibody.
+/// One free degree of freedom of a planned multibody.
 #[derive(Clone, Copy, Debug)]
-struct DrivenLoad {
-    slot: usize,
-    link_id: usize,
-    /// The link's body-Jacobian columns that can be non-zero: those of the degrees of freedom up
-    /// to and including the link's own. Rapier numbers a parent before its children and builds a
-    /// link's Jacobian from its parent's, so the later columns (the descendants' and later
-    /// branches' degrees of freedom) are exact zeros, and `J^T w` skips them without changing a
-    /// bit. Fixed by the links' degrees of freedom, which the plan's checks cover.
-    columns: usize,
-}
-
-/// One link of a driven multibody, as the plan was made for it.
-#[derive(Clone, Copy, Debug)]
-struct PlannedLink {
-    /// The link's body (its joint's handle), locked axes and parent link, to recognise the link.
-    body: RigidBodyHandle,
-    locked_axes: u8,
-    parent: Option<usize>,
-    /// A load only joint-space paths use is on the link's body: the plan check reads that body
-    /// instead of `read_bodies` (its sleep state goes into `DrivenMultibody::asleep`, not into
-    /// the load).
-    joint_space_load: bool,
-    /// The plan drives the link: its body was dynamic when the plan was made (the root's never
-    /// is).
-    driven: bool,
-}
-
-/// One free degree of freedom of a driven multibody.
-#[derive(Clone, Copy, Debug)]
-struct DrivenDof {
+struct PlannedDof {
     link_id: usize,
     /// The link's body (the joint's handle).
     body: RigidBodyHandle,
     /// The spatial axis and its index among the multibody's generalized coordinates.
     axis: usize,
     dof: usize,
-    /// The joint load driving it, once a muscle force has reached it.
-    joint: Option<usize>,
+}
+
+/// One step's sums for a planned multibody.
+#[derive(Clone, Debug, Default)]
+struct DrivenStep {
+    /// Generalized forces, per degree of freedom.
+    tau: Vec<Real>,
+    /// Stiffness `-dtau/dq` over the step, per degree of freedom (see
+    /// `JointPath::add_step_stiffness`).
+    stiffness: Vec<Real>,
+    /// The joint load of each planned degree of freedom, once a muscle force has reached it.
+    joints: Vec<Option<usize>>,
+}
+
+impl JointPlan {
+    /// The plan for the loads' links as read this step.
+    fn new(loads: &[BodyLoad], bodies: &RigidBodySet, multibodies: &MultibodyJointSet) -> Self {
+        let mut planned: Vec<PlannedMultibody> = Vec::new();
+        for (slot, load) in loads.iter().enumerate() {
+            let Some(link) = load.link else { continue };
+            let position = planned.iter().position(|d| d.index == link.multibody);
+            let entry = match position {
+                Some(i) => &mut planned[i],
+                None => {
+                    // `read` found the multibody this step.
+                    let Some(multibody) = multibodies.get_multibody(link.multibody) else {
+                        continue;
+                    };
+                    planned.push(PlannedMultibody::new(link.multibody, multibody, bodies));
+                    planned.last_mut().expect("just pushed")
+                }
+            };
+            entry.loads.push((slot, link.id));
+        }
+        Self {
+            links: loads.iter().map(|l| l.link).collect(),
+            multibodies: planned,
+        }
+    }
+
+    /// `true` if the world is still what the plan was made from: every load on the same link,
+    /// every planned multibody with the same links, joints and root.
+    fn holds(
+        &self,
+        loads: &[BodyLoad],
+        bodies: &RigidBodySet,
+        multibodies: &MultibodyJointSet,
+    ) -> bool {
+        self.links.len() == loads.len()
+            && self
+                .links
+                .iter()
+                .zip(loads)
+                .all(|(link, load)| *link == load.link)
+            && self.multibodies.iter().all(|planned| {
+                multibodies
+                    .get_multibody(planned.index)
+                    .is_some_and(|multibody| planned.matches(multibody, bodies))
+            })
+    }
+}
+
+impl PlannedMultibody {
+    fn new(index: MultibodyIndex, multibody: &Multibody, bodies: &RigidBodySet) -> Self {
+        let mut links = Vec::new();
+        let mut dofs = Vec::new();
+        for (link_id, link) in multibody.links().enumerate() {
+            let locked_axes = link.joint.data.locked_axes.bits();
+            links.push((link.rigid_body_handle(), locked_axes, link.parent_id()));
+            let free_axes = (0..SPATIAL_DIM).filter(|axis| (locked_axes >> axis) & 1 == 0);
+            for (k, axis) in free_axes.enumerate() {
+                dofs.push(PlannedDof {
+                    link_id,
+                    body: link.rigid_body_handle(),
+                    axis,
+                    dof: link.assembly_id() + k,
+                });
+            }
+        }
+        Self {
+            index,
+            free: !root_stays_put(multibody, bodies),
+            ndofs: multibody.ndofs(),
+            links,
+            loads: Vec::new(),
+            dofs,
+        }
+    }
+
+    fn matches(&self, multibody: &Multibody, bodies: &RigidBodySet) -> bool {
+        multibody.ndofs() == self.ndofs
+            && multibody.num_links() == self.links.len()
+            && multibody.links().zip(&self.links).all(|(link, planned)| {
+                (
+                    link.rigid_body_handle(),
+                    link.joint.data.locked_axes.bits(),
+                    link.parent_id(),
+                ) == *planned
+            })
+            && self.free != root_stays_put(multibody, bodies)
+    }
 }
 
 impl Actuation {
@@ -353,239 +380,112 @@ impl Actuation {
         self.channel
     }
 
+    /// Chooses the channel; the next step makes a new plan for it (loads' links change).
     pub(crate) fn set_channel(&mut self, channel: ForceChannel) {
-        if channel != self.channel {
-            self.channel = channel;
-            // The next step makes a new plan for it.
-            self.invalidate_plan();
+        self.channel = channel;
+    }
+
+    pub(crate) fn coupling(&self) -> Coupling {
+        self.coupling
+    }
+
+    /// Chooses the coupling; the next step plans the impulse paths again.
+    pub(crate) fn set_coupling(&mut self, coupling: Coupling) {
+        if coupling != self.coupling {
+            self.coupling = coupling;
+            self.impulse.invalidate();
         }
     }
 
-    /// Reads the loads' bodies for this step (pose, motion, channel) and clears their sums:
-    /// every load's if `every_load`, else the loads a world-space path uses (the plan check reads
-    /// the others, see [`Self::prepare`]; no force is ever added to them, so their sums stay
-    /// zero).
-    #[inline]
-    pub(crate) fn read_bodies(
-        &mut self,
-        bodies: &RigidBodySet,
-        multibodies: &MultibodyJointSet,
-        every_load: bool,
-    ) {
-        // Checked here, inline: with only joint-space loads the call costs nothing.
-        if every_load || !self.plan.only_joint_space_loads {
-            self.read_loads(bodies, multibodies, every_load);
-        }
-    }
-
-    /// The pass of [`Self::read_bodies`].
-    fn read_loads(
-        &mut self,
-        bodies: &RigidBodySet,
-        multibodies: &MultibodyJointSet,
-        every_load: bool,
-    ) {
+    /// Starts a new table of loads: every load is unreferenced until [`Self::attach`] claims
+    /// it, and the plans are made again.
+    pub(crate) fn begin_attachments(&mut self) {
+        self.plan = None;
+        self.impulse.invalidate();
         for load in &mut self.loads {
-            if !(every_load || load.world_space) {
-                continue;
-            }
-            load.force = Vector::ZERO;
-            load.torque = 0.0;
-            load.present = false;
-            load.link = None;
-            let Some(handle) = load.body else { continue };
-            let Some(body) = bodies.get(handle) else {
-                continue;
-            };
-            load.present = true;
-            load.dynamic = body.is_dynamic();
-            load.sleeping = body.is_sleeping();
-            if body.is_fixed() {
-                let twist = path::body_twist_in(body, None);
-                load.center_of_mass = twist.center_of_mass;
-                load.frame = MovingFrame::new(body.position(), &twist);
-                continue;
-            }
-            let link = multibodies.rigid_body_link(handle).copied();
-            let multibody = link.and_then(|l| multibodies.get_multibody(l.multibody));
-            let twist = path::body_twist_in(body, multibody.zip(link.map(|l| l.id)));
-            load.center_of_mass = twist.center_of_mass;
-            load.frame = MovingFrame::new(body.position(), &twist);
-            if self.channel == ForceChannel::Automatic && load.dynamic && load.referenced {
-                // A candidate: the joint plan checks the multibody's root (a free-floating one
-                // leaves its links to body forces).
-                load.link = link.filter(|_| multibody.is_some());
-            }
+            load.referenced = false;
+            load.world_space = true;
         }
     }
 
-    /// Writes this step's sums into the world, replacing the previous contribution. Returns
-    /// `true` if loads were dropped (the muscles' load slots must then be rebuilt).
-    #[must_use]
-    pub(crate) fn write(
-        &mut self,
-        bodies: &mut RigidBodySet,
-        multibodies: &mut MultibodyJointSet,
-    ) -> bool {
-        self.write_joints(bodies, multibodies);
-        self.write_bodies(bodies)
-    }
-
-    /// [`Self::write`] when the plan drives only `multibody` (the multibody of
-    /// [`Self::only_driven_multibody`], looked up once for the step).
-    #[must_use]
-    #[inline(always)]
-    pub(crate) fn write_driving(
-        &mut self,
-        bodies: &mut RigidBodySet,
-        multibody: &mut Multibody,
-    ) -> bool {
-        if let [driven] = self.plan.multibodies.as_mut_slice() {
-            let matched =
-                drive_multibody(driven, multibody, &mut self.loads, &mut self.joints, bodies);
-            debug_assert!(
-                matched,
-                "`prepare` checked the joint plan against the world"
-            );
-        }
-        self.write_bodies(bodies)
-    }
-
-    /// The user's own spring `(stiffness, rest)` on `axis` of the joint whose child body is
-    /// `body`, if the set drives that joint.
-    pub(crate) fn user_spring(&self, body: RigidBodyHandle, axis: usize) -> Option<(Real, Real)> {
-        self.joints
-            .iter()
-            .find(|j| j.body == body && j.axis == axis)
-            .map(|j| j.user_spring)
-    }
-
-    pub(crate) fn forget_applied_forces(&mut self, body: RigidBodyHandle) {
-        for load in &mut self.loads {
-            if load.body == Some(body) {
-                load.has_written = false;
+    /// The load slot of `body`, made if new.
+    pub(crate) fn attach(&mut self, body: RigidBodyHandle) -> usize {
+        let slot = match self.loads.iter().position(|l| l.body == Some(body)) {
+            Some(slot) => slot,
+            None => {
+                self.loads.push(BodyLoad::new(body));
+                self.loads.len() - 1
             }
-        }
+        };
+        self.loads[slot].referenced = true;
+        slot
     }
 
-    fn write_joints(&mut self, bodies: &mut RigidBodySet, multibodies: &mut MultibodyJointSet) {
-        let written = self.drive_joints(bodies, multibodies);
-        debug_assert!(
-            written,
-            "`prepare` checked the joint plan against the world"
-        );
-    }
-
-    /// Checks the joint plan against the world, reading the bodies of the loads only joint-space
-    /// paths use on the way, and clears the joint-space generalized forces. If anything the plan
-    /// relies on changed, reads every load and rebuilds the plan. Call it after `read_bodies`,
-    /// before any joint-space path is sampled. Returns `true` if the plan was rebuilt: the
-    /// joint-space paths must then be made again (then [`Self::plan_joint_space_loads`]).
+    /// Reads the loads' bodies and checks the joint plan against the world; makes a new plan
+    /// if it does not hold. Returns `true` then: the muscles' joint-space paths must be made
+    /// again (see [`Self::joint_path`], then [`Self::set_world_space`]).
     pub(crate) fn prepare(
         &mut self,
         bodies: &RigidBodySet,
         multibodies: &mut MultibodyJointSet,
     ) -> bool {
-        let rebuilt = self.loads_moved() || !self.check_plan(bodies, multibodies);
-        if rebuilt {
-            self.read_bodies(bodies, multibodies, true);
-            self.rebuild_plan(bodies, multibodies);
+        let joints = self.channel == ForceChannel::Automatic;
+        for load in &mut self.loads {
+            load.read(bodies, multibodies, joints);
         }
-        for driven in &mut self.plan.multibodies {
-            clear_tau(driven);
-        }
-        rebuilt
-    }
-
-    /// [`Self::prepare`] when the plan drives only `multibody` (the multibody of
-    /// [`Self::only_driven_multibody`], looked up once for the step), if the plan holds: `true`
-    /// if it does, and the step goes on with it; `false` if anything it relies on changed
-    /// (nothing was done: call [`Self::prepare`]).
-    #[inline]
-    pub(crate) fn prepare_driving(&mut self, bodies: &RigidBodySet, multibody: &Multibody) -> bool {
-        // `single` is set: the plan was made for these loads and this channel, and drives one
-        // multibody with a fixed root (see `JointPlan::single`).
-        let world_space_moved = !self.plan.only_joint_space_loads && self.world_space_loads_moved();
-        let [driven] = self.plan.multibodies.as_mut_slice() else {
-            return false;
-        };
-        if world_space_moved || !check_driven(driven, multibody, bodies) {
-            return false;
-        }
-        clear_tau(driven);
-        true
-    }
-
-    /// `true` if the plan cannot hold: never made, made for other loads, for another channel, or
-    /// a load a world-space path uses moved to another link.
-    #[inline]
-    fn loads_moved(&self) -> bool {
-        !self.plan.built
-            || self.plan.links.len() != self.loads.len()
-            || (self.channel != ForceChannel::Automatic && !self.plan.multibodies.is_empty())
-            || (!self.plan.only_joint_space_loads && self.world_space_loads_moved())
-    }
-
-    /// A load a world-space path uses is on another link than when the plan was made.
-    fn world_space_loads_moved(&self) -> bool {
-        self.plan
-            .links
-            .iter()
-            .zip(&self.loads)
-            .any(|(planned, load)| load.world_space && *planned != load.link)
-    }
-
-    /// Forgets the joint plan: the next `prepare` builds it again.
-    pub(crate) fn invalidate_plan(&mut self) {
-        self.plan.built = false;
-        self.plan.single = None;
-        self.plan.only_joint_space_loads = false;
-        self.plan.bodies_idle = false;
-    }
-
-    /// `true` if every multibody and link of the plan is still what it was; reads the bodies of
-    /// the loads only joint-space paths use (existence, type, sleep state), which the check
-    /// needs anyway. Each such body is its planned link's: a body is in one multibody at most, so
-    /// its link is the planned one while that link holds it.
-    fn check_plan(&mut self, bodies: &RigidBodySet, multibodies: &MultibodyJointSet) -> bool {
-        self.plan.multibodies.iter_mut().all(|driven| {
-            let Some(multibody) = multibodies.get_multibody(driven.index) else {
-                return false;
+        let holds = self
+            .plan
+            .as_ref()
+            .is_some_and(|plan| plan.holds(&self.loads, bodies, multibodies));
+        if !holds {
+            for load in &mut self.loads {
+                // Every pose, for the muscles planned again this step.
+                load.world_space = true;
+                load.read(bodies, multibodies, joints);
+            }
+            self.plan = Some(JointPlan::new(&self.loads, bodies, multibodies));
+            self.release_undriven_joints(multibodies);
+            let plan = self.plan.as_ref().expect("just made");
+            let joint_of = |dof: &PlannedDof| {
+                let same = |j: &JointLoad| j.body == dof.body && j.axis == dof.axis;
+                self.joints.iter().position(same)
             };
-            check_driven(driven, multibody, bodies)
-        })
-    }
-
-    /// Records, after the joint paths were planned, which links carry a load only joint-space
-    /// paths use (`world_space` unset): from the next step on the plan check reads those.
-    pub(crate) fn plan_joint_space_loads(&mut self) {
-        let mut on_a_link = vec![false; self.loads.len()];
-        for driven in self.plan.multibodies.iter_mut().filter(|d| !d.free) {
-            for planned in &mut driven.links {
-                let slot = self
-                    .loads
-                    .iter()
-                    .position(|l| !l.world_space && l.body == Some(planned.body));
-                planned.joint_space_load = slot.is_some();
-                planned.driven = false;
-                if let Some(slot) = slot {
-                    on_a_link[slot] = true;
-                    planned.driven = self.plan.links.get(slot).copied().flatten().is_some();
+            self.driven = plan
+                .multibodies
+                .iter()
+                .map(|planned| DrivenStep {
+                    joints: planned.dofs.iter().map(joint_of).collect(),
+                    ..DrivenStep::default()
+                })
+                .collect();
+        }
+        let plan = self.plan.as_ref().expect("made above");
+        for (planned, step) in plan.multibodies.iter().zip(&mut self.driven) {
+            for sums in [&mut step.tau, &mut step.stiffness] {
+                sums.resize(planned.ndofs, 0.0);
+                sums.fill(0.0);
+            }
+            if !planned.free {
+                for &(slot, _) in &planned.loads {
+                    self.loads[slot].carried = true;
                 }
             }
         }
-        for (load, on_a_link) in self.loads.iter_mut().zip(on_a_link) {
-            // A joint-space path only uses links of driven multibodies; should a load be on none,
-            // `read_bodies` reads it.
-            load.world_space |= !on_a_link;
+        !holds
+    }
+
+    /// Marks the loads a world-space path uses (`slots`), after the paths were planned: only
+    /// their bodies' poses and motions are read from the next step on.
+    pub(crate) fn set_world_space(&mut self, slots: impl Iterator<Item = usize>) {
+        for load in &mut self.loads {
+            // A load no muscle uses any more is withdrawn through the body channel.
+            load.world_space = !load.referenced;
         }
-        for driven in &mut self.plan.multibodies {
-            let loads = driven.loads.iter().map(|planned| &self.loads[planned.slot]);
-            driven.joint_space_only = loads.clone().all(|l| !l.world_space);
-            // This step's (the loads were read in full for the new plan).
-            driven.asleep = loads.clone().any(|l| !l.world_space && l.sleeping);
+        for slot in slots {
+            if let Some(load) = self.loads.get_mut(slot) {
+                load.world_space = true;
+            }
         }
-        self.plan.only_joint_space_loads = self.loads.iter().all(|l| !l.world_space);
     }
 
     /// The path of a muscle's points `(load slot, point in the body's frame)` in joint space, if
@@ -596,6 +496,7 @@ impl Actuation {
         multibodies: &MultibodyJointSet,
         points: impl Iterator<Item = (usize, Vector)> + Clone,
     ) -> Option<JointPath> {
+        let plan = self.plan.as_ref()?;
         let link_of = |slot: usize| -> Option<MultibodyLinkId> {
             let load = self.loads.get(slot)?;
             // A driven link carries its link; a fixed root (the ground) is found directly.
@@ -607,8 +508,7 @@ impl Actuation {
         };
         let (first_slot, _) = points.clone().next()?;
         let index = link_of(first_slot)?.multibody;
-        let driven = self
-            .plan
+        let driven = plan
             .multibodies
             .iter()
             .position(|d| d.index == index && !d.free)?;
@@ -629,211 +529,182 @@ impl Actuation {
         multibodies: &'m MultibodyJointSet,
         driven: usize,
     ) -> Option<&'m Multibody> {
-        multibodies.get_multibody(self.plan.multibodies.get(driven)?.index)
+        let index = self.plan.as_ref()?.multibodies.get(driven)?.index;
+        multibodies.get_multibody(index)
     }
 
-    /// The plan's multibody if it drives exactly one, with a fixed root (the usual case): the
-    /// step then looks it up once, for the plan check ([`Self::prepare_driving`]), its
-    /// joint-space paths ([`DrivenMultibodies::One`]) and its write ([`Self::write_driving`]).
+    /// The world pose and motion of the load `slot`'s body this step, if it exists.
     #[inline]
-    pub(crate) fn only_driven_multibody(&self) -> Option<MultibodyIndex> {
-        self.plan.single
+    pub(crate) fn frame(&self, slot: usize) -> Option<&MovingFrame> {
+        self.loads.get(slot).filter(|l| l.present).map(|l| &l.frame)
     }
 
-    /// Adds a joint-space path's generalized forces at `tension` (N) to this step's sums.
+    /// Adds a muscle force `force` (N) acting at `point_in_world` to the load `slot`'s body, if
+    /// it is dynamic. Sums that are not finite are never written into the world.
     #[inline]
-    /// `step_stiffness` (N/m) is the tension's slope in the path length over the step (see
-    /// [`crate::hill::HillStep::step_tension_with_slope`]), zero for an explicit muscle.
+    pub(crate) fn add_force_at(&mut self, slot: usize, force: Vector, point_in_world: Vector) {
+        if let Some(load) = self.loads.get_mut(slot).filter(|l| l.dynamic) {
+            load.force += force;
+            load.torque += cross(point_in_world - load.center_of_mass, force);
+        }
+    }
+
+    /// Adds a joint-space path's generalized forces at `tension` (N) to this step's sums, with
+    /// `step_stiffness` (N/m) the tension's slope in the path length over the step (see
+    /// [`crate::hill::HillStep::step_tension_with_slope`]; unused when explicit).
+    #[inline]
     pub(crate) fn add_joint_path_tension(
         &mut self,
         path: &JointPath,
         tension: Real,
         step_stiffness: Real,
     ) {
-        if let Some(driven) = self.plan.multibodies.get_mut(path.driven) {
-            path.add_generalized_forces(tension, &mut driven.tau);
+        if let Some(step) = self.driven.get_mut(path.driven) {
+            path.add_generalized_forces(tension, &mut step.tau);
             if self.coupling == Coupling::Implicit {
-                path.add_step_stiffness(tension, step_stiffness, &mut driven.stiffness);
+                path.add_step_stiffness(tension, step_stiffness, &mut step.stiffness);
             }
         }
     }
 
-    /// Writes the generalized forces through the plan (which `prepare` checked this step).
-    /// Returns `false` if the world does not match the plan after all (what does not match is
-    /// skipped, never written).
-    fn drive_joints(
+    /// Starts planning which muscles drive impulse joints, if the joints changed since the last
+    /// plan or `replanned`: `true` if the muscles' impulse paths must be made again (then
+    /// [`Self::impulse_path`] for each).
+    pub(crate) fn begin_impulse_plan(
+        &mut self,
+        impulse_joints: &ImpulseJointSet,
+        replanned: bool,
+    ) -> bool {
+        let again = replanned || self.impulse.needs_plan(impulse_joints);
+        if again {
+            self.impulse.begin_plan(impulse_joints);
+        }
+        again
+    }
+
+    /// The impulse path of a muscle with attachments `(body, load slot)`, if it is implicit and
+    /// every segment lies on one body or spans one revolute impulse joint the set may drive.
+    pub(crate) fn impulse_path(
+        &mut self,
+        impulse_joints: &ImpulseJointSet,
+        attachments: &[(RigidBodyHandle, usize)],
+    ) -> Option<ImpulsePath> {
+        (self.coupling == Coupling::Implicit)
+            .then(|| self.impulse.plan_path(impulse_joints, attachments))
+            .flatten()
+    }
+
+    /// Adds a muscle on impulse joints at `tension` (N) to the motors' sums, from its sampled
+    /// world points `point_in_world(attachment)` and the slots of its attachments' loads (see
+    /// [`ImpulseDrive::add`]); `slope` is the tension's slope in the length (N/m).
+    #[inline]
+    pub(crate) fn add_impulse_path_tension(
+        &mut self,
+        path: &ImpulsePath,
+        point_in_world: impl Fn(usize) -> Vector,
+        slot_of: impl Fn(usize) -> usize,
+        tension: Real,
+        slope: Real,
+    ) {
+        let loads = &self.loads;
+        let point_on = |i: usize, local| loads[slot_of(i)].frame.point(local);
+        self.impulse
+            .add(path, point_in_world, point_on, tension, slope);
+    }
+
+    /// Writes this step's sums into the world (impulse motors, multibody joint springs, body
+    /// forces), replacing the previous contribution. Returns `true` if loads were dropped (the
+    /// muscles' load slots must then be made again).
+    #[must_use]
+    pub(crate) fn write(
         &mut self,
         bodies: &mut RigidBodySet,
+        impulse_joints: Option<&mut ImpulseJointSet>,
         multibodies: &mut MultibodyJointSet,
     ) -> bool {
-        let mut matched = true;
-        for driven in &mut self.plan.multibodies {
-            let Some(multibody) = multibodies.get_multibody_mut(driven.index) else {
-                matched = false;
-                continue;
-            };
-            if driven.free {
-                // A free-floating multibody: its links take body forces.
-                for planned in &driven.loads {
-                    self.loads[planned.slot].link = None;
+        if let Some(impulse_joints) = impulse_joints {
+            let loads = &mut self.loads;
+            self.impulse.write(bodies, impulse_joints, |slot, torque| {
+                if let Some(load) = loads.get_mut(slot) {
+                    load.torque += torque;
                 }
-                continue;
-            }
-            matched &=
-                drive_multibody(driven, multibody, &mut self.loads, &mut self.joints, bodies);
-        }
-        matched
-    }
-
-    /// Compiles the plan from the loads' links and the world; joints no muscle drives any more
-    /// get the user's spring back.
-    fn rebuild_plan(&mut self, bodies: &RigidBodySet, multibodies: &mut MultibodyJointSet) {
-        self.plan.built = true;
-        self.plan.single = None;
-        // Until `plan_joint_space_loads` says otherwise.
-        self.plan.only_joint_space_loads = false;
-        self.plan.bodies_idle = false;
-        self.plan.links.clear();
-        self.plan.links.extend(self.loads.iter().map(|l| l.link));
-        self.plan.multibodies.clear();
-        for slot in 0..self.loads.len() {
-            let Some(link) = self.loads[slot].link else {
-                continue;
-            };
-            let position = self
-                .plan
-                .multibodies
-                .iter()
-                .position(|d| d.index == link.multibody);
-            let driven = match position {
-                Some(i) => &mut self.plan.multibodies[i],
-                None => {
-                    let Some(multibody) = multibodies.get_multibody(link.multibody) else {
-                        // No such multibody (`read_bodies` saw one): the body channel carries it,
-                        // and the plan is made again next step (its link differs from the load's).
-                        self.loads[slot].link = None;
-                        self.plan.links[slot] = None;
-                        continue;
-                    };
-                    let mut dofs = Vec::new();
-                    let mut links = Vec::new();
-                    for (link_id, mb_link) in multibody.links().enumerate() {
-                        let locked_axes = mb_link.joint.data.locked_axes.bits();
-                        links.push(PlannedLink {
-                            body: mb_link.rigid_body_handle(),
-                            locked_axes,
-                            parent: mb_link.parent_id(),
-                            joint_space_load: false,
-                            driven: false,
-                        });
-                        let mut dof = mb_link.assembly_id();
-                        for axis in 0..SPATIAL_DIM {
-                            if (locked_axes >> axis) & 1 != 0 {
-                                continue;
-                            }
-                            dofs.push(DrivenDof {
-                                link_id,
-                                body: mb_link.rigid_body_handle(),
-                                axis,
-                                dof,
-                                joint: None,
-                            });
-                            dof += 1;
-                        }
-                    }
-                    self.plan.multibodies.push(DrivenMultibody {
-                        index: link.multibody,
-                        free: !root_stays_put(multibody, bodies),
-                        ndofs: multibody.ndofs(),
-                        links,
-                        loads: Vec::new(),
-                        dofs,
-                        joint_space_only: false,
-                        asleep: false,
-                        tau: Vec::new(),
-                        stiffness: Vec::new(),
-                        tau_taken: false,
-                    });
-                    self.plan.multibodies.last_mut().expect("just pushed")
-                }
-            };
-            let Some(columns) = multibodies
-                .get_multibody(link.multibody)
-                .and_then(|multibody| multibody.link(link.id))
-                .map(|mb_link| mb_link.assembly_id() + mb_link.joint().ndofs())
-            else {
-                // No such link (`read_bodies` saw one): as for a missing multibody.
-                self.loads[slot].link = None;
-                self.plan.links[slot] = None;
-                continue;
-            };
-            driven.loads.push(DrivenLoad {
-                slot,
-                link_id: link.id,
-                columns,
             });
         }
-        // Joints outside the plan (or on a free-floating multibody): give them back the user's
-        // spring, then forget them.
-        let driven_dofs = || {
-            self.plan
-                .multibodies
+        if let Some(plan) = &self.plan {
+            let driven = plan.multibodies.iter().zip(&mut self.driven);
+            for (planned, step) in driven.filter(|(planned, _)| !planned.free) {
+                if let Some(multibody) = multibodies.get_multibody_mut(planned.index) {
+                    drive_multibody(
+                        planned,
+                        step,
+                        multibody,
+                        &self.loads,
+                        &mut self.joints,
+                        bodies,
+                    );
+                }
+            }
+        }
+        self.write_bodies(bodies)
+    }
+
+    /// Clears this step's impulse sums (call before the muscle pass).
+    pub(crate) fn clear_impulse(&mut self) {
+        self.impulse.clear();
+    }
+
+    /// The user's own spring `(stiffness, rest)` on `axis` of the joint whose child body is
+    /// `body`, if the set drives that joint.
+    pub(crate) fn user_spring(&self, body: RigidBodyHandle, axis: usize) -> Option<(Real, Real)> {
+        self.joints
+            .iter()
+            .find(|j| j.body == body && j.axis == axis)
+            .map(|j| j.user_spring)
+    }
+
+    pub(crate) fn forget_applied_forces(&mut self, body: RigidBodyHandle) {
+        for load in &mut self.loads {
+            if load.body == Some(body) {
+                load.has_written = false;
+            }
+        }
+    }
+
+    /// Gives the joints the new plan does not drive their user's spring back, and forgets them.
+    fn release_undriven_joints(&mut self, multibodies: &mut MultibodyJointSet) {
+        let Some(plan) = &self.plan else { return };
+        let driven = |joint: &JointLoad| {
+            plan.multibodies
                 .iter()
                 .filter(|d| !d.free)
-                .flat_map(|d| d.dofs.iter())
+                .flat_map(|d| &d.dofs)
+                .any(|d| d.body == joint.body && d.axis == joint.axis)
         };
-        let kept: Vec<bool> = self
-            .joints
-            .iter()
-            .map(|j| driven_dofs().any(|d| d.body == j.body && d.axis == j.axis))
-            .collect();
-        for (joint, _) in self.joints.iter().zip(&kept).filter(|(_, &k)| !k) {
-            let Some(link_id) = multibodies.rigid_body_link(joint.body).copied() else {
-                continue;
-            };
-            let Some(multibody) = multibodies.get_multibody_mut(link_id.multibody) else {
-                continue;
-            };
-            let Some(link) = multibody.link_mut(link_id.id) else {
-                continue;
-            };
-            if link.joint.spring(joint.axis) == joint.written_spring {
-                let (stiffness, rest) = joint.user_spring;
-                link.joint.set_spring(joint.axis, stiffness, rest);
+        self.joints.retain(|joint| {
+            if driven(joint) {
+                return true;
             }
-        }
-        let mut kept = kept.into_iter();
-        self.joints.retain(|_| kept.next().unwrap_or(false));
-        for driven in self.plan.multibodies.iter_mut().filter(|d| !d.free) {
-            for planned in &mut driven.dofs {
-                planned.joint = self
-                    .joints
-                    .iter()
-                    .position(|j| j.body == planned.body && j.axis == planned.axis);
+            let link = multibodies.rigid_body_link(joint.body).copied();
+            let multibody = link.and_then(|l| multibodies.get_multibody_mut(l.multibody));
+            if let Some(target) = multibody.and_then(|m| m.link_mut(link?.id)) {
+                if target.joint.spring(joint.axis) == joint.written_spring {
+                    let (stiffness, rest) = joint.user_spring;
+                    target.joint.set_spring(joint.axis, stiffness, rest);
+                }
             }
-        }
-        self.plan.single = match self.plan.multibodies.as_slice() {
-            [driven] if !driven.free && self.channel == ForceChannel::Automatic => {
-                Some(driven.index)
-            }
-            _ => None,
-        };
+            false
+        });
     }
 
     fn write_bodies(&mut self, bodies: &mut RigidBodySet) -> bool {
-        if self.plan.bodies_idle {
-            return false;
-        }
         let mut any_dropped = false;
-        let mut any_written = false;
         for load in &mut self.loads {
             let Some(handle) = load.body else { continue };
             if load.present && !load.dynamic {
                 // Forces on fixed or kinematic bodies do nothing: never touch them.
                 continue;
             }
-            let through_joint = load.link.is_some();
-            if through_joint && !load.has_written {
+            if load.carried && !load.has_written {
                 // The joint channel carries this body's load and the body holds nothing of ours.
                 if !load.referenced {
                     load.body = None;
@@ -841,19 +712,18 @@ impl Actuation {
                 }
                 continue;
             }
-            any_written = true;
             // What the body should hold of ours: nothing if the joint channel carries it.
-            let (force, torque) = if through_joint || !load.referenced {
+            let (force, torque) = if load.carried || !load.referenced {
                 (Vector::ZERO, 0.0)
             } else {
                 load.muscle_load()
             };
             // Nothing to change (same muscle force, the user left the body's force alone): do not
-            // touch the body. Rapier's mutable access marks a body modified, which costs an
-            // allocation and a rebuild of cached solver data in the next physics step.
+            // touch the body. Rapier's mutable access marks a body modified, and the next physics
+            // step rebuilds its cached solver data.
             let unchanged = load.has_written
                 && load.referenced
-                && !through_joint
+                && !load.carried
                 && force == load.applied_force
                 && torque == load.applied_torque
                 && bodies.get(handle).is_some_and(|b| {
@@ -870,39 +740,12 @@ impl Actuation {
             if !body.is_dynamic() {
                 continue;
             }
-            let current_force = body.user_force();
-            let current_torque = body.user_torque();
-            load.user_force = users_part(
-                current_force,
-                load.has_written
-                    .then_some((load.written_force, load.applied_force)),
-                load.user_force,
-                Vector::ZERO,
-            );
-            load.user_torque = users_part(
-                current_torque,
-                load.has_written
-                    .then_some((load.written_torque, load.applied_torque)),
-                load.user_torque,
-                0.0,
-            );
-            let changed = force != load.applied_force || torque != load.applied_torque;
-            body.reset_forces(false);
-            body.reset_torques(false);
-            body.add_force(load.user_force + force, changed);
-            body.add_torque(load.user_torque + torque, changed);
-            load.applied_force = force;
-            load.applied_torque = torque;
-            load.written_force = body.user_force();
-            load.written_torque = body.user_torque();
-            // Once retracted for the joint channel the body is the user's alone again.
-            load.has_written = !through_joint;
+            write_body(load, body, force, torque);
             if !load.referenced {
                 load.body = None;
                 any_dropped = true;
             }
         }
-        self.plan.bodies_idle = self.plan.only_joint_space_loads && !any_written && !any_dropped;
         if any_dropped {
             self.loads.retain(|l| l.body.is_some());
         }
@@ -910,154 +753,102 @@ impl Actuation {
     }
 }
 
-/// [`Actuation::check_plan`] for one driven multibody, `multibody` its multibody in the world.
-#[inline(always)]
-fn check_driven(
-    driven: &mut DrivenMultibody,
-    multibody: &Multibody,
-    bodies: &RigidBodySet,
-) -> bool {
-    if multibody.ndofs() != driven.ndofs || multibody.num_links() != driven.links.len() {
-        return false;
-    }
-    if driven.free {
-        return !root_stays_put(multibody, bodies);
-    }
-    let asleep = &mut driven.asleep;
-    *asleep = false;
-    // A loop, not `all` with a closure: with two callers LLVM kept the closure's fold out of line.
-    for (link, planned) in multibody.links().zip(&driven.links) {
-        if link.rigid_body_handle() != planned.body
-            || link.joint.data.locked_axes.bits() != planned.locked_axes
-            || link.parent_id() != planned.parent
-        {
-            return false;
-        }
-        let is_root = planned.parent.is_none();
-        if !is_root && !planned.joint_space_load {
-            continue;
-        }
-        let Some(body) = bodies.get(planned.body) else {
-            return false;
-        };
-        // A link is driven while its body is dynamic, and the root, never driven, must stay put
-        // (see `root_stays_put`; that its joint has no degree of freedom was checked when the
-        // plan was made, and its locked axes, which decide that, are checked above): else a new
-        // plan. The presence, type and link of a load only joint-space paths use are then still
-        // what the plan was made from (`read_loads` set them).
-        if body.is_dynamic() != planned.driven {
-            return false;
-        }
-        // As `drive_multibody` counts it: over the driven links (not the root).
-        *asleep |= body.is_sleeping() && !is_root;
-    }
-    true
+/// Replaces the set's part of `body`'s user force and torque with `force` and `torque`, keeping
+/// the user's part.
+fn write_body(
+    load: &mut BodyLoad,
+    body: &mut crate::rapier::dynamics::RigidBody,
+    force: Vector,
+    torque: Real,
+) {
+    let last_write = load.has_written;
+    load.user_force = users_part(
+        body.user_force(),
+        last_write.then_some((load.written_force, load.applied_force)),
+        load.user_force,
+        Vector::ZERO,
+    );
+    load.user_torque = users_part(
+        body.user_torque(),
+        last_write.then_some((load.written_torque, load.applied_torque)),
+        load.user_torque,
+        0.0,
+    );
+    let changed = force != load.applied_force || torque != load.applied_torque;
+    body.reset_forces(false);
+    body.reset_torques(false);
+    body.add_force(load.user_force + force, changed);
+    body.add_torque(load.user_torque + torque, changed);
+    load.applied_force = force;
+    load.applied_torque = torque;
+    load.written_force = body.user_force();
+    load.written_torque = body.user_torque();
+    // Once retracted for the joint channel the body is the user's alone again.
+    load.has_written = !load.carried;
 }
 
-/// Zeroes a driven multibody's generalized forces for a new step (sized for its degrees of
-/// freedom), unless the last step's write took them all out.
-#[inline]
-fn clear_tau(driven: &mut DrivenMultibody) {
-    if driven.tau.len() != driven.ndofs || !driven.tau_taken {
-        driven.tau.clear();
-        driven.tau.resize(driven.ndofs, 0.0);
-    }
-    driven.stiffness.clear();
-    driven.stiffness.resize(driven.ndofs, 0.0);
-    driven.tau_taken = false;
-}
-
-/// [`Actuation::drive_joints`] for one driven multibody with a fixed root, `multibody` its
-/// multibody in the world. Returns `false` if the world does not match the plan after all.
-#[inline(always)]
+/// Writes one planned multibody's generalized forces and stiffnesses into its joint springs:
+/// the joint-space paths' part (already in `step.tau`) plus every carried load's `J^T w`.
 fn drive_multibody(
-    driven: &mut DrivenMultibody,
+    planned: &PlannedMultibody,
+    step: &mut DrivenStep,
     multibody: &mut Multibody,
-    loads: &mut [BodyLoad],
+    loads: &[BodyLoad],
     joints: &mut Vec<JointLoad>,
     bodies: &mut RigidBodySet,
-) -> bool {
-    let mut matched = true;
-    // tau = the joint-space paths' part + sum over the links of J^T (force, torque about
-    // the centre of mass).
-    let ndofs = driven.ndofs;
-    // `prepare` sized it; a mismatch would only drop terms, never misplace them.
-    let generalized = &mut driven.tau[..];
-    let mut asleep = driven.asleep;
-    let world_space_loads = if driven.joint_space_only {
-        &[][..]
-    } else {
-        &driven.loads[..]
-    };
-    for planned in world_space_loads {
-        let load = &loads[planned.slot];
-        // A load only joint-space paths use is in `driven.asleep` (its own flag is the plan's).
-        asleep |= load.sleeping && load.world_space;
+) {
+    let mut asleep = false;
+    for &(slot, link_id) in &planned.loads {
+        let load = &loads[slot];
+        asleep |= load.sleeping;
         if load.force == Vector::ZERO && load.torque == 0.0 {
-            // No world-space path pulls on it (joint-space paths are already in `tau`).
             continue;
         }
         let (force, torque) = load.muscle_load();
         // Column-major 3 x ndofs: each column is one DoF's (vx, vy, w).
-        let jacobian = multibody.body_jacobian(planned.link_id).as_slice();
-        if jacobian.len() != 3 * ndofs || planned.columns > ndofs {
-            matched = false;
-            continue;
-        }
-        let jacobian = &jacobian[..3 * planned.columns];
-        for (tau, column) in generalized.iter_mut().zip(jacobian.chunks_exact(3)) {
+        let jacobian = multibody.body_jacobian(link_id).as_slice();
+        for (tau, column) in step.tau.iter_mut().zip(jacobian.chunks_exact(3)) {
             *tau += column[0] * force.x + column[1] * force.y + column[2] * torque;
         }
     }
     let mut changed = false;
-    // Each entry of `tau` is one degree of freedom's (the plan has one per entry).
-    let mut all_taken = driven.dofs.len() == driven.tau.len();
-    for planned in &mut driven.dofs {
-        // The solver takes only a restoring stiffness: a destabilising part of the linearisation
-        // stays explicit.
-        let stiffness = driven
+    for (planned_dof, joint_slot) in planned.dofs.iter().zip(&mut step.joints) {
+        let tau = step.tau.get(planned_dof.dof).copied().unwrap_or(0.0);
+        // The solver takes only a restoring stiffness: a destabilising part stays explicit.
+        let stiffness = step
             .stiffness
-            .get(planned.dof)
+            .get(planned_dof.dof)
             .map_or(0.0, |k| k.max(0.0));
-        let Some(link) = multibody.link_mut(planned.link_id) else {
-            matched = false;
-            all_taken = false;
+        let Some(link) = multibody.link_mut(planned_dof.link_id) else {
             continue;
         };
-        // Taken out, so that the next step starts from zero (see `tau_taken`).
-        let tau = driven.tau.get_mut(planned.dof).map_or(0.0, std::mem::take);
-        let slot = match planned.joint {
+        let slot = match *joint_slot {
             Some(slot) => slot,
             None if tau == 0.0 && stiffness == 0.0 => continue,
             None => {
-                let spring = link.joint.spring(planned.axis);
+                let spring = link.joint.spring(planned_dof.axis);
                 joints.push(JointLoad {
-                    body: planned.body,
-                    axis: planned.axis,
+                    body: planned_dof.body,
+                    axis: planned_dof.axis,
                     applied: 0.0,
                     user_spring: spring,
                     written_spring: spring,
-                    written_tau: no_input(),
-                    written_coordinate: no_input(),
-                    written_stiffness: no_input(),
                 });
-                *planned.joint.insert(joints.len() - 1)
+                *joint_slot.insert(joints.len() - 1)
             }
         };
         let joint = &mut joints[slot];
         changed |= tau != joint.applied;
         write_spring(&mut link.joint, joint, tau, stiffness);
     }
-    driven.tau_taken = all_taken;
     if asleep && changed {
         // Rapier does not wake a body for a spring change: wake the multibody's links.
-        for planned in &driven.loads {
-            if let Some(body) = loads[planned.slot].body.and_then(|h| bodies.get_mut(h)) {
+        for &(slot, _) in &planned.loads {
+            if let Some(body) = loads[slot].body.and_then(|h| bodies.get_mut(h)) {
                 body.wake_up(true);
             }
         }
     }
-    matched
 }
 
 /// `true` if the multibody's root neither is dynamic nor has degrees of freedom of its own: the
@@ -1073,30 +864,19 @@ fn root_stays_put(multibody: &Multibody, bodies: &RigidBodySet) -> bool {
 /// Writes the spring that carries the muscles' force law for the coming step,
 /// `tau - stiffness (q' - q)` with `q` the coordinate now (N m, N m/rad), on `joint.axis`, on
 /// top of the user's own spring.
-#[inline(always)]
 fn write_spring(
-    target: &mut crate::rapier::dynamics::MultibodyJoint,
+    target: &mut MultibodyJoint,
     joint: &mut JointLoad,
     tau: Real,
     muscle_stiffness: Real,
 ) {
     let axis = joint.axis;
     let current = target.spring(axis);
-    let q = target.coords()[axis];
-    if current == joint.written_spring
-        && tau == joint.written_tau
-        && q == joint.written_coordinate
-        && muscle_stiffness == joint.written_stiffness
-    {
-        // The joint holds what the last write left, so the user's spring is what it was then,
-        // and the other inputs are the same: the write would be the same, bit for bit (a
-        // resting arm's usually is).
-        return;
-    }
     if current != joint.written_spring {
         // The user set a spring (or cleared it) since our last write: it is theirs.
         joint.user_spring = current;
     }
+    let q = target.coords()[axis];
     let (user_stiffness, user_rest) = joint.user_spring;
     // -k (q' - rest) = -k_user (q' - rest_user) - k_muscle (q' - q) + tau, with
     // k = k_user + k_muscle (the carrier stiffness when the muscles have none).
@@ -1125,9 +905,6 @@ fn write_spring(
         tau
     };
     joint.written_spring = spring;
-    joint.written_tau = tau;
-    joint.written_coordinate = q;
-    joint.written_stiffness = muscle_stiffness;
 }
 
 /// The user's own part of a body's user force (or torque), given what the body holds now.

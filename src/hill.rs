@@ -178,7 +178,7 @@ impl HillParams {
 /// of the step (rate, gain and the step's exponential) computed once: the same results, bit for
 /// bit, at a fraction of the cost when many steps share `dt`.
 #[derive(Clone, Copy, Debug, PartialEq)]
-pub struct HillStep {
+pub(crate) struct HillStep {
     params: HillParams,
     dt_secs: Real,
     rate: Real,
@@ -199,13 +199,6 @@ impl HillStep {
             gain: params.gain(),
             decay_m1: (-rate * dt_secs).exp_m1(),
         }
-    }
-
-    /// `true` if this is the step of `params` over `dt_secs`.
-    #[inline]
-    #[must_use]
-    pub fn is_for(&self, params: &HillParams, dt_secs: Real) -> bool {
-        self.dt_secs == dt_secs && self.params == *params
     }
 
     /// The time step, s.

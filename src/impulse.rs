@@ -23,7 +23,7 @@ use crate::rapier::dynamics::{
 
 /// The farthest a motor's target angle is put from the current angle, rad; a constant torque
 /// beyond `k` times this is applied as body torques.
-pub const MAX_TARGET_OFFSET_RAD: Real = 1.0;
+pub(crate) const MAX_TARGET_OFFSET_RAD: Real = 1.0;
 
 /// One segment of a muscle path that spans an impulse revolute joint.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -53,11 +53,10 @@ struct DrivenJoint {
     slots: (usize, usize),
     /// The joint anchor on the second body, in its frame, m.
     anchor2: Vector,
-    /// This step's sums: torque on the second body relative to the first (N m), stiffness
-    /// (N m/rad), damping (N m s/rad).
+    /// This step's sums: torque on the second body relative to the first (N m) and stiffness
+    /// (N m/rad).
     tau: Real,
     stiffness: Real,
-    damping: Real,
     /// The motor the set last wrote.
     written: Option<JointMotor>,
     /// Still used by a muscle (joints no muscle uses get their motor removed, then dropped).
@@ -130,7 +129,6 @@ impl ImpulseDrive {
                         anchor2: joint.data.local_frame2.translation,
                         tau: 0.0,
                         stiffness: 0.0,
-                        damping: 0.0,
                         written: None,
                         used: false,
                     });
@@ -149,17 +147,11 @@ impl ImpulseDrive {
         Some(ImpulsePath { hinges })
     }
 
-    /// `true` if no impulse joint is driven or holds a motor of the set.
-    pub(crate) fn is_idle(&self) -> bool {
-        self.joints.is_empty()
-    }
-
     /// Zeroes the sums for a new step.
     pub(crate) fn clear(&mut self) {
         for joint in &mut self.joints {
             joint.tau = 0.0;
             joint.stiffness = 0.0;
-            joint.damping = 0.0;
         }
     }
 
@@ -200,15 +192,14 @@ impl ImpulseDrive {
         }
     }
 
-    /// Writes each driven joint's motor; returns the explicit torques `(load slot, torque)` that
-    /// the motors cannot carry (to be applied as body torques).
+    /// Writes each driven joint's motor; hands the torques the motors cannot carry to
+    /// `explicit(load slot, torque)` (to be applied as body torques).
     pub(crate) fn write(
         &mut self,
         bodies: &RigidBodySet,
         impulse_joints: &mut ImpulseJointSet,
-        explicit: &mut Vec<(usize, Real)>,
+        mut explicit: impl FnMut(usize, Real),
     ) {
-        explicit.clear();
         for joint in &mut self.joints {
             let Some(current) = impulse_joints.get(joint.handle) else {
                 continue;
@@ -227,8 +218,8 @@ impl ImpulseDrive {
                 (None, 0.0)
             };
             if remainder != 0.0 && remainder.is_finite() {
-                explicit.push((joint.slots.1, remainder));
-                explicit.push((joint.slots.0, -remainder));
+                explicit(joint.slots.1, remainder);
+                explicit(joint.slots.0, -remainder);
             }
             let holds = data.motors[JointAxis::AngX as usize];
             // Rapier keeps the motor's last impulse to warm-start the next step: leave it.

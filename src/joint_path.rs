@@ -45,16 +45,7 @@ pub(crate) struct JointPath {
     pub(crate) driven: usize,
     /// The total length of the segments that lie on one link, m.
     fixed_length_m: Real,
-    hinges: Hinges,
-}
-
-/// A path's hinges: most muscles span one joint, which is kept inline (no loop and no
-/// indirection in the step; see BENCHMARKS.md).
-#[derive(Clone, Debug, PartialEq)]
-enum Hinges {
-    One(Hinge),
-    /// None or several.
-    Many(Vec<Hinge>),
+    hinges: Vec<Hinge>,
 }
 
 /// `true` if the link's joint is a revolute joint (one angular degree of freedom).
@@ -102,10 +93,6 @@ impl JointPath {
             }
             previous = Some((link_id, point));
         }
-        let hinges = match <[Hinge; 1]>::try_from(hinges) {
-            Ok([hinge]) => Hinges::One(hinge),
-            Err(hinges) => Hinges::Many(hinges),
-        };
         Some(Self {
             driven,
             fixed_length_m,
@@ -120,36 +107,22 @@ impl JointPath {
     pub(crate) fn sample(&mut self, multibody: &Multibody) -> Option<(Real, Real)> {
         let velocities = multibody.generalized_velocity();
         let velocities = velocities.as_slice();
-        match &mut self.hinges {
-            Hinges::One(hinge) => {
-                let (segment_length, velocity) = hinge.sample(multibody, velocities)?;
-                // The same sums as the loop below, in the same order (the bits match).
-                Some((self.fixed_length_m + segment_length, 0.0 + velocity))
-            }
-            Hinges::Many(hinges) => {
-                let mut length_m = self.fixed_length_m;
-                let mut velocity = 0.0;
-                for hinge in hinges {
-                    let (segment_length, segment_velocity) = hinge.sample(multibody, velocities)?;
-                    length_m += segment_length;
-                    velocity += segment_velocity;
-                }
-                Some((length_m, velocity))
-            }
+        let mut length_m = self.fixed_length_m;
+        let mut velocity = 0.0;
+        for hinge in &mut self.hinges {
+            let (segment_length, segment_velocity) = hinge.sample(multibody, velocities)?;
+            length_m += segment_length;
+            velocity += segment_velocity;
         }
+        Some((length_m, velocity))
     }
 
     /// Adds the generalized forces `-tension dl/dq` (N m) of the last [`Self::sample`] to `tau`
     /// (one entry per degree of freedom of the multibody).
     #[inline]
     pub(crate) fn add_generalized_forces(&self, tension: Real, tau: &mut [Real]) {
-        match &self.hinges {
-            Hinges::One(hinge) => hinge.add_generalized_force(tension, tau),
-            Hinges::Many(hinges) => {
-                for hinge in hinges {
-                    hinge.add_generalized_force(tension, tau);
-                }
-            }
+        for hinge in &self.hinges {
+            hinge.add_generalized_force(tension, tau);
         }
     }
 }
@@ -161,14 +134,10 @@ impl JointPath {
     /// added (they stay explicit).
     #[inline]
     pub(crate) fn add_step_stiffness(&self, tension: Real, slope: Real, stiffness: &mut [Real]) {
-        let add = |hinge: &Hinge, stiffness: &mut [Real]| {
+        for hinge in &self.hinges {
             if let Some(k) = stiffness.get_mut(hinge.dof) {
                 *k += slope * hinge.dl_dq * hinge.dl_dq + tension * hinge.d2l_dq2;
             }
-        };
-        match &self.hinges {
-            Hinges::One(hinge) => add(hinge, stiffness),
-            Hinges::Many(hinges) => hinges.iter().for_each(|h| add(h, stiffness)),
         }
     }
 }

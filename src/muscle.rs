@@ -18,10 +18,10 @@
 //! step: if you step muscles before that, call `recompute_mass_properties_from_colliders` on the
 //! bodies first (as [`crate::arm::Rig`] does).
 
-use crate::actuation::{Actuation, BodyLoad, Coupling, DrivenMultibodies, ForceChannel};
+use crate::actuation::{Actuation, Coupling, ForceChannel};
 use crate::error::{MuscleError, ParameterError};
 use crate::hill::{HillParams, HillStep};
-use crate::impulse::{ImpulseDrive, ImpulsePath};
+use crate::impulse::ImpulsePath;
 use crate::joint_path::JointPath;
 use crate::math::{is_finite_vector, Real, Vector};
 use crate::path::{self, Attachment, PathSample};
@@ -83,8 +83,8 @@ pub struct Muscle {
     /// For each attachment: its body's slot in the set's load table and its last sample.
     #[serde(skip)]
     points: Vec<StepPoint>,
-    /// The constants of the last step's Hill step, for `params`: reused while `dt` stays, cleared
-    /// when the parameters change.
+    /// The last step's Hill constants, reused while `dt` and `params` stay (the one cache of the
+    /// step: see BENCHMARKS.md).
     #[serde(skip)]
     hill_step: Option<HillStep>,
     /// The path in joint coordinates, if the joint channel drives it that way (made with the
@@ -494,10 +494,6 @@ fn needs_rebuild() -> bool {
     true
 }
 
-fn no_time_step() -> Real {
-    Real::NAN
-}
-
 /// A value no muscle set has had before (see [`MuscleSet::removal_epoch`]).
 fn fresh_epoch() -> u64 {
     static NEXT: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::new(1);
@@ -515,20 +511,11 @@ pub struct MuscleSet {
     /// Changes whenever a muscle is removed; unique across sets (a restored set gets a new one).
     #[serde(skip, default = "fresh_epoch")]
     removal_epoch: u64,
-    /// The last time step that passed the check (NaN before the first), s.
-    #[serde(skip, default = "no_time_step")]
-    checked_dt_secs: Real,
-    /// The impulse joints the muscles drive (planned again after a restore).
-    #[serde(skip)]
-    impulse: ImpulseDrive,
     #[serde(default)]
     missing_body_policy: MissingBodyPolicy,
     /// The muscles the last step found without a body.
     #[serde(skip)]
     missing: Vec<MuscleHandle>,
-    /// Scratch: the torques the impulse motors could not carry, per load slot.
-    #[serde(skip)]
-    explicit_torques: Vec<(usize, Real)>,
 }
 
 impl Default for MuscleSet {
@@ -538,11 +525,8 @@ impl Default for MuscleSet {
             actuation: Actuation::default(),
             loads_dirty: false,
             removal_epoch: fresh_epoch(),
-            checked_dt_secs: no_time_step(),
-            impulse: ImpulseDrive::default(),
             missing_body_policy: MissingBodyPolicy::default(),
             missing: Vec::new(),
-            explicit_torques: Vec::new(),
         }
     }
 }
@@ -557,7 +541,7 @@ impl MuscleSet {
     /// A value that changes whenever a muscle is removed from this set, and that no other set
     /// (except a clone) has had: while it is the same, every handle once valid is still valid.
     #[must_use]
-    pub fn removal_epoch(&self) -> u64 {
+    pub(crate) fn removal_epoch(&self) -> u64 {
         self.removal_epoch
     }
 
@@ -676,85 +660,48 @@ impl MuscleSet {
         &mut self,
         dt_secs: Real,
         bodies: &mut RigidBodySet,
-        impulse_joints: Option<&mut ImpulseJointSet>,
+        mut impulse_joints: Option<&mut ImpulseJointSet>,
         multibodies: &mut MultibodyJointSet,
     ) -> Result<(), MuscleError> {
-        // Positive and finite (NaN fails both comparisons), checked when it differs from the
-        // last step's (NaN differs from everything): one comparison in the usual case, where the
-        // check itself compiles to more than a dozen instructions.
-        if dt_secs != self.checked_dt_secs {
-            if !(dt_secs > 0.0 && dt_secs < Real::INFINITY) {
-                return Err(MuscleError::InvalidTimeStep { dt_secs });
-            }
-            self.checked_dt_secs = dt_secs;
+        // Positive and finite (NaN fails both comparisons).
+        if !(dt_secs > 0.0 && dt_secs < Real::INFINITY) {
+            return Err(MuscleError::InvalidTimeStep { dt_secs });
         }
         if self.loads_dirty {
             self.rebuild_loads();
-            self.impulse.invalidate();
         }
-        // Each body's pose and motion once per step, whatever the number of attachments (the
-        // bodies world-space paths use; the plan check reads the others).
-        self.actuation.read_bodies(bodies, multibodies, false);
-        // The usual case: the plan drives one multibody, and it still holds, and no impulse
-        // joint. The multibody is looked up once, for the plan check, the paths and the write.
-        let no_impulse_joints = impulse_joints.as_ref().is_none_or(|j| j.is_empty());
-        if let (Some(index), true) = (self.actuation.only_driven_multibody(), no_impulse_joints) {
-            if let Some(multibody) = multibodies.get_multibody_mut(index) {
-                if self.impulse.is_idle() && self.actuation.prepare_driving(bodies, multibody) {
-                    step_muscles(
-                        &mut self.muscles,
-                        &mut self.actuation,
-                        None,
-                        dt_secs,
-                        DrivenMultibodies::One(multibody),
-                        &mut self.missing,
-                    );
-                    let dropped = self.actuation.write_driving(bodies, multibody);
-                    return self.finish_step(dropped);
-                }
-            }
-        }
-        // Any other: every multibody is looked up through the plan (made again if needed).
         let replanned = self.actuation.prepare(bodies, multibodies);
         if replanned {
-            // A new joint plan (every load was read for it): which paths go in joint space, so
-            // which bodies `read_bodies` reads from the next step on.
             self.plan_joint_paths(multibodies);
         }
         if let Some(joints) = impulse_joints.as_deref() {
-            if replanned || self.impulse.needs_plan(joints) {
-                self.plan_impulse_paths(joints);
-            }
+            self.plan_impulse_paths(joints, replanned);
         }
-        self.impulse.clear();
+        self.actuation.clear_impulse();
         step_muscles(
             &mut self.muscles,
             &mut self.actuation,
-            impulse_joints.is_some().then_some(&mut self.impulse),
+            impulse_joints.is_some(),
             dt_secs,
-            DrivenMultibodies::Set(multibodies),
+            multibodies,
             &mut self.missing,
         );
-        if let Some(joints) = impulse_joints {
-            self.impulse
-                .write(bodies, joints, &mut self.explicit_torques);
-            for &(slot, torque) in &self.explicit_torques {
-                if let Some(load) = self.actuation.loads.get_mut(slot) {
-                    load.torque += torque;
-                }
-            }
-        }
-        let dropped = self.actuation.write(bodies, multibodies);
+        let dropped = self
+            .actuation
+            .write(bodies, impulse_joints.take(), multibodies);
         self.finish_step(dropped)
     }
 
-    /// Decides which muscles (of those not in joint space) drive impulse joints.
-    fn plan_impulse_paths(&mut self, impulse_joints: &ImpulseJointSet) {
-        self.impulse.begin_plan(impulse_joints);
+    /// Decides which muscles (of those not in joint space) drive impulse joints, if the joints
+    /// or the joint plan changed.
+    fn plan_impulse_paths(&mut self, impulse_joints: &ImpulseJointSet, replanned: bool) {
+        if !self.actuation.begin_impulse_plan(impulse_joints, replanned) {
+            return;
+        }
         let mut bodies = Vec::new();
         for (_, muscle) in self.muscles.iter_mut() {
             muscle.impulse_path = None;
-            if muscle.joint_path.is_some() || self.actuation.coupling == Coupling::Explicit {
+            if muscle.joint_path.is_some() {
                 continue;
             }
             bodies.clear();
@@ -765,7 +712,7 @@ impl MuscleSet {
                     .zip(&muscle.points)
                     .map(|(a, p)| (a.body, p.load_slot)),
             );
-            muscle.impulse_path = self.impulse.plan_path(impulse_joints, &bodies);
+            muscle.impulse_path = self.actuation.impulse_path(impulse_joints, &bodies);
         }
     }
 
@@ -906,13 +853,13 @@ impl MuscleSet {
     /// [`crate::actuation`]).
     #[must_use]
     pub fn coupling(&self) -> Coupling {
-        self.actuation.coupling
+        self.actuation.coupling()
     }
 
     /// Chooses the coupling from the next [`Self::step`] on. [`Coupling::Implicit`] (the default)
     /// is what keeps strong muscles on light limbs stable; rest states do not depend on it.
     pub fn set_coupling(&mut self, coupling: Coupling) {
-        self.actuation.coupling = coupling;
+        self.actuation.set_coupling(coupling);
     }
 
     /// Your own spring `(stiffness, rest)` on `axis` of the multibody joint whose child body is
@@ -923,48 +870,29 @@ impl MuscleSet {
         self.actuation.user_spring(joint_body, axis)
     }
 
-    /// Decides, after the joint plan was made, which muscles' paths go in joint space, and marks
-    /// the bodies the others use (only those are read in full each step).
+    /// Decides, after a new joint plan, which muscles' paths go in joint space; the bodies the
+    /// others use are read in full each step.
     fn plan_joint_paths(&mut self, multibodies: &MultibodyJointSet) {
         for (_, muscle) in self.muscles.iter_mut() {
             let points = muscle.points.iter().map(|p| (p.load_slot, p.local_point));
             muscle.joint_path = self.actuation.joint_path(multibodies, points);
         }
-        for load in &mut self.actuation.loads {
-            load.world_space = false;
-        }
-        for (_, muscle) in self.muscles.iter().filter(|(_, m)| m.joint_path.is_none()) {
-            for point in &muscle.points {
-                self.actuation.loads[point.load_slot].world_space = true;
-            }
-        }
-        for load in &mut self.actuation.loads {
-            // A load no muscle uses any more is withdrawn through the full read.
-            load.world_space |= !load.referenced;
-        }
-        self.actuation.plan_joint_space_loads();
+        let world_space = self
+            .muscles
+            .iter()
+            .filter(|(_, m)| m.joint_path.is_none())
+            .flat_map(|(_, m)| m.points.iter().map(|p| p.load_slot));
+        self.actuation.set_world_space(world_space);
     }
 
+    /// Gives every attachment its body's load slot (after muscles were inserted or removed).
     fn rebuild_loads(&mut self) {
-        self.actuation.invalidate_plan();
-        let loads = &mut self.actuation.loads;
-        for load in loads.iter_mut() {
-            load.referenced = false;
-            load.world_space = true;
-        }
+        self.actuation.begin_attachments();
         for (_, muscle) in self.muscles.iter_mut() {
             muscle.points.clear();
             for attachment in &muscle.attachments {
-                let slot = match loads.iter().position(|l| l.body == Some(attachment.body)) {
-                    Some(slot) => slot,
-                    None => {
-                        loads.push(BodyLoad::new(attachment.body));
-                        loads.len() - 1
-                    }
-                };
-                loads[slot].referenced = true;
                 muscle.points.push(StepPoint {
-                    load_slot: slot,
+                    load_slot: self.actuation.attach(attachment.body),
                     local_point: attachment.local_point,
                     sample: PathSample::default(),
                 });
@@ -975,135 +903,124 @@ impl MuscleSet {
 }
 
 /// The muscle pass of [`MuscleSet::step`]: samples every path, steps every muscle's Hill model
-/// and adds its tension to the loads. Returns the names of the muscles whose bodies are gone.
-#[inline(always)]
+/// and adds its tension to the sums. Lists the muscles whose bodies are gone in `missing`.
 fn step_muscles(
     muscles: &mut Arena<Muscle>,
     actuation: &mut Actuation,
-    mut impulse: Option<&mut ImpulseDrive>,
+    impulse_joints: bool,
     dt_secs: Real,
-    multibodies: DrivenMultibodies<'_>,
+    multibodies: &MultibodyJointSet,
     missing: &mut Vec<MuscleHandle>,
 ) {
     missing.clear();
+    let implicit_coupling = actuation.coupling() == Coupling::Implicit;
     // The multibody of the last joint-space path (muscles usually share one).
-    let mut path_multibody: Option<(usize, &Multibody)> = None;
+    let mut last_multibody = None;
     for (index, muscle) in muscles.iter_mut() {
-        let Muscle {
-            params,
-            rest_length_m,
-            activation,
-            tension,
-            spindle,
-            points,
-            hill_step,
-            joint_path,
-            impulse_path,
-            step_start,
-            ..
-        } = muscle;
-        let sampled = match joint_path {
-            Some(path) => {
-                let multibody = match multibodies {
-                    // The plan's only driven multibody is its multibody 0.
-                    DrivenMultibodies::One(multibody) => (path.driven == 0).then_some(multibody),
-                    DrivenMultibodies::Set(set) => {
-                        let multibody = match path_multibody {
-                            Some((driven, multibody)) if driven == path.driven => Some(multibody),
-                            _ => actuation.driven_multibody(set, path.driven),
-                        };
-                        path_multibody = multibody.map(|multibody| (path.driven, multibody));
-                        multibody
-                    }
-                };
-                multibody.and_then(|multibody| path.sample(multibody))
-            }
-            None => {
-                let loads = &actuation.loads;
-                let path = points.iter_mut().map(|point| {
-                    let load = &loads[point.load_slot];
-                    let state = load.present.then_some(&load.frame);
-                    (point.local_point, state, &mut point.sample)
-                });
-                path::sample_moving_points(path).ok()
-            }
-        };
+        let on_impulse_joints = impulse_joints && muscle.impulse_path.is_some();
+        let sampled = sample(muscle, actuation, multibodies, &mut last_multibody);
         let Some((length_m, velocity)) = sampled else {
-            *tension = 0.0;
-            *step_start = None;
+            muscle.tension = 0.0;
+            muscle.step_start = None;
             missing.push(MuscleHandle(index));
             continue;
         };
-        *spindle = Spindle {
+        muscle.spindle = Spindle {
             length_m,
             lengthening_velocity: velocity,
         };
-        // The cached step, if it is for this time step (one test and one comparison).
-        let hill = match hill_step {
-            Some(step) if step.dt_secs() == dt_secs => step,
-            _ => hill_step.insert(HillStep::new(*params, dt_secs)),
+        let implicit = implicit_coupling && (muscle.joint_path.is_some() || on_impulse_joints);
+        let slope = muscle.advance(dt_secs, implicit);
+        let tension = muscle.tension;
+        if tension == 0.0 {
+            continue;
+        }
+        let points = &muscle.points;
+        if let Some(path) = &muscle.joint_path {
+            actuation.add_joint_path_tension(path, tension, slope);
+        } else if let Some(path) = muscle.impulse_path.as_ref().filter(|_| on_impulse_joints) {
+            actuation.add_impulse_path_tension(
+                path,
+                |i| points[i].sample.point_in_world,
+                |i| points[i].load_slot,
+                tension,
+                slope,
+            );
+        } else {
+            for point in points {
+                let sample = &point.sample;
+                let force = tension * sample.force_direction;
+                actuation.add_force_at(point.load_slot, force, sample.point_in_world);
+            }
+        }
+    }
+}
+
+/// A muscle's path length (m) and lengthening velocity (m/s) now, in joint space or in world
+/// space; `None` if a body is gone.
+#[inline]
+fn sample<'m>(
+    muscle: &mut Muscle,
+    actuation: &Actuation,
+    multibodies: &'m MultibodyJointSet,
+    last_multibody: &mut Option<(usize, &'m Multibody)>,
+) -> Option<(Real, Real)> {
+    if let Some(path) = &mut muscle.joint_path {
+        let multibody = match *last_multibody {
+            Some((driven, multibody)) if driven == path.driven => multibody,
+            _ => actuation.driven_multibody(multibodies, path.driven)?,
         };
-        let stretch = length_m - *rest_length_m;
-        let implicit = actuation.coupling == Coupling::Implicit
-            && (joint_path.is_some() || impulse_path.is_some());
-        let (new_tension, slope) = if implicit {
+        *last_multibody = Some((path.driven, multibody));
+        return path.sample(multibody);
+    }
+    let path = muscle.points.iter_mut().map(|point| {
+        let frame = actuation.frame(point.load_slot);
+        (point.local_point, frame, &mut point.sample)
+    });
+    path::sample_moving_points(path).ok()
+}
+
+impl Muscle {
+    /// Advances the tension over `dt_secs` from the spindle signals just sampled; returns the
+    /// tension's slope in the length over the step (N/m) if `implicit`, else zero.
+    #[inline]
+    fn advance(&mut self, dt_secs: Real, implicit: bool) -> Real {
+        let hill = match self.hill_step {
+            Some(step) if step.dt_secs() == dt_secs => step,
+            _ => *self.hill_step.insert(HillStep::new(self.params, dt_secs)),
+        };
+        let stretch = self.spindle.length_m - self.rest_length_m;
+        let (tension, slope) = if implicit {
             // The last step's tension as the motion really went: the solver moved the joints
             // along the muscle's linearisation, not at the velocity it was predicted with.
-            if let Some(start) = step_start.take().filter(|s| s.dt_secs == dt_secs) {
+            if let Some(start) = self.step_start.take().filter(|s| s.dt_secs == dt_secs) {
                 let rate = (stretch - start.stretch) / dt_secs;
                 let redone =
                     hill.step_tension(start.tension, start.stretch, rate, start.activation);
                 if redone.is_finite() {
-                    *tension = redone;
+                    self.tension = redone;
                 }
             }
-            *step_start = Some(StepStart {
-                tension: *tension,
+            self.step_start = Some(StepStart {
+                tension: self.tension,
                 stretch,
-                activation: *activation,
+                activation: self.activation,
                 dt_secs,
             });
             // Predicted at rest: the motion within the step is the solver's, through the slope
-            // (the taut step is affine in the rate, so this is no approximation; and reported
-            // body velocities need not be the motion: impulse joints show velocities at rest).
-            hill.step_tension_with_slope(*tension, stretch, 0.0, *activation)
+            // (the taut step is affine in the rate; and impulse-jointed bodies report velocities
+            // at rest that are not motion).
+            hill.step_tension_with_slope(self.tension, stretch, 0.0, self.activation)
         } else {
-            *step_start = None;
+            self.step_start = None;
+            let velocity = self.spindle.lengthening_velocity;
             (
-                hill.step_tension(*tension, stretch, velocity, *activation),
+                hill.step_tension(self.tension, stretch, velocity, self.activation),
                 0.0,
             )
         };
-        *tension = if new_tension.is_finite() {
-            new_tension
-        } else {
-            0.0
-        };
-        if *tension == 0.0 {
-            continue;
-        }
-        if let Some(path) = joint_path {
-            actuation.add_joint_path_tension(path, *tension, slope);
-            continue;
-        }
-        if let (Some(path), Some(drive)) = (impulse_path.as_ref(), impulse.as_deref_mut()) {
-            let loads = &actuation.loads;
-            drive.add(
-                path,
-                |i| points[i].sample.point_in_world,
-                |i, local| loads[points[i].load_slot].frame.point(local),
-                *tension,
-                slope,
-            );
-            continue;
-        }
-        for point in points.iter() {
-            let load = &mut actuation.loads[point.load_slot];
-            if load.dynamic {
-                let sample = &point.sample;
-                load.add_force_at(*tension * sample.force_direction, sample.point_in_world);
-            }
-        }
+        self.tension = if tension.is_finite() { tension } else { 0.0 };
+        slope
     }
 }
 

@@ -55,7 +55,7 @@ pub struct PathSample {
 /// returns the path length in m, or the index of the first attachment whose body is missing.
 ///
 /// `samples` must have the same length as `attachments`.
-pub fn sample_path(
+pub(crate) fn sample_path(
     attachments: &[Attachment],
     bodies: &RigidBodySet,
     samples: &mut [PathSample],
@@ -69,7 +69,7 @@ pub fn sample_path(
 
 /// [`sample_path`] with the pose of each attachment's body given by `pose_of(index)` (`None`
 /// for a missing body), e.g. from poses cached once per step.
-pub fn sample_path_with(
+pub(crate) fn sample_path_with(
     attachments: &[Attachment],
     pose_of: impl Fn(usize) -> Option<Pose>,
     samples: &mut [PathSample],
@@ -83,7 +83,7 @@ pub fn sample_path_with(
 /// lengthening velocity `dl/dt = sum over segments of direction . (v_end - v_start)` (m/s), or
 /// the index of the first attachment whose body is missing.
 #[inline]
-pub fn sample_moving_path(
+pub(crate) fn sample_moving_path(
     attachments: &[Attachment],
     state_of: impl Fn(usize) -> Option<(Pose, BodyTwist)>,
     samples: &mut [PathSample],
@@ -210,7 +210,7 @@ pub fn body_twist(
 /// already.
 #[inline]
 #[must_use]
-pub fn body_twist_in(body: &RigidBody, link: Option<(&Multibody, usize)>) -> BodyTwist {
+pub(crate) fn body_twist_in(body: &RigidBody, link: Option<(&Multibody, usize)>) -> BodyTwist {
     let center_of_mass = center_of_mass_in_world(body);
     if body.is_fixed() {
         // A fixed body never moves (a multibody's fixed root has a zero Jacobian).
@@ -256,44 +256,10 @@ pub fn center_of_mass_in_world(body: &RigidBody) -> Vector {
         .transform_point(body.mass_properties().local_mprops.local_com)
 }
 
-/// The exact velocity of the world point `point_in_world` moving with `body`, m/s (see
-/// [`body_twist`]).
-#[must_use]
-pub fn point_velocity(
-    body_handle: RigidBodyHandle,
-    body: &RigidBody,
-    multibodies: &MultibodyJointSet,
-    point_in_world: Vector,
-) -> Vector {
-    body_twist(body_handle, body, multibodies).point_velocity(point_in_world)
-}
-
-/// The lengthening velocity `dl/dt` of a sampled path, m/s.
-#[must_use]
-pub fn lengthening_velocity(
-    attachments: &[Attachment],
-    samples: &[PathSample],
-    bodies: &RigidBodySet,
-    multibodies: &MultibodyJointSet,
-) -> Real {
-    let mut rate = 0.0;
-    for (attachment, sample) in attachments.iter().zip(samples) {
-        if sample.force_direction == Vector::ZERO {
-            continue;
-        }
-        if let Some(body) = bodies.get(attachment.body) {
-            let velocity =
-                point_velocity(attachment.body, body, multibodies, sample.point_in_world);
-            rate -= sample.force_direction.dot(velocity);
-        }
-    }
-    rate
-}
-
 /// Adds to `generalized` (one entry per degree of freedom of the multibody) the generalized
 /// forces of the force `force` (N) applied at `point_in_world` on `body`, by virtual work through
 /// the multibody's body Jacobian. Does nothing if the body is not a link of that multibody.
-pub fn add_generalized_force(
+pub(crate) fn add_generalized_force(
     multibodies: &MultibodyJointSet,
     multibody_of_interest: crate::rapier::dynamics::MultibodyIndex,
     body_handle: RigidBodyHandle,

@@ -116,16 +116,9 @@ fn a_muscle_removed_or_a_set_replaced_after_steps_is_noticed_at_the_next_step() 
     for _ in 0..5 {
         rig.step().unwrap();
     }
-    let epoch = rig.muscles.removal_epoch();
     let clone = rig.muscles.clone();
-    assert_eq!(
-        clone.removal_epoch(),
-        epoch,
-        "a clone holds the same muscles"
-    );
     let flexor = rig.muscle_handles()[0];
     rig.muscles.remove(flexor).unwrap();
-    assert_ne!(rig.muscles.removal_epoch(), epoch);
     assert!(rig.step().is_err(), "the removed muscle goes unnoticed");
     // The clone from before the removal has every muscle: stepping works again.
     rig.muscles = clone;

@@ -7,8 +7,7 @@ mod spec;
 
 pub use game::{GameArm, GameArmBuilder, GameJoint, JointKind};
 pub use presets::{
-    chain, one_dof, preset, preset_or_chain, two_dof, two_dof_biarticular, LIMB_LENGTH_M,
-    LIMB_MASS_KG, PRESET_NAMES,
+    chain, one_dof, preset, two_dof, two_dof_biarticular, LIMB_LENGTH_M, LIMB_MASS_KG, PRESET_NAMES,
 };
 pub use rig::{flush_subnormal_velocities, Rig, RigError, RigJoint};
 pub use spec::{

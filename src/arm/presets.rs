@@ -39,20 +39,6 @@ pub fn preset(name: &str) -> Option<ArmSpec> {
     }
 }
 
-/// A built-in arm ([`preset`]) or a benchmark chain `chain-N` ([`chain`], `N` at least 1) by
-/// name, as the benchmark examples take them.
-#[must_use]
-pub fn preset_or_chain(name: &str) -> Option<ArmSpec> {
-    match name.strip_prefix("chain-") {
-        Some(links) => links
-            .parse::<usize>()
-            .ok()
-            .filter(|&links| links >= 1)
-            .map(chain),
-        None => preset(name),
-    }
-}
-
 const HALF_PI: Real = core::f64::consts::FRAC_PI_2 as Real;
 
 fn limb(name: &str) -> BodySpec {
@@ -220,20 +206,5 @@ pub fn chain(links: usize) -> ArmSpec {
         bodies,
         joints,
         muscles,
-    }
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn arms_by_name_are_the_presets_and_the_chains() {
-        assert_eq!(preset_or_chain("two-dof"), Some(two_dof()));
-        assert_eq!(preset_or_chain("chain-4"), Some(chain(4)));
-        assert_eq!(preset_or_chain("chain-4").map(|s| s.joints.len()), Some(4));
-        for bad in ["chain-0", "chain-", "chain-x", "chain--1", "nope", ""] {
-            assert_eq!(preset_or_chain(bad), None, "{bad:?}");
-        }
     }
 }

@@ -1,6 +1,7 @@
-//! Steps a rig a fixed number of times, with or without its muscles, for instruction counts:
-//! `cargo run --release --example step_loop -- ARM MODE STEPS [--moving]` with `ARM` a preset
-//! name or `chain-N` and `MODE` one of
+//! Steps a rig a fixed number of times, with or without its muscles, for instruction counts
+//! (`scripts/step_instructions.sh` runs it under callgrind):
+//! `cargo bench --bench step_loop -- ARM MODE STEPS [--moving]` with `ARM` a preset name or
+//! `chain-N` and `MODE` one of
 //! - `rapier`: the world alone, at its initial pose (what the criterion `rapier_only` benches
 //!   step);
 //! - `rapier-at-rest`: the world alone, posed at the angles where its muscles bring it to rest (a
@@ -21,13 +22,29 @@
 //! Run each variant under `valgrind --tool=callgrind --callgrind-out-file=/dev/null` and compare
 //! the `Collected` totals (see BENCHMARKS.md); the difference of two step counts divided by their
 //! difference is the cost of one step, set-up cancelled.
-use rapier_muscles::actuation::{ForceChannel, CARRIER_STIFFNESS};
-use rapier_muscles::arm::{preset_or_chain, ArmSpec, Rig, PRESET_NAMES};
+use rapier_muscles::actuation::ForceChannel;
+use rapier_muscles::arm::{chain, preset, ArmSpec, Rig, PRESET_NAMES};
 use rapier_muscles::math::Real;
 use std::process::ExitCode;
 
+/// The stiffness of the spring that carries the `torques` mode's joint torque (the library's
+/// carrier stiffness: far below any inertia it enters), N m/rad.
+const CARRIER_STIFFNESS: Real = 1e-20;
+
+/// A preset or `chain-N` (N at least 1).
+fn preset_or_chain(name: &str) -> Option<ArmSpec> {
+    match name.strip_prefix("chain-") {
+        Some(links) => links.parse().ok().filter(|&n: &usize| n >= 1).map(chain),
+        None => preset(name),
+    }
+}
+
 fn main() -> ExitCode {
-    let args: Vec<String> = std::env::args().skip(1).collect();
+    // `cargo bench` appends `--bench`.
+    let args: Vec<String> = std::env::args()
+        .skip(1)
+        .filter(|a| a != "--bench")
+        .collect();
     let (arm, mode, steps, moving) = match args.as_slice() {
         [arm, mode, steps] => (arm, mode, steps, false),
         [arm, mode, steps, flag] if flag == "--moving" => (arm, mode, steps, true),
