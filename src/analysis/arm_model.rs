@@ -254,6 +254,12 @@ impl ArmModel {
         self.joints.len()
     }
 
+    /// Each muscle's maximum activation (N), in the model's muscle order.
+    #[must_use]
+    pub fn max_activations(&self) -> Vec<Real> {
+        self.muscles.iter().map(|m| m.max_activation).collect()
+    }
+
     /// The joints' angles in `world` now (rad, Rapier's revolute angle of each joint).
     #[must_use]
     pub fn joint_angles(&self, world: &PhysicsWorld) -> Vec<Real> {

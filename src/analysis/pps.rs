@@ -7,6 +7,7 @@
 //! `[[K_off,f, K_theta,f, K_k,f], [K_off,e, K_theta,e, K_k,e]]`, with `k` the joint's diagonal
 //! stiffness. Muscles that belong to no pair (e.g. biarticular ones) are held at zero.
 
+use super::arm_model::{ArmModel, ModelRest};
 use super::sweep::{random_activations, run_sweep, SweepError, SweepPoint, SweepSettings};
 use crate::arm::ArmSpec;
 use crate::error::MuscleError;
@@ -280,23 +281,50 @@ pub fn fit(
     symmetric: bool,
 ) -> Result<Calibration, PpsError> {
     let pairs = joint_pairs(spec)?;
-    if samples.len() < 3 {
-        return Err(PpsError::TooFewCalibrations {
-            count: samples.len(),
-        });
+    let rests: Vec<FitSample<'_>> = samples
+        .iter()
+        .map(|s| FitSample {
+            activations: &s.activations,
+            angles_rad: &s.angles_rad,
+            stiffness: &s.stiffness.matrix,
+        })
+        .collect();
+    let (joints, fits) = fit_pairs(pairs, &rests, symmetric)?;
+    Ok(Calibration {
+        controller: PpsController {
+            joints,
+            max_activations: super::sweep::max_activations(spec),
+        },
+        samples,
+        fits,
+    })
+}
+
+/// One calibration rest as the fit reads it.
+struct FitSample<'a> {
+    activations: &'a [Real],
+    angles_rad: &'a [Real],
+    stiffness: &'a [Vec<Real>],
+}
+
+/// Least squares of each pair's activations on `[1, theta_j, k_jj]` over the rests.
+fn fit_pairs(
+    pairs: Vec<JointPair>,
+    rests: &[FitSample<'_>],
+    symmetric: bool,
+) -> Result<(Vec<PpsJoint>, Vec<FitQuality>), PpsError> {
+    if rests.len() < 3 {
+        return Err(PpsError::TooFewCalibrations { count: rests.len() });
     }
-    let n = samples.len();
+    let n = rests.len();
     let mut joints = Vec::with_capacity(pairs.len());
     let mut fits = Vec::with_capacity(pairs.len());
     for pair in pairs {
         let j = pair.joint_index;
-        let theta: Vec<Real> = samples.iter().map(|s| s.angles_rad[j]).collect();
-        let k: Vec<Real> = samples.iter().map(|s| s.stiffness.matrix[j][j]).collect();
-        let af: Vec<Real> = samples.iter().map(|s| s.activations[pair.flexor]).collect();
-        let ae: Vec<Real> = samples
-            .iter()
-            .map(|s| s.activations[pair.extensor])
-            .collect();
+        let theta: Vec<Real> = rests.iter().map(|s| s.angles_rad[j]).collect();
+        let k: Vec<Real> = rests.iter().map(|s| s.stiffness[j][j]).collect();
+        let af: Vec<Real> = rests.iter().map(|s| s.activations[pair.flexor]).collect();
+        let ae: Vec<Real> = rests.iter().map(|s| s.activations[pair.extensor]).collect();
         let degenerate = || PpsError::Degenerate {
             joint: pair.joint.clone(),
         };
@@ -335,14 +363,7 @@ pub fn fit(
         });
         joints.push(PpsJoint { pair, matrix });
     }
-    Ok(Calibration {
-        controller: PpsController {
-            joints,
-            max_activations: super::sweep::max_activations(spec),
-        },
-        samples,
-        fits,
-    })
+    Ok((joints, fits))
 }
 
 /// Calibrates a controller: `calibrations` random activation sets run to rest, then least squares.
@@ -491,5 +512,89 @@ pub fn evaluate(
     Ok(Evaluation {
         joints,
         goals: outcomes,
+    })
+}
+
+/// A controller calibrated on an arm in your own world ([`ArmModel`]), with its rests.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ModelCalibration {
+    /// The controller, in the model's joint and muscle order.
+    pub controller: PpsController,
+    /// The calibration activations (N) and the static rest each came to.
+    pub rests: Vec<(Vec<Real>, ModelRest)>,
+    /// Per joint fit quality.
+    pub fits: Vec<FitQuality>,
+}
+
+/// Calibrates a controller on an arm built in your own world, gravity included:
+/// `pairs[j] = (flexor, extensor)` are joint `j`'s antagonists in the model's muscle order, and
+/// each of `settings.calibrations` random activation sets (seed `settings.seed`, muscles outside
+/// the pairs at zero) comes to rest by the model's static solver ([`ArmModel::rest`], from the
+/// zero pose). Rests that did not converge are left out of the fit.
+pub fn calibrate_model(
+    model: &ArmModel,
+    pairs: &[(usize, usize)],
+    settings: &CalibrationSettings,
+) -> Result<ModelCalibration, PpsError> {
+    let muscles = model.muscles.len();
+    if pairs.len() != model.joint_count() {
+        return Err(PpsError::WrongGoalCount {
+            got: pairs.len(),
+            expected: model.joint_count(),
+        });
+    }
+    let joint_pairs: Vec<JointPair> = pairs
+        .iter()
+        .enumerate()
+        .map(|(j, &(flexor, extensor))| {
+            let joint = format!("joint {j}");
+            if flexor >= muscles || extensor >= muscles || flexor == extensor {
+                return Err(PpsError::NoPair { joint });
+            }
+            Ok(JointPair {
+                joint,
+                joint_index: j,
+                flexor,
+                extensor,
+            })
+        })
+        .collect::<Result<_, _>>()?;
+    if settings.calibrations < 3 {
+        return Err(PpsError::TooFewCalibrations {
+            count: settings.calibrations,
+        });
+    }
+    let max = model.max_activations();
+    let mut masked = vec![0.0; max.len()];
+    for pair in &joint_pairs {
+        masked[pair.flexor] = max[pair.flexor];
+        masked[pair.extensor] = max[pair.extensor];
+    }
+    let start = vec![0.0; model.joint_count()];
+    let rests: Vec<(Vec<Real>, ModelRest)> =
+        random_activations(&masked, settings.calibrations, settings.seed)
+            .into_iter()
+            .map(|a| {
+                let rest = model.rest(&a, &start);
+                (a, rest)
+            })
+            .filter(|(_, rest)| rest.converged)
+            .collect();
+    let samples: Vec<FitSample<'_>> = rests
+        .iter()
+        .map(|(a, rest)| FitSample {
+            activations: a,
+            angles_rad: &rest.angles_rad,
+            stiffness: &rest.stiffness,
+        })
+        .collect();
+    let (joints, fits) = fit_pairs(joint_pairs, &samples, settings.symmetric)?;
+    Ok(ModelCalibration {
+        controller: PpsController {
+            joints,
+            max_activations: max,
+        },
+        rests,
+        fits,
     })
 }
