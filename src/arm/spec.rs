@@ -470,6 +470,23 @@ impl ArmSpec {
 
     /// Checks names, references, the joint tree and every numeric value.
     pub fn validate(&self) -> Result<(), SpecError> {
+        self.validate_simulation()?;
+        if self.joints.is_empty() {
+            return Err(SpecError::Empty { what: "joint" });
+        }
+        if self.muscles.is_empty() {
+            return Err(SpecError::Empty { what: "muscle" });
+        }
+        unique("body", self.bodies.iter().map(|b| b.name.as_str()))?;
+        unique("joint", self.joints.iter().map(|j| j.name.as_str()))?;
+        unique("muscle", self.muscles.iter().map(|m| m.name.as_str()))?;
+        self.validate_bodies()?;
+        self.validate_joints()?;
+        self.validate_muscles()
+    }
+
+    /// The time step, substeps, gravity and joint constants.
+    fn validate_simulation(&self) -> Result<(), SpecError> {
         let sim = &self.simulation;
         positive("simulation", "dt_secs", sim.dt_secs)?;
         if sim.substeps == 0 {
@@ -510,15 +527,11 @@ impl ArmSpec {
             sim.joint_friction,
             MAX_MAGNITUDE,
         )?;
-        if self.joints.is_empty() {
-            return Err(SpecError::Empty { what: "joint" });
-        }
-        if self.muscles.is_empty() {
-            return Err(SpecError::Empty { what: "muscle" });
-        }
-        unique("body", self.bodies.iter().map(|b| b.name.as_str()))?;
-        unique("joint", self.joints.iter().map(|j| j.name.as_str()))?;
-        unique("muscle", self.muscles.iter().map(|m| m.name.as_str()))?;
+        Ok(())
+    }
+
+    /// Each body's size, mass and inertia.
+    fn validate_bodies(&self) -> Result<(), SpecError> {
         for body in &self.bodies {
             if body.name == GROUND {
                 return Err(SpecError::GroundRedefined);
@@ -550,6 +563,12 @@ impl ArmSpec {
                 });
             }
         }
+        Ok(())
+    }
+
+    /// Each joint's bodies, anchors, limits and constants, and that the joints make a tree on
+    /// the ground.
+    fn validate_joints(&self) -> Result<(), SpecError> {
         for joint in &self.joints {
             let place = format!("joint `{}`", joint.name);
             self.check_body(&place, &joint.parent)?;
@@ -598,6 +617,11 @@ impl ArmSpec {
         }
         // Every body must reach the ground through its parents.
         self.joint_order()?;
+        Ok(())
+    }
+
+    /// Each muscle's constants and path.
+    fn validate_muscles(&self) -> Result<(), SpecError> {
         for muscle in &self.muscles {
             let place = format!("muscle `{}`", muscle.name);
             muscle
