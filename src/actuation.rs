@@ -13,7 +13,7 @@
 //!   solver data for it.
 //! - **Joint-space paths**: on the joint channel, a muscle whose segments each lie on one link or
 //!   span one revolute joint is evaluated from the joints' poses in their parents' frames, with
-//!   no world poses or Jacobians; the same physics to rounding (`tests/joint_channel.rs`).
+//!   no world poses or Jacobians; the same physics to rounding (`tests/channels.rs`).
 //! - **Impulse revolute joints** ([`crate::muscle::MuscleSet::step_world`]): a muscle whose
 //!   segments each lie on one body or span one such joint drives the joint's motor
 //!   (`MotorModel::ForceBased`, target `q + tau / k`, at most 1 rad away since Rapier wraps angle

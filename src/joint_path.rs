@@ -13,7 +13,7 @@
 //!   ancestor joint turns both ends together and does no virtual work on the segment.
 //!
 //! This is what the body Jacobians give ([`crate::path`] and [`crate::actuation`]), to rounding;
-//! `tests/joint_channel.rs` checks the two against each other. A path with any other segment
+//! `tests/channels.rs` checks the two against each other. A path with any other segment
 //! (two joints, a prismatic or free joint, a body outside the multibody) is evaluated in world
 //! space as before.
 

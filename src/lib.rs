@@ -27,17 +27,4 @@ pub mod math;
 pub mod muscle;
 pub mod path;
 
-/// The names most programs need.
-pub mod prelude {
-    pub use crate::actuation::Coupling;
-    pub use crate::analysis::{simulate_to_rest, RestCriterion, RestState};
-    pub use crate::arm::{preset, ArmSpec, Rig, RigError};
-    pub use crate::arm::{GameArmBuilder, JointKind};
-    pub use crate::error::{MuscleError, ParameterError};
-    pub use crate::hill::HillParams;
-    pub use crate::math::{Real, Vector};
-    pub use crate::muscle::{
-        MissingBodyPolicy, Muscle, MuscleBuilder, MuscleHandle, MuscleSet, RestLength, Spindle,
-    };
-    pub use crate::path::Attachment;
-}
+pub mod prelude;

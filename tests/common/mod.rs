@@ -2,6 +2,8 @@
 #![allow(clippy::unnecessary_cast)] // casts are needed in the f32 build
 #![allow(dead_code)]
 
+pub mod joints;
+
 use rapier_muscles::math::Real;
 
 /// `f64` tolerance in the f64 build, `f32` tolerance in the f32 build.
