@@ -829,16 +829,12 @@ impl Rig {
 /// Sets the generalized velocities of `multibody` that are below the smallest normal float
 /// (`|v| < Real::MIN_POSITIVE`, about 2.2e-308 in f64) to exactly zero.
 ///
-/// When a resting arm's forces balance to the bit (an exact fixed point of the discrete dynamics,
-/// which a rest is or is not by rounding; otherwise its velocities stay around 1e-16 rad/s), its
-/// velocities decay geometrically under Rapier's joint damping until they get
-/// stuck at subnormal values (e.g. 8e-322 rad/s, which the damping rounds back to itself), and x86
-/// CPUs take a microcode assist for every operation on a subnormal: measured on the two-dof arm at
-/// rest, Rapier's step then costs about 0.45 us more (2.95 instead of 2.50 us per step), with the
-/// same instruction count. Such a velocity is zero for any physical purpose (it moves a joint by
-/// less than 1e-300 rad in the age of the universe), and exact zeros are what a world that never
-/// moved holds. [`Rig::step`] calls this after every physics step; call it after your own steps
-/// if you step [`Rig::world`] yourself.
+/// A resting arm's velocities decay under Rapier's joint damping until they stick at subnormal
+/// values (e.g. 8e-322 rad/s, which the damping rounds back to itself), and x86 CPUs take a
+/// microcode assist for every operation on a subnormal, which slows Rapier's step down (see
+/// BENCHMARKS.md). Such a velocity is zero for any physical purpose, and exact zeros are what a
+/// world that never moved holds. [`Rig::step`] calls this after every physics step; call it
+/// after your own steps if you step [`Rig::world`] yourself.
 pub fn flush_subnormal_velocities(
     multibodies: &mut crate::rapier::dynamics::MultibodyJointSet,
     multibody: MultibodyIndex,
