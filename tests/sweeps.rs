@@ -23,6 +23,52 @@ fn grids_have_every_combination_in_order() {
 }
 
 #[test]
+fn any_range_of_a_plan_is_that_slice_of_its_full_list() {
+    let max = [1.0, 0.5, 0.8];
+    for plan in [
+        SweepPlan::Grid { levels: 4 },
+        SweepPlan::Random { count: 50, seed: 9 },
+    ] {
+        let total = plan.len(max.len()).unwrap();
+        let full = plan.points(&max, 0..total).unwrap();
+        assert_eq!(full.len(), total);
+        for range in [0..0, 0..7, 13..29, 40..total, total..total] {
+            assert_eq!(plan.points(&max, range.clone()).unwrap(), full[range.clone()]);
+        }
+        // Shards cover the points once, in order, whatever their count.
+        for count in [1, 3, 7, total] {
+            let mut next = 0;
+            for index in 1..=count {
+                let range = shard_range(total, index, count).unwrap();
+                assert_eq!(range.start, next);
+                assert!(range.len().abs_diff(total / count) <= 1);
+                next = range.end;
+            }
+            assert_eq!(next, total);
+        }
+    }
+    assert_eq!(
+        SweepPlan::Grid { levels: 4 }.points(&max, 0..64).unwrap(),
+        activation_grid(&max, 4).unwrap()
+    );
+    assert_eq!(
+        SweepPlan::Random { count: 50, seed: 9 }.points(&max, 0..50).unwrap(),
+        random_activations(&max, 50, 9)
+    );
+}
+
+#[test]
+fn a_grid_too_large_to_count_and_a_bad_shard_are_errors() {
+    let err = SweepPlan::Grid { levels: 1_000_000 }.len(4).unwrap_err();
+    assert!(err.to_string().contains("1000000 levels on 4 muscles"), "{err}");
+    assert!(activation_grid(&[1.0; 4], 1_000_000).is_err());
+    for (index, count) in [(0, 4), (5, 4), (1, 0)] {
+        let err = shard_range(10, index, count).unwrap_err();
+        assert!(err.to_string().contains("1 <= I <= N"), "{err}");
+    }
+}
+
+#[test]
 fn random_samples_are_reproducible_and_uniform() {
     let a = random_activations(&[1.0, 0.5], 1000, 42);
     assert_eq!(a, random_activations(&[1.0, 0.5], 1000, 42));

@@ -76,6 +76,20 @@ pub enum SweepError {
         /// The rejected count.
         levels: usize,
     },
+    /// A sweep with more points than can be counted (e.g. a grid of `levels^muscles` points).
+    #[error("a sweep of {what} has more points than can be counted: use fewer levels or samples")]
+    TooManyPoints {
+        /// The sweep, e.g. `1000000 levels on 4 muscles`.
+        what: String,
+    },
+    /// A shard outside `1..=count`, or a count of zero.
+    #[error("shard {index}/{count}: give I/N with 1 <= I <= N")]
+    BadShard {
+        /// The shard asked for (1-based).
+        index: usize,
+        /// The number of shards.
+        count: usize,
+    },
     /// An unknown rest method name.
     #[error("unknown method `{name}`: use `simulate` or `static`")]
     UnknownMethod {
@@ -107,20 +121,104 @@ pub fn activation_grid(
     if levels < 2 {
         return Err(SweepError::TooFewLevels { levels });
     }
-    let n = max_activations.len();
-    let total = levels.pow(n as u32);
-    Ok((0..total)
-        .map(|index| {
-            let mut point = vec![0.0; n];
-            let mut k = index;
-            for m in (0..n).rev() {
-                let level = k % levels;
-                k /= levels;
-                point[m] = max_activations[m] * level as Real / (levels - 1) as Real;
+    let plan = SweepPlan::Grid { levels };
+    plan.points(max_activations, 0..plan.len(max_activations.len())?)
+}
+
+/// The points of a sweep, described without listing them: a full grid or seeded random samples.
+/// Any contiguous range of its points can be made on its own (a shard, a chunk), the same as in
+/// the full list.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(tag = "kind", rename_all = "snake_case")]
+pub enum SweepPlan {
+    /// Every combination of `levels` evenly spaced activations per muscle ([`activation_grid`]).
+    Grid {
+        /// Levels per muscle, at least 2.
+        levels: usize,
+    },
+    /// `count` uniform random activation sets from `seed` ([`random_activations`]).
+    Random {
+        /// Number of samples.
+        count: usize,
+        /// Seed (ChaCha8).
+        seed: u64,
+    },
+}
+
+impl SweepPlan {
+    /// The number of points for an arm of `muscles` muscles.
+    pub fn len(&self, muscles: usize) -> Result<usize, SweepError> {
+        match *self {
+            Self::Grid { levels } if levels < 2 => Err(SweepError::TooFewLevels { levels }),
+            Self::Grid { levels } => u32::try_from(muscles)
+                .ok()
+                .and_then(|n| levels.checked_pow(n))
+                .ok_or_else(|| SweepError::TooManyPoints {
+                    what: format!("{levels} levels on {muscles} muscles"),
+                }),
+            Self::Random { count, .. } => Ok(count),
+        }
+    }
+
+    /// The points `range` of the plan (`range` within [`Self::len`]), for muscles with maxima
+    /// `max_activations` (N).
+    pub fn points(
+        &self,
+        max_activations: &[Real],
+        range: std::ops::Range<usize>,
+    ) -> Result<Vec<Vec<Real>>, SweepError> {
+        let n = max_activations.len();
+        let total = self.len(n)?;
+        let range = range.start.min(total)..range.end.min(total);
+        match *self {
+            Self::Grid { levels } => Ok(range
+                .map(|index| {
+                    let mut point = vec![0.0; n];
+                    let mut k = index;
+                    for m in (0..n).rev() {
+                        let level = k % levels;
+                        k /= levels;
+                        point[m] = max_activations[m] * level as Real / (levels - 1) as Real;
+                    }
+                    point
+                })
+                .collect()),
+            Self::Random { seed, .. } => {
+                // The samples before the range are drawn and dropped: the same stream as the
+                // full list.
+                let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
+                let mut sample = || random_point(&mut rng, max_activations);
+                for _ in 0..range.start {
+                    sample();
+                }
+                Ok(range.map(|_| sample()).collect())
             }
-            point
+        }
+    }
+}
+
+/// The points of shard `index` of `count` (1-based) of a sweep of `total` points: contiguous
+/// slices, in order, whose sizes differ by one at most.
+pub fn shard_range(
+    total: usize,
+    index: usize,
+    count: usize,
+) -> Result<std::ops::Range<usize>, SweepError> {
+    if count == 0 || index == 0 || index > count {
+        return Err(SweepError::BadShard { index, count });
+    }
+    let bound = |i: usize| (total as u128 * i as u128 / count as u128) as usize;
+    Ok(bound(index - 1)..bound(index))
+}
+
+fn random_point(rng: &mut rand_chacha::ChaCha8Rng, max_activations: &[Real]) -> Vec<Real> {
+    max_activations
+        .iter()
+        .map(|&max| {
+            let unit: f64 = rng.random();
+            max * unit as Real
         })
-        .collect())
+        .collect()
 }
 
 /// `count` activation sets, uniform on `[0, max]` per muscle, from `seed` (ChaCha8: the same
@@ -129,15 +227,7 @@ pub fn activation_grid(
 pub fn random_activations(max_activations: &[Real], count: usize, seed: u64) -> Vec<Vec<Real>> {
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
     (0..count)
-        .map(|_| {
-            max_activations
-                .iter()
-                .map(|&max| {
-                    let unit: f64 = rng.random();
-                    max * unit as Real
-                })
-                .collect()
-        })
+        .map(|_| random_point(&mut rng, max_activations))
         .collect()
 }
 
