@@ -1,58 +1,9 @@
 //! End-to-end tests of the `rapier-muscles` binary in temporary folders.
 #![cfg(all(feature = "cli", feature = "f64"))]
 
-use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
-
-fn bin() -> Command {
-    Command::new(env!("CARGO_BIN_EXE_rapier-muscles"))
-}
-
-fn temp_dir(name: &str) -> PathBuf {
-    let dir =
-        std::env::temp_dir().join(format!("rapier-muscles-test-{name}-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).unwrap();
-    dir
-}
-
-fn run(args: &[&str]) -> Output {
-    bin().args(args).output().unwrap()
-}
-
-/// Runs and expects success (the message on failure is the binary's stderr).
-#[track_caller]
-fn succeeds(args: &[&str]) -> Output {
-    let out = run(args);
-    assert!(
-        out.status.success(),
-        "{args:?}: {}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    out
-}
-
-/// Runs, expects success and one JSON object on stdout.
-#[track_caller]
-fn json_of(args: &[&str]) -> serde_json::Value {
-    serde_json::from_slice(&succeeds(args).stdout).expect("stdout is one JSON object")
-}
-
-/// Runs, expects exit status 2 and a message containing `needle`, no panic.
-#[track_caller]
-fn fails_with(args: &[&str], needle: &str) {
-    let out = run(args);
-    let stderr = String::from_utf8_lossy(&out.stderr);
-    assert_eq!(out.status.code(), Some(2), "{args:?}: {stderr}");
-    assert!(
-        stderr.contains(needle),
-        "{args:?}: `{stderr}` lacks `{needle}`"
-    );
-    assert!(
-        !stderr.contains("panicked") && !stderr.contains("backtrace"),
-        "{stderr}"
-    );
-}
+mod common;
+use common::cli::{bin, fails_with, json_of, run, succeeds, temp_dir};
+use std::path::Path;
 
 fn read_csv(path: &Path) -> (Vec<String>, Vec<Vec<String>>) {
     let mut reader = csv::Reader::from_path(path).unwrap();

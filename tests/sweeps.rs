@@ -33,7 +33,10 @@ fn any_range_of_a_plan_is_that_slice_of_its_full_list() {
         let full = plan.points(&max, 0..total).unwrap();
         assert_eq!(full.len(), total);
         for range in [0..0, 0..7, 13..29, 40..total, total..total] {
-            assert_eq!(plan.points(&max, range.clone()).unwrap(), full[range.clone()]);
+            assert_eq!(
+                plan.points(&max, range.clone()).unwrap(),
+                full[range.clone()]
+            );
         }
         // Shards cover the points once, in order, whatever their count.
         for count in [1, 3, 7, total] {
@@ -52,7 +55,9 @@ fn any_range_of_a_plan_is_that_slice_of_its_full_list() {
         activation_grid(&max, 4).unwrap()
     );
     assert_eq!(
-        SweepPlan::Random { count: 50, seed: 9 }.points(&max, 0..50).unwrap(),
+        SweepPlan::Random { count: 50, seed: 9 }
+            .points(&max, 0..50)
+            .unwrap(),
         random_activations(&max, 50, 9)
     );
 }
@@ -60,7 +65,10 @@ fn any_range_of_a_plan_is_that_slice_of_its_full_list() {
 #[test]
 fn a_grid_too_large_to_count_and_a_bad_shard_are_errors() {
     let err = SweepPlan::Grid { levels: 1_000_000 }.len(4).unwrap_err();
-    assert!(err.to_string().contains("1000000 levels on 4 muscles"), "{err}");
+    assert!(
+        err.to_string().contains("1000000 levels on 4 muscles"),
+        "{err}"
+    );
     assert!(activation_grid(&[1.0; 4], 1_000_000).is_err());
     for (index, count) in [(0, 4), (5, 4), (1, 0)] {
         let err = shard_range(10, index, count).unwrap_err();

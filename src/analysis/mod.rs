@@ -19,6 +19,6 @@ pub use rest::{simulate_to_rest, RestCriterion, RestState, StepChanges};
 pub use stiffness::{finite_difference_stiffness, static_torques, stiffness_at, Stiffness};
 pub use sweep::{
     activation_grid, analyse_point, apply_overrides, max_activations, random_activations,
-    run_sweep, shard_range, Override, RestMethod, SweepError, SweepPlan, SweepPoint,
-    SweepSettings, Variant,
+    run_sweep, shard_range, Override, RestMethod, SweepError, SweepPlan, SweepPoint, SweepSettings,
+    Variant,
 };

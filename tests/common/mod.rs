@@ -2,6 +2,8 @@
 #![allow(clippy::unnecessary_cast)] // casts are needed in the f32 build
 #![allow(dead_code)]
 
+#[cfg(feature = "cli")]
+pub mod cli;
 pub mod joints;
 
 use rapier_muscles::math::Real;

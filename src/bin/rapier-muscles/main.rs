@@ -21,6 +21,7 @@ macro_rules! out {
 mod output;
 mod plot;
 mod reproduce;
+mod shards;
 
 use anyhow::{bail, Context, Result};
 use clap::{Args, Parser, Subcommand, ValueEnum};
@@ -28,8 +29,7 @@ use output::{point_record, OutputDir};
 use rapier_muscles::analysis::inverse::{inverse, InverseSettings};
 use rapier_muscles::analysis::pps::{calibrate, evaluate, CalibrationSettings};
 use rapier_muscles::analysis::{
-    activation_grid, analyse_point, apply_overrides, max_activations, random_activations,
-    run_sweep, Override, RestMethod, SweepSettings,
+    analyse_point, apply_overrides, Override, RestMethod, SweepPlan, SweepSettings,
 };
 use rapier_muscles::arm::{preset, ArmSpec, Rig, PRESET_NAMES};
 use rapier_muscles::math::Real;
@@ -51,6 +51,8 @@ enum Command {
     Rest(RestArgs),
     /// A sweep of rest states over an activation grid or random samples -> DIR/sweep.csv.
     Sweep(SweepArgs),
+    /// Join the shards of one sweep (`sweep --shard I/N`) into DIR/sweep.csv.
+    Merge(MergeArgs),
     /// Calibrate and evaluate the PPS controller -> DIR/pps.json and its tables.
     Pps(PpsArgs),
     /// The activations that reach a goal angle and stiffness per joint.
@@ -131,7 +133,42 @@ struct SweepArgs {
     /// Seed of the random samples.
     #[arg(long, default_value_t = 1)]
     seed: u64,
+    /// Compute only shard I of N (1-based contiguous slices of the points) ->
+    /// DIR/sweep-shard-I-of-N.csv and .json; join the shards with `merge`.
+    #[arg(long, value_name = "I/N", value_parser = parse_shard)]
+    shard: Option<(usize, usize)>,
+    /// Leave the output alone if DIR already holds it complete, from the same sweep (rerun a
+    /// job array and only the missing shards run).
+    #[arg(long)]
+    resume: bool,
+    /// Run even if the estimated time is over a day.
+    #[arg(long)]
+    long: bool,
     /// Output folder (created if missing).
+    #[arg(long)]
+    out: PathBuf,
+    /// Print a JSON summary on stdout.
+    #[arg(long)]
+    json: bool,
+}
+
+/// `I/N` with `1 <= I <= N`.
+fn parse_shard(text: &str) -> std::result::Result<(usize, usize), String> {
+    let parsed = text
+        .split_once('/')
+        .and_then(|(i, n)| Some((i.trim().parse().ok()?, n.trim().parse().ok()?)));
+    match parsed {
+        Some((index, count)) if 1 <= index && index <= count => Ok((index, count)),
+        _ => Err(format!("`{text}`: give I/N with 1 <= I <= N, e.g. 2/4")),
+    }
+}
+
+#[derive(Args, Debug)]
+struct MergeArgs {
+    /// The shards: folders holding sweep-shard-I-of-N files, or the shard files themselves.
+    #[arg(required = true)]
+    inputs: Vec<PathBuf>,
+    /// Output folder for sweep.csv and sweep.json (created if missing).
     #[arg(long)]
     out: PathBuf,
     /// Print a JSON summary on stdout.
@@ -236,6 +273,7 @@ fn run(cli: Cli) -> Result<()> {
     match cli.command {
         Command::Rest(args) => rest(args),
         Command::Sweep(args) => sweep(args),
+        Command::Merge(args) => merge(args),
         Command::Pps(args) => pps(args),
         Command::Inverse(args) => inverse_cmd(args),
         Command::Reproduce(args) => reproduce::run(&reproduce::Options {
@@ -397,35 +435,54 @@ fn rest(args: RestArgs) -> Result<()> {
 
 fn sweep(args: SweepArgs) -> Result<()> {
     let spec = load_arm(&args.arm)?;
-    let maxes = max_activations(&spec);
-    let points = match (args.levels, args.random) {
-        (Some(levels), None) => activation_grid(&maxes, levels)?,
+    let plan = match (args.levels, args.random) {
+        (Some(levels), None) => SweepPlan::Grid { levels },
         (None, Some(count)) => {
             if count == 0 {
                 bail!("--random 0: give at least one sample");
             }
-            random_activations(&maxes, count, args.seed)
+            SweepPlan::Random {
+                count,
+                seed: args.seed,
+            }
         }
         _ => bail!("give either --levels N (a grid) or --random N --seed S (samples)"),
     };
-    let out = OutputDir::create(&args.out)?;
-    let bar = output::progress(points.len() as u64, "sweep");
-    let report = |done: usize| bar.set_position(done as u64);
-    let results = run_sweep(&spec, &points, &settings(&args.run), Some(&report))?;
-    bar.finish_and_clear();
-    out.write_csv("sweep.csv", &output::sweep_csv(&spec, &results)?)?;
-    let files = out.commit()?;
-    if args.json {
+    let job = shards::SweepJob {
+        spec: &spec,
+        overrides: &args.arm.overrides,
+        plan,
+        settings: settings(&args.run),
+        shard: args.shard,
+    };
+    let written = job.run(&args.out, args.resume, args.long)?;
+    report_written("rest states", &written, args.json)
+}
+
+fn merge(args: MergeArgs) -> Result<()> {
+    let written = shards::merge(&args.inputs, &args.out)?;
+    report_written("rest states merged", &written, args.json)
+}
+
+/// Prints what a sweep or merge wrote: rows, how many converged, where.
+fn report_written(what: &str, written: &shards::Written, json: bool) -> Result<()> {
+    let unconverged = written.rows - written.converged;
+    if json {
         let summary = serde_json::json!({
-            "arm": spec.name, "points": results.len(), "files": files,
-            "converged": results.iter().filter(|p| p.converged).count(),
+            "points": written.rows, "converged": written.converged, "unconverged": unconverged,
+            "csv": written.csv, "resumed": written.resumed,
         });
         outln!("{}", serde_json::to_string_pretty(&summary)?)?;
     } else {
+        let resumed = if written.resumed {
+            " (already complete: left alone)"
+        } else {
+            ""
+        };
         outln!(
-            "{} rest states -> {}",
-            results.len(),
-            args.out.join("sweep.csv").display()
+            "{} {what} ({unconverged} unconverged) -> {}{resumed}",
+            written.rows,
+            written.csv.display()
         )?;
     }
     Ok(())

@@ -15,8 +15,9 @@ const STAGING_PREFIX: &str = ".rapier-muscles-staging-";
 
 /// An output folder whose files appear under their final names only when [`Self::commit`] runs:
 /// everything is written into a hidden staging folder first, then renamed. A run that fails or
-/// is killed leaves no partial file under a final name (a killed run's staging folder is removed
-/// by the next run).
+/// is killed leaves no partial file under a final name; a killed run's staging folder is removed
+/// by the next run on the same machine, while runs still going (shards of one sweep writing into
+/// one folder, on this machine or others) keep theirs.
 pub struct OutputDir {
     dir: PathBuf,
     staging: PathBuf,
@@ -32,18 +33,19 @@ impl OutputDir {
                 dir.display()
             )
         })?;
+        let host = host_name();
         if let Ok(entries) = std::fs::read_dir(dir) {
             for entry in entries.flatten() {
-                if entry
-                    .file_name()
-                    .to_string_lossy()
-                    .starts_with(STAGING_PREFIX)
+                let name = entry.file_name().to_string_lossy().to_string();
+                if name
+                    .strip_prefix(STAGING_PREFIX)
+                    .is_some_and(|owner| is_abandoned(owner, &host))
                 {
                     let _ = std::fs::remove_dir_all(entry.path());
                 }
             }
         }
-        let staging = dir.join(format!("{STAGING_PREFIX}{}", std::process::id()));
+        let staging = dir.join(format!("{STAGING_PREFIX}{host}-{}", std::process::id()));
         std::fs::create_dir_all(&staging).with_context(|| {
             format!(
                 "cannot write into the output folder {}: choose a folder you can write to",
@@ -90,6 +92,28 @@ impl OutputDir {
         self.committed = true;
         Ok(files)
     }
+}
+
+/// This machine's name (staging folders of runs on other machines sharing the folder are theirs).
+fn host_name() -> String {
+    std::fs::read_to_string("/proc/sys/kernel/hostname")
+        .map(|h| h.trim().replace(['/', '-'], "_"))
+        .ok()
+        .filter(|h| !h.is_empty())
+        .unwrap_or_else(|| "host".to_string())
+}
+
+/// `true` if the staging folder of `owner` (`HOST-PID`) belongs to a run that is gone: one on
+/// this host whose process no longer exists (or a folder of an older naming).
+fn is_abandoned(owner: &str, host: &str) -> bool {
+    let Some((owner_host, pid)) = owner.rsplit_once('-') else {
+        return true;
+    };
+    if owner_host != host || pid.parse::<u32>().is_err() {
+        return owner_host == host;
+    }
+    let proc = Path::new("/proc");
+    proc.is_dir() && !proc.join(pid).exists()
 }
 
 impl Drop for OutputDir {
@@ -143,7 +167,7 @@ pub fn csv_header(spec: &ArmSpec) -> Vec<String> {
     header
 }
 
-fn csv_row(point: &SweepPoint) -> Vec<String> {
+pub fn csv_row(point: &SweepPoint) -> Vec<String> {
     let mut row: Vec<String> = Vec::new();
     row.extend(point.activations.iter().map(|v| v.to_string()));
     row.extend(point.angles_rad.iter().map(|v| v.to_string()));

@@ -1,0 +1,371 @@
+//! Sweeps written as they run, split into shards and merged: `sweep [--shard I/N] [--resume]`
+//! and `merge`.
+//!
+//! A sweep (or shard) streams its rows into its CSV in chunks, so memory stays bounded for any
+//! number of points, and writes a sidecar JSON next to it: the sweep's identity (format,
+//! version, arm with overrides applied, points, method and its settings) plus which shard it is
+//! and how many rows it holds. `merge` joins the shards of one sweep, in order, into a
+//! `sweep.csv` byte-identical to the unsharded run's, and refuses shards of different sweeps,
+//! missing or doubled shards and truncated files.
+
+use crate::output::{csv_header, csv_row, progress, OutputDir};
+use anyhow::{bail, Context, Result};
+use rapier_muscles::analysis::{
+    max_activations, run_sweep, shard_range, RestMethod, SweepPlan, SweepSettings,
+};
+use rapier_muscles::arm::ArmSpec;
+use serde_json::{json, Value};
+use std::io::{BufRead, BufReader, BufWriter, Write};
+use std::path::{Path, PathBuf};
+
+/// Points run and written per chunk: bounds the rows held in memory.
+const CHUNK_POINTS: usize = 1024;
+
+/// Above this estimated run time a sweep asks for `--long` (or shards), s.
+const LONG_RUN_SECS: f64 = 24.0 * 3600.0;
+
+/// Rough cost of one point on one core, s (BENCHMARKS.md: about 2 ms simulated, 25 us static).
+fn seconds_per_point(method: RestMethod) -> f64 {
+    match method {
+        RestMethod::Simulate => 2e-3,
+        RestMethod::Static => 3e-5,
+    }
+}
+
+/// One sweep run: an arm, its points, how each comes to rest, and the shard to compute.
+pub struct SweepJob<'a> {
+    pub spec: &'a ArmSpec,
+    /// The `--set` overrides as given (already applied to `spec`).
+    pub overrides: &'a [String],
+    pub plan: SweepPlan,
+    pub settings: SweepSettings,
+    /// `(index, count)`, 1-based; `None` for the whole sweep.
+    pub shard: Option<(usize, usize)>,
+}
+
+/// What a finished (or resumed) run wrote.
+pub struct Written {
+    pub csv: PathBuf,
+    pub rows: usize,
+    pub converged: usize,
+    /// The output was already complete (`--resume`) and was left alone.
+    pub resumed: bool,
+}
+
+impl SweepJob<'_> {
+    /// The sweep's identity: equal for every shard of one sweep, and nothing else.
+    fn identity(&self, total: usize) -> Result<Value> {
+        Ok(json!({
+            "format": "rapier-muscles sweep 1",
+            "version": env!("CARGO_PKG_VERSION"),
+            "arm": serde_json::to_value(self.spec)?,
+            "overrides": self.overrides,
+            "plan": serde_json::to_value(self.plan)?,
+            "points": total,
+            "method": self.settings.method.to_string(),
+            "criterion": serde_json::to_value(self.settings.criterion)?,
+            "solver": serde_json::to_value(self.settings.solver)?,
+        }))
+    }
+
+    fn file_stem(&self) -> String {
+        match self.shard {
+            Some((index, count)) => format!("sweep-shard-{index}-of-{count}"),
+            None => "sweep".to_string(),
+        }
+    }
+
+    /// Runs the job into `dir` (`sweep.csv` or `sweep-shard-I-of-N.csv`, each with its `.json`).
+    pub fn run(&self, dir: &Path, resume: bool, long: bool) -> Result<Written> {
+        let muscles = self.spec.muscles.len();
+        let total = self.plan.len(muscles)?;
+        let (index, count) = self.shard.unwrap_or((1, 1));
+        let range = shard_range(total, index, count)?;
+        let identity = self.identity(total)?;
+        let shard = json!({"index": index, "count": count, "first_point": range.start,
+            "points": range.len()});
+        let stem = self.file_stem();
+        let (csv_name, json_name) = (format!("{stem}.csv"), format!("{stem}.json"));
+        if resume {
+            if let Some(done) = complete_output(dir, &json_name, &identity, &shard)? {
+                return Ok(done);
+            }
+        }
+        self.check_run_time(range.len(), long)?;
+        let out = OutputDir::create(dir)?;
+        let staged = out.staged_path(&csv_name);
+        let file = std::fs::File::create(&staged)
+            .with_context(|| format!("cannot write {}", staged.display()))?;
+        let mut writer = csv::Writer::from_writer(BufWriter::new(file));
+        writer.write_record(csv_header(self.spec))?;
+        let max = max_activations(self.spec);
+        let bar = progress(range.len() as u64, &stem);
+        let mut converged = 0;
+        for start in range.clone().step_by(CHUNK_POINTS) {
+            let chunk = start..(start + CHUNK_POINTS).min(range.end);
+            let points = self.plan.points(&max, chunk)?;
+            let done_before = start - range.start;
+            let report = |done: usize| bar.set_position((done_before + done) as u64);
+            let results = run_sweep(self.spec, &points, &self.settings, Some(&report))?;
+            for point in &results {
+                writer.write_record(csv_row(point))?;
+            }
+            converged += results.iter().filter(|p| p.converged).count();
+        }
+        bar.finish_and_clear();
+        let mut inner = writer
+            .into_inner()
+            .map_err(|e| anyhow::anyhow!("cannot write {}: {}", staged.display(), e.error()))?;
+        inner
+            .flush()
+            .with_context(|| format!("cannot write {}", staged.display()))?;
+        let sidecar = json!({
+            "sweep": identity, "shard": shard, "rows": range.len(), "converged": converged,
+            "csv": csv_name, "command": std::env::args().collect::<Vec<_>>(),
+        });
+        out.write_text(&json_name, &serde_json::to_string_pretty(&sidecar)?)?;
+        out.commit()?;
+        Ok(Written {
+            csv: dir.join(csv_name),
+            rows: range.len(),
+            converged,
+            resumed: false,
+        })
+    }
+
+    /// Refuses a run estimated to take longer than a day, unless `long`.
+    fn check_run_time(&self, points: usize, long: bool) -> Result<()> {
+        let threads = self.settings.threads.unwrap_or_else(|| {
+            std::thread::available_parallelism().map_or(1, std::num::NonZeroUsize::get)
+        });
+        let secs = points as f64 * seconds_per_point(self.settings.method) / threads as f64;
+        if secs > LONG_RUN_SECS && !long {
+            bail!(
+                "{points} points would take about {:.0} hours on {threads} thread(s): split the \
+                 sweep with --shard I/N (and `merge`), or pass --long to run it anyway",
+                secs / 3600.0
+            );
+        }
+        Ok(())
+    }
+}
+
+/// The output named by `json_name` in `dir`, if it is complete and of this sweep and shard.
+fn complete_output(
+    dir: &Path,
+    json_name: &str,
+    identity: &Value,
+    shard: &Value,
+) -> Result<Option<Written>> {
+    let Ok(text) = std::fs::read_to_string(dir.join(json_name)) else {
+        return Ok(None);
+    };
+    let Ok(sidecar) = serde_json::from_str::<Value>(&text) else {
+        return Ok(None);
+    };
+    if sidecar["sweep"] != *identity || sidecar["shard"] != *shard {
+        bail!(
+            "{} holds a different sweep (arm, points, method or version): choose another \
+             folder, or remove it to start again",
+            dir.join(json_name).display()
+        );
+    }
+    let csv = dir.join(sidecar["csv"].as_str().unwrap_or_default());
+    let rows = sidecar["rows"].as_u64().unwrap_or(u64::MAX) as usize;
+    if count_rows(&csv).ok() != Some(rows) {
+        return Ok(None);
+    }
+    Ok(Some(Written {
+        csv,
+        rows,
+        converged: sidecar["converged"].as_u64().unwrap_or(0) as usize,
+        resumed: true,
+    }))
+}
+
+/// The data rows of a CSV file (lines after the header).
+fn count_rows(path: &Path) -> Result<usize> {
+    let file =
+        std::fs::File::open(path).with_context(|| format!("cannot read {}", path.display()))?;
+    let lines = BufReader::new(file).lines().count();
+    Ok(lines.saturating_sub(1))
+}
+
+/// One shard's sidecar as `merge` reads it.
+struct ShardFile {
+    index: usize,
+    count: usize,
+    rows: usize,
+    converged: usize,
+    identity: Value,
+    csv: PathBuf,
+}
+
+impl ShardFile {
+    fn read(json_path: &Path) -> Result<Self> {
+        let text = std::fs::read_to_string(json_path)
+            .with_context(|| format!("cannot read {}", json_path.display()))?;
+        let sidecar: Value = serde_json::from_str(&text)
+            .with_context(|| format!("{} is not a shard's JSON", json_path.display()))?;
+        let number = |v: &Value, what: &str| {
+            v.as_u64().map(|n| n as usize).with_context(|| {
+                format!(
+                    "{}: `{what}` missing: not a shard's JSON",
+                    json_path.display()
+                )
+            })
+        };
+        let csv_name = sidecar["csv"]
+            .as_str()
+            .with_context(|| format!("{}: no `csv`", json_path.display()))?;
+        Ok(Self {
+            index: number(&sidecar["shard"]["index"], "shard.index")?,
+            count: number(&sidecar["shard"]["count"], "shard.count")?,
+            rows: number(&sidecar["rows"], "rows")?,
+            converged: number(&sidecar["converged"], "converged")?,
+            identity: sidecar["sweep"].clone(),
+            csv: json_path.with_file_name(csv_name),
+        })
+    }
+}
+
+/// The shard sidecars among `inputs`: folders (every `sweep-shard-*.json` in them), shard JSON
+/// files, or shard CSV files (their JSON next to them).
+fn shard_sidecars(inputs: &[PathBuf]) -> Result<Vec<PathBuf>> {
+    let mut found = Vec::new();
+    for input in inputs {
+        if input.is_dir() {
+            let entries = std::fs::read_dir(input)
+                .with_context(|| format!("cannot read the folder {}", input.display()))?;
+            for entry in entries.flatten() {
+                let name = entry.file_name().to_string_lossy().to_string();
+                if name.starts_with("sweep-shard-") && name.ends_with(".json") {
+                    found.push(entry.path());
+                }
+            }
+        } else if input.exists() {
+            found.push(input.with_extension("json"));
+        } else {
+            bail!("file not found: {}", input.display());
+        }
+    }
+    found.sort();
+    found.dedup();
+    if found.is_empty() {
+        bail!("no shard files (sweep-shard-I-of-N.json) among the inputs");
+    }
+    Ok(found)
+}
+
+/// Joins the shards among `inputs` into `dir/sweep.csv` (and its `sweep.json`).
+pub fn merge(inputs: &[PathBuf], dir: &Path) -> Result<Written> {
+    let mut shards = shard_sidecars(inputs)?
+        .iter()
+        .map(|path| ShardFile::read(path))
+        .collect::<Result<Vec<_>>>()?;
+    shards.sort_by_key(|s| s.index);
+    let first = &shards[0];
+    let count = first.count;
+    for shard in &shards {
+        if shard.identity != first.identity || shard.count != count {
+            bail!(
+                "{} is a shard of another sweep (arm, points, method, version or shard count \
+                 differ from {})",
+                shard.csv.display(),
+                first.csv.display()
+            );
+        }
+    }
+    let present: Vec<usize> = shards.iter().map(|s| s.index).collect();
+    if let Some(double) = present.windows(2).find(|w| w[0] == w[1]) {
+        bail!("shard {}/{count} is given twice", double[0]);
+    }
+    let missing: Vec<String> = (1..=count)
+        .filter(|i| !present.contains(i))
+        .map(|i| format!("{i}/{count}"))
+        .collect();
+    if !missing.is_empty() {
+        bail!(
+            "shard(s) {} missing: run `sweep ... --shard I/N` for each (with --resume to keep the \
+             others)",
+            missing.join(", ")
+        );
+    }
+    let out = OutputDir::create(dir)?;
+    let staged = out.staged_path("sweep.csv");
+    let file = std::fs::File::create(&staged)
+        .with_context(|| format!("cannot write {}", staged.display()))?;
+    let mut writer = BufWriter::new(file);
+    let mut header: Option<String> = None;
+    for shard in &shards {
+        append_rows(shard, &mut header, &mut writer)?;
+    }
+    writer
+        .flush()
+        .with_context(|| format!("cannot write {}", staged.display()))?;
+    let rows: usize = shards.iter().map(|s| s.rows).sum();
+    let converged: usize = shards.iter().map(|s| s.converged).sum();
+    let sidecar = json!({
+        "sweep": first.identity, "shards": count, "rows": rows, "converged": converged,
+        "csv": "sweep.csv", "command": std::env::args().collect::<Vec<_>>(),
+    });
+    out.write_text("sweep.json", &serde_json::to_string_pretty(&sidecar)?)?;
+    out.commit()?;
+    Ok(Written {
+        csv: dir.join("sweep.csv"),
+        rows,
+        converged,
+        resumed: false,
+    })
+}
+
+/// Copies a shard's rows (and, for the first, its header) to `writer`, checking its header and
+/// row count.
+fn append_rows(
+    shard: &ShardFile,
+    header: &mut Option<String>,
+    writer: &mut impl Write,
+) -> Result<()> {
+    let path = &shard.csv;
+    let file = std::fs::File::open(path).with_context(|| {
+        let (index, count) = (shard.index, shard.count);
+        format!(
+            "shard {index}/{count}: cannot read {}: run it again (`sweep ... --shard \
+             {index}/{count} --resume`)",
+            path.display()
+        )
+    })?;
+    let mut lines = BufReader::new(file).split(b'\n');
+    let first = lines
+        .next()
+        .transpose()?
+        .with_context(|| format!("{} is empty", path.display()))?;
+    let first = String::from_utf8_lossy(&first).to_string();
+    match header {
+        Some(h) if *h != first => {
+            bail!("{} has another header than the first shard", path.display())
+        }
+        Some(_) => {}
+        None => {
+            writer.write_all(first.as_bytes())?;
+            writer.write_all(b"\n")?;
+            *header = Some(first);
+        }
+    }
+    let mut rows = 0;
+    for line in lines {
+        writer.write_all(&line?)?;
+        writer.write_all(b"\n")?;
+        rows += 1;
+    }
+    if rows != shard.rows {
+        bail!(
+            "shard {}/{}: {} has {rows} rows, its JSON says {}: run the shard again",
+            shard.index,
+            shard.count,
+            path.display(),
+            shard.rows
+        );
+    }
+    Ok(())
+}
