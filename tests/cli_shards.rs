@@ -107,7 +107,9 @@ fn sweeps_too_large_to_count_or_to_run_are_refused_before_they_start() {
     let out = dir.join("out");
     let out_arg = out.to_str().unwrap();
     fails_with(
-        &["sweep", "--arm", "two-dof", "--levels", "1000000", "--out", out_arg],
+        &[
+            "sweep", "--arm", "two-dof", "--levels", "1000000", "--out", out_arg,
+        ],
         "more points than can be counted",
     );
     fails_with(
@@ -115,7 +117,9 @@ fn sweeps_too_large_to_count_or_to_run_are_refused_before_they_start() {
         "--shard I/N",
     );
     fails_with(
-        &["sweep", "--random", "10", "--shard", "5/4", "--out", out_arg],
+        &[
+            "sweep", "--random", "10", "--shard", "5/4", "--out", out_arg,
+        ],
         "1 <= I <= N",
     );
     assert!(!out.exists(), "a refused sweep created its folder");

@@ -53,4 +53,3 @@ pub fn fails_with(args: &[&str], needle: &str) {
         "{stderr}"
     );
 }
-
