@@ -8,7 +8,8 @@
 #   scripts/slurm_sweep.sh --shards 16 --out /scratch/me/sweep -- --arm two-dof --levels 21 --method static
 # Shards write DIR/shards/sweep-shard-I-of-N.{csv,json}; the merge writes DIR/sweep.{csv,json}.
 # Shards run with --resume: submitting the same sweep again runs only the shards that are
-# missing or incomplete, then the merge. Extra sbatch options go in SBATCH_OPTIONS (e.g.
+# missing or incomplete, then the merge. If a shard fails, the merge is cancelled: its log
+# (DIR/logs/shard-I.log) says why. Extra sbatch options go in SBATCH_OPTIONS (e.g.
 # "--partition=short --time=2:00:00").
 set -euo pipefail
 
@@ -40,8 +41,9 @@ array=$(sbatch --parsable ${SBATCH_OPTIONS:-} --job-name=sweep-shards --array=1-
     --wrap="$(printf '%q' "$bin") sweep$args --threads $threads --shard \$SLURM_ARRAY_TASK_ID/$shards --resume --out $(printf '%q' "$out/shards")")
 # shellcheck disable=SC2086
 merge=$(sbatch --parsable ${SBATCH_OPTIONS:-} --job-name=sweep-merge --dependency=afterok:"$array" \
+    --kill-on-invalid-dep=yes \
     --output="$out/logs/merge.log" \
     --wrap="$(printf '%q' "$bin") merge $(printf '%q' "$out/shards") --out $(printf '%q' "$out")")
 echo "shards: job array $array ($shards tasks), logs in $out/logs"
-echo "merge:  job $merge, after every shard succeeded"
+echo "merge:  job $merge, after every shard succeeded (cancelled if one fails: see its log, fix, submit again)"
 echo "result: $out/sweep.csv (and sweep.json); watch with: squeue -j $array,$merge"

@@ -24,11 +24,11 @@ const CHUNK_POINTS: usize = 1024;
 /// Above this estimated run time a sweep asks for `--long` (or shards), s.
 const LONG_RUN_SECS: f64 = 24.0 * 3600.0;
 
-/// Rough cost of one point on one core, s (BENCHMARKS.md: about 2 ms simulated, 25 us static).
+/// Rough cost of one two-dof point on one core, s (BENCHMARKS.md: 2.1 ms simulated, 45 us static).
 fn seconds_per_point(method: RestMethod) -> f64 {
     match method {
         RestMethod::Simulate => 2e-3,
-        RestMethod::Static => 3e-5,
+        RestMethod::Static => 5e-5,
     }
 }
 
