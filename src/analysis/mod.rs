@@ -10,6 +10,7 @@ pub mod pps;
 pub mod rest;
 pub mod stiffness;
 pub mod sweep;
+pub mod trajectory;
 
 pub use equilibrium::{
     analyse_rest_state, scan_equilibria, solve_equilibrium, solve_equilibrium_from, Equilibrium,
@@ -22,3 +23,4 @@ pub use sweep::{
     run_sweep, shard_range, Override, RestMethod, SweepError, SweepPlan, SweepPoint, SweepSettings,
     Variant,
 };
+pub use trajectory::{simulate_schedule, ActivationSchedule, Trajectory, TrajectorySample};
