@@ -445,3 +445,78 @@ fn negative_numbers_parse_in_lists_and_a_missing_file_says_so() {
         "{message}"
     );
 }
+
+#[test]
+fn simulate_writes_the_time_series_of_a_schedule_with_provenance_a_plot_and_poses() {
+    let dir = temp_dir("simulate");
+    let schedule = dir.join("schedule.csv");
+    std::fs::write(
+        &schedule,
+        "time_s,bf,be,of,oe\n0,0.8,0.2,0.3,0.6\n1,0.2,0.7,0.6,0.1\n",
+    )
+    .unwrap();
+    let out = dir.join("out");
+    let summary = json_of(&[
+        "simulate",
+        "--arm",
+        "two-dof",
+        "--schedule",
+        schedule.to_str().unwrap(),
+        "--duration",
+        "3",
+        "--every",
+        "3",
+        "--out",
+        out.to_str().unwrap(),
+        "--json",
+    ]);
+    // 90 steps of 1/30 s, every third kept, plus the start.
+    assert_eq!(summary["samples"], 31);
+    let (header, rows) = read_csv(&out.join("trajectory.csv"));
+    assert_eq!(header[0], "time_s");
+    for column in [
+        "theta_outer",
+        "omega_base",
+        "tension_base_flexor",
+        "length_outer_extensor",
+    ] {
+        assert!(header.iter().any(|h| h == column), "{column} in {header:?}");
+    }
+    assert_eq!(rows.len(), 31);
+    let act = header.iter().position(|h| h == "act_base_flexor").unwrap();
+    assert_eq!(rows[0][act], "0.8");
+    assert_eq!(rows[30][act], "0.2");
+    assert_eq!(rows[30][0], "3");
+    assert!(rows.iter().flatten().all(|v| v != "-0"), "a -0 in the CSV");
+    let sidecar: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("trajectory.json")).unwrap())
+            .unwrap();
+    assert_eq!(sidecar["arm"]["name"], "two-dof");
+    assert_eq!(sidecar["run"]["every_steps"], 3);
+    assert!(sidecar["version"].is_string() && sidecar["command"].is_array());
+    let poses = std::fs::read_to_string(out.join("poses.svg")).unwrap();
+    let doc = roxmltree::Document::parse(&poses).unwrap();
+    let nested = doc
+        .root_element()
+        .children()
+        .filter(|n| n.has_tag_name("svg"))
+        .count();
+    assert_eq!(nested, 6);
+    for plot in ["trajectory.svg", "trajectory.png"] {
+        assert!(
+            std::fs::metadata(out.join(plot)).unwrap().len() > 1000,
+            "{plot}"
+        );
+    }
+    fails_with(
+        &[
+            "simulate",
+            "--arm",
+            "two-dof",
+            "--out",
+            out.to_str().unwrap(),
+        ],
+        "--act",
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}

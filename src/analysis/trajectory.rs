@@ -192,11 +192,13 @@ fn sample(rig: &Rig, time_secs: Real) -> Result<TrajectorySample, RigError> {
         .zip(rig.moment_arms()?)
         .map(|(length_m, arms)| Spindle {
             length_m,
-            lengthening_velocity: -arms
-                .iter()
-                .zip(&velocities)
-                .map(|(r, w)| r * w)
-                .sum::<Real>(),
+            // `0 - sum`, not `-sum`: a still arm gives +0, not -0.
+            lengthening_velocity: 0.0
+                - arms
+                    .iter()
+                    .zip(&velocities)
+                    .map(|(r, w)| r * w)
+                    .sum::<Real>(),
         })
         .collect();
     Ok(TrajectorySample {

@@ -22,6 +22,7 @@ mod output;
 mod plot;
 mod reproduce;
 mod shards;
+mod simulate;
 
 use anyhow::{bail, Context, Result};
 use clap::{Args, Parser, Subcommand, ValueEnum};
@@ -29,7 +30,8 @@ use output::{point_record, OutputDir};
 use rapier_muscles::analysis::inverse::{inverse, InverseSettings};
 use rapier_muscles::analysis::pps::{calibrate, evaluate, CalibrationSettings};
 use rapier_muscles::analysis::{
-    analyse_point, apply_overrides, Override, RestMethod, SweepPlan, SweepSettings,
+    analyse_point, apply_overrides, simulate_schedule, ActivationSchedule, Override, RestMethod,
+    SweepPlan, SweepSettings,
 };
 use rapier_muscles::arm::{preset, ArmSpec, Rig, PRESET_NAMES};
 use rapier_muscles::math::Real;
@@ -53,6 +55,9 @@ enum Command {
     Sweep(SweepArgs),
     /// Join the shards of one sweep (`sweep --shard I/N`) into DIR/sweep.csv.
     Merge(MergeArgs),
+    /// Run an activation schedule from the zero start -> DIR/trajectory.csv, a plot of angles
+    /// and tensions over time, and a strip of poses.
+    Simulate(SimulateArgs),
     /// Calibrate and evaluate the PPS controller -> DIR/pps.json and its tables.
     Pps(PpsArgs),
     /// The activations that reach a goal angle and stiffness per joint.
@@ -161,6 +166,31 @@ fn parse_shard(text: &str) -> std::result::Result<(usize, usize), String> {
         Some((index, count)) if 1 <= index && index <= count => Ok((index, count)),
         _ => Err(format!("`{text}`: give I/N with 1 <= I <= N, e.g. 2/4")),
     }
+}
+
+#[derive(Args, Debug)]
+struct SimulateArgs {
+    #[command(flatten)]
+    arm: ArmChoice,
+    /// Constant activations, one per muscle in model order, comma separated (N).
+    #[arg(long, value_name = "A1,A2,...", allow_hyphen_values = true)]
+    act: Option<String>,
+    /// A CSV of `time_s,a1,a2,...` rows instead: each row's activations hold from its time on
+    /// (the first row at 0 s; a header row is allowed).
+    #[arg(long, conflicts_with = "act")]
+    schedule: Option<PathBuf>,
+    /// Simulated time, s.
+    #[arg(long, default_value_t = 5.0)]
+    duration: Real,
+    /// Keep every N-th step (and the last).
+    #[arg(long, default_value_t = 1)]
+    every: usize,
+    /// Output folder (created if missing).
+    #[arg(long)]
+    out: PathBuf,
+    /// Print a JSON summary on stdout.
+    #[arg(long)]
+    json: bool,
 }
 
 #[derive(Args, Debug)]
@@ -274,6 +304,7 @@ fn run(cli: Cli) -> Result<()> {
         Command::Rest(args) => rest(args),
         Command::Sweep(args) => sweep(args),
         Command::Merge(args) => merge(args),
+        Command::Simulate(args) => simulate_cmd(args),
         Command::Pps(args) => pps(args),
         Command::Inverse(args) => inverse_cmd(args),
         Command::Reproduce(args) => reproduce::run(&reproduce::Options {
@@ -457,6 +488,50 @@ fn sweep(args: SweepArgs) -> Result<()> {
     };
     let written = job.run(&args.out, args.resume, args.long)?;
     report_written("rest states", &written, args.json)
+}
+
+fn simulate_cmd(args: SimulateArgs) -> Result<()> {
+    let spec = load_arm(&args.arm)?;
+    let schedule = match (&args.act, &args.schedule) {
+        (Some(act), None) => ActivationSchedule::constant(parse_numbers(act, "--act")?),
+        (None, Some(path)) => {
+            let text = std::fs::read_to_string(path).with_context(|| {
+                format!(
+                    "file not found or unreadable: {} (the schedule CSV)",
+                    path.display()
+                )
+            })?;
+            ActivationSchedule::from_csv_str(&text)
+                .with_context(|| format!("in the schedule {}", path.display()))?
+        }
+        _ => {
+            bail!("give --act A1,A2,... (constant) or --schedule FILE.csv (time_s,a1,a2,... rows)")
+        }
+    };
+    if args.every == 0 {
+        bail!("--every 0: keep at least every step (1)");
+    }
+    let mut rig = Rig::from_spec(&spec)?;
+    let trajectory = simulate_schedule(&mut rig, &schedule, args.duration, args.every)?;
+    let out = OutputDir::create(&args.out)?;
+    let run = serde_json::json!({"duration_secs": args.duration, "every_steps": args.every});
+    simulate::write(&out, &spec, &schedule, &trajectory, run)?;
+    let files = out.commit()?;
+    let last = trajectory.samples.last().map(|s| s.angles_rad.clone());
+    if args.json {
+        let summary = serde_json::json!({
+            "samples": trajectory.samples.len(), "final_angles_rad": last, "files": files,
+        });
+        outln!("{}", serde_json::to_string_pretty(&summary)?)?;
+    } else {
+        outln!(
+            "{} samples over {} s -> {}",
+            trajectory.samples.len(),
+            args.duration,
+            args.out.join("trajectory.csv").display()
+        )?;
+    }
+    Ok(())
 }
 
 fn merge(args: MergeArgs) -> Result<()> {

@@ -137,3 +137,90 @@ pub fn write_figure(svg: &Path, png: &Path, panels: &[Panel]) -> Result<()> {
     )?;
     Ok(())
 }
+
+/// One panel of a time series figure: named lines over a shared x axis.
+pub struct SeriesPanel {
+    pub title: String,
+    pub x_label: String,
+    pub y_label: String,
+    /// `(name, points)`, each drawn in its own colour and named in the legend.
+    pub series: Vec<(String, Vec<(f64, f64)>)>,
+}
+
+/// Distinct line colours (the series cycle through them).
+const PALETTE: [RGBColor; 6] = [
+    RGBColor(31, 119, 180),
+    RGBColor(214, 39, 40),
+    RGBColor(44, 160, 44),
+    RGBColor(255, 127, 14),
+    RGBColor(148, 103, 189),
+    RGBColor(140, 86, 75),
+];
+
+fn draw_series<DB: DrawingBackend>(
+    root: DrawingArea<DB, Shift>,
+    panels: &[SeriesPanel],
+) -> Result<()>
+where
+    DB::ErrorType: 'static,
+{
+    let err = |e| anyhow!("plotting failed: {e:?}");
+    root.fill(&WHITE).map_err(err)?;
+    let areas = root.split_evenly((panels.len(), 1));
+    for (area, panel) in areas.iter().zip(panels) {
+        let points = || panel.series.iter().flat_map(|(_, p)| p.iter());
+        let (x0, x1) = bounds(points().map(|p| p.0));
+        let (y0, y1) = bounds(points().map(|p| p.1));
+        let mut chart = ChartBuilder::on(area)
+            .caption(&panel.title, ("sans-serif", 18))
+            .margin(12)
+            .x_label_area_size(42)
+            .y_label_area_size(70)
+            .build_cartesian_2d(x0..x1, y0..y1)
+            .map_err(err)?;
+        chart
+            .configure_mesh()
+            .x_desc(panel.x_label.as_str())
+            .y_desc(panel.y_label.as_str())
+            .label_style(("sans-serif", 13))
+            .draw()
+            .map_err(err)?;
+        for (i, (name, line)) in panel.series.iter().enumerate() {
+            let colour = PALETTE[i % PALETTE.len()];
+            chart
+                .draw_series(LineSeries::new(
+                    line.iter().copied(),
+                    colour.stroke_width(2),
+                ))
+                .map_err(err)?
+                .label(name.as_str())
+                .legend(move |(x, y)| {
+                    PathElement::new([(x, y), (x + 18, y)], colour.stroke_width(2))
+                });
+        }
+        chart
+            .configure_series_labels()
+            .background_style(WHITE.mix(0.85))
+            .border_style(BLACK)
+            .label_font(("sans-serif", 12))
+            .draw()
+            .map_err(err)?;
+    }
+    root.present().map_err(err)?;
+    Ok(())
+}
+
+/// Writes the time series panels stacked vertically to `svg` and `png`.
+pub fn write_series_figure(svg: &Path, png: &Path, panels: &[SeriesPanel]) -> Result<()> {
+    ensure_font();
+    let height = 360 * panels.len() as u32;
+    draw_series(
+        SVGBackend::new(svg, (900, height)).into_drawing_area(),
+        panels,
+    )?;
+    draw_series(
+        BitMapBackend::new(png, (900, height)).into_drawing_area(),
+        panels,
+    )?;
+    Ok(())
+}
