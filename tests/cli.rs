@@ -520,3 +520,56 @@ fn simulate_writes_the_time_series_of_a_schedule_with_provenance_a_plot_and_pose
     );
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+#[test]
+fn every_row_says_its_kind_and_rest_exits_3_on_an_unconverged_state() {
+    let dir = temp_dir("kinds");
+    let model = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/examples/models/one_dof_short_muscles.toml"
+    );
+    // Short muscles at (0.1, 0.8): the arm creeps near -pi/2 until the 600 s cap.
+    let rest = ["rest", "--arm", model, "--act", "0.1,0.8"];
+    let out = run(&rest);
+    assert_eq!(out.status.code(), Some(3), "{out:?}");
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(stdout.contains("kind: unconverged"), "{stdout}");
+    assert!(String::from_utf8_lossy(&out.stderr).contains("--allow-unconverged"));
+    let mut allowed = rest.to_vec();
+    allowed.extend(["--allow-unconverged", "--json"]);
+    assert_eq!(json_of(&allowed)["kind"], "unconverged");
+    let record = json_of(&["rest", "--arm", "one-dof", "--act", "0.5,0.2", "--json"]);
+    assert_eq!(record["kind"], "rest");
+    // A sweep counts its rows per kind, in its summary, its sidecar and its kind column.
+    let out_dir = dir.join("sweep");
+    let summary = json_of(&[
+        "sweep",
+        "--arm",
+        model,
+        "--levels",
+        "11",
+        "--method",
+        "static",
+        "--out",
+        out_dir.to_str().unwrap(),
+        "--json",
+    ]);
+    let (header, rows) = read_csv(&out_dir.join("sweep.csv"));
+    let kind = header.iter().position(|h| h == "kind").unwrap();
+    let sidecar: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out_dir.join("sweep.json")).unwrap())
+            .unwrap();
+    let mut total = 0;
+    for name in ["rest", "at_limit", "neutral", "unstable", "unconverged"] {
+        let count = rows.iter().filter(|r| r[kind] == name).count();
+        assert_eq!(summary["kinds"][name], count, "{name}");
+        assert_eq!(sidecar["kinds"][name], count, "{name}");
+        total += count;
+    }
+    assert_eq!(total, 121);
+    assert!(
+        summary["kinds"]["at_limit"].as_u64().unwrap() > 0,
+        "{summary}"
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}

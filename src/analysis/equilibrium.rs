@@ -89,12 +89,84 @@ pub struct Equilibrium {
     pub converged: bool,
 }
 
+/// What a result state is, one word for every row of every output (see [`Equilibrium::kind`]).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum RestKind {
+    /// A converged, stable rest with every joint free.
+    Rest,
+    /// Converged, every free direction restoring, some joint held at (or past) a limit.
+    AtLimit,
+    /// Converged, but some direction has zero stiffness (slack muscles): the arm can sit anywhere
+    /// along it, and where it stopped depends on how it got there.
+    Neutral,
+    /// Converged on an equilibrium a disturbance moves away from.
+    Unstable,
+    /// The run or the solver stopped at its cap before the state settled: not a rest.
+    Unconverged,
+}
+
+impl RestKind {
+    /// Every kind, in the order reports list them.
+    pub const ALL: [Self; 5] = [
+        Self::Rest,
+        Self::AtLimit,
+        Self::Neutral,
+        Self::Unstable,
+        Self::Unconverged,
+    ];
+
+    /// The name outputs use (`rest`, `at_limit`, `neutral`, `unstable`, `unconverged`).
+    #[must_use]
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::Rest => "rest",
+            Self::AtLimit => "at_limit",
+            Self::Neutral => "neutral",
+            Self::Unstable => "unstable",
+            Self::Unconverged => "unconverged",
+        }
+    }
+}
+
+impl std::fmt::Display for RestKind {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
 impl Equilibrium {
     /// `true` for a strict equilibrium: stable or unstable, not neutral, and converged.
     #[must_use]
     pub fn is_strict(&self) -> bool {
         self.converged && self.stability != Stability::Neutral
     }
+
+    /// The state's kind, by precedence: unconverged, neutral, unstable, at a limit, rest.
+    #[must_use]
+    pub fn kind(&self) -> RestKind {
+        if !self.converged {
+            RestKind::Unconverged
+        } else if self.stability == Stability::Neutral {
+            RestKind::Neutral
+        } else if self.stability == Stability::Unstable {
+            RestKind::Unstable
+        } else if self.at_limit.iter().any(|&held| held) {
+            RestKind::AtLimit
+        } else {
+            RestKind::Rest
+        }
+    }
+}
+
+/// How many of `states` are of each kind, in [`RestKind::ALL`]'s order (kinds with none
+/// included).
+#[must_use]
+pub fn count_kinds(states: &[Equilibrium]) -> Vec<(RestKind, usize)> {
+    RestKind::ALL
+        .iter()
+        .map(|&kind| (kind, states.iter().filter(|s| s.kind() == kind).count()))
+        .collect()
 }
 
 /// Torques, stiffness matrix and muscle states at one pose (the full stiffness breakdown is
@@ -145,14 +217,16 @@ fn clamp_to_limits(rig: &Rig, angles: &mut [Real]) {
     }
 }
 
-/// Joints held at a limit: at it and pushed into it (or not pulled away).
+/// Joints held at a limit: past it (a simulated joint rests a little beyond its limit, Rapier's
+/// limit being a soft constraint), or at it and pushed into it (or not pulled away).
 fn held_at_limit(rig: &Rig, angles: &[Real], torques: &[Real]) -> Vec<bool> {
     rig.joints()
         .iter()
         .zip(angles.iter().zip(torques))
         .map(|(joint, (&angle, &torque))| {
             let [lower, upper] = joint.limits_rad;
-            (angle >= upper && torque >= 0.0) || (angle <= lower && torque <= 0.0)
+            let past = angle > upper || angle < lower;
+            past || (angle >= upper && torque >= 0.0) || (angle <= lower && torque <= 0.0)
         })
         .collect()
 }

@@ -13,8 +13,8 @@ pub mod sweep;
 pub mod trajectory;
 
 pub use equilibrium::{
-    analyse_rest_state, scan_equilibria, solve_equilibrium, solve_equilibrium_from, Equilibrium,
-    SolverSettings, Stability,
+    analyse_rest_state, count_kinds, scan_equilibria, solve_equilibrium, solve_equilibrium_from,
+    Equilibrium, RestKind, SolverSettings, Stability,
 };
 pub use rest::{simulate_to_rest, RestCriterion, RestState, StepChanges};
 pub use stiffness::{finite_difference_stiffness, static_torques, stiffness_at, Stiffness};

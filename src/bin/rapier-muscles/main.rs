@@ -121,6 +121,9 @@ struct RestArgs {
     /// Print one JSON object instead of a table.
     #[arg(long)]
     json: bool,
+    /// Exit 0 on an unconverged state (by default `rest` exits with status 3 after printing it).
+    #[arg(long)]
+    allow_unconverged: bool,
 }
 
 #[derive(Args, Debug)]
@@ -283,6 +286,10 @@ fn main() -> ExitCode {
     match result {
         Ok(()) => ExitCode::SUCCESS,
         Err(error) if is_broken_pipe(&error) => ExitCode::from(BROKEN_PIPE_STATUS),
+        Err(error) if error.downcast_ref::<UnconvergedRest>().is_some() => {
+            eprintln!("error: {error:#}");
+            ExitCode::from(UNCONVERGED_STATUS)
+        }
         Err(error) => {
             eprintln!("error: {error:#}");
             ExitCode::from(2)
@@ -414,8 +421,39 @@ fn rest(args: RestArgs) -> Result<()> {
             "{}",
             serde_json::to_string_pretty(&point_record(&spec, &point))?
         )?;
-        return Ok(());
+    } else {
+        print_rest(&spec, &args, &point)?;
     }
+    if !point.converged && !args.allow_unconverged {
+        return Err(UnconvergedRest.into());
+    }
+    Ok(())
+}
+
+/// `rest` found no rest (the run or the solver hit its cap): exit status
+/// [`UNCONVERGED_STATUS`] after the output, unless `--allow-unconverged`.
+#[derive(Debug)]
+struct UnconvergedRest;
+
+impl std::fmt::Display for UnconvergedRest {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(
+            "the state did not converge (kind `unconverged`): it is not a rest; pass \
+             --allow-unconverged to exit 0 anyway",
+        )
+    }
+}
+
+impl std::error::Error for UnconvergedRest {}
+
+/// The exit status of `rest` on an unconverged state.
+const UNCONVERGED_STATUS: u8 = 3;
+
+fn print_rest(
+    spec: &ArmSpec,
+    args: &RestArgs,
+    point: &rapier_muscles::analysis::SweepPoint,
+) -> Result<()> {
     outln!(
         "arm `{}` at rest ({}):",
         spec.name,
@@ -452,7 +490,8 @@ fn rest(args: RestArgs) -> Result<()> {
         )?;
     }
     outln!(
-        "stability: {:?}; {}; {} steps",
+        "kind: {}; stability: {:?}; {}; {} steps",
+        point.kind(),
         point.stability,
         if point.converged {
             "converged"
@@ -539,13 +578,13 @@ fn merge(args: MergeArgs) -> Result<()> {
     report_written("rest states merged", &written, args.json)
 }
 
-/// Prints what a sweep or merge wrote: rows, how many converged, where.
+/// Prints what a sweep or merge wrote: rows, how many of each kind, where.
 fn report_written(what: &str, written: &shards::Written, json: bool) -> Result<()> {
     let unconverged = written.rows - written.converged;
     if json {
         let summary = serde_json::json!({
             "points": written.rows, "converged": written.converged, "unconverged": unconverged,
-            "csv": written.csv, "resumed": written.resumed,
+            "kinds": written.kinds, "csv": written.csv, "resumed": written.resumed,
         });
         outln!("{}", serde_json::to_string_pretty(&summary)?)?;
     } else {
@@ -554,9 +593,15 @@ fn report_written(what: &str, written: &shards::Written, json: bool) -> Result<(
         } else {
             ""
         };
+        let kinds: Vec<String> = written
+            .kinds
+            .iter()
+            .map(|(kind, count)| format!("{count} {kind}"))
+            .collect();
         outln!(
-            "{} {what} ({unconverged} unconverged) -> {}{resumed}",
+            "{} {what} ({}) -> {}{resumed}",
             written.rows,
+            kinds.join(", "),
             written.csv.display()
         )?;
     }

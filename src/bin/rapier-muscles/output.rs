@@ -161,6 +161,7 @@ pub fn csv_header(spec: &ArmSpec) -> Vec<String> {
         "steps",
         "converged",
         "stability",
+        "kind",
     ] {
         header.push(flag.to_string());
     }
@@ -181,6 +182,7 @@ pub fn csv_row(point: &SweepPoint) -> Vec<String> {
     row.push(point.steps.to_string());
     row.push(point.converged.to_string());
     row.push(stability_name(point.stability).to_string());
+    row.push(point.kind().name().to_string());
     row
 }
 
@@ -218,6 +220,7 @@ pub fn point_record(spec: &ArmSpec, point: &SweepPoint) -> Value {
     map.insert("steps".into(), json!(point.steps));
     map.insert("converged".into(), json!(point.converged));
     map.insert("stability".into(), json!(stability_name(point.stability)));
+    map.insert("kind".into(), json!(point.kind().name()));
     map.insert("one_sided".into(), json!(point.stiffness.one_sided));
     map.insert("eigenvalues".into(), json!(point.eigenvalues));
     Value::Object(map)

@@ -11,10 +11,11 @@
 use crate::output::{csv_header, csv_row, progress, OutputDir};
 use anyhow::{bail, Context, Result};
 use rapier_muscles::analysis::{
-    max_activations, run_sweep, shard_range, RestMethod, SweepPlan, SweepSettings,
+    count_kinds, max_activations, run_sweep, shard_range, RestKind, RestMethod, SweepPlan,
+    SweepSettings,
 };
 use rapier_muscles::arm::ArmSpec;
-use serde_json::{json, Value};
+use serde_json::{json, Map, Value};
 use std::io::{BufRead, BufReader, BufWriter, Write};
 use std::path::{Path, PathBuf};
 
@@ -48,6 +49,8 @@ pub struct Written {
     pub csv: PathBuf,
     pub rows: usize,
     pub converged: usize,
+    /// Rows per kind (`rest`, `at_limit`, ...; see `RestKind`).
+    pub kinds: Map<String, Value>,
     /// The output was already complete (`--resume`) and was left alone.
     pub resumed: bool,
 }
@@ -101,6 +104,7 @@ impl SweepJob<'_> {
         let max = max_activations(self.spec);
         let bar = progress(range.len() as u64, &stem);
         let mut converged = 0;
+        let mut kinds = vec![0usize; RestKind::ALL.len()];
         for start in range.clone().step_by(CHUNK_POINTS) {
             let chunk = start..(start + CHUNK_POINTS).min(range.end);
             let points = self.plan.points(&max, chunk)?;
@@ -111,6 +115,9 @@ impl SweepJob<'_> {
                 writer.write_record(csv_row(point))?;
             }
             converged += results.iter().filter(|p| p.converged).count();
+            for (total, (_, count)) in kinds.iter_mut().zip(count_kinds(&results)) {
+                *total += count;
+            }
         }
         bar.finish_and_clear();
         let mut inner = writer
@@ -119,9 +126,14 @@ impl SweepJob<'_> {
         inner
             .flush()
             .with_context(|| format!("cannot write {}", staged.display()))?;
+        let kinds: Map<String, Value> = RestKind::ALL
+            .iter()
+            .zip(kinds)
+            .map(|(kind, count)| (kind.name().to_string(), json!(count)))
+            .collect();
         let sidecar = json!({
             "sweep": identity, "shard": shard, "rows": range.len(), "converged": converged,
-            "csv": csv_name, "command": std::env::args().collect::<Vec<_>>(),
+            "kinds": kinds, "csv": csv_name, "command": std::env::args().collect::<Vec<_>>(),
         });
         out.write_text(&json_name, &serde_json::to_string_pretty(&sidecar)?)?;
         out.commit()?;
@@ -129,6 +141,7 @@ impl SweepJob<'_> {
             csv: dir.join(csv_name),
             rows: range.len(),
             converged,
+            kinds,
             resumed: false,
         })
     }
@@ -179,6 +192,7 @@ fn complete_output(
         csv,
         rows,
         converged: sidecar["converged"].as_u64().unwrap_or(0) as usize,
+        kinds: sidecar["kinds"].as_object().cloned().unwrap_or_default(),
         resumed: true,
     }))
 }
@@ -197,6 +211,7 @@ struct ShardFile {
     count: usize,
     rows: usize,
     converged: usize,
+    kinds: Map<String, Value>,
     identity: Value,
     csv: PathBuf,
 }
@@ -223,6 +238,7 @@ impl ShardFile {
             count: number(&sidecar["shard"]["count"], "shard.count")?,
             rows: number(&sidecar["rows"], "rows")?,
             converged: number(&sidecar["converged"], "converged")?,
+            kinds: sidecar["kinds"].as_object().cloned().unwrap_or_default(),
             identity: sidecar["sweep"].clone(),
             csv: json_path.with_file_name(csv_name),
         })
@@ -305,9 +321,22 @@ pub fn merge(inputs: &[PathBuf], dir: &Path) -> Result<Written> {
         .with_context(|| format!("cannot write {}", staged.display()))?;
     let rows: usize = shards.iter().map(|s| s.rows).sum();
     let converged: usize = shards.iter().map(|s| s.converged).sum();
+    let mut kinds = Map::new();
+    for kind in RestKind::ALL {
+        let total: u64 = shards
+            .iter()
+            .map(|s| {
+                s.kinds
+                    .get(kind.name())
+                    .and_then(Value::as_u64)
+                    .unwrap_or(0)
+            })
+            .sum();
+        kinds.insert(kind.name().to_string(), json!(total));
+    }
     let sidecar = json!({
         "sweep": first.identity, "shards": count, "rows": rows, "converged": converged,
-        "csv": "sweep.csv", "command": std::env::args().collect::<Vec<_>>(),
+        "kinds": kinds, "csv": "sweep.csv", "command": std::env::args().collect::<Vec<_>>(),
     });
     out.write_text("sweep.json", &serde_json::to_string_pretty(&sidecar)?)?;
     out.commit()?;
@@ -315,6 +344,7 @@ pub fn merge(inputs: &[PathBuf], dir: &Path) -> Result<Written> {
         csv: dir.join("sweep.csv"),
         rows,
         converged,
+        kinds,
         resumed: false,
     })
 }
