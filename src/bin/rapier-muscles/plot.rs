@@ -4,6 +4,7 @@ use anyhow::{anyhow, Result};
 use plotters::coord::Shift;
 use plotters::prelude::*;
 use plotters::style::{register_font, FontStyle};
+use rapier_muscles::analysis::RestKind;
 use std::path::Path;
 use std::sync::Once;
 
@@ -23,6 +24,8 @@ pub struct Panel {
     pub y_label: String,
     /// `(x, y, colour value in [-1, 1])`.
     pub points: Vec<(f64, f64, f64)>,
+    /// Each point's kind (its marker), parallel to `points`; empty: every point a rest.
+    pub kinds: Vec<RestKind>,
     /// Polylines drawn in black.
     pub lines: Vec<Vec<(f64, f64)>>,
     /// What the colour means.
@@ -52,6 +55,17 @@ fn colour(value: f64) -> RGBColor {
         )
     };
     RGBColor(r as u8, g as u8, b as u8)
+}
+
+/// An axis label: at most 3 significant decimals, and never `-0`.
+fn tick(value: &f64) -> String {
+    let text = format!("{:.3}", value);
+    let text = text.trim_end_matches('0').trim_end_matches('.').to_string();
+    if text == "-0" {
+        "0".to_string()
+    } else {
+        text
+    }
 }
 
 fn bounds(values: impl Iterator<Item = f64>) -> (f64, f64) {
@@ -96,6 +110,8 @@ where
             .configure_mesh()
             .x_desc(panel.x_label.as_str())
             .y_desc(panel.y_label.as_str())
+            .x_label_formatter(&tick)
+            .y_label_formatter(&tick)
             .label_style(("sans-serif", 13))
             .draw()
             .map_err(err)?;
@@ -104,22 +120,90 @@ where
                 .draw_series(LineSeries::new(line.iter().copied(), &BLACK))
                 .map_err(err)?;
         }
+        let kind_of = |i: usize| panel.kinds.get(i).copied().unwrap_or(RestKind::Rest);
+        for kind in RestKind::ALL {
+            let of_kind: Vec<(f64, f64, f64)> = (0..panel.points.len())
+                .filter(|&i| kind_of(i) == kind)
+                .map(|i| panel.points[i])
+                .collect();
+            if of_kind.is_empty() {
+                continue;
+            }
+            let grey = RGBColor(90, 90, 90);
+            let series = of_kind.iter().map(|&(x, y, c)| {
+                let colour = colour(c);
+                match kind {
+                    RestKind::Rest => Circle::new((x, y), 3, colour.filled()).into_dyn(),
+                    RestKind::AtLimit => TriangleMarker::new((x, y), 5, colour.filled()).into_dyn(),
+                    RestKind::Neutral => Circle::new((x, y), 4, colour.stroke_width(1)).into_dyn(),
+                    RestKind::Unstable => {
+                        TriangleMarker::new((x, y), 5, colour.stroke_width(1)).into_dyn()
+                    }
+                    RestKind::Unconverged => {
+                        Cross::new((x, y), 4, colour.stroke_width(2)).into_dyn()
+                    }
+                }
+            });
+            let drawn = chart.draw_series(series).map_err(err)?;
+            if panel.kinds.is_empty() {
+                continue;
+            }
+            drawn.label(kind.name()).legend(move |(x, y)| match kind {
+                RestKind::Rest => Circle::new((x + 6, y), 3, grey.filled()).into_dyn(),
+                RestKind::AtLimit => TriangleMarker::new((x + 6, y), 5, grey.filled()).into_dyn(),
+                RestKind::Neutral => Circle::new((x + 6, y), 4, grey.stroke_width(1)).into_dyn(),
+                RestKind::Unstable => {
+                    TriangleMarker::new((x + 6, y), 5, grey.stroke_width(1)).into_dyn()
+                }
+                RestKind::Unconverged => Cross::new((x + 6, y), 4, grey.stroke_width(2)).into_dyn(),
+            });
+        }
+        if panel.kinds.is_empty() {
+            colour_bar(area, &panel.colour_label).map_err(err)?;
+            continue;
+        }
         chart
-            .draw_series(
-                panel
-                    .points
-                    .iter()
-                    .map(|&(x, y, c)| Circle::new((x, y), 3, colour(c).filled())),
-            )
+            .configure_series_labels()
+            .position(SeriesLabelPosition::UpperRight)
+            .background_style(WHITE.mix(0.85))
+            .border_style(RGBColor(160, 160, 160))
+            .label_font(("sans-serif", 12))
+            .draw()
             .map_err(err)?;
-        area.draw(&Text::new(
-            format!("colour: {} (blue -1 ... red +1)", panel.colour_label),
-            (80, 30),
-            ("sans-serif", 12).into_font().color(&RGBColor(90, 90, 90)),
-        ))
-        .map_err(err)?;
+        colour_bar(area, &panel.colour_label).map_err(err)?;
     }
     root.present().map_err(err)?;
+    Ok(())
+}
+
+/// A horizontal colour bar for the points' value, -1 (blue) to +1 (red), with ticks and
+/// `label`, at the bottom left of `area`.
+fn colour_bar<DB: DrawingBackend>(
+    area: &DrawingArea<DB, Shift>,
+    label: &str,
+) -> Result<(), DrawingAreaErrorKind<DB::ErrorType>> {
+    // Bottom left, under the tick labels (the axis title is centred).
+    let (_, area_height) = area.dim_in_pixel();
+    let (x0, y0, width, height) = (14, area_height as i32 - 26, 120, 8);
+    let steps = 40;
+    for i in 0..steps {
+        let value = -1.0 + 2.0 * (i as f64 + 0.5) / steps as f64;
+        let left = x0 + i * width / steps;
+        let right = x0 + (i + 1) * width / steps;
+        area.draw(&Rectangle::new(
+            [(left, y0), (right, y0 + height)],
+            colour(value).filled(),
+        ))?;
+    }
+    let text = ("sans-serif", 11).into_font().color(&RGBColor(90, 90, 90));
+    for (value, x) in [("-1", x0), ("0", x0 + width / 2), ("+1", x0 + width)] {
+        area.draw(&Text::new(value, (x - 4, y0 + height + 3), text.clone()))?;
+    }
+    area.draw(&Text::new(
+        format!("colour: {label}"),
+        (x0 + width + 12, y0 - 2),
+        text,
+    ))?;
     Ok(())
 }
 

@@ -9,7 +9,7 @@ use rapier_muscles::analysis::pps::{
     calibrate, evaluate, Calibration, CalibrationSettings, Evaluation,
 };
 use rapier_muscles::analysis::{
-    activation_grid, apply_overrides, max_activations, run_sweep, scan_equilibria,
+    activation_grid, apply_overrides, count_kinds, max_activations, run_sweep, scan_equilibria,
     solve_equilibrium, Override, RestCriterion, RestMethod, SolverSettings, Stability, SweepPoint,
     SweepSettings,
 };
@@ -116,8 +116,9 @@ fn scatter_panel(
                 )
             })
             .collect(),
+        kinds: points.iter().map(SweepPoint::kind).collect(),
         lines: Vec::new(),
-        colour_label: "flexor - extensor activation".into(),
+        colour_label: "flexor - extensor activation (N)".into(),
     }
 }
 
@@ -291,7 +292,34 @@ pub fn run(options: &Options) -> Result<()> {
     // Beyond the paper: unstable equilibria the paper's friction caught, and the stiffness terms.
     let beyond = timings.time("beyond", || beyond_the_paper(&figures))?;
 
-    let claims = check_claims(&figures, &fig8, &pps_results, &beyond, levels_2dof);
+    // Claims are judged on rests of every kind but `unconverged` (no rest at all).
+    let settled = |points: &[SweepPoint]| -> Vec<SweepPoint> {
+        points.iter().filter(|p| p.converged).cloned().collect()
+    };
+    let settled_figures: Vec<Figure> = figures
+        .iter()
+        .map(|f| Figure {
+            stem: f.stem,
+            spec: f.spec.clone(),
+            points: settled(&f.points),
+        })
+        .collect();
+    let claims = check_claims(
+        &settled_figures,
+        &settled(&fig8),
+        &pps_results,
+        &beyond,
+        levels_2dof,
+    );
+    let mut states: Vec<(&str, &[SweepPoint])> = figures
+        .iter()
+        .map(|f| (f.stem, f.points.as_slice()))
+        .collect();
+    states.push(("fig8", &fig8));
+    let kinds_json: serde_json::Map<String, serde_json::Value> = states
+        .iter()
+        .map(|(stem, points)| (stem.to_string(), kind_counts(points)))
+        .collect();
     let wall_total = started.elapsed().as_secs_f64();
     let manifest = json!({
         "crate": env!("CARGO_PKG_NAME"),
@@ -313,6 +341,7 @@ pub fn run(options: &Options) -> Result<()> {
         "wall_time_total_secs": wall_total,
         "claims_met": claims.iter().filter(|c| c.met).count(),
         "claims_total": claims.len(),
+        "kinds": kinds_json,
     });
     out.write_text("manifest.json", &serde_json::to_string_pretty(&manifest)?)?;
     out.write_text(
@@ -320,6 +349,7 @@ pub fn run(options: &Options) -> Result<()> {
         &report_markdown(
             options,
             &claims,
+            &states,
             &pps_results,
             &beyond,
             &timings,
@@ -387,6 +417,7 @@ fn write_audit_plot(out: &OutputDir, stem: &str, spec: &ArmSpec, audit: &Audit) 
                         )
                     })
                     .collect(),
+                kinds: Vec::new(),
                 lines: vec![lower, upper],
                 colour_label: format!("|angle error|, blue 0 to red {max_err:.3} rad"),
             }
@@ -749,9 +780,51 @@ fn check_claims(
     claims
 }
 
+/// `{kind: count}` over `points`, every kind listed.
+fn kind_counts(points: &[SweepPoint]) -> serde_json::Value {
+    let counts: serde_json::Map<String, serde_json::Value> = count_kinds(points)
+        .into_iter()
+        .map(|(kind, n)| (kind.name().to_string(), json!(n)))
+        .collect();
+    serde_json::Value::Object(counts)
+}
+
+/// The report's section on what each figure's states are, listing the unconverged ones.
+fn states_markdown(states: &[(&str, &[SweepPoint])]) -> String {
+    let mut md = String::new();
+    let _ = writeln!(md, "## What each state is
+
+Every row of every CSV has a `kind`. In the figures: filled circle rest, filled triangle held at (or past) a joint limit, hollow circle neutral (slack muscles: zero stiffness along some direction, so where it stopped depends on how it got there), hollow triangle unstable, cross unconverged (the 600 s cap came first: not a rest). Unconverged rows are drawn but left out of every claim; every other kind enters them.
+");
+    let _ = writeln!(md, "| figure | rest | at_limit | neutral | unstable | unconverged |\n|---|---|---|---|---|---|");
+    for (stem, points) in states {
+        let counts: Vec<String> = count_kinds(points)
+            .iter()
+            .map(|(_, n)| n.to_string())
+            .collect();
+        let _ = writeln!(md, "| {stem} | {} |", counts.join(" | "));
+    }
+    for (stem, points) in states {
+        let unconverged: Vec<&SweepPoint> = points.iter().filter(|p| !p.converged).collect();
+        if unconverged.is_empty() {
+            continue;
+        }
+        let _ = writeln!(
+            md,
+            "\nUnconverged in `{stem}` (activations, angles in rad, steps):\n"
+        );
+        for p in unconverged {
+            let _ = writeln!(md, "- {:?}, {:?}, {}", p.activations, p.angles_rad, p.steps);
+        }
+    }
+    md.push('\n');
+    md
+}
+
 fn report_markdown(
     options: &Options,
     claims: &[Claim],
+    states: &[(&str, &[SweepPoint])],
     pps: &[(ArmSpec, Calibration, Evaluation, Audit)],
     beyond: &Beyond,
     timings: &Timings,
@@ -800,6 +873,7 @@ fn report_markdown(
     for (stem, title) in figures {
         let _ = writeln!(md, "### {title}\n\n![{title}]({stem}.png)\n\nData: [`{stem}.csv`]({stem}.csv), vector: [`{stem}.svg`]({stem}.svg)\n");
     }
+    md.push_str(&states_markdown(states));
     let _ = writeln!(md, "## Tables I-IV: the PPS controller\n");
     for (spec, cal, eval, _) in pps {
         let tables = if spec.name == "one-dof" {
