@@ -573,3 +573,40 @@ fn every_row_says_its_kind_and_rest_exits_3_on_an_unconverged_state() {
     );
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+#[test]
+fn pps_json_records_its_provenance() {
+    let dir = temp_dir("provenance");
+    succeeds(&[
+        "pps",
+        "--arm",
+        "one-dof",
+        "--calibrations",
+        "8",
+        "--targets",
+        "4",
+        "--method",
+        "static",
+        "--seed",
+        "5",
+        "--set",
+        "ks=20",
+        "--out",
+        dir.to_str().unwrap(),
+    ]);
+    let pps: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("pps.json")).unwrap()).unwrap();
+    let provenance = &pps["provenance"];
+    assert_eq!(provenance["version"], env!("CARGO_PKG_VERSION"));
+    assert_eq!(provenance["overrides"][0], "ks=20");
+    assert_eq!(provenance["arm"]["muscles"][0]["ks"], 20.0);
+    assert_eq!(provenance["method"], "static");
+    assert_eq!(provenance["seed"], 5);
+    assert!(provenance["criterion"]["tension_change_n"].is_number());
+    assert!(provenance["command"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .any(|a| a == "--calibrations"));
+    let _ = std::fs::remove_dir_all(&dir);
+}

@@ -631,7 +631,9 @@ fn pps(args: PpsArgs) -> Result<()> {
         args.seed + 1,
         &sweep,
     )?;
-    let json = output::pps_json(&spec, &calibration, &evaluation, None);
+    let provenance = output::provenance(&spec, &args.arm.overrides, &sweep, Some(args.seed));
+    let extra = serde_json::json!({ "provenance": provenance });
+    let json = output::pps_json(&spec, &calibration, &evaluation, Some(extra));
     let text = serde_json::to_string_pretty(&json)?;
     out.write_text("pps.json", &text)?;
     out.write_text(

@@ -186,6 +186,26 @@ pub fn csv_row(point: &SweepPoint) -> Vec<String> {
     row
 }
 
+/// Where a result came from: version, the arm with overrides applied (and the overrides as
+/// given), how rest states were found, the seed and the command line.
+pub fn provenance(
+    spec: &ArmSpec,
+    overrides: &[String],
+    settings: &rapier_muscles::analysis::SweepSettings,
+    seed: Option<u64>,
+) -> Value {
+    json!({
+        "version": env!("CARGO_PKG_VERSION"),
+        "arm": spec,
+        "overrides": overrides,
+        "method": settings.method.to_string(),
+        "criterion": settings.criterion,
+        "solver": settings.solver,
+        "seed": seed,
+        "command": std::env::args().collect::<Vec<_>>(),
+    })
+}
+
 /// One CSV row per rest state, with the contract's header.
 pub fn sweep_csv(spec: &ArmSpec, points: &[SweepPoint]) -> Result<String> {
     let mut writer = csv::Writer::from_writer(Vec::new());
