@@ -4,6 +4,7 @@
 mod common;
 use common::cli::{bin, fails_with, json_of, run, succeeds, temp_dir};
 use std::path::Path;
+use std::process::Command;
 
 fn read_csv(path: &Path) -> (Vec<String>, Vec<Vec<String>>) {
     let mut reader = csv::Reader::from_path(path).unwrap();
@@ -609,4 +610,41 @@ fn pps_json_records_its_provenance() {
         .iter()
         .any(|a| a == "--calibrations"));
     let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn sigint_and_sigterm_remove_the_staging_folder_and_exit_130() {
+    for signal in ["-INT", "-TERM"] {
+        let dir = temp_dir(&format!("signal{signal}"));
+        let mut child = bin()
+            .args(["reproduce", "--out", dir.to_str().unwrap()])
+            .stderr(std::process::Stdio::null())
+            .spawn()
+            .unwrap();
+        // Wait for the run to start writing (its staging folder appears).
+        let staging = || {
+            std::fs::read_dir(&dir)
+                .unwrap()
+                .flatten()
+                .any(|e| e.file_name().to_string_lossy().starts_with('.'))
+        };
+        for _ in 0..200 {
+            if staging() {
+                break;
+            }
+            std::thread::sleep(std::time::Duration::from_millis(10));
+        }
+        assert!(staging(), "the run never started");
+        let pid = child.id().to_string();
+        assert!(Command::new("kill")
+            .args([signal, &pid])
+            .status()
+            .unwrap()
+            .success());
+        let status = child.wait().unwrap();
+        assert_eq!(status.code(), Some(130), "{signal}: {status:?}");
+        let left: Vec<_> = std::fs::read_dir(&dir).unwrap().flatten().collect();
+        assert!(left.is_empty(), "{signal}: {left:?} left behind");
+        let _ = std::fs::remove_dir_all(&dir);
+    }
 }

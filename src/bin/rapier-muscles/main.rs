@@ -279,6 +279,7 @@ const BROKEN_PIPE_STATUS: u8 = 141;
 
 fn main() -> ExitCode {
     let cli = Cli::parse();
+    output::clean_up_on_interrupt();
     let result = run(cli).and_then(|()| {
         use std::io::Write as _;
         std::io::stdout().flush().context("cannot write the output")

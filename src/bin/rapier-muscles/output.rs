@@ -13,6 +13,35 @@ use std::sync::Mutex;
 
 const STAGING_PREFIX: &str = ".rapier-muscles-staging-";
 
+/// The staging folders of this process not yet committed or dropped: what an interrupt removes.
+static LIVE_STAGING: Mutex<Vec<PathBuf>> = Mutex::new(Vec::new());
+
+/// The exit status after SIGINT or SIGTERM (128 + SIGINT, as shells report an interrupt).
+const INTERRUPTED_STATUS: i32 = 130;
+
+/// On SIGINT or SIGTERM: removes this process's staging folders (no partial results are left),
+/// then exits with status 130. Call once at start.
+pub fn clean_up_on_interrupt() {
+    let _ = ctrlc::set_handler(|| {
+        if let Ok(live) = LIVE_STAGING.lock() {
+            for dir in live.iter() {
+                let _ = std::fs::remove_dir_all(dir);
+            }
+        }
+        eprintln!("interrupted: nothing was written");
+        std::process::exit(INTERRUPTED_STATUS);
+    });
+}
+
+fn set_live(staging: &Path, live: bool) {
+    if let Ok(mut dirs) = LIVE_STAGING.lock() {
+        dirs.retain(|d| d != staging);
+        if live {
+            dirs.push(staging.to_path_buf());
+        }
+    }
+}
+
 /// An output folder whose files appear under their final names only when [`Self::commit`] runs:
 /// everything is written into a hidden staging folder first, then renamed. A run that fails or
 /// is killed leaves no partial file under a final name; a killed run's staging folder is removed
@@ -46,6 +75,8 @@ impl OutputDir {
             }
         }
         let staging = dir.join(format!("{STAGING_PREFIX}{host}-{}", std::process::id()));
+        // Registered before it exists: an interrupt from here on removes it.
+        set_live(&staging, true);
         std::fs::create_dir_all(&staging).with_context(|| {
             format!(
                 "cannot write into the output folder {}: choose a folder you can write to",
@@ -89,6 +120,7 @@ impl OutputDir {
                 .with_context(|| format!("cannot move {} to {}", from.display(), to.display()))?;
         }
         let _ = std::fs::remove_dir_all(&self.staging);
+        set_live(&self.staging, false);
         self.committed = true;
         Ok(files)
     }
@@ -120,6 +152,7 @@ impl Drop for OutputDir {
     fn drop(&mut self) {
         if !self.committed {
             let _ = std::fs::remove_dir_all(&self.staging);
+            set_live(&self.staging, false);
         }
     }
 }
