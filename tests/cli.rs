@@ -381,9 +381,12 @@ fn reruns_and_thread_counts_give_bit_identical_files() {
             "--json",
         ]);
         assert!(pps.status.success());
+        // Everything but the recorded command line (which names the thread count and folder).
+        let mut pps: serde_json::Value = serde_json::from_slice(&pps.stdout).unwrap();
+        pps["provenance"]["command"] = serde_json::Value::Null;
         outputs.push((
             std::fs::read(out_dir.join("sweep.csv")).unwrap(),
-            pps.stdout,
+            serde_json::to_string(&pps).unwrap(),
         ));
     }
     assert_eq!(outputs[0], outputs[1], "1 vs 2 threads");
