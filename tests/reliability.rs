@@ -2,7 +2,7 @@
 #![allow(clippy::unnecessary_cast)] // casts are needed in the f32 build
 //! reruns are bit-identical.
 
-use rapier_muscles::arm::{preset, Rig};
+use rapier_muscles::arm::{preset, Rig, RigError};
 use rapier_muscles::error::MuscleError;
 use rapier_muscles::hill::HillParams;
 use rapier_muscles::math::Real;
@@ -452,4 +452,32 @@ fn joints_moved_by_a_world_edit_are_followed_to_their_new_multibody_and_links() 
             .unwrap();
         assert_eq!((id.multibody, id.id), (rig.multibody(), joint.link_id));
     }
+}
+
+#[test]
+fn a_muscle_whose_attachments_meet_during_motion_ends_the_run_with_an_error_naming_it() {
+    // The flexor runs from (0, 0.3) on the ground to (0.3, 0) on the limb: at +pi/2 they meet.
+    let mut spec = preset("one-dof").unwrap();
+    spec.joints[0].limits_rad = [-2.5, 2.5];
+    let flexor = spec
+        .muscles
+        .iter_mut()
+        .find(|m| m.name == "flexor")
+        .unwrap();
+    flexor.path[0].point = [0.0, 0.3];
+    flexor.rest_length = Some(0.02);
+    let mut rig = Rig::from_spec(&spec).unwrap();
+    let err = rapier_muscles::analysis::simulate_to_rest(
+        &mut rig,
+        &[1.0, 0.0],
+        &rapier_muscles::analysis::RestCriterion::default(),
+    )
+    .unwrap_err();
+    assert!(
+        matches!(&err, RigError::DegeneratePath { muscle, .. } if muscle == "flexor"),
+        "{err}"
+    );
+    assert!(err.to_string().contains("passes through zero"), "{err}");
+    // The arm stopped before the meeting: every value in the world is finite.
+    assert!(rig.joint_angles().unwrap().iter().all(|q| q.is_finite()));
 }

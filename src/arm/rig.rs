@@ -4,7 +4,7 @@ use super::spec::{ArmSpec, SpecError, GROUND};
 use crate::error::MuscleError;
 use crate::joint_path::is_revolute;
 use crate::math::{Real, Vector};
-use crate::muscle::{MuscleHandle, MuscleSet};
+use crate::muscle::{MuscleHandle, MuscleSet, MIN_SEGMENT_LENGTH_M};
 use crate::rapier::dynamics::{
     Multibody, MultibodyIndex, MultibodyJointHandle, MultibodyLink, RevoluteJointBuilder,
     RigidBodyBuilder, RigidBodyHandle,
@@ -69,6 +69,21 @@ pub enum RigError {
         joint: String,
         /// The rejected angle.
         value: Real,
+    },
+    /// A muscle's path shrank to (almost) zero length during the motion: its attachments met,
+    /// where its direction and force are undefined.
+    #[error(
+        "muscle `{muscle}` of arm `{arm}`: its path length fell to {length_m} m and passes \
+         through zero as the arm moves (its attachments meet), where its direction is \
+         undefined: move its attachments apart or limit the joints so they cannot meet"
+    )]
+    DegeneratePath {
+        /// The arm.
+        arm: String,
+        /// The muscle.
+        muscle: String,
+        /// Its path length, m.
+        length_m: Real,
     },
 }
 
@@ -532,12 +547,37 @@ impl Rig {
         let dt = self.dt_secs();
         self.muscles
             .step(dt, &mut self.world.bodies, &mut self.world.multibody_joints)?;
+        self.check_path_lengths()?;
         self.world.step();
         if !self.flush_arm() {
             // The arm's multibody is gone: an edit of the world moved the joints to another (or
             // removed one). Follow them.
             self.relocate_joints()?;
             self.flush_arm();
+        }
+        Ok(())
+    }
+
+    /// An error naming the first muscle whose path (as this step measured it) is shorter than
+    /// [`MIN_SEGMENT_LENGTH_M`], or would pass through zero length within the step at its
+    /// present lengthening velocity (a discrete step jumps over the exact zero).
+    #[inline]
+    fn check_path_lengths(&self) -> Result<(), RigError> {
+        let dt = self.dt_secs();
+        let missing = self.muscles.last_missing();
+        for (handle, muscle) in self.muscles.iter() {
+            let spindle = muscle.spindle();
+            let length_m = spindle.length_m;
+            let degenerate = length_m < MIN_SEGMENT_LENGTH_M
+                || length_m + spindle.lengthening_velocity * dt < 0.0;
+            // A muscle with a body gone was not measured this step.
+            if degenerate && !missing.contains(&handle) {
+                return Err(RigError::DegeneratePath {
+                    arm: self.spec.name.clone(),
+                    muscle: muscle.name().to_string(),
+                    length_m,
+                });
+            }
         }
         Ok(())
     }
