@@ -182,6 +182,20 @@ mod precise {
     }
 
     #[test]
+    fn a_slack_goal_is_reached_with_every_muscle_off() {
+        // At 0 rad with zero stiffness: both balanced muscles at rest length, no tension. No
+        // taut set gives zero stiffness, so the linear solution cannot; all muscles off does.
+        for arm in ["one-dof", "two-dof"] {
+            let spec = preset(arm).unwrap();
+            let mut rig = Rig::from_spec(&spec).unwrap();
+            let goals = vec![(0.0, 0.0); spec.joints.len()];
+            let inv = inverse(&mut rig, &goals, &InverseSettings::default()).unwrap();
+            assert!(inv.reachable, "{arm}: {inv:?}");
+            assert!(inv.activations.iter().all(|&a| a == 0.0), "{arm}: {inv:?}");
+        }
+    }
+
+    #[test]
     fn the_audit_maps_the_envelope_and_the_fit_error() {
         let spec = preset("one-dof").unwrap();
         let cal = calibrated("one-dof", 2);

@@ -24,7 +24,8 @@ use serde::{Deserialize, Serialize};
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct InverseSettings {
     /// Stiffness scale of the residual, N m/rad: a stiffness error of `k_scale` weighs like an
-    /// angle error of 1 rad.
+    /// angle error of 1 rad. The "nearest reachable point" of an unreachable goal minimises
+    /// `sum_j (theta_j - goal_j)^2 + ((k_jj - goal_k_j) / k_scale)^2`.
     pub k_scale: Real,
     /// Largest number of least-squares iterations.
     pub max_iterations: usize,
@@ -169,9 +170,17 @@ pub fn inverse(
     }
     let limits = max_activations(&spec);
     let free: Vec<usize> = pairs.iter().flat_map(|p| [p.flexor, p.extensor]).collect();
+    // Start from the exact linear solution at the goal pose or from all muscles off (slack
+    // goals: zero stiffness, which no taut set gives), whichever lands nearer.
     let mut activations = linear_guess(rig, &pairs, goals)?;
     let mut now = reached(rig, &activations)?;
     let mut r = residual(goals, &now, settings.k_scale);
+    let off = vec![0.0; limits.len()];
+    let off_now = reached(rig, &off)?;
+    let off_r = residual(goals, &off_now, settings.k_scale);
+    if off_r.norm() < r.norm() {
+        (activations, now, r) = (off, off_now, off_r);
+    }
     let mut lambda = 1e-6;
     let mut iterations = 0;
     let met = |now: &[(Real, Real)]| {

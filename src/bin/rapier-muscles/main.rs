@@ -698,9 +698,10 @@ fn inverse_cmd(args: InverseArgs) -> Result<()> {
     }
     if !result.reachable {
         bail!(
-            "the goal lies outside the reachable envelope of `{}`: the nearest reachable point is {:?} (angle rad, stiffness N m/rad)",
+            "the goal lies outside the reachable envelope of `{}`: the nearest reachable point is {:?} (angle rad, stiffness N m/rad; nearest in sum (dtheta^2 + (dk / {} N m/rad)^2))",
             spec.name,
-            result.reached
+            result.reached,
+            InverseSettings::default().k_scale
         );
     }
     Ok(())
