@@ -368,6 +368,15 @@ fn fit_pairs(
 
 /// Calibrates a controller: `calibrations` random activation sets run to rest, then least squares.
 pub fn calibrate(spec: &ArmSpec, settings: &CalibrationSettings) -> Result<Calibration, PpsError> {
+    calibrate_with_progress(spec, settings, None)
+}
+
+/// [`calibrate`], calling `progress` with the number of calibrations at rest after each.
+pub fn calibrate_with_progress(
+    spec: &ArmSpec,
+    settings: &CalibrationSettings,
+    progress: Option<&(dyn Fn(usize) + Sync)>,
+) -> Result<Calibration, PpsError> {
     let pairs = joint_pairs(spec)?;
     if settings.calibrations < 3 {
         return Err(PpsError::TooFewCalibrations {
@@ -375,7 +384,7 @@ pub fn calibrate(spec: &ArmSpec, settings: &CalibrationSettings) -> Result<Calib
         });
     }
     let points = pair_activations(spec, &pairs, settings.calibrations, settings.seed);
-    let samples = run_sweep(spec, &points, &settings.sweep, None)?;
+    let samples = run_sweep(spec, &points, &settings.sweep, progress)?;
     fit(spec, samples, settings.symmetric)
 }
 

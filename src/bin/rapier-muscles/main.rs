@@ -28,7 +28,7 @@ use anyhow::{bail, Context, Result};
 use clap::{Args, Parser, Subcommand, ValueEnum};
 use output::{point_record, OutputDir};
 use rapier_muscles::analysis::inverse::{inverse, InverseSettings};
-use rapier_muscles::analysis::pps::{calibrate, evaluate, CalibrationSettings};
+use rapier_muscles::analysis::pps::{calibrate_with_progress, evaluate, CalibrationSettings};
 use rapier_muscles::analysis::{
     analyse_point, apply_overrides, simulate_schedule, ActivationSchedule, Override, RestMethod,
     SweepPlan, SweepSettings,
@@ -613,7 +613,9 @@ fn pps(args: PpsArgs) -> Result<()> {
     let spec = load_arm(&args.arm)?;
     let out = OutputDir::create(&args.out)?;
     let sweep = settings(&args.run);
-    let calibration = calibrate(
+    let bar = output::progress(args.calibrations as u64, "pps calibration");
+    let report = |done: usize| bar.set_position(done as u64);
+    let calibration = calibrate_with_progress(
         &spec,
         &CalibrationSettings {
             calibrations: args.calibrations,
@@ -621,7 +623,9 @@ fn pps(args: PpsArgs) -> Result<()> {
             symmetric: args.symmetric,
             sweep,
         },
+        Some(&report),
     )?;
+    bar.finish_and_clear();
     if args.targets == 0 {
         bail!("--targets 0: give at least one evaluation goal");
     }
