@@ -1,6 +1,7 @@
 //! Scatter plots in SVG and PNG (plotters, with a bundled DejaVu Sans font).
 
 use anyhow::{anyhow, Result};
+use plotters::coord::types::RangedCoordf64;
 use plotters::coord::Shift;
 use plotters::prelude::*;
 use plotters::style::{register_font, FontStyle};
@@ -68,6 +69,33 @@ fn tick(value: &f64) -> String {
     }
 }
 
+/// A chart over plain `f64` axes.
+type Chart<'a, DB> = ChartContext<'a, DB, Cartesian2d<RangedCoordf64, RangedCoordf64>>;
+
+/// A panel's chart: caption, axes over `x` and `y` with titled, `-0`-free tick labels.
+fn frame<'a, DB: DrawingBackend>(
+    area: &'a DrawingArea<DB, Shift>,
+    [title, x_label, y_label]: [&str; 3],
+    x: (f64, f64),
+    y: (f64, f64),
+) -> Result<Chart<'a, DB>, DrawingAreaErrorKind<DB::ErrorType>> {
+    let mut chart = ChartBuilder::on(area)
+        .caption(title, ("sans-serif", 18))
+        .margin(12)
+        .x_label_area_size(42)
+        .y_label_area_size(70)
+        .build_cartesian_2d(x.0..x.1, y.0..y.1)?;
+    chart
+        .configure_mesh()
+        .x_desc(x_label)
+        .y_desc(y_label)
+        .x_label_formatter(&tick)
+        .y_label_formatter(&tick)
+        .label_style(("sans-serif", 13))
+        .draw()?;
+    Ok(chart)
+}
+
 fn bounds(values: impl Iterator<Item = f64>) -> (f64, f64) {
     let (lo, hi) = values
         .filter(|v| v.is_finite())
@@ -99,22 +127,13 @@ where
             .chain(panel.lines.iter().flatten().map(|p| p.1));
         let (x0, x1) = bounds(xs);
         let (y0, y1) = bounds(ys);
-        let mut chart = ChartBuilder::on(area)
-            .caption(&panel.title, ("sans-serif", 18))
-            .margin(12)
-            .x_label_area_size(42)
-            .y_label_area_size(70)
-            .build_cartesian_2d(x0..x1, y0..y1)
-            .map_err(err)?;
-        chart
-            .configure_mesh()
-            .x_desc(panel.x_label.as_str())
-            .y_desc(panel.y_label.as_str())
-            .x_label_formatter(&tick)
-            .y_label_formatter(&tick)
-            .label_style(("sans-serif", 13))
-            .draw()
-            .map_err(err)?;
+        let mut chart = frame(
+            area,
+            [&panel.title, &panel.x_label, &panel.y_label],
+            (x0, x1),
+            (y0, y1),
+        )
+        .map_err(err)?;
         for line in &panel.lines {
             chart
                 .draw_series(LineSeries::new(line.iter().copied(), &BLACK))
@@ -255,20 +274,13 @@ where
         let points = || panel.series.iter().flat_map(|(_, p)| p.iter());
         let (x0, x1) = bounds(points().map(|p| p.0));
         let (y0, y1) = bounds(points().map(|p| p.1));
-        let mut chart = ChartBuilder::on(area)
-            .caption(&panel.title, ("sans-serif", 18))
-            .margin(12)
-            .x_label_area_size(42)
-            .y_label_area_size(70)
-            .build_cartesian_2d(x0..x1, y0..y1)
-            .map_err(err)?;
-        chart
-            .configure_mesh()
-            .x_desc(panel.x_label.as_str())
-            .y_desc(panel.y_label.as_str())
-            .label_style(("sans-serif", 13))
-            .draw()
-            .map_err(err)?;
+        let mut chart = frame(
+            area,
+            [&panel.title, &panel.x_label, &panel.y_label],
+            (x0, x1),
+            (y0, y1),
+        )
+        .map_err(err)?;
         for (i, (name, line)) in panel.series.iter().enumerate() {
             let colour = PALETTE[i % PALETTE.len()];
             chart

@@ -67,41 +67,34 @@ pub fn write(
         "command": std::env::args().collect::<Vec<_>>(),
     });
     out.write_text("trajectory.json", &serde_json::to_string_pretty(&sidecar)?)?;
-    let over_time = |name: &str, value: &dyn Fn(usize, usize) -> f64, count: usize| {
-        let names: Vec<String> = match name {
-            "angle" => spec.joints.iter().map(|j| j.name.clone()).collect(),
-            _ => spec.muscles.iter().map(|m| m.name.clone()).collect(),
-        };
-        (0..count)
-            .map(|k| {
-                let points = (0..trajectory.samples.len())
-                    .map(|i| (trajectory.samples[i].time_secs as f64, value(i, k)))
+    let samples = &trajectory.samples;
+    // One series per name, the `k`-th value of each sample over time.
+    let over_time = |names: Vec<String>, value: &dyn Fn(usize, usize) -> f64| {
+        names
+            .into_iter()
+            .enumerate()
+            .map(|(k, name)| {
+                let points = (0..samples.len())
+                    .map(|i| (samples[i].time_secs as f64, value(i, k)))
                     .collect();
-                (names[k].clone(), points)
+                (name, points)
             })
             .collect()
     };
-    let samples = &trajectory.samples;
+    let joints = spec.joints.iter().map(|j| j.name.clone()).collect();
+    let muscles = spec.muscles.iter().map(|m| m.name.clone()).collect();
     let panels = [
         SeriesPanel {
             title: format!("{}: joint angles", spec.name),
             x_label: "time (s)".into(),
             y_label: "angle (rad)".into(),
-            series: over_time(
-                "angle",
-                &|i, k| samples[i].angles_rad[k] as f64,
-                spec.joints.len(),
-            ),
+            series: over_time(joints, &|i, k| samples[i].angles_rad[k] as f64),
         },
         SeriesPanel {
             title: format!("{}: muscle tensions", spec.name),
             x_label: "time (s)".into(),
             y_label: "tension (N)".into(),
-            series: over_time(
-                "tension",
-                &|i, k| samples[i].tensions_n[k] as f64,
-                spec.muscles.len(),
-            ),
+            series: over_time(muscles, &|i, k| samples[i].tensions_n[k] as f64),
         },
     ];
     write_series_figure(
