@@ -58,13 +58,13 @@
 
 use crate::impulse::{ImpulseDrive, ImpulsePath};
 use crate::joint_path::JointPath;
+use crate::joint_plan::{JointPlan, PlannedDof, PlannedMultibody};
 use crate::math::{all_finite, cross, Real, Vector};
 use crate::path::{self, MovingFrame};
 use crate::rapier::dynamics::{
-    ImpulseJointSet, Multibody, MultibodyIndex, MultibodyJoint, MultibodyJointSet, MultibodyLinkId,
+    ImpulseJointSet, Multibody, MultibodyJoint, MultibodyJointSet, MultibodyLinkId,
     RigidBodyHandle, RigidBodySet,
 };
-use crate::rapier::math::SPATIAL_DIM;
 use serde::{Deserialize, Serialize};
 
 /// The stiffness (N m/rad for a revolute degree of freedom, N/m for a prismatic one) of the
@@ -240,40 +240,6 @@ pub(crate) struct Actuation {
     impulse: ImpulseDrive,
 }
 
-/// The multibodies the joint channel drives, made from the loads' links and the world in one go
-/// and never changed after: [`JointPlan::holds`] checks it every step, and anything it relies on
-/// changing makes a new one.
-#[derive(Clone, Debug)]
-struct JointPlan {
-    /// Each load's link when the plan was made.
-    links: Vec<Option<MultibodyLinkId>>,
-    multibodies: Vec<PlannedMultibody>,
-}
-
-#[derive(Clone, Debug)]
-struct PlannedMultibody {
-    index: MultibodyIndex,
-    /// The root moves by itself: its links take body forces instead.
-    free: bool,
-    ndofs: usize,
-    /// Every link, in Rapier's order (the root first): its body, locked axes and parent.
-    links: Vec<(RigidBodyHandle, u8, Option<usize>)>,
-    /// Every load on one of its links: `(load slot, link id)`.
-    loads: Vec<(usize, usize)>,
-    dofs: Vec<PlannedDof>,
-}
-
-/// One free degree of freedom of a planned multibody.
-#[derive(Clone, Copy, Debug)]
-struct PlannedDof {
-    link_id: usize,
-    /// The link's body (the joint's handle).
-    body: RigidBodyHandle,
-    /// The spatial axis and its index among the multibody's generalized coordinates.
-    axis: usize,
-    dof: usize,
-}
-
 /// One step's sums for a planned multibody.
 #[derive(Clone, Debug, Default)]
 struct DrivenStep {
@@ -284,95 +250,6 @@ struct DrivenStep {
     stiffness: Vec<Real>,
     /// The joint load of each planned degree of freedom, once a muscle force has reached it.
     joints: Vec<Option<usize>>,
-}
-
-impl JointPlan {
-    /// The plan for the loads' links as read this step.
-    fn new(loads: &[BodyLoad], bodies: &RigidBodySet, multibodies: &MultibodyJointSet) -> Self {
-        let mut planned: Vec<PlannedMultibody> = Vec::new();
-        for (slot, load) in loads.iter().enumerate() {
-            let Some(link) = load.link else { continue };
-            let position = planned.iter().position(|d| d.index == link.multibody);
-            let entry = match position {
-                Some(i) => &mut planned[i],
-                None => {
-                    // `read` found the multibody this step.
-                    let Some(multibody) = multibodies.get_multibody(link.multibody) else {
-                        continue;
-                    };
-                    planned.push(PlannedMultibody::new(link.multibody, multibody, bodies));
-                    planned.last_mut().expect("just pushed")
-                }
-            };
-            entry.loads.push((slot, link.id));
-        }
-        Self {
-            links: loads.iter().map(|l| l.link).collect(),
-            multibodies: planned,
-        }
-    }
-
-    /// `true` if the world is still what the plan was made from: every load on the same link,
-    /// every planned multibody with the same links, joints and root.
-    fn holds(
-        &self,
-        loads: &[BodyLoad],
-        bodies: &RigidBodySet,
-        multibodies: &MultibodyJointSet,
-    ) -> bool {
-        self.links.len() == loads.len()
-            && self
-                .links
-                .iter()
-                .zip(loads)
-                .all(|(link, load)| *link == load.link)
-            && self.multibodies.iter().all(|planned| {
-                multibodies
-                    .get_multibody(planned.index)
-                    .is_some_and(|multibody| planned.matches(multibody, bodies))
-            })
-    }
-}
-
-impl PlannedMultibody {
-    fn new(index: MultibodyIndex, multibody: &Multibody, bodies: &RigidBodySet) -> Self {
-        let mut links = Vec::new();
-        let mut dofs = Vec::new();
-        for (link_id, link) in multibody.links().enumerate() {
-            let locked_axes = link.joint.data.locked_axes.bits();
-            links.push((link.rigid_body_handle(), locked_axes, link.parent_id()));
-            let free_axes = (0..SPATIAL_DIM).filter(|axis| (locked_axes >> axis) & 1 == 0);
-            for (k, axis) in free_axes.enumerate() {
-                dofs.push(PlannedDof {
-                    link_id,
-                    body: link.rigid_body_handle(),
-                    axis,
-                    dof: link.assembly_id() + k,
-                });
-            }
-        }
-        Self {
-            index,
-            free: !root_stays_put(multibody, bodies),
-            ndofs: multibody.ndofs(),
-            links,
-            loads: Vec::new(),
-            dofs,
-        }
-    }
-
-    fn matches(&self, multibody: &Multibody, bodies: &RigidBodySet) -> bool {
-        multibody.ndofs() == self.ndofs
-            && multibody.num_links() == self.links.len()
-            && multibody.links().zip(&self.links).all(|(link, planned)| {
-                (
-                    link.rigid_body_handle(),
-                    link.joint.data.locked_axes.bits(),
-                    link.parent_id(),
-                ) == *planned
-            })
-            && self.free != root_stays_put(multibody, bodies)
-    }
 }
 
 impl Actuation {
@@ -436,14 +313,15 @@ impl Actuation {
         let holds = self
             .plan
             .as_ref()
-            .is_some_and(|plan| plan.holds(&self.loads, bodies, multibodies));
+            .is_some_and(|plan| plan.holds(self.loads.iter().map(|l| l.link), bodies, multibodies));
         if !holds {
             for load in &mut self.loads {
                 // Every pose, for the muscles planned again this step.
                 load.world_space = true;
                 load.read(bodies, multibodies, joints);
             }
-            self.plan = Some(JointPlan::new(&self.loads, bodies, multibodies));
+            let links = self.loads.iter().map(|l| l.link);
+            self.plan = Some(JointPlan::new(links, bodies, multibodies));
             self.release_undriven_joints(multibodies);
             let plan = self.plan.as_ref().expect("just made");
             let joint_of = |dof: &PlannedDof| {
@@ -849,16 +727,6 @@ fn drive_multibody(
             }
         }
     }
-}
-
-/// `true` if the multibody's root neither is dynamic nor has degrees of freedom of its own: the
-/// generalized forces of its joints then describe every effect of a force on its links.
-fn root_stays_put(multibody: &Multibody, bodies: &RigidBodySet) -> bool {
-    let root = multibody.root();
-    root.joint().ndofs() == 0
-        && bodies
-            .get(root.rigid_body_handle())
-            .is_some_and(|b| !b.is_dynamic())
 }
 
 /// Writes the spring that carries the muscles' force law for the coming step,

@@ -23,6 +23,7 @@ pub mod error;
 pub mod hill;
 pub(crate) mod impulse;
 pub(crate) mod joint_path;
+pub(crate) mod joint_plan;
 pub mod math;
 pub mod muscle;
 pub mod path;
