@@ -7,8 +7,9 @@ use rapier_muscles::analysis::controller::{ArmModel, ControllerError, GoalContro
 use rapier_muscles::analysis::inverse::{inverse, InverseSettings};
 use rapier_muscles::analysis::{solve_equilibrium, SolverSettings};
 use rapier_muscles::arm::{preset, two_dof, GameArm, GameArmBuilder, GameJoint, JointKind, Rig};
-use rapier_muscles::math::Real;
+use rapier_muscles::math::{Real, Vector};
 use rapier_muscles::muscle::MuscleSet;
+use rapier_muscles::rapier::math::{Pose, Rotation};
 use rapier_muscles::rapier::prelude::*;
 
 const ACTIVATIONS: [Real; 4] = [240.0, 60.0, 90.0, 180.0];
@@ -186,4 +187,81 @@ fn an_unreachable_goal_says_so_within_the_bounds_and_bad_goals_are_errors() {
             .unwrap_err(),
         ControllerError::NonFiniteGoal { index: 0 }
     );
+}
+
+/// An arm on a dynamic root: refused by `new`, read by `on_moving_root`; turned with its root
+/// by an angle, its model puts the limbs where the world has them and gives the torques of the
+/// unturned arm under gravity turned back by that angle (the physics in the root's frame).
+#[test]
+fn an_arm_on_a_moving_root_is_modelled_in_its_roots_frame() {
+    let (mut world, muscles, arm) = game_arm_of(JointKind::Impulse);
+    world.bodies[arm.base].set_body_type(RigidBodyType::Dynamic, true);
+    assert_eq!(
+        ArmModel::new(&world, &muscles, &arm.joints, &arm.muscles).unwrap_err(),
+        ControllerError::FreeRoot
+    );
+    let mut model = ArmModel::on_moving_root(&world, &muscles, &arm.joints, &arm.muscles).unwrap();
+    let turn = 0.7;
+    let about = Pose::from_parts(Vector::new(0.4, -0.2), Rotation::new(turn));
+    for &body in std::iter::once(&arm.base).chain(&arm.bodies) {
+        let pose = about * *world.bodies[body].position();
+        world.bodies[body].set_position(pose, true);
+    }
+    model.follow_root(&world).unwrap();
+    let angles = model.joint_angles(&world);
+    for (pose, &body) in model.child_poses(&angles).iter().zip(&arm.bodies) {
+        let actual = world.bodies[body].position();
+        assert!((pose.translation - actual.translation).length() < 1e-6 as Real);
+        assert!((pose.rotation.angle() - actual.rotation.angle()).abs() < 1e-6 as Real);
+    }
+    let (mut unturned_world, unturned_muscles, unturned_arm) = game_arm_of(JointKind::Impulse);
+    unturned_world.gravity = Rotation::new(-turn) * world.gravity;
+    let unturned = ArmModel::new(
+        &unturned_world,
+        &unturned_muscles,
+        &unturned_arm.joints,
+        &unturned_arm.muscles,
+    )
+    .unwrap();
+    let pose = [0.3, -0.5];
+    let (torques, stiffness) = model.static_state(&pose, &ACTIVATIONS);
+    let (expected_torques, expected_stiffness) = unturned.static_state(&pose, &ACTIVATIONS);
+    // Sums of terms of tens of N m: rounding in the precision.
+    let tolerance: Real = if cfg!(feature = "f64") { 1e-10 } else { 1e-3 };
+    for j in 0..2 {
+        assert!(
+            (torques[j] - expected_torques[j]).abs() < tolerance,
+            "{torques:?}"
+        );
+        assert!(
+            (stiffness[j] - expected_stiffness[j]).abs() < tolerance,
+            "{stiffness:?}"
+        );
+    }
+    world.remove_body(arm.base);
+    assert_eq!(
+        model.follow_root(&world).unwrap_err(),
+        ControllerError::MissingJoint { index: 0 }
+    );
+}
+
+/// A rest with every joint pushed into a limit has no free direction: stable, held, no panic.
+#[test]
+fn a_rest_held_at_every_limit_is_stable_with_no_free_direction() {
+    let mut spec = rapier_muscles::arm::one_dof();
+    spec.joints[0].limits_rad = [-0.1, 0.1];
+    let mut world = PhysicsWorld::new();
+    let mut muscles = MuscleSet::new();
+    let arm = GameArmBuilder::new(spec)
+        .joint_kind(JointKind::Multibody)
+        .build(&mut world, &mut muscles)
+        .unwrap();
+    let model = ArmModel::new(&world, &muscles, &arm.joints, &arm.muscles).unwrap();
+    let max = model.max_activations();
+    let rest = model.rest(&[max[0], 0.0], &[0.0]);
+    assert_eq!(rest.at_limit, vec![true]);
+    assert!(rest.converged && rest.stable);
+    assert_eq!(rest.angles_rad, vec![0.1]);
+    // Pushed into the upper limit: a positive static torque there.
+    assert!(rest.torques_nm[0] > 0.0);
 }

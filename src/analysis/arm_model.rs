@@ -34,7 +34,7 @@ pub enum ControllerError {
         index: usize,
     },
     /// The root body moves by itself.
-    #[error("the arm's root body is dynamic; the controller needs a fixed or kinematic root")]
+    #[error("the arm's root body is dynamic; the static model needs a fixed or kinematic root (ArmModel::on_moving_root models an arm on a root at rest)")]
     FreeRoot,
     /// A muscle handle is not in the set.
     #[error("muscle {index} of the arm is not in the muscle set")]
@@ -95,6 +95,7 @@ pub(super) struct ModelMuscle {
 /// The static model of an arm in a world: its kinematics, masses and muscles.
 #[derive(Clone, Debug)]
 pub struct ArmModel {
+    root: RigidBodyHandle,
     root_pose: Pose,
     gravity: Vector,
     joints: Vec<ModelJoint>,
@@ -135,12 +136,46 @@ fn perp(v: Vector) -> Vector {
 
 impl ArmModel {
     /// Reads the arm of `joints` (root first; each joint's parent body is the root or an earlier
-    /// joint's child) and its muscles `arm_muscles` from the world.
+    /// joint's child) and its muscles `arm_muscles` from the world. The root must be fixed or
+    /// kinematic ([`ControllerError::FreeRoot`]; see [`Self::on_moving_root`]).
     pub fn new(
         world: &PhysicsWorld,
         muscles: &MuscleSet,
         joints: &[GameJoint],
         arm_muscles: &[MuscleHandle],
+    ) -> Result<Self, ControllerError> {
+        Self::read(world, muscles, joints, arm_muscles, false)
+    }
+
+    /// As [`Self::new`] for an arm on a dynamic root (a character's torso), modelled relative to
+    /// the root's pose when read; [`Self::follow_root`] moves the model with it. The model is
+    /// quasi-static: right while the root is at rest (standing, or lying on the ground), not
+    /// while it accelerates (in free fall the arm weighs nothing, which the model does not know).
+    pub fn on_moving_root(
+        world: &PhysicsWorld,
+        muscles: &MuscleSet,
+        joints: &[GameJoint],
+        arm_muscles: &[MuscleHandle],
+    ) -> Result<Self, ControllerError> {
+        Self::read(world, muscles, joints, arm_muscles, true)
+    }
+
+    /// Takes the root body's pose from `world` (for an arm on a moving root).
+    pub fn follow_root(&mut self, world: &PhysicsWorld) -> Result<(), ControllerError> {
+        let root = world
+            .bodies
+            .get(self.root)
+            .ok_or(ControllerError::MissingJoint { index: 0 })?;
+        self.root_pose = *root.position();
+        Ok(())
+    }
+
+    fn read(
+        world: &PhysicsWorld,
+        muscles: &MuscleSet,
+        joints: &[GameJoint],
+        arm_muscles: &[MuscleHandle],
+        moving_root: bool,
     ) -> Result<Self, ControllerError> {
         let mut model = Vec::with_capacity(joints.len());
         let mut children = Vec::with_capacity(joints.len());
@@ -204,7 +239,7 @@ impl ArmModel {
         }
         let root = root.ok_or(ControllerError::MissingJoint { index: 0 })?;
         let root_body = world.bodies.get(root).ok_or(ControllerError::FreeRoot)?;
-        if root_body.is_dynamic() {
+        if root_body.is_dynamic() && !moving_root {
             return Err(ControllerError::FreeRoot);
         }
         let mut model_muscles = Vec::with_capacity(arm_muscles.len());
@@ -241,6 +276,7 @@ impl ArmModel {
             });
         }
         Ok(Self {
+            root,
             root_pose: *root_body.position(),
             gravity: world.gravity,
             joints: model,
@@ -285,6 +321,13 @@ impl ArmModel {
                     .map_or(Real::NAN, |l| l.joint().coords()[2]),
             })
             .collect()
+    }
+
+    /// The world pose of each joint's child body at joint `angles` (rad), e.g. to draw the pose a
+    /// [`Self::rest`] predicts.
+    #[must_use]
+    pub fn child_poses(&self, angles: &[Real]) -> Vec<Pose> {
+        self.forward(angles).0
     }
 
     /// The world pose of each joint's child body and each joint's anchor at `angles`.
@@ -425,7 +468,9 @@ impl ArmModel {
         let symmetric = na::DMatrix::from_fn(free.len(), free.len(), |r, c| {
             0.5 * (stiffness[free[r]][free[c]] + stiffness[free[c]][free[r]])
         });
-        let stable = symmetric.symmetric_eigenvalues().iter().all(|&e| e < 0.0);
+        // Every joint held at a limit leaves no free direction to be unstable in (and nalgebra
+        // cannot decompose an empty matrix).
+        let stable = free.is_empty() || symmetric.symmetric_eigenvalues().iter().all(|&e| e < 0.0);
         ModelRest {
             angles_rad: angles,
             torques_nm: torques,

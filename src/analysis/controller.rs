@@ -73,6 +73,11 @@ impl GoalController {
         &self.model
     }
 
+    /// The arm's model, to move it with its root ([`ArmModel::follow_root`]).
+    pub fn model_mut(&mut self) -> &mut ArmModel {
+        &mut self.model
+    }
+
     /// The activations that hold the arm at `goals` (per joint: angle in rad, stiffness
     /// `k_jj` in N m/rad, negative = restoring), or the nearest the bounds allow (least squares,
     /// torque in N m and stiffness in N m/rad weighed alike) with `reachable = false`.

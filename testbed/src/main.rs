@@ -1,0 +1,126 @@
+//! The rapier-muscles scenes in Rapier's testbed.
+//!
+//! `cargo run --release --manifest-path testbed/Cargo.toml` opens the testbed with the scenes in
+//! its example list. With `--shots DIR [--scene SLUG]` it runs each scene (or one) by itself,
+//! saves a screenshot before and after a scripted change with a JSON file of where each muscle
+//! and limb is drawn, and exits (see `tests/screenshots.rs`).
+
+mod draw;
+mod shots;
+mod ui;
+
+use draw::Overlay;
+use kiss3d::color::Color;
+use kiss3d::glamx::Vec2;
+use rapier_muscles_testbed::{Scene, SceneKind};
+use rapier_testbed2d::{ExampleEntry, TestbedViewer};
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+/// Colour of the arms' limbs (the bodies the muscles move).
+pub const LIMB_COLOUR: Color = Color::new(0.45, 0.47, 0.52, 1.0);
+/// Colour of the shoulder plates.
+pub const BASE_COLOUR: Color = Color::new(0.15, 0.15, 0.17, 1.0);
+
+fn main() -> ExitCode {
+    let args: Vec<String> = std::env::args().skip(1).collect();
+    match parse(&args) {
+        Ok(mode) => kiss3d::pollster::block_on(run(mode)),
+        Err(message) => {
+            eprintln!("error: {message}");
+            eprintln!("usage: rapier-muscles-testbed [--shots DIR [--scene SLUG]]");
+            ExitCode::from(2)
+        }
+    }
+}
+
+enum Mode {
+    Interactive,
+    Shots {
+        dir: PathBuf,
+        scenes: Vec<SceneKind>,
+    },
+}
+
+fn parse(args: &[String]) -> Result<Mode, String> {
+    let mut dir = None;
+    let mut scenes = SceneKind::ALL.to_vec();
+    let mut rest = args.iter();
+    while let Some(arg) = rest.next() {
+        match arg.as_str() {
+            "--shots" => dir = Some(PathBuf::from(rest.next().ok_or("--shots needs a folder")?)),
+            "--scene" => {
+                let name = rest.next().ok_or("--scene needs a scene")?;
+                let slugs: Vec<&str> = SceneKind::ALL.iter().map(|k| k.slug()).collect();
+                let kind = SceneKind::from_name(name).ok_or_else(|| {
+                    format!("no scene `{name}`; the scenes are {}", slugs.join(", "))
+                })?;
+                scenes = vec![kind];
+            }
+            other => return Err(format!("unknown argument `{other}`")),
+        }
+    }
+    Ok(match dir {
+        Some(dir) => Mode::Shots { dir, scenes },
+        None => Mode::Interactive,
+    })
+}
+
+async fn run(mode: Mode) -> ExitCode {
+    let examples = SceneKind::ALL
+        .iter()
+        .map(|k| ExampleEntry::new(k.group(), k.name()))
+        .collect();
+    let mut viewer = TestbedViewer::new(examples).await;
+    let result = match mode {
+        Mode::Interactive => interactive(&mut viewer).await,
+        Mode::Shots { dir, scenes } => shots::take(&mut viewer, &dir, &scenes).await,
+    };
+    match result {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(message) => {
+            eprintln!("error: {message}");
+            ExitCode::FAILURE
+        }
+    }
+}
+
+/// Shows `scene` in the viewer: its world, camera and limb colours.
+pub fn show(viewer: &mut TestbedViewer, scene: &mut Scene) {
+    viewer.clear_scene();
+    viewer.set_world(&mut scene.world);
+    viewer.look_at(
+        Vec2::new(scene.view.at[0], scene.view.at[1]),
+        scene.view.zoom_px_per_m,
+    );
+    for &body in &scene.limb_bodies {
+        viewer.set_initial_body_color(body, LIMB_COLOUR);
+    }
+    for &body in &scene.base_bodies {
+        viewer.set_initial_body_color(body, BASE_COLOUR);
+    }
+}
+
+/// The testbed as a person uses it: the scene selected in the example list, until the window
+/// closes.
+async fn interactive(viewer: &mut TestbedViewer) -> Result<(), String> {
+    let mut ui = ui::Panel::default();
+    loop {
+        let kind = SceneKind::ALL[viewer.selected()];
+        let mut scene = Scene::build(kind).map_err(|e| e.to_string())?;
+        show(viewer, &mut scene);
+        let mut overlay = Overlay::default();
+        while viewer.render_frame(&mut scene.world).await {
+            overlay.frame(viewer, &mut scene, &mut ui);
+            // A step that failed stops the scene where it was, with the error in the panel.
+            if viewer.simulating() && ui.error.is_none() {
+                if let Err(error) = scene.step() {
+                    ui.error = Some(error.to_string());
+                }
+            }
+        }
+        if viewer.quitting() {
+            return Ok(());
+        }
+    }
+}

@@ -1,0 +1,166 @@
+//! Every scene builds and steps 600 frames (10 s at Rapier's default 60 Hz) without a display:
+//! everything stays finite, tensions stay within what the muscles can pull, and the scenes that
+//! should come to rest do, where their static models say.
+
+use rapier_muscles::math::Real;
+use rapier_muscles_testbed::overlay::muscle_polylines;
+use rapier_muscles_testbed::{Drive, Scene, SceneKind};
+
+const FRAMES: usize = 600;
+
+fn run(kind: SceneKind, frames: usize) -> Scene {
+    let mut scene = Scene::build(kind).unwrap();
+    for frame in 0..frames {
+        scene
+            .step()
+            .unwrap_or_else(|e| panic!("{}: frame {frame}: {e}", kind.name()));
+        for (_, body) in scene.world.bodies.iter() {
+            assert!(
+                body.translation().is_finite() && body.angvel().is_finite(),
+                "{}: frame {frame}: a body is not finite",
+                kind.name()
+            );
+        }
+        for (_, muscle) in scene.muscles.iter() {
+            let t = muscle.tension();
+            // Far above any steady tension of these arms (hundreds of N at most).
+            assert!(
+                t.is_finite() && t < 1e4,
+                "{}: frame {frame}: tension {t}",
+                kind.name()
+            );
+        }
+    }
+    scene
+}
+
+/// Largest difference between two angle lists, rad.
+fn largest_gap(a: &[Real], b: &[Real]) -> Real {
+    a.iter()
+        .zip(b)
+        .map(|(x, y)| (x - y).abs())
+        .fold(0.0, Real::max)
+}
+
+#[test]
+fn the_paper_arms_come_to_the_rest_their_static_model_predicts() {
+    for kind in [SceneKind::PaperOneDof, SceneKind::PaperTwoDof] {
+        // The paper's muscles make the arm overdamped (its slowest mode decays by e in about
+        // 2 s): 30 s, not 10, to come to rest to f32's resolution.
+        let scene = run(kind, 3 * FRAMES);
+        let angular = scene.largest_joint_rate();
+        assert!(
+            angular < 1e-3,
+            "{}: still turning at {angular} rad/s",
+            kind.name()
+        );
+        let angles = scene.angles(0);
+        let rest = scene.arms[0].model.rest(&scene.activations(0), &angles);
+        assert!(rest.converged && rest.stable);
+        // f32 resolves a rest to about 1e-5 rad.
+        let gap = largest_gap(&angles, &rest.angles_rad);
+        assert!(
+            gap < 1e-4,
+            "{}: {angles:?} vs {:?}",
+            kind.name(),
+            rest.angles_rad
+        );
+        // The predicted rest, drawn as the ghost arm, is where the limbs are.
+        let (ghost, converged) = scene.predicted_rest(0);
+        assert!(converged);
+        for ((from, to), &body) in ghost.iter().zip(&scene.arms[0].arm.bodies) {
+            let pose = scene.world.bodies[body].position();
+            assert!((*from - pose.translation).length() < 1e-4);
+            assert!(to.is_finite());
+        }
+    }
+}
+
+#[test]
+fn the_goal_arm_holds_its_goal_and_switches_to_pps() {
+    let mut scene = run(SceneKind::GoalControl, FRAMES);
+    let Drive::Goal(goal) = &scene.arms[0].drive else {
+        panic!("the goal scene is driven by goals");
+    };
+    assert!(goal.reachable);
+    let wanted: Vec<Real> = goal.goals.iter().map(|g| g.0).collect();
+    let angles = scene.angles(0);
+    // Multibody joints: the simulated rest is the static model's to f32 rounding.
+    assert!(
+        largest_gap(&angles, &wanted) < 1e-3,
+        "{angles:?} vs {wanted:?}"
+    );
+    let angular = scene.largest_joint_rate();
+    assert!(angular < 1e-3, "{angular} rad/s");
+    // The linear law is an approximation: near the goal, not on it.
+    if let Drive::Goal(goal) = &mut scene.arms[0].drive {
+        goal.method = rapier_muscles_testbed::Method::Pps;
+    }
+    for _ in 0..FRAMES {
+        scene.step().unwrap();
+    }
+    let pps_angles = scene.angles(0);
+    assert!(
+        largest_gap(&pps_angles, &wanted) < 0.2,
+        "{pps_angles:?} vs {wanted:?}"
+    );
+    assert!(
+        largest_gap(&pps_angles, &angles) > 1e-4,
+        "PPS left the arm where it was"
+    );
+}
+
+#[test]
+fn the_ragdolls_land_and_hold_their_poses() {
+    let scene = run(SceneKind::Ragdoll, FRAMES);
+    for (i, arm) in scene.arms.iter().enumerate() {
+        let torso = &scene.world.bodies[arm.arm.base];
+        // Dropped with its shoulder 1.2 m or more up: standing on the ground (its bottom 0.7 m
+        // below the shoulder, the ground's top at -0.1 m), upright.
+        let shoulder = torso.translation();
+        assert!((shoulder.y - 0.6).abs() < 1e-3, "torso {i} at {shoulder:?}");
+        assert!(torso.rotation().angle().abs() < 1e-3, "torso {i} tipped");
+        assert!(torso.linvel().length() < 1e-2, "torso {i} moves");
+        let Drive::Goal(goal) = &arm.drive else {
+            panic!("ragdolls are driven by goals");
+        };
+        let wanted: Vec<Real> = goal.goals.iter().map(|g| g.0).collect();
+        let angles = scene.angles(i);
+        assert!(
+            largest_gap(&angles, &wanted) < 1e-2,
+            "arm {i}: {angles:?} vs {wanted:?}"
+        );
+    }
+}
+
+#[test]
+fn the_crowd_sways_after_its_goals() {
+    let scene = run(SceneKind::Crowd, FRAMES);
+    assert_eq!(scene.arms.len(), 100);
+    assert_eq!(muscle_polylines(&scene).len(), 400);
+    // The arms are overdamped (the muscles' dashpots) and follow the swaying goal (amplitudes
+    // 0.1 and 0.4 rad, period 10 s) about 1 s behind: the error stays below 1.2 s x the
+    // goal's largest speed, plus what the integral has not yet taken out.
+    let omega = std::f64::consts::TAU as Real / 10.0;
+    let bounds = [1.2 * omega * 0.1 + 0.02, 1.2 * omega * 0.4 + 0.02];
+    for (i, arm) in scene.arms.iter().enumerate() {
+        let Drive::Goal(goal) = &arm.drive else {
+            panic!("the crowd is driven by goals");
+        };
+        for ((g, angle), bound) in goal.goals.iter().zip(scene.angles(i)).zip(bounds) {
+            assert!(
+                (angle - g.0).abs() < bound,
+                "arm {i}: {angle} rad, goal {} rad",
+                g.0
+            );
+        }
+    }
+}
+
+#[test]
+fn every_scene_is_in_the_list_by_name_and_slug() {
+    for kind in SceneKind::ALL {
+        assert_eq!(SceneKind::from_name(kind.name()), Some(kind));
+        assert_eq!(SceneKind::from_name(kind.slug()), Some(kind));
+    }
+}
