@@ -24,6 +24,10 @@ pub struct Overlay {
     pub last_ms: f64,
     /// The time between the last two frames, ms.
     pub frame_ms: f64,
+    /// Over every frame so far: the demo's own work, summed and the largest, ms, and frames.
+    pub total_ms: f64,
+    pub largest_ms: f64,
+    pub frames: usize,
     last_frame: Option<Instant>,
 }
 
@@ -41,6 +45,9 @@ impl Overlay {
         let timings = (self.frame_ms, self.last_ms);
         window.draw_ui(|ctx| panel.show(ctx, scene, timings));
         self.last_ms = start.elapsed().as_secs_f64() * 1e3;
+        self.total_ms += self.last_ms;
+        self.largest_ms = self.largest_ms.max(self.last_ms);
+        self.frames += 1;
     }
 }
 

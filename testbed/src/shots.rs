@@ -52,7 +52,7 @@ pub async fn take(
                 .save(&png)
                 .map_err(|e| format!("cannot write {}: {e}", png.display()))?;
             let size = [image.width(), image.height()];
-            let record = describe(viewer, &scene, size, overlay.last_ms);
+            let record = describe(viewer, &scene, size, &overlay);
             let file = stem.with_extension("json");
             let text = serde_json::to_string_pretty(&record).map_err(|e| e.to_string())?;
             std::fs::write(&file, text)
@@ -85,13 +85,13 @@ fn change(scene: &mut Scene) {
     }
 }
 
-/// Where the scene is drawn in a `size` px window: muscles (points, colour, whether the panel
-/// covers each point) and limbs, with the demo's own time for the frame.
+/// Where the scene is drawn in a `size` px window: muscles (points, colour, whether a panel
+/// covers each point) and limbs, with the demo's own time per frame (drawing and panel) so far.
 fn describe(
     viewer: &TestbedViewer,
     scene: &Scene,
     size: [u32; 2],
-    overlay_ms: f64,
+    overlay: &Overlay,
 ) -> serde_json::Value {
     // The panels drawn over the scene (the testbed's and ours), in window pixels; an area as
     // large as the window is egui's background, not a panel.
@@ -135,7 +135,11 @@ fn describe(
         "panels_px": panels,
         "muscles": muscles,
         "limbs": limbs,
-        "overlay_ms": overlay_ms,
+        "overlay_ms": {
+            "frames": overlay.frames,
+            "mean": overlay.total_ms / overlay.frames.max(1) as f64,
+            "largest": overlay.largest_ms,
+        },
         "angles_rad": (0..scene.arms.len()).map(|a| scene.angles(a)).collect::<Vec<Vec<Real>>>(),
     })
 }
