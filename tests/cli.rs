@@ -108,12 +108,28 @@ fn reproduce_writes_every_file_and_they_parse() {
             &std::fs::read_to_string(dir.join(format!("table{t}.json"))).unwrap(),
         )
         .unwrap();
-        assert!(json["joints"].is_array());
+        // Tables I and III by muscle, II and IV by joint; each over the seeds.
+        let rows = if t % 2 == 1 { "muscles" } else { "joints" };
+        assert!(json[rows].is_array(), "table{t}.json lacks {rows}");
+        assert_eq!(json["seeds"].as_array().unwrap().len(), 10);
+        assert!(json[rows][0].to_string().contains("median"));
+    }
+    let claims: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("claims.json")).unwrap()).unwrap();
+    for claim in claims.as_array().unwrap() {
+        for key in ["source", "text", "quantity", "ours", "test", "met"] {
+            assert!(!claim[key].is_null(), "a claim lacks {key}: {claim}");
+        }
     }
     for name in ["pps_one_dof.json", "pps_two_dof.json"] {
         let json: serde_json::Value =
             serde_json::from_str(&std::fs::read_to_string(dir.join(name)).unwrap()).unwrap();
-        let joint = &json["joints"][0];
+        assert_eq!(
+            json["runs"].as_array().unwrap().len(),
+            10,
+            "{name}: one run per seed"
+        );
+        let joint = &json["runs"][0]["joints"][0];
         for key in ["name", "flexor", "extensor", "matrix"] {
             assert!(!joint[key].is_null(), "{name} lacks {key}");
         }
@@ -169,7 +185,7 @@ fn a_killed_reproduce_leaves_no_partial_files_and_a_rerun_completes() {
         .filter(|n| !n.starts_with('.'))
         .collect();
     // Either nothing was committed yet, or the run had finished: never a partial set.
-    assert!(visible.is_empty() || visible.len() == 40, "{visible:?}");
+    assert!(visible.is_empty() || visible.len() == 41, "{visible:?}");
     succeeds(&["reproduce", "--quick", "--out", dir.to_str().unwrap()]);
     let hidden: Vec<_> = std::fs::read_dir(&dir)
         .unwrap()

@@ -4,7 +4,7 @@
 
 use super::figures::{k_of, range, Beyond, Figure};
 use super::pps::PpsTables;
-use rapier_muscles::analysis::SweepPoint;
+use rapier_muscles::analysis::{RestKind, SweepPoint};
 use rapier_muscles::math::Real;
 use serde::Serialize;
 
@@ -33,7 +33,7 @@ impl Test {
         match self {
             Test::SameOrder { paper } => {
                 let ratio = ours / paper;
-                ratio >= 1.0 / SAME_ORDER_FACTOR && ratio <= SAME_ORDER_FACTOR
+                (1.0 / SAME_ORDER_FACTOR..=SAME_ORDER_FACTOR).contains(&ratio)
             }
             Test::Below { bound } => ours < bound,
             Test::Above { bound } => ours > bound,
@@ -74,7 +74,14 @@ pub struct Claim {
 
 impl Claim {
     /// A claim whose verdict is `test` applied to `ours`.
-    fn new(source: &str, text: &str, quantity: &str, ours: f64, test: Test, context: String) -> Self {
+    fn new(
+        source: &str,
+        text: &str,
+        quantity: &str,
+        ours: f64,
+        test: Test,
+        context: String,
+    ) -> Self {
         Claim {
             source: source.into(),
             text: text.into(),
@@ -122,13 +129,16 @@ pub fn check(results: &Results<'_>) -> Vec<Claim> {
     claims
 }
 
+/// A result in the claims' `f64` (the CLI may be built with either precision).
 fn f(v: Real) -> f64 {
-    f64::from(v)
+    v as f64
 }
 
 fn fig4(r: &Results<'_>) -> Vec<Claim> {
     let base = r.fig("fig4");
-    let zero = base.iter().find(|p| p.activations.iter().all(|&a| a == 0.0));
+    let zero = base
+        .iter()
+        .find(|p| p.activations.iter().all(|&a| a == 0.0));
     let at_zero = zero.map_or(f64::NAN, |p| f(p.angles_rad[0].abs().max(k_of(p, 0).abs())));
     let near_zero: Vec<Real> = base
         .iter()
@@ -137,7 +147,9 @@ fn fig4(r: &Results<'_>) -> Vec<Claim> {
         .collect();
     let (klo, khi) = near_zero
         .iter()
-        .fold((Real::MAX, Real::MIN), |(lo, hi), &k| (lo.min(k), hi.max(k)));
+        .fold((Real::MAX, Real::MIN), |(lo, hi), &k| {
+            (lo.min(k), hi.max(k))
+        });
     let (blo, bhi) = range(base, 0);
     vec![
         Claim::new(
@@ -152,9 +164,16 @@ fn fig4(r: &Results<'_>) -> Vec<Claim> {
             "Fig. 4",
             "for a given angle only a small range of stiffnesses is obtainable",
             "spread of k over the rests with |theta| < 0.05 rad (N m/rad)",
-            if near_zero.is_empty() { f64::NAN } else { f(khi - klo) },
+            if near_zero.is_empty() {
+                f64::NAN
+            } else {
+                f(khi - klo)
+            },
             Test::Below { bound: 0.05 },
-            format!("k in [{klo:.4}, {khi:.4}] N m/rad over {} rests; angles [{blo:.4}, {bhi:.4}] rad", near_zero.len()),
+            format!(
+                "k in [{klo:.4}, {khi:.4}] N m/rad over {} rests; angles [{blo:.4}, {bhi:.4}] rad",
+                near_zero.len()
+            ),
         ),
     ]
 }
@@ -171,7 +190,10 @@ fn positive_k(points: &[SweepPoint]) -> usize {
 
 /// Mean of the muscles' summed tension at rest, N (the paper's "effort").
 fn mean_effort(points: &[SweepPoint]) -> f64 {
-    let total: Real = points.iter().map(|p| p.tensions_n.iter().sum::<Real>()).sum();
+    let total: Real = points
+        .iter()
+        .map(|p| p.tensions_n.iter().sum::<Real>())
+        .sum();
     f(total) / points.len().max(1) as f64
 }
 
@@ -179,16 +201,21 @@ fn fig5(r: &Results<'_>) -> Vec<Claim> {
     let (base, short, long) = (r.fig("fig4"), r.fig("fig5_short"), r.fig("fig5_long"));
     let (b, s, l) = (range(base, 0), range(short, 0), range(long, 0));
     let zeros: Vec<&SweepPoint> = long.iter().filter(|p| k_of(p, 0) == 0.0).collect();
-    let (zlo, zhi) = zeros
-        .iter()
-        .fold((Real::MAX, Real::MIN), |(lo, hi), p| (lo.min(p.angles_rad[0]), hi.max(p.angles_rad[0])));
-    let ranges = |x: (Real, Real)| format!("[{:.4}, {:.4}] rad vs the baseline's [{:.4}, {:.4}] rad", x.0, x.1, b.0, b.1);
+    let (zlo, zhi) = zeros.iter().fold((Real::MAX, Real::MIN), |(lo, hi), p| {
+        (lo.min(p.angles_rad[0]), hi.max(p.angles_rad[0]))
+    });
+    let ranges = |x: (Real, Real)| {
+        format!(
+            "[{:.4}, {:.4}] rad vs the baseline's [{:.4}, {:.4}] rad",
+            x.0, x.1, b.0, b.1
+        )
+    };
     vec![
         Claim::new("Fig. 5", "short muscles (0.2 m) increase the range of obtainable angles", "how far the short muscles' angle range reaches past the baseline's, at its nearer end (rad)", -inside_by(s, b), Test::Above { bound: 0.0 }, ranges(s)),
         Claim::new("Fig. 5", "with short muscles the most extreme angles have positive stiffness (unstable equilibria)", "rests with k > 0", positive_k(short) as f64, Test::Above { bound: 0.0 }, format!("of {} rests; {}", short.len(), r.beyond.unstable_text("fig5_short"))),
         Claim::new("Fig. 5", "short muscles use a greater amount of effort than balanced ones", "mean summed tension at rest, short over balanced", mean_effort(short) / mean_effort(base), Test::Above { bound: 1.0 }, format!("{:.4} N vs {:.4} N", mean_effort(short), mean_effort(base))),
         Claim::new("Fig. 5", "long muscles (0.4 m) decrease the range of obtainable angles", "how far the long muscles' angle range lies inside the baseline's, at its nearer end (rad)", inside_by(l, b), Test::Above { bound: 0.0 }, ranges(l)),
-        Claim::new("Fig. 5", "long muscles give stiffness 0 for many rests (both muscles slack)", "fraction of rests with k = 0", zeros.len() as f64 / long.len().max(1) as f64, Test::Above { bound: 0.25 }, format!("{} of {} rests, all of kind neutral", zeros.len(), long.len())),
+        Claim::new("Fig. 5", "long muscles give stiffness 0 for many rests (both muscles slack)", "fraction of rests with k = 0", zeros.len() as f64 / long.len().max(1) as f64, Test::Above { bound: 0.25 }, format!("{} of {} rests, {} of them of kind neutral", zeros.len(), long.len(), zeros.iter().filter(|p| p.kind() == RestKind::Neutral).count())),
         Claim::new("Fig. 5", "long muscles give stiffness 0 over a large range of angles", "angle span of the rests with k = 0 (rad)", if zeros.is_empty() { f64::NAN } else { f(zhi - zlo) }, Test::Above { bound: 0.5 }, format!("[{zlo:.4}, {zhi:.4}] rad (slack: where the arm stops depends on how it got there)")),
     ]
 }
@@ -212,14 +239,24 @@ fn fig6(r: &Results<'_>) -> Vec<Claim> {
             .filter(|(_, b)| k_of(b, 0) != 0.0)
             .map(|(a, b)| f(k_of(a, 0) / k_of(b, 0)))
             .collect();
-        let worst = ratios.iter().map(|r| (r - expected).abs()).fold(0.0, f64::max);
+        let worst = ratios
+            .iter()
+            .map(|r| (r - expected).abs())
+            .fold(0.0, f64::max);
         let mean_ratio = ratios.iter().sum::<f64>() / ratios.len().max(1) as f64;
         let (direction, test) = if ks < 13.6 {
             ("lower", Test::Below { bound: 1.0 })
         } else {
             ("higher", Test::Above { bound: 1.0 })
         };
-        claims.push(Claim::new("Fig. 6", &format!("Ks = {ks} does not change the obtainable angles"), "largest angle difference to the baseline (rad)", max_dtheta, Test::Below { bound: 1e-6 }, format!("over {} rests", pts.len())));
+        claims.push(Claim::new(
+            "Fig. 6",
+            &format!("Ks = {ks} does not change the obtainable angles"),
+            "largest angle difference to the baseline (rad)",
+            max_dtheta,
+            Test::Below { bound: 1e-6 },
+            format!("over {} rests", pts.len()),
+        ));
         claims.push(Claim::new("Fig. 6", &format!("Ks = {ks} makes the stiffness numerically {direction}"), "mean stiffness ratio to the baseline", mean_ratio, test, format!("g(Ks)/g(13.6) = {expected:.6} with g = Ks/(Ks+Kp); every ratio within {worst:.1e} of it")));
     }
     claims
@@ -232,7 +269,10 @@ fn mean_abs_k(points: &[SweepPoint]) -> f64 {
 /// The spread of k (max - min) over the rests whose |theta| lies in the outer third of the
 /// angle range, over that of the inner third.
 fn k_spread_outer_over_inner(points: &[SweepPoint]) -> (f64, f64, f64) {
-    let reach = points.iter().map(|p| f(p.angles_rad[0].abs())).fold(0.0, f64::max);
+    let reach = points
+        .iter()
+        .map(|p| f(p.angles_rad[0].abs()))
+        .fold(0.0, f64::max);
     let spread = |keep: &dyn Fn(f64) -> bool| {
         let ks: Vec<f64> = points
             .iter()
@@ -247,18 +287,74 @@ fn k_spread_outer_over_inner(points: &[SweepPoint]) -> (f64, f64, f64) {
 }
 
 fn fig7(r: &Results<'_>) -> Vec<Claim> {
-    let (base, small, large) = (r.fig("fig4"), r.fig("fig7_kp_small"), r.fig("fig7_kp_large"));
+    let (base, small, large) = (
+        r.fig("fig4"),
+        r.fig("fig7_kp_small"),
+        r.fig("fig7_kp_large"),
+    );
     let (b, s, l) = (range(base, 0), range(small, 0), range(large, 0));
     let widths = |x: (Real, Real)| f(x.1 - x.0) / f(b.1 - b.0);
     let (spread_ratio, outer, inner) = k_spread_outer_over_inner(small);
-    let k_means = |x: &[SweepPoint]| format!("mean |k| {:.4} vs {:.4} N m/rad", mean_abs_k(x), mean_abs_k(base));
+    let k_means = |x: &[SweepPoint]| {
+        format!(
+            "mean |k| {:.4} vs {:.4} N m/rad",
+            mean_abs_k(x),
+            mean_abs_k(base)
+        )
+    };
     vec![
-        Claim::new("Fig. 7", "Kp = 15 increases the stiffness", "mean |k|, Kp = 15 over the baseline", mean_abs_k(large) / mean_abs_k(base), Test::Above { bound: 1.0 }, k_means(large)),
-        Claim::new("Fig. 7", "Kp = 15 narrows the range of angles considerably", "angle range width, Kp = 15 over the baseline", widths(l), Test::Below { bound: 0.6 }, format!("[{:.4}, {:.4}] vs [{:.4}, {:.4}] rad", l.0, l.1, b.0, b.1)),
-        Claim::new("Fig. 7", "Kp = 3.25 lowers the stiffness", "mean |k|, Kp = 3.25 over the baseline", mean_abs_k(small) / mean_abs_k(base), Test::Below { bound: 1.0 }, k_means(small)),
-        Claim::new("Fig. 7", "Kp = 3.25 widens the range of angles", "angle range width, Kp = 3.25 over the baseline", widths(s), Test::Above { bound: 1.0 }, format!("[{:.4}, {:.4}] vs [{:.4}, {:.4}] rad", s.0, s.1, b.0, b.1)),
-        Claim::new("Fig. 7", "with Kp = 3.25 the extreme angles are unstable equilibria with positive stiffness", "rests with k > 0", positive_k(small) as f64, Test::Above { bound: 0.0 }, format!("of {} rests; {}", small.len(), r.beyond.unstable_text("fig7_kp_small"))),
-        Claim::new("Fig. 7", "with Kp = 3.25 the range of stiffnesses grows with the joint angle", "spread of k over the outer third of |theta| over that of the inner third", spread_ratio, Test::Above { bound: 1.0 }, format!("{outer:.4} vs {inner:.4} N m/rad")),
+        Claim::new(
+            "Fig. 7",
+            "Kp = 15 increases the stiffness",
+            "mean |k|, Kp = 15 over the baseline",
+            mean_abs_k(large) / mean_abs_k(base),
+            Test::Above { bound: 1.0 },
+            k_means(large),
+        ),
+        Claim::new(
+            "Fig. 7",
+            "Kp = 15 narrows the range of angles considerably",
+            "angle range width, Kp = 15 over the baseline",
+            widths(l),
+            Test::Below { bound: 0.6 },
+            format!("[{:.4}, {:.4}] vs [{:.4}, {:.4}] rad", l.0, l.1, b.0, b.1),
+        ),
+        Claim::new(
+            "Fig. 7",
+            "Kp = 3.25 lowers the stiffness",
+            "mean |k|, Kp = 3.25 over the baseline",
+            mean_abs_k(small) / mean_abs_k(base),
+            Test::Below { bound: 1.0 },
+            k_means(small),
+        ),
+        Claim::new(
+            "Fig. 7",
+            "Kp = 3.25 widens the range of angles",
+            "angle range width, Kp = 3.25 over the baseline",
+            widths(s),
+            Test::Above { bound: 1.0 },
+            format!("[{:.4}, {:.4}] vs [{:.4}, {:.4}] rad", s.0, s.1, b.0, b.1),
+        ),
+        Claim::new(
+            "Fig. 7",
+            "with Kp = 3.25 the extreme angles are unstable equilibria with positive stiffness",
+            "rests with k > 0",
+            positive_k(small) as f64,
+            Test::Above { bound: 0.0 },
+            format!(
+                "of {} rests; {}",
+                small.len(),
+                r.beyond.unstable_text("fig7_kp_small")
+            ),
+        ),
+        Claim::new(
+            "Fig. 7",
+            "with Kp = 3.25 the range of stiffnesses grows with the joint angle",
+            "spread of k over the outer third of |theta| over that of the inner third",
+            spread_ratio,
+            Test::Above { bound: 1.0 },
+            format!("{outer:.4} vs {inner:.4} N m/rad"),
+        ),
     ]
 }
 
@@ -276,11 +372,17 @@ fn fig8(r: &Results<'_>) -> Vec<Claim> {
     }
     let mut spread: f64 = 0.0;
     for p in fig8 {
-        for q in fig8.iter().filter(|q| q.activations[..2] == p.activations[..2]) {
+        for q in fig8
+            .iter()
+            .filter(|q| q.activations[..2] == p.activations[..2])
+        {
             spread = spread.max(f((p.angles_rad[0] - q.angles_rad[0]).abs()));
         }
     }
-    let max_off = fig8.iter().map(|p| f(p.stiffness.matrix[0][1].abs())).fold(0.0, f64::max);
+    let max_off = fig8
+        .iter()
+        .map(|p| f(p.stiffness.matrix[0][1].abs()))
+        .fold(0.0, f64::max);
     let cluster = fig8
         .iter()
         .filter(|p| p.angles_rad[0].abs() < 0.05 && (-0.05..=-0.04).contains(&k_of(p, 0)))
@@ -300,36 +402,126 @@ fn pps_tables(t: &PpsTables) -> Vec<Claim> {
     for row in &t.params {
         let [_, theta, kk] = row.ours.each_ref().map(|s| s.median);
         let is_flexor = row.role == "flexor";
-        let sign = if is_flexor { Test::Above { bound: 0.0 } } else { Test::Below { bound: 0.0 } };
-        let seeds = format!("median over {} seeds, range [{:.3}, {:.3}]", t.seeds.len(), row.ours[1].min, row.ours[1].max);
-        claims.push(Claim::new(params, &format!("K_theta is {} for the {} `{}`", if is_flexor { "positive" } else { "negative" }, row.role, row.muscle), "K_theta (N/rad)", theta, sign, seeds.clone()));
+        let sign = if is_flexor {
+            Test::Above { bound: 0.0 }
+        } else {
+            Test::Below { bound: 0.0 }
+        };
+        let over_seeds = |c: usize| {
+            format!(
+                "median over {} seeds, range [{:.3}, {:.3}]",
+                t.seeds.len(),
+                row.ours[c].min,
+                row.ours[c].max
+            )
+        };
+        let sign_text = if is_flexor { "positive" } else { "negative" };
+        claims.push(Claim::new(
+            params,
+            &format!(
+                "K_theta of the {} `{}` is {sign_text}",
+                row.role, row.muscle
+            ),
+            "K_theta (N/rad)",
+            theta,
+            sign,
+            over_seeds(1),
+        ));
         if let Some(paper) = row.paper {
-            claims.push(Claim::new(params, &format!("`{}`: K_theta as in the paper", row.muscle), "K_theta (N/rad)", theta, Test::SameOrder { paper: paper[1] }, seeds));
-            let kk_seeds = format!("median over {} seeds, range [{:.3}, {:.3}]", t.seeds.len(), row.ours[2].min, row.ours[2].max);
-            claims.push(Claim::new(params, &format!("`{}`: K_k as in the paper", row.muscle), "K_k (N per N m/rad)", kk, Test::SameOrder { paper: paper[2] }, kk_seeds.clone()));
-            claims.push(Claim::new(params, &format!("K_k is positive for `{}` (more stiffness asks for more activation)", row.muscle), "K_k (N per N m/rad)", kk, Test::Above { bound: 0.0 }, kk_seeds));
+            claims.push(Claim::new(
+                params,
+                &format!("`{}`: K_theta as in the paper", row.muscle),
+                "K_theta (N/rad)",
+                theta,
+                Test::SameOrder { paper: paper[1] },
+                over_seeds(1),
+            ));
+            claims.push(Claim::new(
+                params,
+                &format!("`{}`: K_k as in the paper", row.muscle),
+                "K_k (N per N m/rad)",
+                kk,
+                Test::SameOrder { paper: paper[2] },
+                over_seeds(2),
+            ));
         }
+        claims.push(Claim::new(
+            params,
+            &format!(
+                "K_k of `{}` is positive (more stiffness asks for more activation)",
+                row.muscle
+            ),
+            "K_k (N per N m/rad)",
+            kk,
+            Test::Above { bound: 0.0 },
+            over_seeds(2),
+        ));
     }
     for row in &t.perf {
         let Some(paper) = row.paper else { continue };
-        let seeds = |s: &super::pps::Spread| format!("median over {} seeds, range [{:.2e}, {:.2e}]", t.seeds.len(), s.min, s.max);
-        claims.push(Claim::new(perf, &format!("joint `{}`: the mean angle error", row.joint), "mean |theta - theta_goal| (rad)", row.theta_err.median, Test::SameOrder { paper: paper[0] }, seeds(&row.theta_err)));
-        claims.push(Claim::new(perf, &format!("joint `{}`: the mean stiffness error", row.joint), "mean |k - k_goal| (N m/rad)", row.k_err.median, Test::SameOrder { paper: paper[2] }, seeds(&row.k_err)));
+        let seeds = |s: &super::pps::Spread| {
+            format!(
+                "median over {} seeds, range [{:.2e}, {:.2e}]",
+                t.seeds.len(),
+                s.min,
+                s.max
+            )
+        };
+        claims.push(Claim::new(
+            perf,
+            &format!("joint `{}`: the mean angle error", row.joint),
+            "mean |theta - theta_goal| (rad)",
+            row.theta_err.median,
+            Test::SameOrder { paper: paper[0] },
+            seeds(&row.theta_err),
+        ));
+        claims.push(Claim::new(
+            perf,
+            &format!("joint `{}`: the mean stiffness error", row.joint),
+            "mean |k - k_goal| (N m/rad)",
+            row.k_err.median,
+            Test::SameOrder { paper: paper[2] },
+            seeds(&row.k_err),
+        ));
     }
     claims
 }
 
 fn conclusion(pps: &[PpsTables]) -> Vec<Claim> {
-    let rows = || pps.iter().flat_map(|t| t.perf.iter());
-    let worst_theta = rows().map(|r| r.theta_err.median).fold(f64::NAN, f64::max);
-    let worst_k = rows().map(|r| r.k_err.median).fold(f64::NAN, f64::max);
+    let rows = || {
+        pps.iter()
+            .flat_map(|t| t.perf.iter().map(move |r| (t.arm.as_str(), r)))
+    };
+    let worst_theta = rows()
+        .map(|(_, r)| r.theta_err.median)
+        .fold(f64::NAN, f64::max);
+    let worst_k = rows().map(|(_, r)| r.k_err.median).fold(f64::NAN, f64::max);
     let each = rows()
-        .map(|r| format!("{}: {:.2e} rad, {:.2e} N m/rad", r.joint, r.theta_err.median, r.k_err.median))
+        .map(|(arm, r)| {
+            format!(
+                "{arm} {}: {:.2e} rad, {:.2e} N m/rad",
+                r.joint, r.theta_err.median, r.k_err.median
+            )
+        })
         .collect::<Vec<_>>()
         .join("; ");
     vec![
-        Claim::new("Conclusion", "a linear controller is adequate for angle precision demands of 1.5e-2 rad", "largest median mean angle error over the joints (rad)", worst_theta, Test::Below { bound: 1.5e-2 }, each.clone()),
-        Claim::new("Conclusion", "a linear controller is adequate for stiffness precision demands of 2.5e-2 N m/rad", "largest median mean stiffness error over the joints (N m/rad)", worst_k, Test::Below { bound: 2.5e-2 }, each),
+        Claim::new(
+            "Conclusion",
+            "a linear controller is adequate for angle precision demands of 1.5e-2 rad",
+            "largest median mean angle error over the joints (rad)",
+            worst_theta,
+            Test::Below { bound: 1.5e-2 },
+            each.clone(),
+        ),
+        Claim::new(
+            "Conclusion",
+            "a linear controller is adequate for stiffness precision demands of 2.5e-2 N m/rad",
+            "largest median mean stiffness error over the joints (N m/rad)",
+            worst_k,
+            Test::Below { bound: 2.5e-2 },
+            each,
+        ),
     ]
 }
 
@@ -349,9 +541,23 @@ mod tests {
 
     #[test]
     fn a_verdict_follows_from_the_quantity_and_its_test() {
-        let c = Claim::new("Fig. 1", "x", "q", 3.0, Test::Below { bound: 2.0 }, String::new());
+        let c = Claim::new(
+            "Fig. 1",
+            "x",
+            "q",
+            3.0,
+            Test::Below { bound: 2.0 },
+            String::new(),
+        );
         assert!(!c.met);
-        let c = Claim::new("Fig. 1", "x", "q", 0.02, Test::SameOrder { paper: 0.01 }, String::new());
+        let c = Claim::new(
+            "Fig. 1",
+            "x",
+            "q",
+            0.02,
+            Test::SameOrder { paper: 0.01 },
+            String::new(),
+        );
         assert!(c.met && c.ratio_to_paper == Some(2.0));
     }
 }

@@ -1,0 +1,300 @@
+//! `report.md` and the table files, written from the claim and table records by pure functions.
+
+use super::claims::{Claim, Test};
+use super::figures::Beyond;
+use super::pps::{PpsTables, Spread};
+use rapier_muscles::analysis::inverse::Audit;
+use rapier_muscles::analysis::{count_kinds, RestMethod, SweepPoint};
+use rapier_muscles::arm::ArmSpec;
+use std::fmt::Write as _;
+
+/// The report's section on what each figure's states are, listing the unconverged ones.
+pub fn states_markdown(states: &[(&str, &[SweepPoint])]) -> String {
+    let mut md = String::new();
+    let _ = writeln!(md, "## What each state is
+
+Every row of every CSV has a `kind`. In the figures: filled circle rest, filled triangle held at (or past) a joint limit, hollow circle neutral (slack muscles: zero stiffness along some direction, so where it stopped depends on how it got there), hollow triangle unstable, cross unconverged (the 600 s cap came first: not a rest). Unconverged rows are drawn but left out of every claim; every other kind enters them.
+");
+    let _ = writeln!(md, "| figure | rest | at_limit | neutral | unstable | unconverged |\n|---|---|---|---|---|---|");
+    for (stem, points) in states {
+        let counts: Vec<String> = count_kinds(points)
+            .iter()
+            .map(|(_, n)| n.to_string())
+            .collect();
+        let _ = writeln!(md, "| {stem} | {} |", counts.join(" | "));
+    }
+    for (stem, points) in states {
+        let unconverged: Vec<&SweepPoint> = points.iter().filter(|p| !p.converged).collect();
+        if unconverged.is_empty() {
+            continue;
+        }
+        let _ = writeln!(
+            md,
+            "\nUnconverged in `{stem}` (activations, angles in rad, steps):\n"
+        );
+        for p in unconverged {
+            let _ = writeln!(md, "- {:?}, {:?}, {}", p.activations, p.angles_rad, p.steps);
+        }
+    }
+    md.push('\n');
+    md
+}
+
+/// What the report is written from.
+pub struct ReportInputs<'a> {
+    pub method: RestMethod,
+    pub quick: bool,
+    pub claims: &'a [Claim],
+    pub states: &'a [(&'a str, &'a [SweepPoint])],
+    pub pps: &'a [PpsTables],
+    pub audits: &'a [(ArmSpec, Audit)],
+    pub beyond: &'a Beyond,
+    pub timings: &'a [(String, f64)],
+    pub wall_total_secs: f64,
+}
+
+/// `report.md`.
+#[must_use]
+pub fn report_markdown(inputs: &ReportInputs<'_>) -> String {
+    let ReportInputs {
+        method,
+        quick,
+        claims,
+        states,
+        pps,
+        audits,
+        beyond,
+        timings,
+        wall_total_secs: wall_total,
+    } = *inputs;
+    let mut md = String::new();
+    let met = claims.iter().filter(|c| c.met).count();
+    let _ = writeln!(
+        md,
+        "# Reproduction of *Parameter Investigation of Muscle-like Actuators*\n"
+    );
+    let _ = writeln!(
+        md,
+        "Every number below comes from Rapier multibody worlds driven by Hill-type muscles (`rapier-muscles {}`), rest states by `--method {}`{}. {met} of {} claims met. Wall time {wall_total:.2} s.\n",
+        env!("CARGO_PKG_VERSION"),
+        method,
+        if quick { ", reduced (`--quick`) grids" } else { "" },
+        claims.len()
+    );
+    md.push_str(&claims_markdown(claims));
+    md.push('\n');
+    let figures = [
+        ("fig4", "Fig. 4 — balanced muscles"),
+        ("fig5_short", "Fig. 5 — short muscles (0.2 m)"),
+        ("fig5_long", "Fig. 5 — long muscles (0.4 m)"),
+        ("fig6_ks_small", "Fig. 6 — Ks = 6.8"),
+        ("fig6_ks_large", "Fig. 6 — Ks = 27.2"),
+        ("fig7_kp_small", "Fig. 7 — Kp = 3.25"),
+        ("fig7_kp_large", "Fig. 7 — Kp = 15"),
+        (
+            "fig8",
+            "Fig. 8 — 2DOF arm, base (top) and outer (bottom) joint",
+        ),
+    ];
+    let _ = writeln!(md, "## Figures\n\nAngle against stiffness at rest, one point per activation set, coloured by flexor minus extensor activation. Data: the CSV of the same name.\n");
+    for (stem, title) in figures {
+        let _ = writeln!(md, "### {title}\n\n![{title}]({stem}.png)\n\nData: [`{stem}.csv`]({stem}.csv), vector: [`{stem}.svg`]({stem}.svg)\n");
+    }
+    md.push_str(&states_markdown(states));
+    let _ = writeln!(md, "## Tables I-IV: the PPS controller\n");
+    if let Some(first) = pps.first() {
+        let _ = writeln!(md, "Each number is the median over {} calibration seeds ({:?}, listed in `manifest.json`), with the range over the seeds in brackets; the verdicts above use the medians.\n", first.seeds.len(), first.seeds);
+    }
+    for tables in pps {
+        let (params, perf) = pps_markdown(tables);
+        md.push_str(&params);
+        md.push_str(&perf);
+    }
+    let _ = writeln!(md, "### Why our stiffness gains differ\n");
+    let _ = writeln!(md, "At 0 rad with both muscles at activation a (co-contraction), the 1DOF stiffness splits into the elastic term -sum keff r^2 and the geometric term sum T dr/dtheta:\n\n| a | elastic (N m/rad) | geometric (N m/rad) | total (N m/rad) |\n|---|---|---|---|");
+    for (a, e, g, t) in &beyond.co_contraction {
+        let _ = writeln!(md, "| {a:.1} | {e:.5} | {g:.5} | {t:.5} |");
+    }
+    if let (Some(first), Some(last)) = (beyond.co_contraction.first(), beyond.co_contraction.last())
+    {
+        let slope = (last.3 - first.3) / (last.0 - first.0);
+        let _ = writeln!(
+            md,
+            "\nThe elastic term does not depend on activation (same moment arms, both muscles taut); the geometric term grows with tension and is *destabilizing* here, because each path length is concave in the angle (d2l/dtheta2 = -0.03^2/l^3 at 0 rad). So raising both activations by 1 changes the stiffness by only {slope:.4} N m/rad at 0 rad (less restoring), and a least-squares fit of activation on stiffness needs a large positive gain there, about 1/{:.4} = {:.1} per muscle (our fitted K_k, over all angles, is in Table I), with offsets near 1.5 to compensate (K_off + K_k k with k near -0.06). Conversely, the paper's K_k = 0.36 would mean that raising both activations by 1 moves the stiffness by 1/0.36 = 2.8 N m/rad: about 30 times the whole stiffness range of Fig. 4 ([-0.085, 0] N m/rad). With this model's equations the paper's K_k cannot describe the same stiffness; its K_theta, set by the activation *difference* through the geometry, does, and ours matches it in sign and size.\n",
+            slope.abs(),
+            1.0 / slope.abs().max(1e-12)
+        );
+    }
+    let _ = writeln!(md, "## PPS audit: where the linear controller is good\n\nThe reachable (angle, stiffness) envelope of each joint over the activation box (black: lowest and highest stiffness per angle bin) and the controller's angle error at every reachable point (static model).\n");
+    for (spec, audit) in audits {
+        let stem = spec.name.replace('-', "_");
+        let _ = writeln!(md, "![audit {}](audit_{stem}.png)\n", spec.name);
+        let j = 0;
+        let errs: Vec<f64> = audit
+            .samples
+            .iter()
+            .map(|s| (s.reached[j].0 - s.goals[j].0).abs() as f64)
+            .collect();
+        let mid: Vec<f64> = audit
+            .samples
+            .iter()
+            .zip(&errs)
+            .filter(|(s, _)| s.goals[j].0.abs() < 0.3)
+            .map(|(_, e)| *e)
+            .collect();
+        let edge: Vec<f64> = audit
+            .samples
+            .iter()
+            .zip(&errs)
+            .filter(|(s, _)| s.goals[j].0.abs() > 0.8)
+            .map(|(_, e)| *e)
+            .collect();
+        let mean = |v: &[f64]| {
+            if v.is_empty() {
+                f64::NAN
+            } else {
+                v.iter().sum::<f64>() / v.len() as f64
+            }
+        };
+        let _ = writeln!(md, "`{}`, joint `{}`: mean angle error {:.2e} rad for |theta| < 0.3 rad, {:.2e} rad for |theta| > 0.8 rad ({} samples).\n", spec.name, audit.envelopes[j].joint, mean(&mid), mean(&edge), audit.samples.len());
+    }
+    let _ = writeln!(md, "## Files\n\n| file | what it is |\n|---|---|");
+    let files = [
+        ("fig4.csv ... fig8.csv", "one row per rest state: activations, angles, full stiffness matrix, tensions, stability flags, steps, convergence (the CSV contract)"),
+        ("fig*.svg, fig*.png", "the figures above"),
+        ("table1.md/.json ... table4.md/.json", "Tables I-IV, ours (median and range over the seeds) beside the paper's"),
+        ("pps_one_dof.json, pps_two_dof.json", "per seed: controller matrices, fit quality, evaluation"),
+        ("claims.json", "every claim as a record: quantity, ours, test, the paper's value, verdict"),
+        ("audit_*.svg/.png", "reachable envelope and controller error map"),
+        ("manifest.json", "version, arms, seeds, rest criterion, method, wall time per part"),
+    ];
+    for (f, w) in files {
+        let _ = writeln!(md, "| `{f}` | {w} |");
+    }
+    let _ = writeln!(
+        md,
+        "\n## Wall time per part\n\n| part | seconds |\n|---|---|"
+    );
+    for (part, secs) in timings {
+        let _ = writeln!(md, "| {part} | {secs:.3} |");
+    }
+    md
+}
+
+/// The claims table: each claim's quantity, our value, its test and the verdict.
+#[must_use]
+pub fn claims_markdown(claims: &[Claim]) -> String {
+    let mut md = String::from("## The paper's claims, checked\n\n");
+    let _ = writeln!(md, "A claim is met when its quantity passes its test; \"same order\" means the same sign and within {}x of the paper's value, either way.\n", super::claims::SAME_ORDER_FACTOR);
+    md.push_str("| source | claim | quantity | ours | test | ours / paper | verdict | context |\n|---|---|---|---|---|---|---|---|\n");
+    for c in claims {
+        let _ = writeln!(
+            md,
+            "| {} | {} | {} | {} | {} | {} | {} | {} |",
+            c.source,
+            c.text,
+            c.quantity,
+            number(c.ours),
+            test_text(c.test),
+            c.ratio_to_paper.map_or("—".into(), |r| format!("{r:.2}")),
+            if c.met { "met" } else { "**not met**" },
+            c.context.replace('|', "/")
+        );
+    }
+    md.push('\n');
+    md
+}
+
+fn test_text(test: Test) -> String {
+    match test {
+        Test::SameOrder { paper } => format!("same order as {}", number(paper)),
+        Test::Below { bound } => format!("< {}", number(bound)),
+        Test::Above { bound } => format!("> {}", number(bound)),
+        Test::Equals { value } => format!("= {}", number(value)),
+    }
+}
+
+/// A number in the tables: 3 decimals in [0.01, 1000), else 2-digit scientific; never "-0".
+fn number(v: f64) -> String {
+    if v == 0.0 {
+        "0".into()
+    } else if v.is_nan() {
+        "—".into()
+    } else if v.abs() >= 1e-2 && v.abs() < 1e3 {
+        format!("{v:.3}")
+    } else {
+        format!("{v:.2e}")
+    }
+}
+
+fn spread(s: &Spread) -> String {
+    format!(
+        "{} [{}, {}]",
+        number(s.median),
+        number(s.min),
+        number(s.max)
+    )
+}
+
+fn roman(n: usize) -> &'static str {
+    ["", "I", "II", "III", "IV", "V"]
+        .get(n)
+        .copied()
+        .unwrap_or("?")
+}
+
+/// Tables I/III (controller coefficients) and II/IV (errors) of one arm, ours beside the
+/// paper's.
+#[must_use]
+pub fn pps_markdown(t: &PpsTables) -> (String, String) {
+    let mut params = format!(
+        "**Table {}** — PPS controller parameters, arm `{}` ({} calibrations; median [range] over {} seeds)\n\n",
+        roman(t.tables[0]), t.arm, t.calibrations, t.seeds.len()
+    );
+    params.push_str("| muscle | K_off (ours) | K_theta (ours) | K_k (ours) | K_off (paper) | K_theta (paper) | K_k (paper) | R^2 |\n|---|---|---|---|---|---|---|---|\n");
+    for row in &t.params {
+        let paper = |i: usize| row.paper.map_or("—".into(), |p| number(p[i]));
+        let _ = writeln!(
+            params,
+            "| {} | {} | {} | {} | {} | {} | {} | {} |",
+            row.muscle,
+            spread(&row.ours[0]),
+            spread(&row.ours[1]),
+            spread(&row.ours[2]),
+            paper(0),
+            paper(1),
+            paper(2),
+            spread(&row.r2)
+        );
+    }
+    params.push('\n');
+    let mut perf = format!(
+        "**Table {}** — PPS performance for {} targets, arm `{}` (median [range] over {} seeds)\n\n",
+        roman(t.tables[1]), t.targets, t.arm, t.seeds.len()
+    );
+    perf.push_str("| parameter | avg. err. (ours) | std. dev. (ours) | avg. err. (paper) | std. dev. (paper) | clamped commands |\n|---|---|---|---|---|---|\n");
+    for row in &t.perf {
+        let paper = |i: usize| row.paper.map_or("—".into(), |p| number(p[i]));
+        let _ = writeln!(
+            perf,
+            "| theta_{} (rad) | {} | {} | {} | {} | {} |",
+            row.joint,
+            spread(&row.theta_err),
+            spread(&row.theta_std),
+            paper(0),
+            paper(1),
+            spread(&row.clamped)
+        );
+        let _ = writeln!(
+            perf,
+            "| k_{} (N m/rad) | {} | {} | {} | {} | |",
+            row.joint,
+            spread(&row.k_err),
+            spread(&row.k_std),
+            paper(2),
+            paper(3)
+        );
+    }
+    perf.push('\n');
+    (params, perf)
+}
