@@ -229,6 +229,34 @@ fn rest_and_inverse_print_json_with_the_contract_keys() {
     assert!((json["stiffness_base_base"].as_f64().unwrap() + 0.06).abs() < 1e-9);
 }
 
+/// What stdout's JSON came from: version, the arm with its overrides, method, criterion and the
+/// command line.
+#[test]
+fn rest_and_inverse_json_carry_their_provenance() {
+    let rest = json_of(&[
+        "rest", "--arm", "one-dof", "--act", "0.5,0.2", "--set", "kp=7", "--json",
+    ]);
+    let inverse = json_of(&[
+        "inverse",
+        "--arm",
+        "one-dof",
+        "--goal",
+        "0.3,-0.06",
+        "--set",
+        "kp=7",
+        "--json",
+    ]);
+    for (json, method) in [(&rest, "simulate"), (&inverse, "static")] {
+        let p = &json["provenance"];
+        assert_eq!(p["version"], env!("CARGO_PKG_VERSION"));
+        assert_eq!(p["method"], method);
+        assert_eq!(p["overrides"], serde_json::json!(["kp=7"]));
+        assert_eq!(p["arm"]["muscles"][0]["kp"], serde_json::json!(7.0));
+        assert!(!p["criterion"].is_null());
+        assert!(p["command"].to_string().contains("--set"));
+    }
+}
+
 #[test]
 fn sweep_and_pps_write_their_files() {
     let dir = temp_dir("sweep");

@@ -418,10 +418,9 @@ fn rest(args: RestArgs) -> Result<()> {
     };
     let point = analyse_point(&mut rig, &activations, &settings)?;
     if args.json {
-        outln!(
-            "{}",
-            serde_json::to_string_pretty(&point_record(&spec, &point))?
-        )?;
+        let mut record = point_record(&spec, &point);
+        record["provenance"] = output::provenance(&spec, &args.arm.overrides, &settings, None);
+        outln!("{}", serde_json::to_string_pretty(&record)?)?;
     } else {
         print_rest(&spec, &args, &point)?;
     }
@@ -673,10 +672,14 @@ fn inverse_cmd(args: InverseArgs) -> Result<()> {
     let mut rig = Rig::from_spec(&spec)?;
     let result = inverse(&mut rig, &goals, &InverseSettings::default())?;
     if args.json {
-        outln!(
-            "{}",
-            serde_json::to_string_pretty(&output::inverse_record(&spec, &result))?
-        )?;
+        let mut record = output::inverse_record(&spec, &result);
+        // The inverse solves the static model, so its method is `static`.
+        let statics = SweepSettings {
+            method: RestMethod::Static,
+            ..SweepSettings::default()
+        };
+        record["provenance"] = output::provenance(&spec, &args.arm.overrides, &statics, None);
+        outln!("{}", serde_json::to_string_pretty(&record)?)?;
     } else {
         outln!(
             "{}",

@@ -23,12 +23,22 @@ const INTERRUPTED_STATUS: i32 = 130;
 /// then exits with status 130. Call once at start.
 pub fn clean_up_on_interrupt() {
     let _ = ctrlc::set_handler(|| {
-        if let Ok(live) = LIVE_STAGING.lock() {
-            for dir in live.iter() {
-                let _ = std::fs::remove_dir_all(dir);
+        // Waits for a commit under way (it holds the lock while it renames), so a folder is
+        // either left as it was or complete.
+        let removed = match LIVE_STAGING.lock() {
+            Ok(live) => {
+                for dir in live.iter() {
+                    let _ = std::fs::remove_dir_all(dir);
+                }
+                !live.is_empty()
             }
+            Err(_) => false,
+        };
+        if removed {
+            eprintln!("interrupted: nothing was written");
+        } else {
+            eprintln!("interrupted");
         }
-        eprintln!("interrupted: nothing was written");
         std::process::exit(INTERRUPTED_STATUS);
     });
 }
@@ -110,9 +120,11 @@ impl OutputDir {
         self.write_text(name, text)
     }
 
-    /// Moves every staged file to its final name; returns the names.
+    /// Moves every staged file to its final name; returns the names. An interrupt waits until
+    /// every file is moved (the renames hold the interrupt handler's lock).
     pub fn commit(mut self) -> Result<Vec<String>> {
         let files = self.files.lock().map(|f| f.clone()).unwrap_or_default();
+        let mut live = LIVE_STAGING.lock().unwrap_or_else(|e| e.into_inner());
         for name in &files {
             let from = self.staging.join(name);
             let to = self.dir.join(name);
@@ -120,7 +132,8 @@ impl OutputDir {
                 .with_context(|| format!("cannot move {} to {}", from.display(), to.display()))?;
         }
         let _ = std::fs::remove_dir_all(&self.staging);
-        set_live(&self.staging, false);
+        live.retain(|d| d != &self.staging);
+        drop(live);
         self.committed = true;
         Ok(files)
     }
