@@ -112,11 +112,13 @@ fn reproduce_writes_every_file_and_they_parse() {
         let rows = if t % 2 == 1 { "muscles" } else { "joints" };
         assert!(json[rows].is_array(), "table{t}.json lacks {rows}");
         assert_eq!(json["seeds"].as_array().unwrap().len(), 10);
+        assert!(!json["provenance"]["criterion"].is_null());
         assert!(json[rows][0].to_string().contains("median"));
     }
     let claims: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(dir.join("claims.json")).unwrap()).unwrap();
-    for claim in claims.as_array().unwrap() {
+    assert_eq!(claims["provenance"]["version"], env!("CARGO_PKG_VERSION"));
+    for claim in claims["claims"].as_array().unwrap() {
         for key in ["source", "text", "quantity", "ours", "test", "met"] {
             assert!(!claim[key].is_null(), "a claim lacks {key}: {claim}");
         }
@@ -152,6 +154,7 @@ fn reproduce_writes_every_file_and_they_parse() {
         "seeds",
         "criterion",
         "method",
+        "command",
         "wall_time_secs",
     ] {
         assert!(!manifest[key].is_null(), "manifest lacks {key}");

@@ -110,7 +110,7 @@ pub fn run(options: &Options) -> Result<()> {
         })?;
         write_pps(&out, &spec, &runs, options)?;
         let table = pps::tables(&spec, tables, &runs);
-        write_tables(&out, &table)?;
+        write_tables(&out, &table, &provenance(options, Some(&spec)))?;
         write_audit_plot(&out, &stem, &spec, &audited)?;
         pps_tables.push(table);
         audits.push((spec, audited));
@@ -139,7 +139,8 @@ pub fn run(options: &Options) -> Result<()> {
         beyond: &beyond,
         levels_2dof: sizes.levels_2dof,
     });
-    out.write_text("claims.json", &serde_json::to_string_pretty(&claims)?)?;
+    let claims_json = json!({"provenance": provenance(options, None), "claims": claims});
+    out.write_text("claims.json", &serde_json::to_string_pretty(&claims_json)?)?;
     let mut states: Vec<(&str, &[SweepPoint])> = figures
         .iter()
         .map(|f| (f.stem, f.points.as_slice()))
@@ -295,6 +296,7 @@ fn write_pps(out: &OutputDir, spec: &ArmSpec, runs: &[PpsRun], options: &Options
         })
         .collect();
     let json = json!({
+        "provenance": provenance(options, Some(spec)),
         "arm": spec.name,
         "method": options.method.to_string(),
         "seeds": runs.iter().map(|r| r.seed).collect::<Vec<_>>(),
@@ -307,13 +309,13 @@ fn write_pps(out: &OutputDir, spec: &ArmSpec, runs: &[PpsRun], options: &Options
 }
 
 /// `table<N>.md` and `table<N>.json` of one arm, from its table records.
-fn write_tables(out: &OutputDir, t: &PpsTables) -> Result<()> {
+fn write_tables(out: &OutputDir, t: &PpsTables, provenance: &serde_json::Value) -> Result<()> {
     let (params_md, perf_md) = report::pps_markdown(t);
     let [params, perf] = t.tables;
     out.write_text(&format!("table{params}.md"), &params_md)?;
     out.write_text(&format!("table{perf}.md"), &perf_md)?;
-    let params_json = json!({"arm": t.arm, "seeds": t.seeds, "calibrations": t.calibrations, "muscles": t.params});
-    let perf_json = json!({"arm": t.arm, "seeds": t.seeds, "targets": t.targets, "joints": t.perf});
+    let params_json = json!({"provenance": provenance, "arm": t.arm, "seeds": t.seeds, "calibrations": t.calibrations, "muscles": t.params});
+    let perf_json = json!({"provenance": provenance, "arm": t.arm, "seeds": t.seeds, "targets": t.targets, "joints": t.perf});
     out.write_text(
         &format!("table{params}.json"),
         &serde_json::to_string_pretty(&params_json)?,
@@ -322,6 +324,23 @@ fn write_tables(out: &OutputDir, t: &PpsTables) -> Result<()> {
         &format!("table{perf}.json"),
         &serde_json::to_string_pretty(&perf_json)?,
     )
+}
+
+/// What a reproduced JSON file came from: version, method, rest criterion, seeds, command line
+/// and the arm it is about (the whole run's arms are in `manifest.json`).
+fn provenance(options: &Options, arm: Option<&ArmSpec>) -> serde_json::Value {
+    let seeds: Vec<u64> = (options.seed..options.seed + pps::SEEDS).collect();
+    json!({
+        "version": env!("CARGO_PKG_VERSION"),
+        "method": options.method.to_string(),
+        "criterion": RestCriterion::default(),
+        "solver": SolverSettings::default(),
+        "calibration_seeds": seeds,
+        "evaluation_seeds": seeds.iter().map(|s| s + 1).collect::<Vec<_>>(),
+        "quick": options.quick,
+        "arm": arm,
+        "command": std::env::args().collect::<Vec<_>>(),
+    })
 }
 
 #[allow(clippy::too_many_arguments)]
@@ -362,6 +381,7 @@ fn manifest(
         },
         "wall_time_secs": timings.0.iter().map(|(k, v)| (k.clone(), json!(v))).collect::<serde_json::Map<_, _>>(),
         "wall_time_total_secs": wall_total,
+        "command": std::env::args().collect::<Vec<_>>(),
         "claims_met": claims.iter().filter(|c| c.met).count(),
         "claims_total": claims.len(),
         "kinds": kinds,
