@@ -109,6 +109,7 @@ async fn interactive(viewer: &mut TestbedViewer) -> Result<(), String> {
         let kind = SceneKind::ALL[viewer.selected()];
         let mut scene = Scene::build(kind).map_err(|e| e.to_string())?;
         show(viewer, &mut scene);
+        ui.error = None;
         let mut overlay = Overlay::default();
         while viewer.render_frame(&mut scene.world).await {
             overlay.frame(viewer, &mut scene, &mut ui);
