@@ -46,8 +46,11 @@ pub fn srgb_to_linear(c: f32) -> f32 {
 /// A muscle as drawn: its path through its attachment and via points, and its colour.
 #[derive(Clone, Debug, PartialEq)]
 pub struct MusclePolyline {
+    /// Attachment and via points in world coordinates, m.
     pub points: Vec<Vector>,
+    /// Tension, N.
     pub tension_n: Real,
+    /// Its colour on the scene's tension scale (sRGB).
     pub colour: Rgb,
 }
 

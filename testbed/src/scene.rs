@@ -212,8 +212,9 @@ pub enum Drive {
 pub struct SceneArm {
     /// Its handles in the world.
     pub arm: GameArm,
-    /// Muscle and joint names, spec order.
+    /// Muscle names, spec order.
     pub muscle_names: Vec<String>,
+    /// Joint names, spec order.
     pub joint_names: Vec<String>,
     /// Per joint: the length of its child limb along the child's +x, m (for the ghost arm).
     pub limb_lengths_m: Vec<Real>,
@@ -226,7 +227,9 @@ pub struct SceneArm {
 /// Where the camera looks: the world point at the window's centre and pixels per metre.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct View {
+    /// World point at the window's centre, m.
     pub at: [f32; 2],
+    /// Pixels per metre.
     pub zoom_px_per_m: f32,
 }
 
@@ -246,9 +249,13 @@ pub type Script = fn(time_s: Real, arm: usize, joints: usize) -> Vec<(Real, Real
 
 /// A world, its muscles and its arms.
 pub struct Scene {
+    /// Which scene this is.
     pub kind: SceneKind,
+    /// The Rapier world the testbed draws (Rapier's defaults: dt 1/60 s, 4 solver iterations).
     pub world: PhysicsWorld,
+    /// The muscles of every arm.
     pub muscles: MuscleSet,
+    /// The arms, each with its drive.
     pub arms: Vec<SceneArm>,
     /// Simulated time, s.
     pub time_s: Real,
