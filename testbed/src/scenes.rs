@@ -47,12 +47,13 @@ fn empty(kind: SceneKind, gravity: bool, view: View, tension_scale_n: Real) -> S
     }
 }
 
-/// Builds `spec` into the scene and reads its model (on its fixed base, or on a moving one).
+/// Builds the arm into the scene, reads its model (on its fixed base, or on a moving one) and
+/// gives it the drive `drive` makes from the model and the spec.
 fn add_arm(
     scene: &mut Scene,
     builder: &GameArmBuilder,
     moving_root: bool,
-    drive: impl FnOnce(&ArmModel, &ArmSpec, &GameArm) -> Result<Drive, SceneError>,
+    drive: impl FnOnce(&ArmModel, &ArmSpec) -> Result<Drive, SceneError>,
 ) -> Result<GameArm, SceneError> {
     let arm = builder.build(&mut scene.world, &mut scene.muscles)?;
     if moving_root {
@@ -75,7 +76,7 @@ fn add_arm(
                 .map_or(0.0, |b| b.length_m)
         })
         .collect();
-    let drive = drive(&model, spec, &arm)?;
+    let drive = drive(&model, spec)?;
     if !moving_root {
         // A plate to see the shoulder by: a sensor, so it touches nothing.
         let plate = ColliderBuilder::cuboid(0.012, 0.12)
@@ -130,7 +131,7 @@ fn paper(kind: SceneKind, spec: ArmSpec, activations: &[Real]) -> Result<Scene, 
         .joint_kind(JointKind::Multibody)
         .strength(1.0);
     let held = activations.to_vec();
-    add_arm(&mut scene, &builder, false, |_, _, _| Ok(Drive::Held(held)))?;
+    add_arm(&mut scene, &builder, false, |_, _| Ok(Drive::Held(held)))?;
     Ok(scene)
 }
 
@@ -153,7 +154,7 @@ fn goal_control() -> Result<Scene, SceneError> {
     let builder = GameArmBuilder::new(game_spec())
         .joint_kind(JointKind::Multibody)
         .strength(GAME_STRENGTH);
-    add_arm(&mut scene, &builder, false, |model, spec, _| {
+    add_arm(&mut scene, &builder, false, |model, spec| {
         goal_drive(
             model,
             spec,
@@ -204,7 +205,7 @@ fn ragdoll() -> Result<Scene, SceneError> {
             .strength(GAME_STRENGTH)
             .origin(origin);
         let goals = ragdoll_goals(0.0, i, 2);
-        let arm = add_arm(&mut scene, &builder, true, |model, spec, _| {
+        let arm = add_arm(&mut scene, &builder, true, |model, spec| {
             goal_drive(model, spec, goals, IMPULSE_INTEGRAL_PER_S)
         })?;
         // The torso hangs left of the shoulder (the arm's base origin), its top above it.
@@ -244,7 +245,7 @@ fn crowd() -> Result<Scene, SceneError> {
             .strength(GAME_STRENGTH)
             .origin(origin);
         let goals = crowd_goals(0.0, i, 2);
-        add_arm(&mut scene, &builder, false, |model, spec, _| {
+        add_arm(&mut scene, &builder, false, |model, spec| {
             goal_drive(model, spec, goals, IMPULSE_INTEGRAL_PER_S)
         })?;
     }
