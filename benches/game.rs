@@ -11,82 +11,16 @@
 //! `muscles / torques` is the frame's cost against hand-written actuation; `muscle_step /
 //! muscles` the muscle step's share of the frame.
 
+mod common;
+
+use common::game_world::{drive, hand_torques, remove_muscle_drives, world_of_arms};
 use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion};
 use rapier_muscles::analysis::controller::{ArmModel, GoalController};
-use rapier_muscles::arm::{two_dof, GameArm, GameArmBuilder, GameJoint, JointKind};
-use rapier_muscles::math::{Real, Vector};
+use rapier_muscles::arm::{two_dof, GameArmBuilder, JointKind};
+use rapier_muscles::math::Real;
 use rapier_muscles::muscle::MuscleSet;
 use rapier_muscles::rapier::prelude::*;
 use std::hint::black_box;
-
-const ARMS: usize = 100;
-
-/// 100 arms in a row over a ground, activated and settled for a second.
-fn world_of_arms(kind: JointKind) -> (PhysicsWorld, MuscleSet, Vec<GameArm>) {
-    let mut world = PhysicsWorld::new();
-    let ground = world.insert_body(RigidBodyBuilder::fixed().translation(Vector::new(0.0, -1.5)));
-    world.insert_collider(ColliderBuilder::cuboid(200.0, 0.1), Some(ground));
-    let mut muscles = MuscleSet::new();
-    let mut spec = two_dof();
-    for body in &mut spec.bodies {
-        body.mass_kg = 0.96;
-    }
-    let arms: Vec<GameArm> = (0..ARMS)
-        .map(|i| {
-            GameArmBuilder::new(spec.clone())
-                .joint_kind(kind)
-                .strength(300.0)
-                .origin(Vector::new(2.0 * i as Real, 0.0))
-                .build(&mut world, &mut muscles)
-                .unwrap()
-        })
-        .collect();
-    for frame in 0..60 {
-        drive(&mut muscles, &arms, frame);
-        muscles.step_world(&mut world).unwrap();
-        world.step();
-    }
-    (world, muscles, arms)
-}
-
-/// Activations that change every frame (a slow sway per arm).
-fn drive(muscles: &mut MuscleSet, arms: &[GameArm], frame: usize) {
-    for (i, arm) in arms.iter().enumerate() {
-        let phase = (frame as Real * 0.05 + i as Real).sin();
-        for (k, &m) in arm.muscles.iter().enumerate() {
-            let sign = if k % 2 == 0 { 1.0 } else { -1.0 };
-            muscles
-                .set_activation(m, 150.0 + 100.0 * sign * phase)
-                .unwrap();
-        }
-    }
-}
-
-/// Hand-written actuation: per joint a PD torque pair on its two bodies.
-fn hand_torques(world: &mut PhysicsWorld, arms: &[GameArm], frame: usize) {
-    for (i, arm) in arms.iter().enumerate() {
-        let target = 0.3 * (frame as Real * 0.05 + i as Real).sin();
-        let mut parent = arm.base;
-        for &child in &arm.bodies {
-            let (angle, rate) = {
-                let (p, c) = (&world.bodies[parent], &world.bodies[child]);
-                (
-                    c.rotation().angle() - p.rotation().angle(),
-                    c.angvel() - p.angvel(),
-                )
-            };
-            let torque = -60.0 * (angle - target) - 2.0 * rate;
-            for (body, t) in [(child, torque), (parent, -torque)] {
-                let body = &mut world.bodies[body];
-                if body.is_dynamic() {
-                    body.reset_torques(false);
-                    body.add_torque(t, true);
-                }
-            }
-            parent = child;
-        }
-    }
-}
 
 fn game(c: &mut Criterion) {
     let mut group = c.benchmark_group("game");
@@ -120,25 +54,8 @@ fn game(c: &mut Criterion) {
             })
         });
         let (mut world, _, arms) = world_of_arms(kind);
-        // Only the hand torques act from here on: take the muscles' motors and springs out.
-        for arm in &arms {
-            for joint in &arm.joints {
-                match *joint {
-                    GameJoint::Impulse(h) => {
-                        if let Some(j) = world.impulse_joints.get_mut(h, true) {
-                            j.data.motor_axes = JointAxesMask::empty();
-                        }
-                    }
-                    GameJoint::Multibody(h) => {
-                        if let Some((mb, link)) = world.multibody_joints.get_mut(h) {
-                            if let Some(link) = mb.link_mut(link) {
-                                link.joint.set_spring(2, 0.0, 0.0);
-                            }
-                        }
-                    }
-                }
-            }
-        }
+        // Only the hand torques act from here on.
+        remove_muscle_drives(&mut world, &arms);
         let mut frame = 60;
         group.bench_function(BenchmarkId::new(id, "torques"), |b| {
             b.iter(|| {
