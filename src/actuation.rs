@@ -501,12 +501,17 @@ impl Actuation {
         multibodies: &mut MultibodyJointSet,
     ) -> bool {
         if let Some(impulse_joints) = impulse_joints {
-            let loads = &mut self.loads;
-            self.impulse.write(bodies, impulse_joints, |slot, torque| {
-                if let Some(load) = loads.get_mut(slot) {
+            let loads = &self.loads;
+            let body = |slot: usize| {
+                let load = loads.get(slot).filter(|l| l.present)?;
+                Some((load.frame.rotation(), load.sleeping))
+            };
+            self.impulse.write(body, impulse_joints);
+            for (slot, torque) in self.impulse.remainders() {
+                if let Some(load) = self.loads.get_mut(slot) {
                     load.torque += torque;
                 }
-            });
+            }
         }
         if let Some(plan) = &self.plan {
             let driven = plan.multibodies.iter().zip(&mut self.driven);
@@ -596,6 +601,13 @@ impl Actuation {
             } else {
                 load.muscle_load()
             };
+            // Nothing of ours on the body before or after (e.g. its muscles drive impulse motors):
+            // whatever the user's forces are, there is nothing to write.
+            let zero = force == Vector::ZERO && torque == 0.0;
+            let none_before = load.applied_force == Vector::ZERO && load.applied_torque == 0.0;
+            if zero && none_before && load.referenced && load.present {
+                continue;
+            }
             // Nothing to change (same muscle force, the user left the body's force alone): do not
             // touch the body. Rapier's mutable access marks a body modified, and the next physics
             // step rebuilds its cached solver data.

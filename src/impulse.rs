@@ -15,10 +15,10 @@
 //! which the joint takes up; so the motion is the muscle's. A joint with a motor of the user's
 //! own is left to body forces.
 
-use crate::math::{cross, Real, Vector};
+use crate::math::{cross, Real, Rotation, Vector};
 use crate::rapier::dynamics::{
     ImpulseJointHandle, ImpulseJointSet, JointAxesMask, JointAxis, JointMotor, MotorModel,
-    RigidBodyHandle, RigidBodySet,
+    RigidBodyHandle,
 };
 
 /// The farthest a motor's target angle is put from the current angle, rad; a constant torque
@@ -59,6 +59,9 @@ struct DrivenJoint {
     stiffness: Real,
     /// The motor the set last wrote.
     written: Option<JointMotor>,
+    /// The torque of the last write the motor does not carry, N m (on the second body; its
+    /// opposite on the first).
+    remainder: Real,
     /// Still used by a muscle (joints no muscle uses get their motor removed, then dropped).
     used: bool,
 }
@@ -130,6 +133,7 @@ impl ImpulseDrive {
                         tau: 0.0,
                         stiffness: 0.0,
                         written: None,
+                        remainder: 0.0,
                         used: false,
                     });
                     self.joints.len() - 1
@@ -192,34 +196,33 @@ impl ImpulseDrive {
         }
     }
 
-    /// Writes each driven joint's motor; hands the torques the motors cannot carry to
-    /// `explicit(load slot, torque)` (to be applied as body torques).
+    /// Writes each driven joint's motor, with `body(load slot)` the rotation of each of its
+    /// bodies this step and whether it sleeps (`None` if gone). The torques the motors cannot
+    /// carry are then in [`Self::remainders`] (to be applied as body torques).
     pub(crate) fn write(
         &mut self,
-        bodies: &RigidBodySet,
+        body: impl Fn(usize) -> Option<(Rotation, bool)>,
         impulse_joints: &mut ImpulseJointSet,
-        mut explicit: impl FnMut(usize, Real),
     ) {
         for joint in &mut self.joints {
+            joint.remainder = 0.0;
             let Some(current) = impulse_joints.get(joint.handle) else {
                 continue;
             };
-            let (Some(body1), Some(body2)) = (bodies.get(joint.body1), bodies.get(joint.body2))
-            else {
+            let (Some(body1), Some(body2)) = (body(joint.slots.0), body(joint.slots.1)) else {
                 continue;
             };
             let data = &current.data;
-            let frame1 = body1.rotation() * data.local_frame1.rotation;
-            let frame2 = body2.rotation() * data.local_frame2.rotation;
+            let frame1 = body1.0 * data.local_frame1.rotation;
+            let frame2 = body2.0 * data.local_frame2.rotation;
             let angle = (frame1.inverse() * frame2).angle();
             let (motor, remainder) = if joint.used {
                 motor_for(joint, angle)
             } else {
                 (None, 0.0)
             };
-            if remainder != 0.0 && remainder.is_finite() {
-                explicit(joint.slots.1, remainder);
-                explicit(joint.slots.0, -remainder);
+            if remainder.is_finite() {
+                joint.remainder = remainder;
             }
             let holds = data.motors[JointAxis::AngX as usize];
             // Rapier keeps the motor's last impulse to warm-start the next step: leave it.
@@ -238,7 +241,7 @@ impl ImpulseDrive {
                 continue;
             }
             // Waking goes through a hash set in Rapier: only when a body sleeps.
-            let wake = body1.is_sleeping() || body2.is_sleeping();
+            let wake = body1.1 || body2.1;
             let Some(target) = impulse_joints.get_mut(joint.handle, wake) else {
                 continue;
             };
@@ -255,6 +258,15 @@ impl ImpulseDrive {
             joint.written = wanted;
         }
         self.joints.retain(|j| j.used || j.written.is_some());
+    }
+
+    /// The torques of the last [`Self::write`] its motors do not carry: `(load slot, torque)`
+    /// pairs, N m, to be applied to the bodies.
+    pub(crate) fn remainders(&self) -> impl Iterator<Item = (usize, Real)> + '_ {
+        self.joints
+            .iter()
+            .filter(|j| j.remainder != 0.0)
+            .flat_map(|j| [(j.slots.1, j.remainder), (j.slots.0, -j.remainder)])
     }
 }
 
@@ -274,7 +286,15 @@ fn motor_for(joint: &DrivenJoint, angle: Real) -> (Option<JointMotor>, Real) {
         );
     }
     // tau - k (q' - q) = k (q + offset - q'), offset = tau / k.
-    let offset = (joint.tau / stiffness).clamp(-MAX_TARGET_OFFSET_RAD, MAX_TARGET_OFFSET_RAD);
+    let unclamped = joint.tau / stiffness;
+    let offset = unclamped.clamp(-MAX_TARGET_OFFSET_RAD, MAX_TARGET_OFFSET_RAD);
+    // Only a clamped offset leaves a remainder (`tau - k (tau / k)` is rounding, not torque:
+    // writing it would touch both bodies every step).
+    let remainder = if offset == unclamped {
+        0.0
+    } else {
+        joint.tau - stiffness * offset
+    };
     let motor = JointMotor {
         target_pos: angle + offset,
         target_vel: 0.0,
@@ -284,5 +304,44 @@ fn motor_for(joint: &DrivenJoint, angle: Real) -> (Option<JointMotor>, Real) {
         impulse: 0.0,
         model: MotorModel::ForceBased,
     };
-    (Some(motor), joint.tau - stiffness * offset)
+    (Some(motor), remainder)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn joint(tau: Real, stiffness: Real) -> DrivenJoint {
+        DrivenJoint {
+            handle: ImpulseJointHandle::invalid(),
+            body1: RigidBodyHandle::invalid(),
+            body2: RigidBodyHandle::invalid(),
+            slots: (0, 1),
+            anchor2: Vector::ZERO,
+            tau,
+            stiffness,
+            written: None,
+            remainder: 0.0,
+            used: true,
+        }
+    }
+
+    #[test]
+    fn a_motor_within_its_offset_bound_leaves_no_remainder() {
+        // `tau - k (tau / k)` is rounding, not torque (writing it would touch both bodies every
+        // step); for these values it is not zero in f32 or f64.
+        let (tau, k): (Real, Real) = (0.7, 9.7);
+        assert_ne!(std::hint::black_box(tau) - k * (tau / k), 0.0);
+        let (motor, remainder) = motor_for(&joint(tau, k), 0.2);
+        assert_eq!(remainder, 0.0);
+        let motor = motor.unwrap();
+        assert_eq!(motor.stiffness, k);
+        assert_eq!(motor.target_pos, 0.2 + tau / k);
+        // Beyond the bound the motor carries `k` times the bound and the rest is explicit.
+        let (motor, remainder) = motor_for(&joint(5.0, 2.0), 0.0);
+        assert_eq!(motor.unwrap().target_pos, MAX_TARGET_OFFSET_RAD);
+        assert_eq!(remainder, 5.0 - 2.0 * MAX_TARGET_OFFSET_RAD);
+        // No restoring stiffness: all of it is explicit.
+        assert_eq!(motor_for(&joint(5.0, -1.0), 0.0), (None, 5.0));
+    }
 }
