@@ -639,19 +639,22 @@ fn pps(args: PpsArgs) -> Result<()> {
     let extra = serde_json::json!({ "provenance": provenance });
     let json = output::pps_json(&spec, &calibration, &evaluation, Some(extra));
     let text = serde_json::to_string_pretty(&json)?;
+    let run = reproduce::pps::PpsRun {
+        seed: args.seed,
+        calibration,
+        evaluation,
+    };
+    // The same tables as `reproduce`'s, of one seed and without the paper's table numbers.
+    let (params, perf) =
+        reproduce::report::pps_markdown(&reproduce::pps::tables(&spec, [0, 0], &[run]));
+    let tables = params + &perf;
     out.write_text("pps.json", &text)?;
-    out.write_text(
-        "pps_tables.md",
-        &output::pps_tables_markdown(&spec, &calibration, &evaluation, None),
-    )?;
+    out.write_text("pps_tables.md", &tables)?;
     out.commit()?;
     if args.json {
         outln!("{text}")?;
     } else {
-        out!(
-            "{}",
-            output::pps_tables_markdown(&spec, &calibration, &evaluation, None)
-        )?;
+        out!("{tables}")?;
     }
     Ok(())
 }

@@ -1,12 +1,12 @@
 //! `reproduce`: every figure and table of the paper from the physics world, plus the audit and
 //! the checks of the paper's claims, into one folder. `figures` makes the figures, `pps` the
 //! tables over several seeds, `claims` judges the paper's claims on those results, and `report`
-//! writes them out.
+//! writes them out (the `pps` command uses the same tables and writer for its one seed).
 
 mod claims;
 mod figures;
-mod pps;
-mod report;
+pub mod pps;
+pub mod report;
 
 use crate::output::{self, OutputDir};
 use crate::plot::write_figure;

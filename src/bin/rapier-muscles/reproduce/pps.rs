@@ -78,6 +78,10 @@ pub struct PerfRow {
     pub k_std: Spread,
     /// Commands with a clamped activation of the joint's pair.
     pub clamped: Spread,
+    /// The goals' range over every seed: `[lowest, highest]` angle (rad) and stiffness
+    /// (N m/rad).
+    pub theta_goal_range: [f64; 2],
+    pub k_goal_range: [f64; 2],
     /// The paper's theta mean, theta std, k mean, k std.
     pub paper: Option<[f64; 4]>,
 }
@@ -159,6 +163,8 @@ pub fn tables(spec: &ArmSpec, numbers: [usize; 2], runs: &[PpsRun]) -> PpsTables
             k_err: over(&|e| e.k_err_mean as f64),
             k_std: over(&|e| e.k_err_std as f64),
             clamped: over(&|e| e.clamped as f64),
+            theta_goal_range: goal_range(runs, j, |e| e.theta_goal_range),
+            k_goal_range: goal_range(runs, j, |e| e.k_goal_range),
             paper: published.map(|p| p.eval.map(|v| v as f64)),
         });
     }
@@ -171,6 +177,19 @@ pub fn tables(spec: &ArmSpec, numbers: [usize; 2], runs: &[PpsRun]) -> PpsTables
         params,
         perf,
     }
+}
+
+/// The lowest and highest goal of joint `j` over every run, from each run's `range`.
+fn goal_range(
+    runs: &[PpsRun],
+    j: usize,
+    range: impl Fn(&rapier_muscles::analysis::pps::JointEvaluation) -> [rapier_muscles::math::Real; 2],
+) -> [f64; 2] {
+    runs.iter()
+        .map(|r| range(&r.evaluation.joints[j]))
+        .fold([f64::INFINITY, f64::NEG_INFINITY], |[lo, hi], [a, b]| {
+            [lo.min(a as f64), hi.max(b as f64)]
+        })
 }
 
 #[cfg(test)]

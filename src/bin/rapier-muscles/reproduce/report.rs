@@ -227,29 +227,60 @@ fn number(v: f64) -> String {
     }
 }
 
+/// A count in the tables: whole numbers as such (a median of two may end in .5).
+fn count(v: f64) -> String {
+    if v.fract() == 0.0 {
+        format!("{v:.0}")
+    } else {
+        format!("{v:.1}")
+    }
+}
+
+/// A number over the seeds: the median and the range, or the number alone if all agree.
 fn spread(s: &Spread) -> String {
+    spread_with(s, number)
+}
+
+fn spread_with(s: &Spread, format: fn(f64) -> String) -> String {
+    if s.min == s.max {
+        return format(s.median);
+    }
     format!(
         "{} [{}, {}]",
-        number(s.median),
-        number(s.min),
-        number(s.max)
+        format(s.median),
+        format(s.min),
+        format(s.max)
     )
 }
 
-fn roman(n: usize) -> &'static str {
-    ["", "I", "II", "III", "IV", "V"]
-        .get(n)
-        .copied()
-        .unwrap_or("?")
+/// "**Table I** — text" (or just the bold text for a table the paper does not number).
+fn title(n: usize, text: &str) -> String {
+    match ["", "I", "II", "III", "IV", "V"].get(n) {
+        Some(roman) if n > 0 => format!("**Table {roman}** — {text}\n\n"),
+        _ => format!("**{text}**\n\n"),
+    }
+}
+
+/// How the tables' numbers were got: one seed, or the median and range over several.
+fn over_seeds(t: &PpsTables) -> String {
+    match t.seeds.as_slice() {
+        [seed] => format!("seed {seed}"),
+        seeds => format!("median [range] over {} seeds", seeds.len()),
+    }
 }
 
 /// Tables I/III (controller coefficients) and II/IV (errors) of one arm, ours beside the
 /// paper's.
 #[must_use]
 pub fn pps_markdown(t: &PpsTables) -> (String, String) {
-    let mut params = format!(
-        "**Table {}** — PPS controller parameters, arm `{}` ({} calibrations; median [range] over {} seeds)\n\n",
-        roman(t.tables[0]), t.arm, t.calibrations, t.seeds.len()
+    let mut params = title(
+        t.tables[0],
+        &format!(
+            "PPS controller parameters, arm `{}` ({} calibrations; {})",
+            t.arm,
+            t.calibrations,
+            over_seeds(t)
+        ),
     );
     params.push_str("| muscle | K_off (ours) | K_theta (ours) | K_k (ours) | K_off (paper) | K_theta (paper) | K_k (paper) | R^2 |\n|---|---|---|---|---|---|---|---|\n");
     for row in &t.params {
@@ -268,33 +299,116 @@ pub fn pps_markdown(t: &PpsTables) -> (String, String) {
         );
     }
     params.push('\n');
-    let mut perf = format!(
-        "**Table {}** — PPS performance for {} targets, arm `{}` (median [range] over {} seeds)\n\n",
-        roman(t.tables[1]), t.targets, t.arm, t.seeds.len()
+    let mut perf = title(
+        t.tables[1],
+        &format!(
+            "PPS performance for {} targets, arm `{}` ({})",
+            t.targets,
+            t.arm,
+            over_seeds(t)
+        ),
     );
-    perf.push_str("| parameter | avg. err. (ours) | std. dev. (ours) | avg. err. (paper) | std. dev. (paper) | clamped commands |\n|---|---|---|---|---|---|\n");
+    perf.push_str("| parameter | avg. err. (ours) | std. dev. (ours) | avg. err. (paper) | std. dev. (paper) | goal range (ours) | clamped commands |\n|---|---|---|---|---|---|---|\n");
     for row in &t.perf {
         let paper = |i: usize| row.paper.map_or("—".into(), |p| number(p[i]));
         let _ = writeln!(
             perf,
-            "| theta_{} (rad) | {} | {} | {} | {} | {} |",
+            "| theta_{} (rad) | {} | {} | {} | {} | [{}, {}] | {} |",
             row.joint,
             spread(&row.theta_err),
             spread(&row.theta_std),
             paper(0),
             paper(1),
-            spread(&row.clamped)
+            number(row.theta_goal_range[0]),
+            number(row.theta_goal_range[1]),
+            spread_with(&row.clamped, count)
         );
         let _ = writeln!(
             perf,
-            "| k_{} (N m/rad) | {} | {} | {} | {} | |",
+            "| k_{} (N m/rad) | {} | {} | {} | {} | [{}, {}] | |",
             row.joint,
             spread(&row.k_err),
             spread(&row.k_std),
             paper(2),
-            paper(3)
+            paper(3),
+            number(row.k_goal_range[0]),
+            number(row.k_goal_range[1])
         );
     }
     perf.push('\n');
     (params, perf)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::reproduce::pps::{ParamRow, PerfRow};
+
+    fn tables(values: &[f64]) -> PpsTables {
+        let s = Spread::of(values.iter().copied());
+        PpsTables {
+            arm: "one-dof".into(),
+            tables: [0, 0],
+            seeds: (1..=values.len() as u64).collect(),
+            calibrations: 100,
+            targets: 20,
+            params: vec![ParamRow {
+                joint: "base".into(),
+                muscle: "flexor".into(),
+                role: "flexor",
+                ours: [s, s, s],
+                paper: None,
+                r2: s,
+            }],
+            perf: vec![PerfRow {
+                joint: "base".into(),
+                theta_err: s,
+                theta_std: s,
+                k_err: s,
+                k_std: s,
+                clamped: s,
+                theta_goal_range: [-0.5, 0.5],
+                k_goal_range: [-2.0, -1.0],
+                paper: None,
+            }],
+        }
+    }
+
+    #[test]
+    fn one_seed_gives_plain_numbers_and_several_give_median_and_range() {
+        let (params, perf) = pps_markdown(&tables(&[2.0]));
+        assert!(
+            params.starts_with(
+                "**PPS controller parameters, arm `one-dof` (100 calibrations; seed 1)**"
+            ),
+            "{params}"
+        );
+        assert!(
+            params.contains("| flexor | 2.000 | 2.000 | 2.000 | — | — | — | 2.000 |"),
+            "{params}"
+        );
+        assert!(
+            perf.contains("| theta_base (rad) | 2.000 | 2.000 | — | — | [-0.500, 0.500] | 2 |"),
+            "{perf}"
+        );
+        let (params, perf) = pps_markdown(&tables(&[1.0, 2.0, 4.0]));
+        assert!(params.contains("median [range] over 3 seeds"), "{params}");
+        assert!(
+            params.contains("| flexor | 2.000 [1.000, 4.000] |"),
+            "{params}"
+        );
+        assert!(perf.contains("| 2 [1, 4] |"), "{perf}");
+    }
+
+    #[test]
+    fn a_numbered_table_has_its_roman_number() {
+        let mut t = tables(&[2.0]);
+        t.tables = [3, 4];
+        let (params, perf) = pps_markdown(&t);
+        assert!(
+            params.starts_with("**Table III** — PPS controller parameters"),
+            "{params}"
+        );
+        assert!(perf.starts_with("**Table IV** — PPS performance"), "{perf}");
+    }
 }
