@@ -7,6 +7,7 @@ use rapier_muscles::error::MuscleError;
 use rapier_muscles::math::{Real, Vector};
 use rapier_muscles::muscle::MuscleSet;
 use rapier_muscles::rapier::prelude::*;
+use std::cell::RefCell;
 use std::time::Instant;
 use thiserror::Error;
 
@@ -145,6 +146,12 @@ impl GoalDrive {
         }
     }
 
+    /// The PPS controller the drive uses when [`Method::Pps`] is chosen.
+    #[must_use]
+    pub fn pps(&self) -> &PpsController {
+        &self.pps
+    }
+
     /// Per joint: the angle the arm is commanded to after the integral's correction, rad.
     #[must_use]
     pub fn commanded_angles(&self) -> Vec<Real> {
@@ -222,6 +229,20 @@ pub struct SceneArm {
     pub model: ArmModel,
     /// What drives it.
     pub drive: Drive,
+    /// The last predicted rest: for which activations, its angles, and whether it is a stable
+    /// rest (see [`Scene::predicted_rest`]).
+    pub rest_cache: RefCell<Option<CachedRest>>,
+}
+
+/// A rest the static model predicted, for the activations it was solved for.
+#[derive(Clone, Debug, PartialEq)]
+pub struct CachedRest {
+    /// Activations, N, in the arm's muscle order.
+    pub activations: Vec<Real>,
+    /// The rest's joint angles, rad.
+    pub angles_rad: Vec<Real>,
+    /// The solve converged to a stable rest.
+    pub stable: bool,
 }
 
 /// Where the camera looks: the world point at the window's centre and pixels per metre.
@@ -349,18 +370,26 @@ impl Scene {
             .fold(0.0, |w: Real, r| w.max(r.abs()))
     }
 
-    /// The static rest the arm's model predicts for its present activations, from its present
-    /// angles: the limbs as (proximal, distal) world points, and whether the solve converged.
+    /// The static rest the arm's model predicts for its present activations: the limbs as
+    /// (proximal, distal) world points, and whether the solve converged to a stable rest. It is
+    /// solved (from the present angles) only when the activations changed since the last call.
     #[must_use]
     pub fn predicted_rest(&self, arm: usize) -> (Vec<(Vector, Vector)>, bool) {
         let scene_arm = &self.arms[arm];
-        let rest = scene_arm
-            .model
-            .rest(&self.activations(arm), &self.angles(arm));
-        (
-            self.limbs_at(arm, &rest.angles_rad),
-            rest.converged && rest.stable,
-        )
+        let activations = self.activations(arm);
+        let mut cache = scene_arm.rest_cache.borrow_mut();
+        let rest = match cache.as_ref() {
+            Some(rest) if rest.activations == activations => rest,
+            _ => {
+                let solved = scene_arm.model.rest(&activations, &self.angles(arm));
+                cache.insert(CachedRest {
+                    activations,
+                    angles_rad: solved.angles_rad,
+                    stable: solved.converged && solved.stable,
+                })
+            }
+        };
+        (self.limbs_at(arm, &rest.angles_rad), rest.stable)
     }
 
     /// The arm's limbs at joint `angles` as (proximal, distal) world points.

@@ -4,11 +4,14 @@ use crate::scene::{
     Drive, GoalDrive, Scene, SceneArm, SceneError, SceneKind, Script, StepTimes, View,
 };
 use rapier_muscles::analysis::controller::{ArmModel, GoalController};
-use rapier_muscles::analysis::pps::{calibrate_model, joint_pairs, CalibrationSettings};
+use rapier_muscles::analysis::pps::{
+    calibrate_model, joint_pairs, CalibrationSettings, PpsController,
+};
 use rapier_muscles::arm::{one_dof, two_dof, ArmSpec, GameArm, GameArmBuilder, JointKind};
 use rapier_muscles::math::{Real, Vector};
 use rapier_muscles::muscle::MuscleSet;
 use rapier_muscles::rapier::prelude::*;
+use std::cell::RefCell;
 
 /// Limb mass of the game scenes, kg, and the muscle strength that carries it (x the paper's).
 const GAME_LIMB_KG: Real = 0.96;
@@ -93,28 +96,33 @@ fn add_arm(
         limb_lengths_m,
         model,
         drive,
+        rest_cache: RefCell::new(None),
     });
     Ok(arm)
 }
 
-/// A goal drive for the arm: the inverse of its model, and PPS calibrated on it.
-fn goal_drive(
-    model: &ArmModel,
-    spec: &ArmSpec,
-    goals: Vec<(Real, Real)>,
-    integral_per_s: Real,
-) -> Result<Drive, SceneError> {
+/// The PPS controller calibrated on the arm's static model.
+fn calibrated_pps(model: &ArmModel, spec: &ArmSpec) -> Result<PpsController, SceneError> {
     let pairs: Vec<(usize, usize)> = joint_pairs(spec)?
         .iter()
         .map(|p| (p.flexor, p.extensor))
         .collect();
-    let calibration = calibrate_model(model, &pairs, &CalibrationSettings::default())?;
-    Ok(Drive::Goal(Box::new(GoalDrive::new(
+    Ok(calibrate_model(model, &pairs, &CalibrationSettings::default())?.controller)
+}
+
+/// A goal drive for the arm: the inverse of its model, and `pps`.
+fn goal_drive(
+    model: &ArmModel,
+    pps: PpsController,
+    goals: Vec<(Real, Real)>,
+    integral_per_s: Real,
+) -> Drive {
+    Drive::Goal(Box::new(GoalDrive::new(
         GoalController::new(model.clone()),
-        calibration.controller,
+        pps,
         goals,
         integral_per_s,
-    ))))
+    )))
 }
 
 /// A paper arm as the paper has it (strength 1, 30 g limbs, no gravity) on multibody joints,
@@ -155,12 +163,12 @@ fn goal_control() -> Result<Scene, SceneError> {
         .joint_kind(JointKind::Multibody)
         .strength(GAME_STRENGTH);
     add_arm(&mut scene, &builder, false, |model, spec| {
-        goal_drive(
+        Ok(goal_drive(
             model,
-            spec,
+            calibrated_pps(model, spec)?,
             vec![(0.2, GAME_STIFFNESS[0]), (0.0, GAME_STIFFNESS[1])],
             0.0,
-        )
+        ))
     })?;
     Ok(scene)
 }
@@ -206,7 +214,8 @@ fn ragdoll() -> Result<Scene, SceneError> {
             .origin(origin);
         let goals = ragdoll_goals(0.0, i, 2);
         let arm = add_arm(&mut scene, &builder, true, |model, spec| {
-            goal_drive(model, spec, goals, IMPULSE_INTEGRAL_PER_S)
+            let pps = calibrated_pps(model, spec)?;
+            Ok(goal_drive(model, pps, goals, IMPULSE_INTEGRAL_PER_S))
         })?;
         // The torso hangs left of the shoulder (the arm's base origin), its top above it.
         let torso = ColliderBuilder::cuboid(half_width, half_height)
@@ -238,6 +247,9 @@ fn crowd() -> Result<Scene, SceneError> {
     };
     let mut scene = empty(SceneKind::Crowd, true, view, 400.0);
     scene.script = Some(crowd_goals as Script);
+    // The arms are one arm translated (fixed shoulders, the same gravity): the first arm's
+    // calibration, nearest the origin where f32 positions are finest, serves them all.
+    let mut pps: Option<PpsController> = None;
     for i in 0..100 {
         let origin = Vector::new((i % 20) as Real * 1.05, (i / 20) as Real * 0.9);
         let builder = GameArmBuilder::new(game_spec())
@@ -246,7 +258,11 @@ fn crowd() -> Result<Scene, SceneError> {
             .origin(origin);
         let goals = crowd_goals(0.0, i, 2);
         add_arm(&mut scene, &builder, false, |model, spec| {
-            goal_drive(model, spec, goals, IMPULSE_INTEGRAL_PER_S)
+            let pps = match &pps {
+                Some(pps) => pps.clone(),
+                None => pps.insert(calibrated_pps(model, spec)?).clone(),
+            };
+            Ok(goal_drive(model, pps, goals, IMPULSE_INTEGRAL_PER_S))
         })?;
     }
     Ok(scene)

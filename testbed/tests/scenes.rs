@@ -158,6 +158,54 @@ fn the_crowd_sways_after_its_goals() {
 }
 
 #[test]
+fn the_ghost_follows_the_activations() {
+    // The predicted rest is solved again when the activations change, and only then.
+    let mut scene = Scene::build(SceneKind::PaperTwoDof).unwrap();
+    let solve = |scene: &Scene| {
+        let rest = scene.arms[0]
+            .model
+            .rest(&scene.activations(0), &scene.angles(0));
+        scene.limbs_at(0, &rest.angles_rad)
+    };
+    let (first, _) = scene.predicted_rest(0);
+    assert_eq!(first, solve(&scene));
+    let Drive::Held(activations) = &mut scene.arms[0].drive else {
+        panic!("the paper arm holds its activations");
+    };
+    activations[0] += 0.3;
+    scene.step().unwrap();
+    let (moved, converged) = scene.predicted_rest(0);
+    assert!(converged);
+    assert_eq!(moved, solve(&scene));
+    assert!(
+        (moved[0].1 - first[0].1).length() > 1e-3,
+        "the ghost did not move"
+    );
+}
+
+#[test]
+fn the_crowd_shares_the_first_arms_pps_calibration() {
+    // The arms are one arm translated: the first arm's calibration (nearest the origin, where
+    // f32 positions are finest) serves all of them.
+    use rapier_muscles::analysis::pps::{calibrate_model, joint_pairs, CalibrationSettings};
+    let scene = Scene::build(SceneKind::Crowd).unwrap();
+    let spec = rapier_muscles::arm::two_dof();
+    let pairs: Vec<(usize, usize)> = joint_pairs(&spec)
+        .unwrap()
+        .iter()
+        .map(|p| (p.flexor, p.extensor))
+        .collect();
+    let first = &scene.arms[0].model;
+    let own = calibrate_model(first, &pairs, &CalibrationSettings::default()).unwrap();
+    for arm in &scene.arms {
+        let Drive::Goal(goal) = &arm.drive else {
+            panic!("the crowd's arms follow goals");
+        };
+        assert_eq!(goal.pps(), &own.controller);
+    }
+}
+
+#[test]
 fn every_scene_is_in_the_list_by_name_and_slug() {
     for kind in SceneKind::ALL {
         assert_eq!(SceneKind::from_name(kind.name()), Some(kind));
