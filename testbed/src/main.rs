@@ -9,6 +9,7 @@ mod draw;
 mod shots;
 mod ui;
 
+use clap::Parser;
 use draw::Overlay;
 use kiss3d::color::Color;
 use kiss3d::glamx::Vec2;
@@ -22,16 +23,36 @@ pub const LIMB_COLOUR: Color = Color::new(0.45, 0.47, 0.52, 1.0);
 /// Colour of the shoulder plates.
 pub const BASE_COLOUR: Color = Color::new(0.15, 0.15, 0.17, 1.0);
 
+/// The rapier-muscles scenes in Rapier's testbed.
+#[derive(Parser)]
+#[command(name = "rapier-muscles-testbed", version)]
+struct Cli {
+    /// Run each scene by itself, save a screenshot before and after a scripted change with a
+    /// JSON file of where each muscle and limb is drawn into DIR, and exit.
+    #[arg(long, value_name = "DIR")]
+    shots: Option<PathBuf>,
+    /// With --shots: only this scene (paper-1dof, paper-2dof, goal-control, ragdoll, crowd).
+    #[arg(long, value_name = "SCENE", requires = "shots", value_parser = scene_kind)]
+    scene: Option<SceneKind>,
+}
+
+fn scene_kind(name: &str) -> Result<SceneKind, String> {
+    SceneKind::from_name(name).ok_or_else(|| {
+        let slugs: Vec<&str> = SceneKind::ALL.iter().map(|k| k.slug()).collect();
+        format!("no scene `{name}`; the scenes are {}", slugs.join(", "))
+    })
+}
+
 fn main() -> ExitCode {
-    let args: Vec<String> = std::env::args().skip(1).collect();
-    match parse(&args) {
-        Ok(mode) => kiss3d::pollster::block_on(run(mode)),
-        Err(message) => {
-            eprintln!("error: {message}");
-            eprintln!("usage: rapier-muscles-testbed [--shots DIR [--scene SLUG]]");
-            ExitCode::from(2)
-        }
-    }
+    let cli = Cli::parse();
+    let mode = match cli.shots {
+        Some(dir) => Mode::Shots {
+            dir,
+            scenes: cli.scene.map_or(SceneKind::ALL.to_vec(), |kind| vec![kind]),
+        },
+        None => Mode::Interactive,
+    };
+    kiss3d::pollster::block_on(run(mode))
 }
 
 enum Mode {
@@ -40,30 +61,6 @@ enum Mode {
         dir: PathBuf,
         scenes: Vec<SceneKind>,
     },
-}
-
-fn parse(args: &[String]) -> Result<Mode, String> {
-    let mut dir = None;
-    let mut scenes = SceneKind::ALL.to_vec();
-    let mut rest = args.iter();
-    while let Some(arg) = rest.next() {
-        match arg.as_str() {
-            "--shots" => dir = Some(PathBuf::from(rest.next().ok_or("--shots needs a folder")?)),
-            "--scene" => {
-                let name = rest.next().ok_or("--scene needs a scene")?;
-                let slugs: Vec<&str> = SceneKind::ALL.iter().map(|k| k.slug()).collect();
-                let kind = SceneKind::from_name(name).ok_or_else(|| {
-                    format!("no scene `{name}`; the scenes are {}", slugs.join(", "))
-                })?;
-                scenes = vec![kind];
-            }
-            other => return Err(format!("unknown argument `{other}`")),
-        }
-    }
-    Ok(match dir {
-        Some(dir) => Mode::Shots { dir, scenes },
-        None => Mode::Interactive,
-    })
 }
 
 async fn run(mode: Mode) -> ExitCode {
