@@ -226,8 +226,9 @@ fn an_arm_on_a_moving_root_is_modelled_in_its_roots_frame() {
     let pose = [0.3, -0.5];
     let (torques, stiffness) = model.static_state(&pose, &ACTIVATIONS);
     let (expected_torques, expected_stiffness) = unturned.static_state(&pose, &ACTIVATIONS);
-    // Sums of terms of tens of N m: rounding in the precision.
-    let tolerance: Real = if cfg!(feature = "f64") { 1e-10 } else { 1e-3 };
+    // Sums of a few terms of tens of N m, each rounded to the precision's epsilon (about 2e-5
+    // in f32 and 3e-14 in f64; measured 5e-6 and 3e-14).
+    let tolerance: Real = if cfg!(feature = "f64") { 1e-12 } else { 2e-5 };
     for j in 0..2 {
         assert!(
             (torques[j] - expected_torques[j]).abs() < tolerance,
