@@ -1,0 +1,526 @@
+//! Muscles in a Rapier world: [`Muscle`], [`MuscleBuilder`], and the [`MuscleSet`] arena.
+//!
+//! # Stepping contract
+//! Call [`MuscleSet::step`] once per physics step, **before** the physics step, with the same
+//! `dt` the physics step uses:
+//! 1. each muscle's path is evaluated in the current pose: length and exact lengthening velocity
+//!    (the spindle signals);
+//! 2. each tension is advanced over `dt` with the exact Hill step, the length taken to move at the
+//!    measured lengthening velocity;
+//! 3. the new tensions are applied as forces at the path points, **replacing** the set's previous
+//!    contribution and keeping yours: on the joints of a multibody with a fixed root as
+//!    generalized forces (through the joint springs), on revolute impulse joints through their
+//!    motors ([`MuscleSet::step_world`]), on any other body as user forces. See
+//!    [`crate::actuation`] for the channels, how your own forces and springs are kept, and
+//!    [`MuscleSet::set_force_channel`] to choose body forces everywhere.
+//!
+//! Torques are taken about each body's centre of mass as Rapier knows it. Rapier computes a new
+//! body's mass properties (from colliders and `additional_mass_properties`) at its first physics
+//! step: if you step muscles before that, call `recompute_mass_properties_from_colliders` on the
+//! bodies first (as [`crate::arm::Rig`] does).
+//!
+//! This module is the muscle and its builder; the set and its step are in `set` (re-exported
+//! here).
+
+mod set;
+
+pub use set::{MissingBodyPolicy, MuscleSet};
+
+use crate::error::{MuscleError, ParameterError};
+use crate::hill::{HillParams, HillStep};
+use crate::impulse::ImpulsePath;
+use crate::joint_path::JointPath;
+use crate::math::{is_finite_vector, Real, Vector};
+use crate::path::{self, Attachment, PathSample};
+use crate::rapier::data::Index;
+use crate::rapier::dynamics::{MultibodyIndex, MultibodyJointSet, RigidBodyHandle, RigidBodySet};
+use serde::{Deserialize, Serialize};
+
+/// The handle of a muscle in a [`MuscleSet`].
+#[derive(Clone, Copy, Debug, Hash, PartialEq, Eq, PartialOrd, Ord, Serialize, Deserialize)]
+#[repr(transparent)]
+pub struct MuscleHandle(pub Index);
+
+/// How a muscle's rest length is chosen.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum RestLength {
+    /// The path length in the pose the muscle is built in ("balanced": zero stretch there).
+    Balanced,
+    /// A given rest length, m (finite, > 0).
+    Meters(Real),
+}
+
+/// The muscle-spindle signals of a muscle: what a muscle senses of its own motion.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct Spindle {
+    /// Path length, m.
+    pub length_m: Real,
+    /// Lengthening velocity `dl/dt`, m/s (positive when the muscle is stretched).
+    pub lengthening_velocity: Real,
+}
+
+/// A Hill-type muscle acting along a path of attachment points.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Muscle {
+    name: String,
+    params: HillParams,
+    rest_length_m: Real,
+    activation: Real,
+    max_activation: Real,
+    tension: Real,
+    spindle: Spindle,
+    attachments: Vec<Attachment>,
+    /// For each attachment: its body's slot in the set's load table and its last sample.
+    #[serde(skip)]
+    points: Vec<StepPoint>,
+    /// The last step's Hill constants, reused while `dt` and `params` stay (the one cache of the
+    /// step: see BENCHMARKS.md).
+    #[serde(skip)]
+    hill_step: Option<HillStep>,
+    /// The path in joint coordinates, if the joint channel drives it that way (made with the
+    /// joint plan, see [`crate::joint_path`]).
+    #[serde(skip)]
+    joint_path: Option<JointPath>,
+    /// The path over impulse revolute joints, if the set drives it through their motors (see
+    /// [`crate::impulse`]).
+    #[serde(skip)]
+    impulse_path: Option<ImpulsePath>,
+    /// The start of the last step of an implicitly coupled muscle: its tension is made again
+    /// from it with the length change the step really had.
+    #[serde(default)]
+    step_start: Option<StepStart>,
+}
+
+/// A muscle's state at the start of a step (see [`Muscle::step_start`]).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+struct StepStart {
+    tension: Real,
+    stretch: Real,
+    activation: Real,
+    dt_secs: Real,
+}
+
+impl Muscle {
+    /// The muscle's name (unique names make error messages and reports readable).
+    #[must_use]
+    pub fn name(&self) -> &str {
+        &self.name
+    }
+
+    /// The Hill constants.
+    #[must_use]
+    pub fn params(&self) -> &HillParams {
+        &self.params
+    }
+
+    /// Replaces the Hill constants (validated; on error nothing changes).
+    pub fn set_params(&mut self, params: HillParams) -> Result<(), MuscleError> {
+        params
+            .validate()
+            .map_err(|source| self.parameter_error(source))?;
+        self.params = params;
+        self.hill_step = None;
+        self.step_start = None;
+        Ok(())
+    }
+
+    /// The rest length, m.
+    #[must_use]
+    pub fn rest_length_m(&self) -> Real {
+        self.rest_length_m
+    }
+
+    /// Replaces the rest length, m (finite, > 0; on error nothing changes).
+    pub fn set_rest_length_m(&mut self, rest_length_m: Real) -> Result<(), MuscleError> {
+        ParameterError::check_positive("rest_length", rest_length_m)
+            .map_err(|source| self.parameter_error(source))?;
+        self.rest_length_m = rest_length_m;
+        self.step_start = None;
+        Ok(())
+    }
+
+    /// The activation `A`, N.
+    #[must_use]
+    pub fn activation(&self) -> Real {
+        self.activation
+    }
+
+    /// The largest activation this muscle accepts, N (default 1).
+    #[must_use]
+    pub fn max_activation(&self) -> Real {
+        self.max_activation
+    }
+
+    /// Sets the activation `A` (N). It must be finite and within `[0, max_activation]`; otherwise
+    /// an error is returned and nothing changes.
+    pub fn set_activation(&mut self, activation: Real) -> Result<(), MuscleError> {
+        if !(activation.is_finite() && activation >= 0.0 && activation <= self.max_activation) {
+            return Err(MuscleError::ActivationOutOfRange {
+                muscle: self.name.clone(),
+                value: activation,
+                max: self.max_activation,
+            });
+        }
+        self.activation = activation;
+        Ok(())
+    }
+
+    /// The tension `T` after the last step, N (never negative).
+    #[must_use]
+    pub fn tension(&self) -> Real {
+        self.tension
+    }
+
+    /// Sets the tension state, N (finite, >= 0; on error nothing changes). Use to restart a
+    /// simulation from a known state; `0` is the paper's initial condition.
+    pub fn set_tension(&mut self, tension: Real) -> Result<(), MuscleError> {
+        ParameterError::check_non_negative("tension", tension)
+            .map_err(|source| self.parameter_error(source))?;
+        self.tension = tension;
+        self.step_start = None;
+        Ok(())
+    }
+
+    /// The spindle signals measured at the start of the last step.
+    #[must_use]
+    pub fn spindle(&self) -> Spindle {
+        self.spindle
+    }
+
+    /// The path's attachment points, origin first.
+    #[must_use]
+    pub fn attachments(&self) -> &[Attachment] {
+        &self.attachments
+    }
+
+    /// The stretch `x = l - l_rest` for a path length `length_m`, m.
+    #[must_use]
+    pub fn stretch(&self, length_m: Real) -> Real {
+        length_m - self.rest_length_m
+    }
+
+    /// The steady tension `T*` (N) this muscle would settle to if held at `length_m`.
+    #[must_use]
+    pub fn steady_tension_at(&self, length_m: Real) -> Real {
+        self.params
+            .steady_tension(self.stretch(length_m), self.activation)
+    }
+
+    /// The path length in the current pose of `bodies`, m.
+    pub fn length_in(&self, bodies: &RigidBodySet) -> Result<Real, MuscleError> {
+        let mut samples = vec![PathSample::default(); self.attachments.len()];
+        self.sample_in(bodies, &mut samples)
+    }
+
+    /// Evaluates the path in the current pose into `samples` (one per attachment; resized as
+    /// needed) and returns its length, m.
+    pub fn sample_in(
+        &self,
+        bodies: &RigidBodySet,
+        samples: &mut Vec<PathSample>,
+    ) -> Result<Real, MuscleError> {
+        samples.resize(self.attachments.len(), PathSample::default());
+        path::sample_path(&self.attachments, bodies, samples).map_err(|index| {
+            MuscleError::MissingBody {
+                muscle: self.name.clone(),
+                index,
+            }
+        })
+    }
+
+    /// The moment arms `r_q = -dl/dq` (m per unit of coordinate) of this muscle about every
+    /// degree of freedom of `multibody`, by virtual work through Rapier's body Jacobians, in the
+    /// current pose (the multibody's forward kinematics must be up to date, as after a step).
+    /// `moment_arms` is resized to the multibody's number of degrees of freedom.
+    pub fn moment_arms_in(
+        &self,
+        bodies: &RigidBodySet,
+        multibodies: &MultibodyJointSet,
+        multibody: MultibodyIndex,
+        moment_arms: &mut Vec<Real>,
+    ) -> Result<Real, MuscleError> {
+        let ndofs = multibodies
+            .get_multibody(multibody)
+            .map_or(0, |mb| mb.ndofs());
+        moment_arms.clear();
+        moment_arms.resize(ndofs, 0.0);
+        let mut samples = Vec::new();
+        let length_m = self.sample_in(bodies, &mut samples)?;
+        for (attachment, sample) in self.attachments.iter().zip(&samples) {
+            if let Some(body) = bodies.get(attachment.body) {
+                path::add_generalized_force(
+                    multibodies,
+                    multibody,
+                    attachment.body,
+                    body,
+                    sample.point_in_world,
+                    sample.force_direction,
+                    moment_arms,
+                );
+            }
+        }
+        Ok(length_m)
+    }
+
+    fn parameter_error(&self, problem: ParameterError) -> MuscleError {
+        MuscleError::Parameter {
+            muscle: self.name.clone(),
+            problem,
+        }
+    }
+}
+
+/// Builds a [`Muscle`]: a path, Hill constants, a rest length and an initial activation.
+///
+/// # Example
+/// ```
+/// use rapier_muscles::prelude::*;
+/// use rapier_muscles::rapier::prelude::*;
+///
+/// let mut bodies = RigidBodySet::new();
+/// let ground = bodies.insert(RigidBodyBuilder::fixed());
+/// let limb = bodies.insert(RigidBodyBuilder::dynamic());
+/// let muscle = MuscleBuilder::new("flexor")
+///     .attach(ground, Vector::new(0.0, 0.1))
+///     .attach(limb, Vector::new(0.3, 0.0))
+///     .activation(0.5)
+///     .build(&bodies)
+///     .unwrap();
+/// assert!((muscle.rest_length_m() - 0.1_f64.hypot(0.3) as Real).abs() < 1e-6);
+/// ```
+#[must_use]
+#[derive(Clone, Debug, PartialEq)]
+pub struct MuscleBuilder {
+    /// Name used in reports and errors. Default: empty.
+    pub name: String,
+    /// Hill constants. Default: [`HillParams::CAT_FEMUR`].
+    pub params: HillParams,
+    /// Rest length. Default: [`RestLength::Balanced`].
+    pub rest_length: RestLength,
+    /// Initial activation, N. Default 0.
+    pub activation: Real,
+    /// Largest accepted activation, N. Default 1 (the paper's range is `[0, 1]`).
+    pub max_activation: Real,
+    /// Attachment points, origin first. At least two.
+    pub attachments: Vec<Attachment>,
+}
+
+impl MuscleBuilder {
+    /// A builder with the defaults and no attachment point yet.
+    pub fn new(name: impl Into<String>) -> Self {
+        Self {
+            name: name.into(),
+            params: HillParams::CAT_FEMUR,
+            rest_length: RestLength::Balanced,
+            activation: 0.0,
+            max_activation: 1.0,
+            attachments: Vec::new(),
+        }
+    }
+
+    /// Appends an attachment point at `local_point` (m, body frame) on `body`.
+    pub fn attach(mut self, body: RigidBodyHandle, local_point: Vector) -> Self {
+        self.attachments.push(Attachment::new(body, local_point));
+        self
+    }
+
+    /// Sets the Hill constants.
+    pub fn params(mut self, params: HillParams) -> Self {
+        self.params = params;
+        self
+    }
+
+    /// Sets the rest length.
+    pub fn rest_length(mut self, rest_length: RestLength) -> Self {
+        self.rest_length = rest_length;
+        self
+    }
+
+    /// Sets the initial activation, N.
+    pub fn activation(mut self, activation: Real) -> Self {
+        self.activation = activation;
+        self
+    }
+
+    /// Sets the largest accepted activation, N.
+    pub fn max_activation(mut self, max_activation: Real) -> Self {
+        self.max_activation = max_activation;
+        self
+    }
+
+    /// Makes the muscle `factor` times as strong: Kp, Ks, b, the maximum and the initial
+    /// activation set so far are all multiplied by it ([`HillParams::scaled`]), so every time
+    /// constant stays and every force scales. A factor that is not finite and positive makes
+    /// [`Self::build`] fail.
+    ///
+    /// | constant | sets | scaled |
+    /// |---|---|---|
+    /// | `b / (Ks + Kp)` | tension time constant, s | no |
+    /// | `Ks Kp / (Ks + Kp)` | steady tension per m of stretch, N/m | yes |
+    /// | `Ks / (Ks + Kp)` | steady tension per N of activation | no |
+    /// | `max_activation` | largest steady pull at rest length, `g A_max`, N | yes |
+    ///
+    /// Recipe for a limb of mass `m` (kg) and length `L` (m) under gravity `g0` with moment arms
+    /// of about `r` (m): the muscle must hold `m g0 L / 2` N m, so a strength of about
+    /// `m g0 L / (2 r g A_max)` with the paper's constants (`A_max = 1 N`, `g = 0.64`), and two
+    /// to five times that for room to move (the 0.96 kg, 0.4 m limbs of the game tests with
+    /// `r = 0.1 m` want 30 to 150; they use 100).
+    ///
+    /// # Example
+    /// ```
+    /// use rapier_muscles::prelude::*;
+    /// use rapier_muscles::rapier::prelude::*;
+    ///
+    /// let mut bodies = RigidBodySet::new();
+    /// let ground = bodies.insert(RigidBodyBuilder::fixed());
+    /// let limb = bodies.insert(RigidBodyBuilder::dynamic());
+    /// let muscle = MuscleBuilder::new("biceps")
+    ///     .attach(ground, Vector::new(0.0, 0.1))
+    ///     .attach(limb, Vector::new(0.3, 0.0))
+    ///     .strength(100.0)
+    ///     .build(&bodies)
+    ///     .unwrap();
+    /// assert_eq!(muscle.max_activation(), 100.0);
+    /// assert_eq!(muscle.params().ks, 1360.0);
+    /// ```
+    pub fn strength(mut self, factor: Real) -> Self {
+        self.params = self.params.scaled(factor);
+        self.max_activation *= factor;
+        self.activation *= factor;
+        self
+    }
+
+    /// Validates everything and builds the muscle; a balanced rest length is measured in the
+    /// current pose of `bodies`.
+    pub fn build(self, bodies: &RigidBodySet) -> Result<Muscle, MuscleError> {
+        let name = self.name;
+        let parameter_error = |problem| MuscleError::Parameter {
+            muscle: name.clone(),
+            problem,
+        };
+        self.params.validate().map_err(parameter_error)?;
+        ParameterError::check_positive("max_activation", self.max_activation)
+            .map_err(parameter_error)?;
+        if self.attachments.len() < 2 {
+            return Err(MuscleError::TooFewPoints {
+                muscle: name,
+                count: self.attachments.len(),
+            });
+        }
+        if let Some(index) = self
+            .attachments
+            .iter()
+            .position(|a| !is_finite_vector(a.local_point))
+        {
+            return Err(MuscleError::NonFinitePoint {
+                muscle: name,
+                index,
+            });
+        }
+        let mut samples = vec![PathSample::default(); self.attachments.len()];
+        let length_m =
+            path::sample_path(&self.attachments, bodies, &mut samples).map_err(|index| {
+                MuscleError::MissingBody {
+                    muscle: name.clone(),
+                    index,
+                }
+            })?;
+        for i in 1..samples.len() {
+            let segment_length =
+                (samples[i].point_in_world - samples[i - 1].point_in_world).length();
+            if segment_length.is_nan() || segment_length <= MIN_SEGMENT_LENGTH_M {
+                return Err(MuscleError::CoincidentPoints {
+                    muscle: name,
+                    first: i - 1,
+                    second: i,
+                    length_m: segment_length,
+                });
+            }
+        }
+        let rest_length_m = match self.rest_length {
+            RestLength::Balanced => length_m,
+            RestLength::Meters(value) => {
+                ParameterError::check_positive("rest_length", value).map_err(parameter_error)?;
+                value
+            }
+        };
+        let mut muscle = Muscle {
+            name,
+            params: self.params,
+            rest_length_m,
+            activation: 0.0,
+            max_activation: self.max_activation,
+            tension: 0.0,
+            spindle: Spindle {
+                length_m,
+                lengthening_velocity: 0.0,
+            },
+            attachments: self.attachments,
+            points: Vec::new(),
+            hill_step: None,
+            joint_path: None,
+            impulse_path: None,
+            step_start: None,
+        };
+        muscle.set_activation(self.activation)?;
+        Ok(muscle)
+    }
+}
+
+/// One attachment point as the step sees it: where its body's state is, and its last sample.
+#[derive(Clone, Copy, Debug, PartialEq)]
+struct StepPoint {
+    /// The attachment's body in the set's load table.
+    load_slot: usize,
+    /// The attachment point in the body's frame, m (a copy of the attachment's).
+    local_point: Vector,
+    sample: PathSample,
+}
+
+/// Segments shorter than this at build time are rejected as coincident points, m.
+pub const MIN_SEGMENT_LENGTH_M: Real = 1e-6;
+
+impl Muscle {
+    /// Advances the tension over `dt_secs` from the spindle signals just sampled; returns the
+    /// tension's slope in the length over the step (N/m) if `implicit`, else zero.
+    #[inline]
+    fn advance(&mut self, dt_secs: Real, implicit: bool) -> Real {
+        let hill = match self.hill_step {
+            Some(step) if step.dt_secs() == dt_secs => step,
+            _ => *self.hill_step.insert(HillStep::new(self.params, dt_secs)),
+        };
+        let stretch = self.spindle.length_m - self.rest_length_m;
+        let (tension, slope) = if implicit {
+            // The last step's tension as the motion really went: the solver moved the joints
+            // along the muscle's linearisation, not at the velocity it was predicted with.
+            if let Some(start) = self.step_start.take().filter(|s| s.dt_secs == dt_secs) {
+                let rate = (stretch - start.stretch) / dt_secs;
+                let redone =
+                    hill.step_tension(start.tension, start.stretch, rate, start.activation);
+                if redone.is_finite() {
+                    self.tension = redone;
+                }
+            }
+            self.step_start = Some(StepStart {
+                tension: self.tension,
+                stretch,
+                activation: self.activation,
+                dt_secs,
+            });
+            // Predicted at rest: the motion within the step is the solver's, through the slope
+            // (the taut step is affine in the rate; and impulse-jointed bodies report velocities
+            // at rest that are not motion).
+            hill.step_tension_with_slope(self.tension, stretch, 0.0, self.activation)
+        } else {
+            self.step_start = None;
+            let velocity = self.spindle.lengthening_velocity;
+            (
+                hill.step_tension(self.tension, stretch, velocity, self.activation),
+                0.0,
+            )
+        };
+        self.tension = if tension.is_finite() { tension } else { 0.0 };
+        slope
+    }
+}
