@@ -34,7 +34,7 @@ per_frame() {
 }
 
 frame=$(per_frame muscles)
-muscles=$(per_frame muscles 'rapier_muscles::muscle::MuscleSet::step_sets*')
+muscles=$(per_frame muscles 'rapier_muscles::muscle::set::MuscleSet::step_sets*')
 rapier=$(per_frame muscles '*PhysicsWorld::step')
 torques=$(per_frame torques)
 echo "$KIND: frame $frame (muscle step $muscles, Rapier $rapier), hand torques $torques"

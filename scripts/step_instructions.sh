@@ -39,7 +39,7 @@ step=$(per_step)
 echo "$ARM $MODE $MOVING: $step instructions per step"
 case $MODE in
 muscles | body-forces)
-    muscles=$(per_step 'rapier_muscles::muscle::MuscleSet::step*')
+    muscles=$(per_step 'rapier_muscles::muscle::set::MuscleSet::step*')
     world=$(per_step '*PhysicsWorld::step')
     echo "  MuscleSet::step $muscles, PhysicsWorld::step $world: muscle share" \
         "$(awk -v m="$muscles" -v w="$world" 'BEGIN { printf "%.1f%%", 100 * m / (m + w) }')"

@@ -15,10 +15,10 @@
 //!   span one revolute joint is evaluated from the joints' poses in their parents' frames, with
 //!   no world poses or Jacobians; the same physics to rounding (`tests/channels.rs`).
 //! - **Impulse revolute joints** ([`crate::muscle::MuscleSet::step_world`]): a muscle whose
-//!   segments each lie on one body or span one such joint drives the joint's motor
-//!   (`MotorModel::ForceBased`, target `q + tau / k`, at most 1 rad away since Rapier wraps angle
-//!   errors; the rest is a body torque pair) and does not push on its bodies. A joint whose motor
-//!   the user set is left to body forces.
+//!   segments each lie on one body or span one such joint drives the joint's velocity motor
+//!   (`MotorModel::ForceBased`, damping `k dt`, target velocity `tau / (k dt)`; a joint with no
+//!   restoring stiffness gets a body torque pair instead) and does not push on its bodies. A
+//!   joint whose motor the user set is left to body forces.
 //! - **Body channel** (every other body, or all with [`ForceChannel::BodyForces`]): the bodies'
 //!   user force and torque.
 //!
@@ -496,17 +496,15 @@ impl Actuation {
     #[must_use]
     pub(crate) fn write(
         &mut self,
+        dt_secs: Real,
         bodies: &mut RigidBodySet,
         impulse_joints: Option<&mut ImpulseJointSet>,
         multibodies: &mut MultibodyJointSet,
     ) -> bool {
         if let Some(impulse_joints) = impulse_joints {
             let loads = &self.loads;
-            let body = |slot: usize| {
-                let load = loads.get(slot).filter(|l| l.present)?;
-                Some((load.frame.rotation(), load.sleeping))
-            };
-            self.impulse.write(body, impulse_joints);
+            let sleeps = |slot: usize| Some(loads.get(slot).filter(|l| l.present)?.sleeping);
+            self.impulse.write(dt_secs, sleeps, impulse_joints);
             for (slot, torque) in self.impulse.remainders() {
                 if let Some(load) = self.loads.get_mut(slot) {
                     load.torque += torque;

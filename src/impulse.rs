@@ -4,26 +4,25 @@
 //! `ImpulseJointSet` (how Rapier ragdolls are built) does not push on its bodies. Per spanned
 //! joint, its generalized torque `tau = -T dl/dq` and its stiffness over the step
 //! `k = s (dl/dq)^2 + T d^2l/dq^2` (`s` the Hill step's slope in the length, see
-//! [`crate::joint_path`]) become the joint's motor with [`MotorModel::ForceBased`] and target
-//! `q0 + tau / k`: Rapier solves its force `k (q_target - q')` at the end of each substep, which
-//! is `tau - k (q' - q0)`, the muscle's torque linearised in the motion. Only a restoring
-//! stiffness can go there; with none, and beyond a target [`MAX_TARGET_OFFSET_RAD`] away (Rapier
-//! wraps angle errors to `[-pi, pi]`), the torque stays explicit, as a torque pair on the two
-//! bodies.
+//! [`crate::joint_path`]) make the muscle's torque linearised in the motion over the step,
+//! `tau - k (q' - q) = tau - k dt q_dot'`. That is the joint's velocity motor
+//! ([`MotorModel::ForceBased`], damping `d = k dt`, target velocity `tau / d`), whose force
+//! `d (tau / d - q_dot')` Rapier solves implicitly; with the tension made again from the motion
+//! at the next step, this is implicit Euler on the muscle's spring. Only a restoring stiffness
+//! can go there; with none the torque stays explicit, as a torque pair on the two bodies.
+//!
+//! A velocity motor needs no joint angle: neither this writer nor Rapier's solver (which
+//! measures a position target's error with an `atan2` per motor and substep) computes one.
 //!
 //! The muscle's forces at its points equal that torque pair plus a force pair at the joint,
 //! which the joint takes up; so the motion is the muscle's. A joint with a motor of the user's
 //! own is left to body forces.
 
-use crate::math::{cross, Real, Rotation, Vector};
+use crate::math::{cross, Real, Vector};
 use crate::rapier::dynamics::{
     ImpulseJointHandle, ImpulseJointSet, JointAxesMask, JointAxis, JointMotor, MotorModel,
     RigidBodyHandle,
 };
-
-/// The farthest a motor's target angle is put from the current angle, rad; a constant torque
-/// beyond `k` times this is applied as body torques.
-pub(crate) const MAX_TARGET_OFFSET_RAD: Real = 1.0;
 
 /// One segment of a muscle path that spans an impulse revolute joint.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -196,12 +195,13 @@ impl ImpulseDrive {
         }
     }
 
-    /// Writes each driven joint's motor, with `body(load slot)` the rotation of each of its
-    /// bodies this step and whether it sleeps (`None` if gone). The torques the motors cannot
-    /// carry are then in [`Self::remainders`] (to be applied as body torques).
+    /// Writes each driven joint's motor for a step of `dt_secs`, with `sleeps(load slot)` whether
+    /// each of its bodies sleeps (`None` if gone). The torques the motors cannot carry are then
+    /// in [`Self::remainders`] (to be applied as body torques).
     pub(crate) fn write(
         &mut self,
-        body: impl Fn(usize) -> Option<(Rotation, bool)>,
+        dt_secs: Real,
+        sleeps: impl Fn(usize) -> Option<bool>,
         impulse_joints: &mut ImpulseJointSet,
     ) {
         for joint in &mut self.joints {
@@ -209,15 +209,13 @@ impl ImpulseDrive {
             let Some(current) = impulse_joints.get(joint.handle) else {
                 continue;
             };
-            let (Some(body1), Some(body2)) = (body(joint.slots.0), body(joint.slots.1)) else {
+            let (Some(asleep1), Some(asleep2)) = (sleeps(joint.slots.0), sleeps(joint.slots.1))
+            else {
                 continue;
             };
             let data = &current.data;
-            let frame1 = body1.0 * data.local_frame1.rotation;
-            let frame2 = body2.0 * data.local_frame2.rotation;
-            let angle = (frame1.inverse() * frame2).angle();
             let (motor, remainder) = if joint.used {
-                motor_for(joint, angle)
+                motor_for(joint, dt_secs)
             } else {
                 (None, 0.0)
             };
@@ -241,7 +239,7 @@ impl ImpulseDrive {
                 continue;
             }
             // Waking goes through a hash set in Rapier: only when a body sleeps.
-            let wake = body1.1 || body2.1;
+            let wake = asleep1 || asleep2;
             let Some(target) = impulse_joints.get_mut(joint.handle, wake) else {
                 continue;
             };
@@ -270,41 +268,31 @@ impl ImpulseDrive {
     }
 }
 
-/// The motor that carries a joint's sums at `angle` (rad), and the constant torque it cannot
-/// carry (N m).
-fn motor_for(joint: &DrivenJoint, angle: Real) -> (Option<JointMotor>, Real) {
-    let stiffness = joint.stiffness.max(0.0);
-    let finite = [joint.tau, stiffness, angle].iter().all(|v| v.is_finite());
-    if stiffness <= 0.0 || !finite {
-        return (
-            None,
-            if joint.tau.is_finite() {
-                joint.tau
-            } else {
-                0.0
-            },
-        );
+/// The motor that carries a joint's sums over a step of `dt_secs`, and the constant torque it
+/// cannot carry (N m).
+fn motor_for(joint: &DrivenJoint, dt_secs: Real) -> (Option<JointMotor>, Real) {
+    let damping = joint.stiffness * dt_secs;
+    let target_vel = joint.tau / damping;
+    if !(damping > 0.0 && damping.is_finite() && target_vel.is_finite()) {
+        // No restoring stiffness (or nothing finite): the torque as it is, over the step.
+        let explicit = if joint.tau.is_finite() {
+            joint.tau
+        } else {
+            0.0
+        };
+        return (None, explicit);
     }
-    // tau - k (q' - q) = k (q + offset - q'), offset = tau / k.
-    let unclamped = joint.tau / stiffness;
-    let offset = unclamped.clamp(-MAX_TARGET_OFFSET_RAD, MAX_TARGET_OFFSET_RAD);
-    // Only a clamped offset leaves a remainder (`tau - k (tau / k)` is rounding, not torque:
-    // writing it would touch both bodies every step).
-    let remainder = if offset == unclamped {
-        0.0
-    } else {
-        joint.tau - stiffness * offset
-    };
+    // d (tau / d - q_dot') = tau - k dt q_dot'.
     let motor = JointMotor {
-        target_pos: angle + offset,
-        target_vel: 0.0,
-        stiffness,
-        damping: 0.0,
+        target_pos: 0.0,
+        target_vel,
+        stiffness: 0.0,
+        damping,
         max_force: Real::MAX,
         impulse: 0.0,
         model: MotorModel::ForceBased,
     };
-    (Some(motor), remainder)
+    (Some(motor), 0.0)
 }
 
 #[cfg(test)]
@@ -327,21 +315,20 @@ mod tests {
     }
 
     #[test]
-    fn a_motor_within_its_offset_bound_leaves_no_remainder() {
-        // `tau - k (tau / k)` is rounding, not torque (writing it would touch both bodies every
-        // step); for these values it is not zero in f32 or f64.
-        let (tau, k): (Real, Real) = (0.7, 9.7);
-        assert_ne!(std::hint::black_box(tau) - k * (tau / k), 0.0);
-        let (motor, remainder) = motor_for(&joint(tau, k), 0.2);
+    fn a_joint_with_restoring_stiffness_gets_a_velocity_motor_and_no_remainder() {
+        // `d (tau / d - q_dot)` with `d = k dt`: tau at rest, `-k dt` per rad/s, and no angle.
+        let (tau, k, dt): (Real, Real, Real) = (0.7, 9.7, 1.0 / 60.0);
+        let (motor, remainder) = motor_for(&joint(tau, k), dt);
         assert_eq!(remainder, 0.0);
         let motor = motor.unwrap();
-        assert_eq!(motor.stiffness, k);
-        assert_eq!(motor.target_pos, 0.2 + tau / k);
-        // Beyond the bound the motor carries `k` times the bound and the rest is explicit.
-        let (motor, remainder) = motor_for(&joint(5.0, 2.0), 0.0);
-        assert_eq!(motor.unwrap().target_pos, MAX_TARGET_OFFSET_RAD);
-        assert_eq!(remainder, 5.0 - 2.0 * MAX_TARGET_OFFSET_RAD);
-        // No restoring stiffness: all of it is explicit.
-        assert_eq!(motor_for(&joint(5.0, -1.0), 0.0), (None, 5.0));
+        assert_eq!((motor.stiffness, motor.damping), (0.0, k * dt));
+        assert_eq!(motor.model, MotorModel::ForceBased);
+        let torque_at = |rate: Real| motor.damping * (motor.target_vel - rate);
+        assert!((torque_at(0.0) - tau).abs() <= 4.0 * Real::EPSILON * tau);
+        assert!((torque_at(1.0) - (tau - k * dt)).abs() <= 4.0 * Real::EPSILON * tau);
+        // No restoring stiffness: all of it is explicit, and nothing that is not finite.
+        assert_eq!(motor_for(&joint(5.0, -1.0), dt), (None, 5.0));
+        assert_eq!(motor_for(&joint(5.0, 0.0), dt), (None, 5.0));
+        assert_eq!(motor_for(&joint(Real::NAN, 1.0), dt), (None, 0.0));
     }
 }

@@ -126,12 +126,6 @@ impl MovingFrame {
         }
     }
 
-    /// The body's rotation.
-    #[inline]
-    pub(crate) fn rotation(&self) -> crate::math::Rotation {
-        crate::math::Rotation::from_cos_sin_unchecked(self.cos, self.sin)
-    }
-
     /// The world point of `local`.
     #[inline]
     pub(crate) fn point(&self, local: Vector) -> Vector {

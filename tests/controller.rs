@@ -76,13 +76,15 @@ fn the_static_model_of_a_world_arm_balances_at_its_simulated_rest() {
 #[test]
 fn the_static_rest_of_a_world_arm_is_where_it_comes_to_rest_on_both_joint_kinds() {
     // Rapier's default solver (1 internal PGS iteration per substep) leaves impulse joints under
-    // load apart (the elbow's anchors by 1.3 mm at 4 substeps): their rest is off the static
-    // model by about 1e-2 rad, which is Rapier's, not the muscles': with 16 PGS iterations the
-    // anchors close to 1e-9 m and the rest matches to the same tolerance as multibody joints.
+    // load apart (the elbow's anchors by 1.3 mm at 4 substeps) and the bodies turning at rest
+    // (0.03 and 0.17 rad/s, which the motors' damping takes for motion): their rest is off the
+    // static model by about 1e-2 rad, which is Rapier's, not the muscles'. With 32 PGS
+    // iterations the leftover rates are 2e-9 rad/s and the rest matches to the same tolerance
+    // as multibody joints (16 leave 3e-7 rad/s and 2.3e-8 rad).
     for (kind, pgs_iterations, tolerance) in [
         (JointKind::Multibody, 1, ANGLE_TOLERANCE),
         (JointKind::Impulse, 1, 3e-2),
-        (JointKind::Impulse, 16, ANGLE_TOLERANCE),
+        (JointKind::Impulse, 32, ANGLE_TOLERANCE),
     ] {
         let (mut world, mut muscles, arm) = game_arm_of(kind);
         world.integration_parameters.num_internal_pgs_iterations = pgs_iterations;

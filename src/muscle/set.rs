@@ -224,7 +224,7 @@ impl MuscleSet {
         );
         let dropped = self
             .actuation
-            .write(bodies, impulse_joints.take(), multibodies);
+            .write(dt_secs, bodies, impulse_joints.take(), multibodies);
         self.finish_step(dropped)
     }
 
