@@ -1,4 +1,4 @@
-//! Criterion benchmarks of game worlds: `game/{impulse,multibody}_arms_100/{muscles,muscle_step,torques}`
+//! Criterion benchmarks of game worlds: `game/{impulse,multibody}_arms_100/{muscles,muscle_step,torques,interleaved}`
 //! (100 two-link arms with colliders under gravity on a ground, 400 muscles with activations that
 //! change every frame, in Rapier's default loop) and `controller/inverse/two_dof` (one goal
 //! solve of a warm controller).
@@ -7,6 +7,8 @@
 //! - `torques`: the same world driven by hand-written joint torques (a PD pair of body torques per
 //!   joint, what a game writes without muscles), then the physics step.
 //! - `muscle_step`: the muscle step alone, timed inside the `muscles` loop.
+//! - `interleaved`: a `muscles` frame and a `torques` frame in turn (one iteration is both);
+//!   prints the ratio of their totals, `muscles / torques` measured under the same noise.
 //!
 //! `muscles / torques` is the frame's cost against hand-written actuation; `muscle_step /
 //! muscles` the muscle step's share of the frame.
@@ -21,6 +23,7 @@ use rapier_muscles::math::Real;
 use rapier_muscles::muscle::MuscleSet;
 use rapier_muscles::rapier::prelude::*;
 use std::hint::black_box;
+use std::time::{Duration, Instant};
 
 fn game(c: &mut Criterion) {
     let mut group = c.benchmark_group("game");
@@ -41,11 +44,11 @@ fn game(c: &mut Criterion) {
         });
         group.bench_function(BenchmarkId::new(id, "muscle_step"), |b| {
             b.iter_custom(|iters| {
-                let mut spent = std::time::Duration::ZERO;
+                let mut spent = Duration::ZERO;
                 for _ in 0..iters {
                     drive(&mut muscles, &arms, frame);
                     frame += 1;
-                    let start = std::time::Instant::now();
+                    let start = Instant::now();
                     muscles.step_world(&mut world).unwrap();
                     spent += start.elapsed();
                     world.step();
@@ -53,17 +56,49 @@ fn game(c: &mut Criterion) {
                 spent
             })
         });
-        let (mut world, _, arms) = world_of_arms(kind);
+        let (mut torque_world, _, torque_arms) = world_of_arms(kind);
         // Only the hand torques act from here on.
-        remove_muscle_drives(&mut world, &arms);
-        let mut frame = 60;
+        remove_muscle_drives(&mut torque_world, &torque_arms);
+        let mut torque_frame = 60;
         group.bench_function(BenchmarkId::new(id, "torques"), |b| {
             b.iter(|| {
-                hand_torques(&mut world, &arms, frame);
-                frame += 1;
-                world.step();
+                hand_torques(&mut torque_world, &torque_arms, torque_frame);
+                torque_frame += 1;
+                torque_world.step();
             })
         });
+        // Both worlds a frame each in turn, so the machine's noise falls on both alike; the
+        // ratio of their totals is item 7's frame ratio.
+        let mut totals = (Duration::ZERO, Duration::ZERO, 0_u64);
+        group.bench_function(BenchmarkId::new(id, "interleaved"), |b| {
+            b.iter_custom(|iters| {
+                let mut spent = Duration::ZERO;
+                for _ in 0..iters {
+                    let start = Instant::now();
+                    drive(&mut muscles, &arms, frame);
+                    frame += 1;
+                    muscles.step_world(&mut world).unwrap();
+                    world.step();
+                    let muscled = Instant::now();
+                    hand_torques(&mut torque_world, &torque_arms, torque_frame);
+                    torque_frame += 1;
+                    torque_world.step();
+                    let torqued = Instant::now();
+                    totals.0 += muscled - start;
+                    totals.1 += torqued - muscled;
+                    totals.2 += 1;
+                    spent += torqued - start;
+                }
+                spent
+            })
+        });
+        if totals.2 > 0 {
+            eprintln!(
+                "game/{id}/interleaved: muscles / torques = {:.3} over {} frames each",
+                totals.0.as_secs_f64() / totals.1.as_secs_f64(),
+                totals.2
+            );
+        }
     }
     group.finish();
 }
