@@ -56,7 +56,7 @@ struct DrivenJoint {
     /// (N m/rad).
     tau: Real,
     stiffness: Real,
-    /// The motor the set last wrote.
+    /// The motor the set last wrote (its warm-start impulse left at 0: Rapier's own).
     written: Option<JointMotor>,
     /// The torque of the last write the motor does not carry, N m (on the second body; its
     /// opposite on the first).
@@ -206,54 +206,66 @@ impl ImpulseDrive {
     ) {
         for joint in &mut self.joints {
             joint.remainder = 0.0;
-            let Some(current) = impulse_joints.get(joint.handle) else {
-                continue;
-            };
             let (Some(asleep1), Some(asleep2)) = (sleeps(joint.slots.0), sleeps(joint.slots.1))
             else {
                 continue;
             };
-            let data = &current.data;
             let (motor, remainder) = if joint.used {
                 motor_for(joint, dt_secs)
             } else {
                 (None, 0.0)
             };
-            if remainder.is_finite() {
-                joint.remainder = remainder;
-            }
-            let holds = data.motors[JointAxis::AngX as usize];
-            // Rapier keeps the motor's last impulse to warm-start the next step: leave it.
-            let wanted = motor.map(|m| JointMotor {
-                impulse: holds.impulse,
-                ..m
-            });
-            let unchanged = match (wanted, joint.written) {
-                (Some(m), _) => holds == m && data.motor_axes.contains(JointAxesMask::ANG_X),
-                // Not driven now: unchanged if we never wrote or the motor is gone already.
-                (None, None) => true,
-                (None, Some(_)) => !data.motor_axes.contains(JointAxesMask::ANG_X),
-            };
-            if unchanged {
-                joint.written = wanted;
-                continue;
+            // A motor unlike the one last written (the common case: the torque changes every
+            // step) is written without reading the joint first; otherwise the joint is read, to
+            // leave it untouched if it holds what is wanted.
+            let unlike_ours = motor.is_some() && motor != joint.written;
+            if !unlike_ours {
+                let Some(current) = impulse_joints.get(joint.handle) else {
+                    continue;
+                };
+                if remainder.is_finite() {
+                    joint.remainder = remainder;
+                }
+                let data = &current.data;
+                let holds = data.motors[JointAxis::AngX as usize];
+                let driven = data.motor_axes.contains(JointAxesMask::ANG_X);
+                let unchanged = match (motor, joint.written) {
+                    (Some(m), _) => {
+                        driven
+                            && holds
+                                == JointMotor {
+                                    impulse: holds.impulse,
+                                    ..m
+                                }
+                    }
+                    // Not driven now: unchanged if we never wrote or the motor is gone already.
+                    (None, None) => true,
+                    (None, Some(_)) => !driven,
+                };
+                if unchanged {
+                    joint.written = motor;
+                    continue;
+                }
             }
             // Waking goes through a hash set in Rapier: only when a body sleeps.
             let wake = asleep1 || asleep2;
             let Some(target) = impulse_joints.get_mut(joint.handle, wake) else {
                 continue;
             };
-            match wanted {
+            let data = &mut target.data;
+            match motor {
                 Some(m) => {
-                    target.data.motor_axes |= JointAxesMask::ANG_X;
-                    target.data.motors[JointAxis::AngX as usize] = m;
+                    data.motor_axes |= JointAxesMask::ANG_X;
+                    // Rapier keeps the motor's last impulse to warm-start the next step: leave it.
+                    let impulse = data.motors[JointAxis::AngX as usize].impulse;
+                    data.motors[JointAxis::AngX as usize] = JointMotor { impulse, ..m };
                 }
                 None => {
-                    target.data.motor_axes.remove(JointAxesMask::ANG_X);
-                    target.data.motors[JointAxis::AngX as usize] = JointMotor::default();
+                    data.motor_axes.remove(JointAxesMask::ANG_X);
+                    data.motors[JointAxis::AngX as usize] = JointMotor::default();
                 }
             }
-            joint.written = wanted;
+            joint.written = motor;
         }
         self.joints.retain(|j| j.used || j.written.is_some());
     }

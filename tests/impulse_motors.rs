@@ -1,0 +1,105 @@
+//! The velocity motors the muscles write on impulse joints: what they hold, that they go when the
+//! muscles do, and that a motor of the user's own is left alone.
+
+use rapier_muscles::arm::{two_dof, GameArm, GameArmBuilder, GameJoint, JointKind};
+use rapier_muscles::math::Vector;
+use rapier_muscles::muscle::MuscleSet;
+use rapier_muscles::rapier::prelude::*;
+
+fn arm(user_motor_on_base: Option<JointMotor>) -> (PhysicsWorld, MuscleSet, GameArm) {
+    let mut spec = two_dof();
+    for body in &mut spec.bodies {
+        body.mass_kg = 0.96;
+    }
+    let mut world = PhysicsWorld::new();
+    let mut muscles = MuscleSet::new();
+    let arm = GameArmBuilder::new(spec)
+        .joint_kind(JointKind::Impulse)
+        .strength(300.0)
+        .build(&mut world, &mut muscles)
+        .unwrap();
+    for (&m, a) in arm.muscles.iter().zip([0.8, 0.2, 0.3, 0.6]) {
+        muscles.set_activation(m, a * 300.0).unwrap();
+    }
+    if let Some(motor) = user_motor_on_base {
+        let joint = world.impulse_joints.get_mut(handle(&arm, 0), true).unwrap();
+        joint.data.motor_axes |= JointAxesMask::ANG_X;
+        joint.data.motors[JointAxis::AngX as usize] = motor;
+    }
+    (world, muscles, arm)
+}
+
+fn handle(arm: &GameArm, joint: usize) -> ImpulseJointHandle {
+    match arm.joints[joint] {
+        GameJoint::Impulse(h) => h,
+        GameJoint::Multibody(_) => panic!("an impulse arm"),
+    }
+}
+
+fn motor(world: &PhysicsWorld, arm: &GameArm, joint: usize) -> Option<JointMotor> {
+    let data = &world.impulse_joints.get(handle(arm, joint)).unwrap().data;
+    data.motor_axes
+        .contains(JointAxesMask::ANG_X)
+        .then(|| data.motors[JointAxis::AngX as usize])
+}
+
+fn frames(world: &mut PhysicsWorld, muscles: &mut MuscleSet, n: usize) {
+    for _ in 0..n {
+        muscles.step_world(world).unwrap();
+        world.step();
+    }
+}
+
+#[test]
+fn each_joint_holds_a_velocity_motor_that_goes_with_its_muscles() {
+    let (mut world, mut muscles, arm) = arm(None);
+    frames(&mut world, &mut muscles, 30);
+    for joint in 0..2 {
+        let m = motor(&world, &arm, joint).expect("a motor on every driven joint");
+        // A damper of the muscles' stiffness over the step, no position target.
+        assert_eq!((m.stiffness, m.target_pos), (0.0, 0.0));
+        assert_eq!(m.model, MotorModel::ForceBased);
+        assert!(m.damping > 0.0 && m.target_vel.is_finite(), "{m:?}");
+    }
+    // The muscles pull through the motors alone: nothing on the bodies.
+    for &body in &arm.bodies {
+        assert_eq!(world.bodies[body].user_torque(), 0.0);
+        assert_eq!(world.bodies[body].user_force(), Vector::ZERO);
+    }
+    for &m in &arm.muscles {
+        muscles.remove(m);
+    }
+    frames(&mut world, &mut muscles, 1);
+    for joint in 0..2 {
+        assert_eq!(
+            motor(&world, &arm, joint),
+            None,
+            "joint {joint} keeps a motor"
+        );
+        let data = &world.impulse_joints.get(handle(&arm, joint)).unwrap().data;
+        assert_eq!(data.motors[JointAxis::AngX as usize], JointMotor::default());
+    }
+}
+
+#[test]
+fn a_motor_of_the_users_own_is_left_alone_and_its_muscles_push_on_the_bodies() {
+    let mine = JointMotor {
+        target_vel: 0.25,
+        damping: 3.0,
+        max_force: 7.0,
+        ..JointMotor::default()
+    };
+    let (mut world, mut muscles, arm) = arm(Some(mine));
+    frames(&mut world, &mut muscles, 30);
+    let held = motor(&world, &arm, 0).unwrap();
+    let without_impulse = JointMotor {
+        impulse: 0.0,
+        ..held
+    };
+    assert_eq!(without_impulse, mine);
+    // The base muscles span the user's joint: they act as body forces on the base limb.
+    let base = &world.bodies[arm.bodies[0]];
+    assert!(base.user_force() != Vector::ZERO || base.user_torque() != 0.0);
+    // The other joint is the muscles'.
+    assert!(motor(&world, &arm, 1).is_some_and(|m| m.damping > 0.0));
+}
