@@ -3,10 +3,13 @@
 //! of a rest, a goal it reaches holds when simulated, and it agrees with the rig's inverse.
 #![allow(clippy::unnecessary_cast)] // casts are needed in the f32 build
 
+mod common;
+
+use common::game::game_arm_of;
 use rapier_muscles::analysis::controller::{ArmModel, ControllerError, GoalController};
 use rapier_muscles::analysis::inverse::{inverse, InverseSettings};
 use rapier_muscles::analysis::{solve_equilibrium, SolverSettings};
-use rapier_muscles::arm::{preset, two_dof, GameArm, GameArmBuilder, GameJoint, JointKind, Rig};
+use rapier_muscles::arm::{preset, GameArm, GameArmBuilder, GameJoint, JointKind, Rig};
 use rapier_muscles::math::{Real, Vector};
 use rapier_muscles::muscle::MuscleSet;
 use rapier_muscles::rapier::math::{Pose, Rotation};
@@ -21,21 +24,6 @@ const ANGLE_TOLERANCE: Real = if cfg!(feature = "f64") { 1e-8 } else { 1e-4 };
 /// A 0.96 kg-limb two-link arm on multibody joints, 300x the paper's muscles, under gravity.
 fn game_arm() -> (PhysicsWorld, MuscleSet, GameArm) {
     game_arm_of(JointKind::Multibody)
-}
-
-fn game_arm_of(kind: JointKind) -> (PhysicsWorld, MuscleSet, GameArm) {
-    let mut spec = two_dof();
-    for body in &mut spec.bodies {
-        body.mass_kg = 0.96;
-    }
-    let mut world = PhysicsWorld::new();
-    let mut muscles = MuscleSet::new();
-    let arm = GameArmBuilder::new(spec)
-        .joint_kind(kind)
-        .strength(300.0)
-        .build(&mut world, &mut muscles)
-        .unwrap();
-    (world, muscles, arm)
 }
 
 fn settle(world: &mut PhysicsWorld, muscles: &mut MuscleSet, secs: Real) {

@@ -1,23 +1,16 @@
 //! The velocity motors the muscles write on impulse joints: what they hold, that they go when the
 //! muscles do, and that a motor of the user's own is left alone.
 
-use rapier_muscles::arm::{two_dof, GameArm, GameArmBuilder, GameJoint, JointKind};
+mod common;
+
+use common::game::game_arm_of;
+use rapier_muscles::arm::{GameArm, GameJoint, JointKind};
 use rapier_muscles::math::Vector;
 use rapier_muscles::muscle::MuscleSet;
 use rapier_muscles::rapier::prelude::*;
 
 fn arm(user_motor_on_base: Option<JointMotor>) -> (PhysicsWorld, MuscleSet, GameArm) {
-    let mut spec = two_dof();
-    for body in &mut spec.bodies {
-        body.mass_kg = 0.96;
-    }
-    let mut world = PhysicsWorld::new();
-    let mut muscles = MuscleSet::new();
-    let arm = GameArmBuilder::new(spec)
-        .joint_kind(JointKind::Impulse)
-        .strength(300.0)
-        .build(&mut world, &mut muscles)
-        .unwrap();
+    let (mut world, mut muscles, arm) = game_arm_of(JointKind::Impulse);
     for (&m, a) in arm.muscles.iter().zip([0.8, 0.2, 0.3, 0.6]) {
         muscles.set_activation(m, a * 300.0).unwrap();
     }

@@ -4,6 +4,7 @@
 
 #[cfg(feature = "cli")]
 pub mod cli;
+pub mod game;
 pub mod joints;
 
 use rapier_muscles::math::Real;
