@@ -56,25 +56,20 @@
 //!   muscles' generalized force; read it back with [`crate::muscle::MuscleSet::user_spring`].
 //!   When no muscle acts on a joint any more, your spring (or none) is restored exactly.
 
+mod body_load;
+mod springs;
+
 use crate::impulse::{ImpulseDrive, ImpulsePath};
 use crate::joint_path::JointPath;
-use crate::joint_plan::{JointPlan, PlannedDof, PlannedMultibody};
-use crate::math::{all_finite, cross, Real, Vector};
-use crate::path::{self, MovingFrame};
+use crate::joint_plan::{JointPlan, PlannedDof};
+use crate::math::{cross, Real, Vector};
+use crate::path::MovingFrame;
 use crate::rapier::dynamics::{
-    ImpulseJointSet, Multibody, MultibodyJoint, MultibodyJointSet, MultibodyLinkId,
-    RigidBodyHandle, RigidBodySet,
+    ImpulseJointSet, Multibody, MultibodyJointSet, MultibodyLinkId, RigidBodyHandle, RigidBodySet,
 };
+use body_load::BodyLoad;
 use serde::{Deserialize, Serialize};
-
-/// The stiffness (N m/rad for a revolute degree of freedom, N/m for a prismatic one) of the
-/// spring that carries the muscles' generalized force on a joint without a spring of its own.
-///
-/// Rapier adds `k dt^2` to the joint's inertia and `k dt` to its damping for an implicit spring:
-/// at `1e-20` that is below half an ulp of any inertia above `1e-7 kg m^2`, so the joint feels the
-/// generalized force alone. The rest position `q + tau / k` stays finite for generalized forces
-/// up to about `1e18` (f32); a force beyond that is not written (never a non-finite value).
-pub(crate) const CARRIER_STIFFNESS: Real = 1e-20;
+use springs::{drive_multibody, JointLoad};
 
 /// Which Rapier input the muscle forces are written to (see the module docs).
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
@@ -101,121 +96,6 @@ pub enum Coupling {
     Implicit,
     /// The tension of the step's start acts as a constant force over the step.
     Explicit,
-}
-
-/// One body the muscles attach to: its state read for the step, and what the set added to it.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
-struct BodyLoad {
-    body: Option<RigidBodyHandle>,
-    /// This step: the body exists.
-    #[serde(skip)]
-    present: bool,
-    /// This step: the body is dynamic (forces act on it).
-    #[serde(skip)]
-    dynamic: bool,
-    /// This step: the body sleeps.
-    #[serde(skip)]
-    sleeping: bool,
-    /// This step: the body's pose and motion (read for loads a world-space path uses).
-    #[serde(skip)]
-    frame: MovingFrame,
-    /// This step: the world position of the body's centre of mass, m.
-    #[serde(skip)]
-    center_of_mass: Vector,
-    /// This step: the body's multibody link, if the joint channel may carry its load.
-    #[serde(skip)]
-    link: Option<MultibodyLinkId>,
-    /// This step: the joint plan carries its load (a link of a driven multibody).
-    #[serde(skip)]
-    carried: bool,
-    /// Muscle force accumulated this step, N.
-    force: Vector,
-    /// Muscle torque about the body's centre of mass accumulated this step, N m.
-    torque: Real,
-    /// The muscle force and torque written into the body's user force at the last write.
-    applied_force: Vector,
-    applied_torque: Real,
-    /// The user's own force and torque on the body, as last seen.
-    user_force: Vector,
-    user_torque: Real,
-    /// The body's total user force and torque right after the last write (to detect changes by
-    /// the user).
-    written_force: Vector,
-    written_torque: Real,
-    /// The body holds a contribution of the set (body channel).
-    has_written: bool,
-    /// Still referenced by a muscle; unreferenced loads are retracted once, then dropped.
-    referenced: bool,
-    /// A muscle evaluated in world space attaches to it: its pose and motion are read.
-    #[serde(skip)]
-    world_space: bool,
-}
-
-impl BodyLoad {
-    fn new(body: RigidBodyHandle) -> Self {
-        Self {
-            body: Some(body),
-            world_space: true,
-            ..Self::default()
-        }
-    }
-
-    /// This step's muscle force and torque, or none if they are not finite (e.g. a body pose
-    /// set to NaN): nothing non-finite is ever written into the world.
-    fn muscle_load(&self) -> (Vector, Real) {
-        if all_finite([self.force.x, self.force.y, self.torque]) {
-            (self.force, self.torque)
-        } else {
-            (Vector::ZERO, 0.0)
-        }
-    }
-
-    /// Reads the body for this step (its pose and motion only if a world-space path uses it)
-    /// and clears the sums.
-    #[inline]
-    fn read(&mut self, bodies: &RigidBodySet, multibodies: &MultibodyJointSet, joints: bool) {
-        self.force = Vector::ZERO;
-        self.torque = 0.0;
-        self.present = false;
-        self.link = None;
-        self.carried = false;
-        let Some(handle) = self.body else { return };
-        let Some(body) = bodies.get(handle) else {
-            return;
-        };
-        self.present = true;
-        self.dynamic = body.is_dynamic();
-        self.sleeping = body.is_sleeping();
-        let link = (!body.is_fixed())
-            .then(|| multibodies.rigid_body_link(handle))
-            .flatten()
-            .copied();
-        if self.world_space {
-            let multibody = link.and_then(|l| multibodies.get_multibody(l.multibody));
-            let twist = path::body_twist_in(body, multibody.zip(link.map(|l| l.id)));
-            self.center_of_mass = twist.center_of_mass;
-            self.frame = MovingFrame::new(body.position(), &twist);
-        }
-        if joints && self.dynamic && self.referenced {
-            // A link of a multibody that is gone is left out of the plan (body channel).
-            self.link = link;
-        }
-    }
-}
-
-/// One degree of freedom of a multibody joint the set drives through its spring.
-#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
-struct JointLoad {
-    /// The joint's child body (a `MultibodyJointHandle` is this body's handle).
-    body: RigidBodyHandle,
-    /// The spatial axis of the degree of freedom (2 for a revolute joint).
-    axis: usize,
-    /// The muscles' generalized force at the last write.
-    applied: Real,
-    /// The user's own spring `(stiffness, rest)`, as last seen.
-    user_spring: (Real, Real),
-    /// The joint's spring right after the last write.
-    written_spring: (Real, Real),
 }
 
 /// The muscles' loads on the world's bodies and joints: what the muscle pass adds to, and the
@@ -526,7 +406,7 @@ impl Actuation {
                 }
             }
         }
-        self.write_bodies(bodies)
+        body_load::write_loads(&mut self.loads, bodies)
     }
 
     /// Clears this step's impulse sums (call before the muscle pass).
@@ -575,229 +455,5 @@ impl Actuation {
             }
             false
         });
-    }
-
-    fn write_bodies(&mut self, bodies: &mut RigidBodySet) -> bool {
-        let mut any_dropped = false;
-        for load in &mut self.loads {
-            let Some(handle) = load.body else { continue };
-            if load.present && !load.dynamic {
-                // Forces on fixed or kinematic bodies do nothing: never touch them.
-                continue;
-            }
-            if load.carried && !load.has_written {
-                // The joint channel carries this body's load and the body holds nothing of ours.
-                if !load.referenced {
-                    load.body = None;
-                    any_dropped = true;
-                }
-                continue;
-            }
-            // What the body should hold of ours: nothing if the joint channel carries it.
-            let (force, torque) = if load.carried || !load.referenced {
-                (Vector::ZERO, 0.0)
-            } else {
-                load.muscle_load()
-            };
-            // Nothing of ours on the body before or after (e.g. its muscles drive impulse motors):
-            // whatever the user's forces are, there is nothing to write.
-            let zero = force == Vector::ZERO && torque == 0.0;
-            let none_before = load.applied_force == Vector::ZERO && load.applied_torque == 0.0;
-            if zero && none_before && load.referenced && load.present {
-                continue;
-            }
-            // Nothing to change (same muscle force, the user left the body's force alone): do not
-            // touch the body. Rapier's mutable access marks a body modified, and the next physics
-            // step rebuilds its cached solver data.
-            let unchanged = load.has_written
-                && load.referenced
-                && !load.carried
-                && force == load.applied_force
-                && torque == load.applied_torque
-                && bodies.get(handle).is_some_and(|b| {
-                    b.user_force() == load.written_force && b.user_torque() == load.written_torque
-                });
-            if unchanged {
-                continue;
-            }
-            let Some(body) = bodies.get_mut(handle) else {
-                load.body = None;
-                any_dropped = true;
-                continue;
-            };
-            if !body.is_dynamic() {
-                continue;
-            }
-            write_body(load, body, force, torque);
-            if !load.referenced {
-                load.body = None;
-                any_dropped = true;
-            }
-        }
-        if any_dropped {
-            self.loads.retain(|l| l.body.is_some());
-        }
-        any_dropped
-    }
-}
-
-/// Replaces the set's part of `body`'s user force and torque with `force` and `torque`, keeping
-/// the user's part.
-fn write_body(
-    load: &mut BodyLoad,
-    body: &mut crate::rapier::dynamics::RigidBody,
-    force: Vector,
-    torque: Real,
-) {
-    let last_write = load.has_written;
-    load.user_force = users_part(
-        body.user_force(),
-        last_write.then_some((load.written_force, load.applied_force)),
-        load.user_force,
-        Vector::ZERO,
-    );
-    load.user_torque = users_part(
-        body.user_torque(),
-        last_write.then_some((load.written_torque, load.applied_torque)),
-        load.user_torque,
-        0.0,
-    );
-    let changed = force != load.applied_force || torque != load.applied_torque;
-    body.reset_forces(false);
-    body.reset_torques(false);
-    body.add_force(load.user_force + force, changed);
-    body.add_torque(load.user_torque + torque, changed);
-    load.applied_force = force;
-    load.applied_torque = torque;
-    load.written_force = body.user_force();
-    load.written_torque = body.user_torque();
-    // Once retracted for the joint channel the body is the user's alone again.
-    load.has_written = !load.carried;
-}
-
-/// Writes one planned multibody's generalized forces and stiffnesses into its joint springs:
-/// the joint-space paths' part (already in `step.tau`) plus every carried load's `J^T w`.
-fn drive_multibody(
-    planned: &PlannedMultibody,
-    step: &mut DrivenStep,
-    multibody: &mut Multibody,
-    loads: &[BodyLoad],
-    joints: &mut Vec<JointLoad>,
-    bodies: &mut RigidBodySet,
-) {
-    let mut asleep = false;
-    for &(slot, link_id) in &planned.loads {
-        let load = &loads[slot];
-        asleep |= load.sleeping;
-        if load.force == Vector::ZERO && load.torque == 0.0 {
-            continue;
-        }
-        let (force, torque) = load.muscle_load();
-        // Column-major 3 x ndofs: each column is one DoF's (vx, vy, w).
-        let jacobian = multibody.body_jacobian(link_id).as_slice();
-        for (tau, column) in step.tau.iter_mut().zip(jacobian.chunks_exact(3)) {
-            *tau += column[0] * force.x + column[1] * force.y + column[2] * torque;
-        }
-    }
-    let mut changed = false;
-    for (planned_dof, joint_slot) in planned.dofs.iter().zip(&mut step.joints) {
-        let tau = step.tau.get(planned_dof.dof).copied().unwrap_or(0.0);
-        // The solver takes only a restoring stiffness: a destabilising part stays explicit.
-        let stiffness = step
-            .stiffness
-            .get(planned_dof.dof)
-            .map_or(0.0, |k| k.max(0.0));
-        let Some(link) = multibody.link_mut(planned_dof.link_id) else {
-            continue;
-        };
-        let slot = match *joint_slot {
-            Some(slot) => slot,
-            None if tau == 0.0 && stiffness == 0.0 => continue,
-            None => {
-                let spring = link.joint.spring(planned_dof.axis);
-                joints.push(JointLoad {
-                    body: planned_dof.body,
-                    axis: planned_dof.axis,
-                    applied: 0.0,
-                    user_spring: spring,
-                    written_spring: spring,
-                });
-                *joint_slot.insert(joints.len() - 1)
-            }
-        };
-        let joint = &mut joints[slot];
-        changed |= tau != joint.applied;
-        write_spring(&mut link.joint, joint, tau, stiffness);
-    }
-    if asleep && changed {
-        // Rapier does not wake a body for a spring change: wake the multibody's links.
-        for &(slot, _) in &planned.loads {
-            if let Some(body) = loads[slot].body.and_then(|h| bodies.get_mut(h)) {
-                body.wake_up(true);
-            }
-        }
-    }
-}
-
-/// Writes the spring that carries the muscles' force law for the coming step,
-/// `tau - stiffness (q' - q)` with `q` the coordinate now (N m, N m/rad), on `joint.axis`, on
-/// top of the user's own spring.
-fn write_spring(
-    target: &mut MultibodyJoint,
-    joint: &mut JointLoad,
-    tau: Real,
-    muscle_stiffness: Real,
-) {
-    let axis = joint.axis;
-    let current = target.spring(axis);
-    if current != joint.written_spring {
-        // The user set a spring (or cleared it) since our last write: it is theirs.
-        joint.user_spring = current;
-    }
-    let q = target.coords()[axis];
-    let (user_stiffness, user_rest) = joint.user_spring;
-    // -k (q' - rest) = -k_user (q' - rest_user) - k_muscle (q' - q) + tau, with
-    // k = k_user + k_muscle (the carrier stiffness when the muscles have none).
-    let carrier = if muscle_stiffness > 0.0 {
-        muscle_stiffness
-    } else {
-        CARRIER_STIFFNESS
-    };
-    let stiffness = user_stiffness + carrier;
-    let rest = if user_stiffness == 0.0 {
-        q + tau / carrier
-    } else {
-        (user_stiffness * user_rest + carrier * q + tau) / stiffness
-    };
-    let idle = tau == 0.0 && muscle_stiffness == 0.0;
-    let spring = if idle || !all_finite([stiffness, rest]) {
-        // Nothing to carry (or nothing representable): the user's spring alone.
-        joint.user_spring
-    } else {
-        (stiffness, rest)
-    };
-    target.set_spring(axis, spring.0, spring.1);
-    joint.applied = if spring == joint.user_spring {
-        0.0
-    } else {
-        tau
-    };
-    joint.written_spring = spring;
-}
-
-/// The user's own part of a body's user force (or torque), given what the body holds now.
-///
-/// `last_write` is `(value right after our last write, our contribution in it)`. Unchanged since
-/// our write: the user's part is what it was (exactly). Cleared to zero: the user reset it.
-/// Otherwise the user added to it: their part is what is there minus our contribution.
-fn users_part<T>(current: T, last_write: Option<(T, T)>, previous_users_part: T, zero: T) -> T
-where
-    T: Copy + PartialEq + std::ops::Sub<Output = T>,
-{
-    match last_write {
-        None => current,
-        Some((written, _)) if current == written => previous_users_part,
-        Some(_) if current == zero => zero,
-        Some((_, applied)) => current - applied,
     }
 }

@@ -1,0 +1,231 @@
+//! The bodies the muscles attach to: what is read from each every step, and the writer of the
+//! body channel, which replaces the set's part of a body's user force and keeps the user's.
+
+use crate::math::{all_finite, Real, Vector};
+use crate::path::{self, MovingFrame};
+use crate::rapier::dynamics::{
+    MultibodyJointSet, MultibodyLinkId, RigidBody, RigidBodyHandle, RigidBodySet,
+};
+use serde::{Deserialize, Serialize};
+
+/// One body the muscles attach to: its state read for the step, and what the set added to it.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub(super) struct BodyLoad {
+    pub(super) body: Option<RigidBodyHandle>,
+    /// This step: the body exists.
+    #[serde(skip)]
+    pub(super) present: bool,
+    /// This step: the body is dynamic (forces act on it).
+    #[serde(skip)]
+    pub(super) dynamic: bool,
+    /// This step: the body sleeps.
+    #[serde(skip)]
+    pub(super) sleeping: bool,
+    /// This step: the body's pose and motion (read for loads a world-space path uses).
+    #[serde(skip)]
+    pub(super) frame: MovingFrame,
+    /// This step: the world position of the body's centre of mass, m.
+    #[serde(skip)]
+    pub(super) center_of_mass: Vector,
+    /// This step: the body's multibody link, if the joint channel may carry its load.
+    #[serde(skip)]
+    pub(super) link: Option<MultibodyLinkId>,
+    /// This step: the joint plan carries its load (a link of a driven multibody).
+    #[serde(skip)]
+    pub(super) carried: bool,
+    /// Muscle force accumulated this step, N.
+    pub(super) force: Vector,
+    /// Muscle torque about the body's centre of mass accumulated this step, N m.
+    pub(super) torque: Real,
+    /// The muscle force and torque written into the body's user force at the last write.
+    pub(super) applied_force: Vector,
+    pub(super) applied_torque: Real,
+    /// The user's own force and torque on the body, as last seen.
+    pub(super) user_force: Vector,
+    pub(super) user_torque: Real,
+    /// The body's total user force and torque right after the last write (to detect changes by
+    /// the user).
+    pub(super) written_force: Vector,
+    pub(super) written_torque: Real,
+    /// The body holds a contribution of the set (body channel).
+    pub(super) has_written: bool,
+    /// Still referenced by a muscle; unreferenced loads are retracted once, then dropped.
+    pub(super) referenced: bool,
+    /// A muscle evaluated in world space attaches to it: its pose and motion are read.
+    #[serde(skip)]
+    pub(super) world_space: bool,
+}
+
+impl BodyLoad {
+    pub(super) fn new(body: RigidBodyHandle) -> Self {
+        Self {
+            body: Some(body),
+            world_space: true,
+            ..Self::default()
+        }
+    }
+
+    /// This step's muscle force and torque, or none if they are not finite (e.g. a body pose
+    /// set to NaN): nothing non-finite is ever written into the world.
+    pub(super) fn muscle_load(&self) -> (Vector, Real) {
+        if all_finite([self.force.x, self.force.y, self.torque]) {
+            (self.force, self.torque)
+        } else {
+            (Vector::ZERO, 0.0)
+        }
+    }
+
+    /// Reads the body for this step (its pose and motion only if a world-space path uses it)
+    /// and clears the sums.
+    #[inline]
+    pub(super) fn read(
+        &mut self,
+        bodies: &RigidBodySet,
+        multibodies: &MultibodyJointSet,
+        joints: bool,
+    ) {
+        self.force = Vector::ZERO;
+        self.torque = 0.0;
+        self.present = false;
+        self.link = None;
+        self.carried = false;
+        let Some(handle) = self.body else { return };
+        let Some(body) = bodies.get(handle) else {
+            return;
+        };
+        self.present = true;
+        self.dynamic = body.is_dynamic();
+        self.sleeping = body.is_sleeping();
+        let link = (!body.is_fixed())
+            .then(|| multibodies.rigid_body_link(handle))
+            .flatten()
+            .copied();
+        if self.world_space {
+            let multibody = link.and_then(|l| multibodies.get_multibody(l.multibody));
+            let twist = path::body_twist_in(body, multibody.zip(link.map(|l| l.id)));
+            self.center_of_mass = twist.center_of_mass;
+            self.frame = MovingFrame::new(body.position(), &twist);
+        }
+        if joints && self.dynamic && self.referenced {
+            // A link of a multibody that is gone is left out of the plan (body channel).
+            self.link = link;
+        }
+    }
+}
+
+/// Writes the body channel: each load's muscle force (none if the joint channel carries it) in
+/// place of the set's last one. Returns `true` if loads were dropped (bodies gone, or no muscle
+/// uses them any more).
+pub(super) fn write_loads(loads: &mut Vec<BodyLoad>, bodies: &mut RigidBodySet) -> bool {
+    let mut any_dropped = false;
+    for load in loads.iter_mut() {
+        let Some(handle) = load.body else { continue };
+        if load.present && !load.dynamic {
+            // Forces on fixed or kinematic bodies do nothing: never touch them.
+            continue;
+        }
+        if load.carried && !load.has_written {
+            // The joint channel carries this body's load and the body holds nothing of ours.
+            if !load.referenced {
+                load.body = None;
+                any_dropped = true;
+            }
+            continue;
+        }
+        // What the body should hold of ours: nothing if the joint channel carries it.
+        let (force, torque) = if load.carried || !load.referenced {
+            (Vector::ZERO, 0.0)
+        } else {
+            load.muscle_load()
+        };
+        // Nothing of ours on the body before or after (e.g. its muscles drive impulse motors):
+        // whatever the user's forces are, there is nothing to write.
+        let zero = force == Vector::ZERO && torque == 0.0;
+        let none_before = load.applied_force == Vector::ZERO && load.applied_torque == 0.0;
+        if zero && none_before && load.referenced && load.present {
+            continue;
+        }
+        // Nothing to change (same muscle force, the user left the body's force alone): do not
+        // touch the body. Rapier's mutable access marks a body modified, and the next physics
+        // step rebuilds its cached solver data.
+        let unchanged = load.has_written
+            && load.referenced
+            && !load.carried
+            && force == load.applied_force
+            && torque == load.applied_torque
+            && bodies.get(handle).is_some_and(|b| {
+                b.user_force() == load.written_force && b.user_torque() == load.written_torque
+            });
+        if unchanged {
+            continue;
+        }
+        let Some(body) = bodies.get_mut(handle) else {
+            load.body = None;
+            any_dropped = true;
+            continue;
+        };
+        if !body.is_dynamic() {
+            continue;
+        }
+        write_body(load, body, force, torque);
+        if !load.referenced {
+            load.body = None;
+            any_dropped = true;
+        }
+    }
+    if any_dropped {
+        loads.retain(|l| l.body.is_some());
+    }
+    any_dropped
+}
+
+/// Replaces the set's part of `body`'s user force and torque with `force` and `torque`, keeping
+/// the user's part.
+pub(super) fn write_body(load: &mut BodyLoad, body: &mut RigidBody, force: Vector, torque: Real) {
+    let last_write = load.has_written;
+    load.user_force = users_part(
+        body.user_force(),
+        last_write.then_some((load.written_force, load.applied_force)),
+        load.user_force,
+        Vector::ZERO,
+    );
+    load.user_torque = users_part(
+        body.user_torque(),
+        last_write.then_some((load.written_torque, load.applied_torque)),
+        load.user_torque,
+        0.0,
+    );
+    let changed = force != load.applied_force || torque != load.applied_torque;
+    body.reset_forces(false);
+    body.reset_torques(false);
+    body.add_force(load.user_force + force, changed);
+    body.add_torque(load.user_torque + torque, changed);
+    load.applied_force = force;
+    load.applied_torque = torque;
+    load.written_force = body.user_force();
+    load.written_torque = body.user_torque();
+    // Once retracted for the joint channel the body is the user's alone again.
+    load.has_written = !load.carried;
+}
+
+/// The user's own part of a body's user force (or torque), given what the body holds now.
+///
+/// `last_write` is `(value right after our last write, our contribution in it)`. Unchanged since
+/// our write: the user's part is what it was (exactly). Cleared to zero: the user reset it.
+/// Otherwise the user added to it: their part is what is there minus our contribution.
+pub(super) fn users_part<T>(
+    current: T,
+    last_write: Option<(T, T)>,
+    previous_users_part: T,
+    zero: T,
+) -> T
+where
+    T: Copy + PartialEq + std::ops::Sub<Output = T>,
+{
+    match last_write {
+        None => current,
+        Some((written, _)) if current == written => previous_users_part,
+        Some(_) if current == zero => zero,
+        Some((_, applied)) => current - applied,
+    }
+}
