@@ -18,6 +18,7 @@ macro_rules! out {
     }};
 }
 
+mod args;
 mod output;
 mod plot;
 mod reproduce;
@@ -25,7 +26,11 @@ mod shards;
 mod simulate;
 
 use anyhow::{bail, Context, Result};
-use clap::{Args, Parser, Subcommand, ValueEnum};
+use args::{
+    ArmChoice, Cli, Command, InverseArgs, MergeArgs, PpsArgs, RestArgs, RunChoice, SimulateArgs,
+    SweepArgs,
+};
+use clap::Parser;
 use output::{point_record, OutputDir};
 use rapier_muscles::analysis::inverse::{inverse, InverseSettings};
 use rapier_muscles::analysis::pps::{calibrate_with_progress, evaluate, CalibrationSettings};
@@ -37,242 +42,6 @@ use rapier_muscles::arm::{preset, ArmSpec, Rig, PRESET_NAMES};
 use rapier_muscles::math::Real;
 use std::path::PathBuf;
 use std::process::ExitCode;
-
-/// Hill-type muscles in Rapier: reproduce "Parameter Investigation of Muscle-like Actuators" and
-/// go beyond it (full stiffness matrix, static equilibria, exact inverse).
-#[derive(Parser, Debug)]
-#[command(name = "rapier-muscles", version, about, long_about = None)]
-struct Cli {
-    #[command(subcommand)]
-    command: Command,
-}
-
-#[derive(Subcommand, Debug)]
-enum Command {
-    /// One rest state: hold activations from the zero start until at rest.
-    Rest(RestArgs),
-    /// A sweep of rest states over an activation grid or random samples -> DIR/sweep.csv.
-    Sweep(SweepArgs),
-    /// Join the shards of one sweep (`sweep --shard I/N`) into DIR/sweep.csv.
-    Merge(MergeArgs),
-    /// Run an activation schedule from the zero start -> DIR/trajectory.csv, a plot of angles
-    /// and tensions over time, and a strip of poses.
-    Simulate(SimulateArgs),
-    /// Calibrate and evaluate the PPS controller -> DIR/pps.json and its tables.
-    Pps(PpsArgs),
-    /// The activations that reach a goal angle and stiffness per joint.
-    Inverse(InverseArgs),
-    /// Reproduce every figure and table of the paper into DIR.
-    Reproduce(ReproduceArgs),
-    /// Print a built-in arm as a TOML model file (a starting point for your own).
-    Arm(ArmArgs),
-}
-
-/// Which arm and how to change it.
-#[derive(Args, Debug, Clone)]
-struct ArmChoice {
-    /// `one-dof`, `two-dof`, `two-dof-biarticular`, or a path to a TOML/JSON model file.
-    #[arg(long, default_value = "one-dof")]
-    arm: String,
-    /// Override a muscle parameter: `[MUSCLE.]PARAM=VALUE` with PARAM one of kp, ks, b,
-    /// rest_length (repeatable), e.g. `--set ks=27.2 --set flexor.rest_length=0.2`.
-    #[arg(long = "set", value_name = "[MUSCLE.]PARAM=VALUE")]
-    overrides: Vec<String>,
-}
-
-/// How rest states are found and on how many threads.
-#[derive(Args, Debug, Clone)]
-struct RunChoice {
-    /// `simulate` (the paper's protocol in the physics world) or `static` (the equilibrium solver).
-    #[arg(long, value_enum, default_value_t = MethodArg::Simulate)]
-    method: MethodArg,
-    /// Worker threads (default: one per core).
-    #[arg(long)]
-    threads: Option<usize>,
-}
-
-#[derive(ValueEnum, Clone, Copy, Debug, PartialEq, Eq)]
-enum MethodArg {
-    /// Simulate until at rest.
-    Simulate,
-    /// Solve the static equilibrium.
-    Static,
-}
-
-impl From<MethodArg> for RestMethod {
-    fn from(m: MethodArg) -> Self {
-        match m {
-            MethodArg::Simulate => RestMethod::Simulate,
-            MethodArg::Static => RestMethod::Static,
-        }
-    }
-}
-
-#[derive(Args, Debug)]
-struct RestArgs {
-    #[command(flatten)]
-    arm: ArmChoice,
-    /// Activations, one per muscle in model order, comma separated (N, within [0, max]).
-    #[arg(long, value_name = "A1,A2,...", allow_hyphen_values = true)]
-    act: String,
-    /// `simulate` or `static`.
-    #[arg(long, value_enum, default_value_t = MethodArg::Simulate)]
-    method: MethodArg,
-    /// Print one JSON object instead of a table.
-    #[arg(long)]
-    json: bool,
-    /// Exit 0 on an unconverged state (by default `rest` exits with status 3 after printing it).
-    #[arg(long)]
-    allow_unconverged: bool,
-}
-
-#[derive(Args, Debug)]
-struct SweepArgs {
-    #[command(flatten)]
-    arm: ArmChoice,
-    #[command(flatten)]
-    run: RunChoice,
-    /// Evenly spaced activation levels per muscle (a full grid).
-    #[arg(long, conflicts_with = "random")]
-    levels: Option<usize>,
-    /// Number of uniform random activation sets instead of a grid.
-    #[arg(long)]
-    random: Option<usize>,
-    /// Seed of the random samples.
-    #[arg(long, default_value_t = 1)]
-    seed: u64,
-    /// Compute only shard I of N (1-based contiguous slices of the points) ->
-    /// DIR/sweep-shard-I-of-N.csv and .json; join the shards with `merge`.
-    #[arg(long, value_name = "I/N", value_parser = parse_shard)]
-    shard: Option<(usize, usize)>,
-    /// Leave the output alone if DIR already holds it complete, from the same sweep (rerun a
-    /// job array and only the missing shards run).
-    #[arg(long)]
-    resume: bool,
-    /// Run even if the estimated time is over a day.
-    #[arg(long)]
-    long: bool,
-    /// Output folder (created if missing).
-    #[arg(long)]
-    out: PathBuf,
-    /// Print a JSON summary on stdout.
-    #[arg(long)]
-    json: bool,
-}
-
-/// `I/N` with `1 <= I <= N`.
-fn parse_shard(text: &str) -> std::result::Result<(usize, usize), String> {
-    let parsed = text
-        .split_once('/')
-        .and_then(|(i, n)| Some((i.trim().parse().ok()?, n.trim().parse().ok()?)));
-    match parsed {
-        Some((index, count)) if 1 <= index && index <= count => Ok((index, count)),
-        _ => Err(format!("`{text}`: give I/N with 1 <= I <= N, e.g. 2/4")),
-    }
-}
-
-#[derive(Args, Debug)]
-struct SimulateArgs {
-    #[command(flatten)]
-    arm: ArmChoice,
-    /// Constant activations, one per muscle in model order, comma separated (N).
-    #[arg(long, value_name = "A1,A2,...", allow_hyphen_values = true)]
-    act: Option<String>,
-    /// A CSV of `time_s,a1,a2,...` rows instead: each row's activations hold from its time on
-    /// (the first row at 0 s; a header row is allowed).
-    #[arg(long, conflicts_with = "act")]
-    schedule: Option<PathBuf>,
-    /// Simulated time, s.
-    #[arg(long, default_value_t = 5.0)]
-    duration: Real,
-    /// Keep every N-th step (and the last).
-    #[arg(long, default_value_t = 1)]
-    every: usize,
-    /// Output folder (created if missing).
-    #[arg(long)]
-    out: PathBuf,
-    /// Print a JSON summary on stdout.
-    #[arg(long)]
-    json: bool,
-}
-
-#[derive(Args, Debug)]
-struct MergeArgs {
-    /// The shards: folders holding sweep-shard-I-of-N files, or the shard files themselves.
-    #[arg(required = true)]
-    inputs: Vec<PathBuf>,
-    /// Output folder for sweep.csv and sweep.json (created if missing).
-    #[arg(long)]
-    out: PathBuf,
-    /// Print a JSON summary on stdout.
-    #[arg(long)]
-    json: bool,
-}
-
-#[derive(Args, Debug)]
-struct PpsArgs {
-    #[command(flatten)]
-    arm: ArmChoice,
-    #[command(flatten)]
-    run: RunChoice,
-    /// Random calibrations for the least-squares fit.
-    #[arg(long, default_value_t = 150)]
-    calibrations: usize,
-    /// Fresh reachable goals for the evaluation.
-    #[arg(long, default_value_t = 30)]
-    targets: usize,
-    /// Seed (calibration uses SEED, evaluation SEED + 1).
-    #[arg(long, default_value_t = 1)]
-    seed: u64,
-    /// Fit the symmetric form (K_theta,f = -K_theta,e, equal offsets and stiffness gains).
-    #[arg(long)]
-    symmetric: bool,
-    /// Output folder (created if missing).
-    #[arg(long)]
-    out: PathBuf,
-    /// Print pps.json on stdout too.
-    #[arg(long)]
-    json: bool,
-}
-
-#[derive(Args, Debug)]
-struct InverseArgs {
-    #[command(flatten)]
-    arm: ArmChoice,
-    /// Goal per joint: `theta,k[,theta,k]` (rad, N m/rad; negative k = restoring).
-    #[arg(long, value_name = "THETA,K[,THETA,K]", allow_hyphen_values = true)]
-    goal: String,
-    /// Print one JSON object instead of a table.
-    #[arg(long)]
-    json: bool,
-}
-
-#[derive(Args, Debug)]
-struct ReproduceArgs {
-    /// Output folder (created if missing; files are replaced only when the run completes).
-    #[arg(long)]
-    out: PathBuf,
-    #[command(flatten)]
-    run: RunChoice,
-    /// Seed of the PPS calibrations (evaluation uses SEED + 1).
-    #[arg(long, default_value_t = 1)]
-    seed: u64,
-    /// A reduced run (small grids, 20 calibrations, 5 targets) to check the pipeline quickly.
-    #[arg(long)]
-    quick: bool,
-    /// Print the manifest as JSON on stdout.
-    #[arg(long)]
-    json: bool,
-}
-
-#[derive(Args, Debug)]
-struct ArmArgs {
-    /// A built-in arm: one-dof, two-dof, two-dof-biarticular.
-    name: String,
-    /// JSON instead of TOML.
-    #[arg(long)]
-    json: bool,
-}
 
 /// The status of a program whose reader went away (128 + SIGPIPE), as shells report it.
 const BROKEN_PIPE_STATUS: u8 = 141;

@@ -1,13 +1,16 @@
 //! [`Rig`]: an [`ArmSpec`] built into a Rapier world with its muscles and named joints.
 
+mod joints;
+mod pose;
+
 use super::spec::{ArmSpec, SpecError, GROUND};
 use crate::error::MuscleError;
-use crate::joint_path::is_revolute;
+
 use crate::math::{Real, Vector};
 use crate::muscle::{MuscleHandle, MuscleSet, MIN_SEGMENT_LENGTH_M};
 use crate::rapier::dynamics::{
-    Multibody, MultibodyIndex, MultibodyJointHandle, MultibodyLink, RevoluteJointBuilder,
-    RigidBodyBuilder, RigidBodyHandle,
+    Multibody, MultibodyIndex, MultibodyJointHandle, RevoluteJointBuilder, RigidBodyBuilder,
+    RigidBodyHandle,
 };
 use crate::rapier::pipeline::PhysicsWorld;
 use crate::rapier::prelude::MassProperties;
@@ -124,7 +127,8 @@ struct JointPlace {
 
 /// A Rapier world holding an arm, its muscles, and the joints by name.
 ///
-/// Bodies never sleep, gravity is zero, joints are multibody revolute joints with limits.
+/// Bodies never sleep, gravity is the spec's (none by default), joints are multibody revolute
+/// joints with limits.
 /// A rig serialises whole (world, muscles with their tensions, names): see [`Rig::to_json`].
 #[derive(serde::Serialize, serde::Deserialize)]
 pub struct Rig {
@@ -363,132 +367,6 @@ impl Rig {
         self.multibody
     }
 
-    /// Checks that every muscle of the spec is still in the muscle set and every joint still a
-    /// revolute joint of one multibody between its spec's bodies (the set and the world are
-    /// public, so a caller may have removed or replaced one).
-    pub fn check_intact(&self) -> Result<(), RigError> {
-        self.check_muscles()?;
-        if self.joints_in_place() {
-            return Ok(());
-        }
-        self.locate_joints().map(drop)
-    }
-
-    /// The arm's multibody and each joint's degree of freedom in it (spec order), in the world as
-    /// it is (see [`Self::locate_joints`]).
-    fn joint_dofs(&self) -> Result<(MultibodyIndex, Vec<usize>), RigError> {
-        if self.joints_in_place() {
-            return Ok((self.multibody, self.joints.iter().map(|j| j.dof).collect()));
-        }
-        let (multibody, places) = self.locate_joints()?;
-        Ok((
-            multibody,
-            places.into_iter().map(|place| place.dof).collect(),
-        ))
-    }
-
-    fn check_muscles(&self) -> Result<(), RigError> {
-        match self
-            .muscle_handles
-            .iter()
-            .position(|&h| self.muscles.get(h).is_none())
-        {
-            None => Ok(()),
-            Some(i) => Err(RigError::MissingMuscle {
-                muscle: self.spec.muscles[i].name.clone(),
-                arm: self.spec.name.clone(),
-            }),
-        }
-    }
-
-    /// `true` if every joint is still where the rig last found it: the recorded link holds the
-    /// joint's child body, under the recorded parent link, as the recorded degree of freedom of
-    /// a revolute joint (a few comparisons per joint).
-    #[inline]
-    fn joints_in_place(&self) -> bool {
-        let Some(multibody) = mb_ref(&self.world, self.multibody) else {
-            return false;
-        };
-        self.joints.iter().all(|joint| {
-            multibody
-                .link(joint.link_id)
-                .is_some_and(|link| joint_is_at(joint, link))
-        })
-    }
-
-    /// Finds every joint in the world as it is: the arm's multibody (that of the first joint)
-    /// and where each joint is in it, spec order. An error names the first joint that is not a
-    /// revolute joint between its spec's parent and child bodies in that multibody.
-    fn locate_joints(&self) -> Result<(MultibodyIndex, Vec<JointPlace>), RigError> {
-        let mut arm = None;
-        let places = (0..self.joints.len())
-            .map(|index| {
-                let (_, link) = self
-                    .locate_joint(index)
-                    .filter(|(multibody, _)| *arm.get_or_insert(*multibody) == *multibody)
-                    .ok_or_else(|| self.missing_joint(index))?;
-                Ok(JointPlace {
-                    link_id: link.link_id(),
-                    parent_link: link.parent_id().unwrap_or_default(),
-                    dof: link.assembly_id(),
-                })
-            })
-            .collect::<Result<Vec<_>, RigError>>()?;
-        // `None` only without joints.
-        Ok((arm.unwrap_or(self.multibody), places))
-    }
-
-    /// Joint `index`'s multibody and link, looked up from its child body in the world as it is,
-    /// if that is a revolute joint from its spec's parent body.
-    fn locate_joint(&self, index: usize) -> Option<(MultibodyIndex, &MultibodyLink)> {
-        let joint = self.joints.get(index)?;
-        let multibodies = &self.world.multibody_joints;
-        let id = multibodies.rigid_body_link(joint.child)?;
-        let multibody = multibodies.get_multibody(id.multibody)?;
-        let link = multibody.link(id.id)?;
-        let parent = multibody.link(link.parent_id()?)?.rigid_body_handle();
-        let parent_spec = &self.spec.joints.get(index)?.parent;
-        (is_revolute(link) && Some(parent) == self.body(parent_spec))
-            .then_some((id.multibody, link))
-    }
-
-    /// Records where the joints are now (see [`Self::locate_joints`]), if they moved.
-    #[inline]
-    fn follow_joints(&mut self) -> Result<(), RigError> {
-        if self.joints_in_place() {
-            Ok(())
-        } else {
-            self.relocate_joints()
-        }
-    }
-
-    /// The part of [`Self::follow_joints`] after an edit of the world.
-    #[cold]
-    #[inline(never)]
-    fn relocate_joints(&mut self) -> Result<(), RigError> {
-        let (multibody, places) = self.locate_joints()?;
-        self.multibody = multibody;
-        for (joint, place) in self.joints.iter_mut().zip(places) {
-            joint.link_id = place.link_id;
-            joint.parent_link = place.parent_link;
-            joint.dof = place.dof;
-        }
-        Ok(())
-    }
-
-    /// Joint `index`'s multibody and link in the world as it is, if it is still a revolute joint
-    /// between its spec's bodies: where the rig last found it, or else wherever it is now.
-    fn joint_link(&self, index: usize) -> Option<(&Multibody, &MultibodyLink)> {
-        let joint = self.joints.get(index)?;
-        let recorded = mb_ref(&self.world, self.multibody)
-            .and_then(|mb| Some((mb, mb.link(joint.link_id)?)))
-            .filter(|(_, link)| joint_is_at(joint, link));
-        recorded.or_else(|| {
-            let (multibody, link) = self.locate_joint(index)?;
-            Some((mb_ref(&self.world, multibody)?, link))
-        })
-    }
-
     /// Sets every activation (spec order), N. All are checked first: on error nothing changes.
     pub fn set_activations(&mut self, activations: &[Real]) -> Result<(), RigError> {
         self.check_muscles()?;
@@ -690,163 +568,6 @@ impl Rig {
         Ok(())
     }
 
-    /// Path lengths in the current pose, spec order, m.
-    pub fn muscle_lengths(&self) -> Result<Vec<Real>, RigError> {
-        self.check_muscles()?;
-        self.muscle_handles
-            .iter()
-            .map(|&h| Ok(self.muscles[h].length_in(&self.world.bodies)?))
-            .collect()
-    }
-
-    /// Moment arms `r = -dl/dtheta` (m) in the current pose: `[muscle][joint]`, by virtual work
-    /// through Rapier's body Jacobians.
-    pub fn moment_arms(&self) -> Result<Vec<Vec<Real>>, RigError> {
-        self.check_muscles()?;
-        let (multibody, dofs) = self.joint_dofs()?;
-        let mut generalized = Vec::new();
-        self.muscle_handles
-            .iter()
-            .map(|&h| {
-                self.muscles[h].moment_arms_in(
-                    &self.world.bodies,
-                    &self.world.multibody_joints,
-                    multibody,
-                    &mut generalized,
-                )?;
-                Ok(dofs
-                    .iter()
-                    .map(|&dof| generalized.get(dof).copied().unwrap_or(0.0))
-                    .collect())
-            })
-            .collect()
-    }
-
-    /// The muscles' generalized torques on each joint (N m, spec order) in the current pose for
-    /// the given tensions (N, spec order): `tau_j = sum_m T_m r_mj`, by virtual work of the forces
-    /// `T d_i` at the path points through Rapier's body Jacobians (what the physics applies).
-    pub fn joint_torques_for(&self, tensions_n: &[Real]) -> Result<Vec<Real>, RigError> {
-        self.check_muscles()?;
-        self.check_count("tensions", tensions_n.len(), self.muscle_handles.len())?;
-        let (multibody, dofs) = self.joint_dofs()?;
-        let ndofs = mb_ref(&self.world, multibody).map_or(0, |mb| mb.ndofs());
-        let mut generalized = vec![0.0; ndofs];
-        let mut samples = Vec::new();
-        for (&handle, &tension) in self.muscle_handles.iter().zip(tensions_n) {
-            if tension == 0.0 {
-                continue;
-            }
-            let muscle = &self.muscles[handle];
-            muscle.sample_in(&self.world.bodies, &mut samples)?;
-            for (attachment, sample) in muscle.attachments().iter().zip(&samples) {
-                if let Some(body) = self.world.bodies.get(attachment.body) {
-                    crate::path::add_generalized_force(
-                        &self.world.multibody_joints,
-                        multibody,
-                        attachment.body,
-                        body,
-                        sample.point_in_world,
-                        tension * sample.force_direction,
-                        &mut generalized,
-                    );
-                }
-            }
-        }
-        Ok(dofs
-            .iter()
-            .map(|&dof| generalized.get(dof).copied().unwrap_or(0.0))
-            .collect())
-    }
-
-    /// The generalized torques of gravity on each joint (N m, spec order) in the current pose,
-    /// from the bodies' masses and centres of mass as Rapier has them, through Rapier's body
-    /// Jacobians (zero without gravity).
-    pub fn gravity_torques(&self) -> Result<Vec<Real>, RigError> {
-        let (multibody, dofs) = self.joint_dofs()?;
-        let ndofs = mb_ref(&self.world, multibody).map_or(0, |mb| mb.ndofs());
-        let mut generalized = vec![0.0; ndofs];
-        let gravity = self.world.gravity;
-        if gravity != Vector::ZERO {
-            for &(_, handle) in &self.bodies[1..] {
-                if let Some(body) = self.world.bodies.get(handle) {
-                    crate::path::add_generalized_force(
-                        &self.world.multibody_joints,
-                        multibody,
-                        handle,
-                        body,
-                        crate::path::center_of_mass_in_world(body),
-                        body.mass() * gravity,
-                        &mut generalized,
-                    );
-                }
-            }
-        }
-        Ok(dofs
-            .iter()
-            .map(|&dof| generalized.get(dof).copied().unwrap_or(0.0))
-            .collect())
-    }
-
-    /// The stiffness of gravity `d tau_g,i / d theta_j` (N m/rad, spec order) in the current
-    /// pose: `-sum_b m_b g . (p_b - c_deeper(i, j))` over the bodies `b` below both joints, with
-    /// `p_b` a body's centre of mass and `c` a joint's anchor in world coordinates (a turn of
-    /// joint `i` moves `p_b` by `perp(p_b - c_i)`). Symmetric.
-    #[must_use]
-    pub fn gravity_stiffness(&self) -> Vec<Vec<Real>> {
-        let n = self.joints.len();
-        let mut matrix = vec![vec![0.0; n]; n];
-        let gravity = self.world.gravity;
-        if gravity == Vector::ZERO {
-            return matrix;
-        }
-        let bodies = &self.world.bodies;
-        let anchors: Vec<Option<Vector>> = self
-            .joints
-            .iter()
-            .zip(&self.spec.joints)
-            .map(|(joint, spec)| {
-                let child = bodies.get(joint.child)?;
-                Some(
-                    child
-                        .position()
-                        .transform_point(Vector::from(spec.child_anchor)),
-                )
-            })
-            .collect();
-        // The joints above each joint's child body, itself first.
-        let chain = |mut joint: usize| {
-            let mut chain = vec![joint];
-            while let Some(parent) = self.joints[joint].parent_joint {
-                chain.push(parent);
-                joint = parent;
-            }
-            chain
-        };
-        for (below, joint) in self.joints.iter().enumerate() {
-            let Some(body) = bodies.get(joint.child) else {
-                continue;
-            };
-            let weight = body.mass() * gravity;
-            let com = crate::path::center_of_mass_in_world(body);
-            let above = chain(below);
-            // `above` runs from the body up: of two joints in it the deeper comes first.
-            for (depth_i, &i) in above.iter().enumerate() {
-                for (depth_j, &j) in above.iter().enumerate() {
-                    let deeper = above[depth_i.min(depth_j)];
-                    if let Some(anchor) = anchors[deeper] {
-                        matrix[i][j] -= weight.dot(com - anchor);
-                    }
-                }
-            }
-        }
-        matrix
-    }
-
-    /// The muscles' generalized torques on each joint for their current tensions, N m.
-    pub fn joint_torques(&self) -> Result<Vec<Real>, RigError> {
-        self.joint_torques_for(&self.tensions())
-    }
-
     fn check_count(&self, what: &'static str, got: usize, expected: usize) -> Result<(), RigError> {
         if got == expected {
             return Ok(());
@@ -891,15 +612,6 @@ fn flush_velocities(multibody: &mut Multibody) {
             *velocity = 0.0;
         }
     }
-}
-
-/// `true` if `link` is where `joint` was recorded: its child body, under the recorded parent
-/// link, as the recorded degree of freedom of a revolute joint.
-fn joint_is_at(joint: &RigJoint, link: &MultibodyLink) -> bool {
-    link.rigid_body_handle() == joint.child
-        && link.parent_id() == Some(joint.parent_link)
-        && link.assembly_id() == joint.dof
-        && is_revolute(link)
 }
 
 fn mb_ref(

@@ -1,0 +1,164 @@
+//! What the muscles and gravity do in a [`Rig`]'s present pose: path lengths, moment arms,
+//! the generalized torques of given tensions and of gravity, and gravity's stiffness.
+
+use super::{mb_ref, Rig, RigError};
+use crate::math::{Real, Vector};
+
+impl Rig {
+    /// Path lengths in the current pose, spec order, m.
+    pub fn muscle_lengths(&self) -> Result<Vec<Real>, RigError> {
+        self.check_muscles()?;
+        self.muscle_handles
+            .iter()
+            .map(|&h| Ok(self.muscles[h].length_in(&self.world.bodies)?))
+            .collect()
+    }
+
+    /// Moment arms `r = -dl/dtheta` (m) in the current pose: `[muscle][joint]`, by virtual work
+    /// through Rapier's body Jacobians.
+    pub fn moment_arms(&self) -> Result<Vec<Vec<Real>>, RigError> {
+        self.check_muscles()?;
+        let (multibody, dofs) = self.joint_dofs()?;
+        let mut generalized = Vec::new();
+        self.muscle_handles
+            .iter()
+            .map(|&h| {
+                self.muscles[h].moment_arms_in(
+                    &self.world.bodies,
+                    &self.world.multibody_joints,
+                    multibody,
+                    &mut generalized,
+                )?;
+                Ok(dofs
+                    .iter()
+                    .map(|&dof| generalized.get(dof).copied().unwrap_or(0.0))
+                    .collect())
+            })
+            .collect()
+    }
+
+    /// The muscles' generalized torques on each joint (N m, spec order) in the current pose for
+    /// the given tensions (N, spec order): `tau_j = sum_m T_m r_mj`, by virtual work of the forces
+    /// `T d_i` at the path points through Rapier's body Jacobians (what the physics applies).
+    pub fn joint_torques_for(&self, tensions_n: &[Real]) -> Result<Vec<Real>, RigError> {
+        self.check_muscles()?;
+        self.check_count("tensions", tensions_n.len(), self.muscle_handles.len())?;
+        let (multibody, dofs) = self.joint_dofs()?;
+        let ndofs = mb_ref(&self.world, multibody).map_or(0, |mb| mb.ndofs());
+        let mut generalized = vec![0.0; ndofs];
+        let mut samples = Vec::new();
+        for (&handle, &tension) in self.muscle_handles.iter().zip(tensions_n) {
+            if tension == 0.0 {
+                continue;
+            }
+            let muscle = &self.muscles[handle];
+            muscle.sample_in(&self.world.bodies, &mut samples)?;
+            for (attachment, sample) in muscle.attachments().iter().zip(&samples) {
+                if let Some(body) = self.world.bodies.get(attachment.body) {
+                    crate::path::add_generalized_force(
+                        &self.world.multibody_joints,
+                        multibody,
+                        attachment.body,
+                        body,
+                        sample.point_in_world,
+                        tension * sample.force_direction,
+                        &mut generalized,
+                    );
+                }
+            }
+        }
+        Ok(dofs
+            .iter()
+            .map(|&dof| generalized.get(dof).copied().unwrap_or(0.0))
+            .collect())
+    }
+
+    /// The generalized torques of gravity on each joint (N m, spec order) in the current pose,
+    /// from the bodies' masses and centres of mass as Rapier has them, through Rapier's body
+    /// Jacobians (zero without gravity).
+    pub fn gravity_torques(&self) -> Result<Vec<Real>, RigError> {
+        let (multibody, dofs) = self.joint_dofs()?;
+        let ndofs = mb_ref(&self.world, multibody).map_or(0, |mb| mb.ndofs());
+        let mut generalized = vec![0.0; ndofs];
+        let gravity = self.world.gravity;
+        if gravity != Vector::ZERO {
+            for &(_, handle) in &self.bodies[1..] {
+                if let Some(body) = self.world.bodies.get(handle) {
+                    crate::path::add_generalized_force(
+                        &self.world.multibody_joints,
+                        multibody,
+                        handle,
+                        body,
+                        crate::path::center_of_mass_in_world(body),
+                        body.mass() * gravity,
+                        &mut generalized,
+                    );
+                }
+            }
+        }
+        Ok(dofs
+            .iter()
+            .map(|&dof| generalized.get(dof).copied().unwrap_or(0.0))
+            .collect())
+    }
+
+    /// The stiffness of gravity `d tau_g,i / d theta_j` (N m/rad, spec order) in the current
+    /// pose: `-sum_b m_b g . (p_b - c_deeper(i, j))` over the bodies `b` below both joints, with
+    /// `p_b` a body's centre of mass and `c` a joint's anchor in world coordinates (a turn of
+    /// joint `i` moves `p_b` by `perp(p_b - c_i)`). Symmetric.
+    #[must_use]
+    pub fn gravity_stiffness(&self) -> Vec<Vec<Real>> {
+        let n = self.joints.len();
+        let mut matrix = vec![vec![0.0; n]; n];
+        let gravity = self.world.gravity;
+        if gravity == Vector::ZERO {
+            return matrix;
+        }
+        let bodies = &self.world.bodies;
+        let anchors: Vec<Option<Vector>> = self
+            .joints
+            .iter()
+            .zip(&self.spec.joints)
+            .map(|(joint, spec)| {
+                let child = bodies.get(joint.child)?;
+                Some(
+                    child
+                        .position()
+                        .transform_point(Vector::from(spec.child_anchor)),
+                )
+            })
+            .collect();
+        // The joints above each joint's child body, itself first.
+        let chain = |mut joint: usize| {
+            let mut chain = vec![joint];
+            while let Some(parent) = self.joints[joint].parent_joint {
+                chain.push(parent);
+                joint = parent;
+            }
+            chain
+        };
+        for (below, joint) in self.joints.iter().enumerate() {
+            let Some(body) = bodies.get(joint.child) else {
+                continue;
+            };
+            let weight = body.mass() * gravity;
+            let com = crate::path::center_of_mass_in_world(body);
+            let above = chain(below);
+            // `above` runs from the body up: of two joints in it the deeper comes first.
+            for (depth_i, &i) in above.iter().enumerate() {
+                for (depth_j, &j) in above.iter().enumerate() {
+                    let deeper = above[depth_i.min(depth_j)];
+                    if let Some(anchor) = anchors[deeper] {
+                        matrix[i][j] -= weight.dot(com - anchor);
+                    }
+                }
+            }
+        }
+        matrix
+    }
+
+    /// The muscles' generalized torques on each joint for their current tensions, N m.
+    pub fn joint_torques(&self) -> Result<Vec<Real>, RigError> {
+        self.joint_torques_for(&self.tensions())
+    }
+}
