@@ -14,23 +14,13 @@ if [ $# -ne 1 ]; then
     echo "usage: $0 impulse|multibody" >&2
     exit 2
 fi
-command -v valgrind >/dev/null || { echo "valgrind is needed (apt install valgrind)" >&2; exit 2; }
-bin=$(cargo bench --bench game_loop --no-run 2>&1 | sed -n 's/.*Executable.*(\(.*\)).*/\1/p')
-[ -x "$bin" ] || { echo "could not build benches/game_loop.rs" >&2; exit 2; }
+source scripts/callgrind.sh
+bin=$(bench_binary game_loop)
 KIND=$1
 
-# count MODE FRAMES [FUNCTION]: instructions over FRAMES frames (inside FUNCTION only, if given)
-count() {
-    local toggle=()
-    if [ -n "${3:-}" ]; then toggle=(--toggle-collect="$3"); fi
-    valgrind --tool=callgrind --callgrind-out-file=/dev/null "${toggle[@]}" \
-        "$bin" "$KIND" "$1" "$2" 2>&1 | awk '/Collected/ {gsub(",", "", $4); print $4}'
-}
+# per_frame MODE [FUNCTION]: instructions per frame (inside FUNCTION only, if given)
 per_frame() {
-    local a b
-    a=$(count "$1" 100 "${2:-}")
-    b=$(count "$1" 400 "${2:-}")
-    echo $(((b - a) / 300))
+    per_iteration 100 400 "${2:-}" "$bin" "$KIND" "$1" '{n}'
 }
 
 frame=$(per_frame muscles)

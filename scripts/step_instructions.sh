@@ -16,27 +16,18 @@ if [ $# -lt 2 ]; then
     echo "usage: $0 ARM MODE [--moving]" >&2
     exit 2
 fi
-command -v valgrind >/dev/null || { echo "valgrind is needed (apt install valgrind)" >&2; exit 2; }
-bin=$(cargo bench --bench step_loop --no-run 2>&1 | sed -n 's/.*Executable.*(\(.*\)).*/\1/p')
-[ -x "$bin" ] || { echo "could not build benches/step_loop.rs" >&2; exit 2; }
+source scripts/callgrind.sh
+bin=$(bench_binary step_loop)
+ARM=$1 MODE=$2
+moving=("${@:3}")
 
-# count STEPS [FUNCTION]: instructions collected over STEPS steps (inside FUNCTION only, if given)
-count() {
-    local toggle=()
-    if [ -n "${2:-}" ]; then toggle=(--toggle-collect="$2"); fi
-    valgrind --tool=callgrind --callgrind-out-file=/dev/null "${toggle[@]}" \
-        "$bin" "$ARM" "$MODE" "$1" $MOVING 2>&1 | awk '/Collected/ {gsub(",", "", $4); print $4}'
-}
+# per_step [FUNCTION]: instructions per step (inside FUNCTION only, if given)
 per_step() {
-    local a b
-    a=$(count 500 "${1:-}")
-    b=$(count 2500 "${1:-}")
-    echo $(((b - a) / 2000))
+    per_iteration 500 2500 "${1:-}" "$bin" "$ARM" "$MODE" '{n}' "${moving[@]}"
 }
 
-ARM=$1 MODE=$2 MOVING=${3:-}
 step=$(per_step)
-echo "$ARM $MODE $MOVING: $step instructions per step"
+echo "$ARM $MODE ${moving[*]}: $step instructions per step"
 case $MODE in
 muscles | body-forces)
     muscles=$(per_step 'rapier_muscles::muscle::set::MuscleSet::step*')
