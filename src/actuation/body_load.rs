@@ -116,6 +116,7 @@ impl BodyLoad {
 /// Writes the body channel: each load's muscle force (none if the joint channel carries it) in
 /// place of the set's last one. Returns `true` if loads were dropped (bodies gone, or no muscle
 /// uses them any more).
+#[inline]
 pub(super) fn write_loads(loads: &mut Vec<BodyLoad>, bodies: &mut RigidBodySet) -> bool {
     let mut any_dropped = false;
     for load in loads.iter_mut() {

@@ -34,6 +34,7 @@ pub(super) struct JointLoad {
 
 /// Writes one planned multibody's generalized forces and stiffnesses into its joint springs:
 /// the joint-space paths' part (already in `step.tau`) plus every carried load's `J^T w`.
+#[inline]
 pub(super) fn drive_multibody(
     planned: &PlannedMultibody,
     step: &mut DrivenStep,
@@ -99,6 +100,7 @@ pub(super) fn drive_multibody(
 /// Writes the spring that carries the muscles' force law for the coming step,
 /// `tau - stiffness (q' - q)` with `q` the coordinate now (N m, N m/rad), on `joint.axis`, on
 /// top of the user's own spring.
+#[inline]
 fn write_spring(
     target: &mut MultibodyJoint,
     joint: &mut JointLoad,
