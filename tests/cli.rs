@@ -232,6 +232,25 @@ fn rest_and_inverse_print_json_with_the_contract_keys() {
     assert!((json["stiffness_base_base"].as_f64().unwrap() + 0.06).abs() < 1e-9);
 }
 
+#[test]
+fn the_inverse_table_says_reached_or_nearest() {
+    let reached = succeeds(&["inverse", "--goal", "0.09,-0.06"]);
+    let table = String::from_utf8_lossy(&reached.stdout);
+    assert!(table.starts_with("reachable\n"), "{table}");
+    assert!(
+        table.contains(" reached (0.0900000000, -0.0600000000)"),
+        "{table}"
+    );
+    let nearest = run(&["inverse", "--goal", "0.5,-0.2"]);
+    let table = String::from_utf8_lossy(&nearest.stdout);
+    assert_eq!(nearest.status.code(), Some(2));
+    assert!(table.starts_with("UNREACHABLE"), "{table}");
+    assert!(
+        table.contains(" nearest (") && !table.contains(" reached ("),
+        "{table}"
+    );
+}
+
 /// What stdout's JSON came from: version, the arm with its overrides, method, criterion and the
 /// command line.
 #[test]

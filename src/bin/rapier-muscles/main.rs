@@ -464,9 +464,14 @@ fn inverse_cmd(args: InverseArgs) -> Result<()> {
         for (m, a) in spec.muscles.iter().zip(&result.activations) {
             outln!("{:<18} {:>12.9}", m.name, a)?;
         }
+        let outcome = if result.reachable {
+            "reached"
+        } else {
+            "nearest"
+        };
         for (j, joint) in spec.joints.iter().enumerate() {
             outln!(
-                "{:<18} goal ({:.6} rad, {:.6} N m/rad) reached ({:.10}, {:.10})",
+                "{:<18} goal ({:.6} rad, {:.6} N m/rad) {outcome} ({:.10}, {:.10})",
                 joint.name,
                 goals[j].0,
                 goals[j].1,
