@@ -3,10 +3,10 @@
 
 command -v valgrind >/dev/null || { echo "valgrind is needed (apt install valgrind)" >&2; exit 2; }
 
-# bench_binary NAME: builds benches/NAME.rs and prints the path of its executable.
+# bench_binary NAME [CARGO_ARG...]: builds benches/NAME.rs and prints the path of its executable.
 bench_binary() {
     local bin
-    bin=$(cargo bench --bench "$1" --no-run 2>&1 | sed -n 's/.*Executable.*(\(.*\)).*/\1/p')
+    bin=$(cargo bench --bench "$@" --no-run 2>&1 | sed -n 's/.*Executable.*(\(.*\)).*/\1/p')
     [ -x "$bin" ] || { echo "could not build benches/$1.rs" >&2; exit 2; }
     echo "$bin"
 }

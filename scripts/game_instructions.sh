@@ -2,21 +2,26 @@
 # Instructions per frame of the game world (`benches/game_loop.rs`) under callgrind (needs
 # valgrind; not part of CI).
 #
-#   scripts/game_instructions.sh impulse|multibody
+#   scripts/game_instructions.sh impulse|multibody [--f32]
 #
 # Prints, per frame: the muscle-driven frame, its muscle step (`MuscleSet::step_sets`) and
-# Rapier's step inside it, the frame driven by hand-written torques, and the two ratios of
-# issue 20 item 7. Each figure is (count over 400 frames - count over 100 frames) / 300, so the
-# world's set-up and warm-up cancel.
+# Rapier's step inside it, the frame driven by hand-written torques and Rapier's step inside
+# that, and the two ratios BENCHMARKS.md tracks. Each figure is (count over 400 frames - count
+# over 100 frames) / 300, so the world's set-up and warm-up cancel. `--f32` counts the f32 build
+# (what games use; in target/f32).
 set -euo pipefail
 cd "$(dirname "$0")/.."
-if [ $# -ne 1 ]; then
-    echo "usage: $0 impulse|multibody" >&2
-    exit 2
-fi
-source scripts/callgrind.sh
-bin=$(bench_binary game_loop)
+usage="usage: $0 impulse|multibody [--f32]"
+case "${1:-}" in impulse | multibody) ;; *) echo "$usage" >&2; exit 2 ;; esac
 KIND=$1
+build=()
+case "${2:-}" in
+"") ;;
+--f32) build=(--no-default-features --features f32 --target-dir target/f32) ;;
+*) echo "$usage" >&2; exit 2 ;;
+esac
+source scripts/callgrind.sh
+bin=$(bench_binary game_loop "${build[@]}")
 
 # per_frame MODE [FUNCTION]: instructions per frame (inside FUNCTION only, if given)
 per_frame() {
@@ -27,6 +32,8 @@ frame=$(per_frame muscles)
 muscles=$(per_frame muscles 'rapier_muscles::muscle::set::MuscleSet::step_sets*')
 rapier=$(per_frame muscles '*PhysicsWorld::step')
 torques=$(per_frame torques)
-echo "$KIND: frame $frame (muscle step $muscles, Rapier $rapier), hand torques $torques"
+torques_rapier=$(per_frame torques '*PhysicsWorld::step')
+echo "$KIND ${2:-}: frame $frame (muscle step $muscles, Rapier $rapier)," \
+    "hand torques $torques (Rapier $torques_rapier)"
 awk -v f="$frame" -v m="$muscles" -v t="$torques" \
     'BEGIN { printf "  muscle step / frame %.1f%%, frame / hand torques %.3f\n", 100 * m / f, f / t }'
