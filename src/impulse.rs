@@ -52,6 +52,8 @@ struct DrivenJoint {
     slots: (usize, usize),
     /// The joint anchor on the second body, in its frame, m.
     anchor2: Vector,
+    /// This step: that anchor in the world (made by the first muscle that spans the joint), m.
+    anchor_in_world: Option<Vector>,
     /// This step's sums: torque on the second body relative to the first (N m) and stiffness
     /// (N m/rad).
     tau: Real,
@@ -80,7 +82,7 @@ impl ImpulseDrive {
             || self
                 .joints
                 .iter()
-                .any(|j| j.used && impulse_joints.get(j.handle).is_none())
+                .any(|j| j.used && !impulse_joints.contains(j.handle))
     }
 
     /// Starts a new plan: every joint is unused until a path claims it.
@@ -129,6 +131,7 @@ impl ImpulseDrive {
                             (slot_b, slot_a)
                         },
                         anchor2: joint.data.local_frame2.translation,
+                        anchor_in_world: None,
                         tau: 0.0,
                         stiffness: 0.0,
                         written: None,
@@ -155,6 +158,7 @@ impl ImpulseDrive {
         for joint in &mut self.joints {
             joint.tau = 0.0;
             joint.stiffness = 0.0;
+            joint.anchor_in_world = None;
         }
     }
 
@@ -182,7 +186,10 @@ impl ImpulseDrive {
             } else {
                 (b, a, hinge.first)
             };
-            let anchor = point_on(child_attachment, joint.anchor2);
+            let anchor2 = joint.anchor2;
+            let anchor = *joint
+                .anchor_in_world
+                .get_or_insert_with(|| point_on(child_attachment, anchor2));
             let (arm, delta) = (child - anchor, child - parent);
             let length = delta.length();
             if length.is_nan() || length <= 0.0 {
