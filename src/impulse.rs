@@ -325,6 +325,7 @@ mod tests {
             body2: RigidBodyHandle::invalid(),
             slots: (0, 1),
             anchor2: Vector::ZERO,
+            anchor_in_world: None,
             tau,
             stiffness,
             written: None,
