@@ -33,7 +33,7 @@ muscles=$(per_frame muscles 'rapier_muscles::muscle::set::MuscleSet::step_sets*'
 rapier=$(per_frame muscles '*PhysicsWorld::step')
 torques=$(per_frame torques)
 torques_rapier=$(per_frame torques '*PhysicsWorld::step')
-echo "$KIND ${2:-}: frame $frame (muscle step $muscles, Rapier $rapier)," \
+echo "$KIND${2:+ $2}: frame $frame (muscle step $muscles, Rapier $rapier)," \
     "hand torques $torques (Rapier $torques_rapier)"
 awk -v f="$frame" -v m="$muscles" -v t="$torques" \
     'BEGIN { printf "  muscle step / frame %.1f%%, frame / hand torques %.3f\n", 100 * m / f, f / t }'

@@ -27,7 +27,7 @@ per_step() {
 }
 
 step=$(per_step)
-echo "$ARM $MODE ${moving[*]}: $step instructions per step"
+echo "$ARM $MODE${moving[*]:+ ${moving[*]}}: $step instructions per step"
 case $MODE in
 muscles | body-forces)
     muscles=$(per_step 'rapier_muscles::muscle::set::MuscleSet::step*')
