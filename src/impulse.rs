@@ -14,11 +14,18 @@
 //! A velocity motor needs no joint angle: neither this writer nor Rapier's solver (which
 //! measures a position target's error with an `atan2` per motor and substep) computes one.
 //!
+//! Such a path is evaluated in each spanned joint's first-body frame, as a multibody's joint-space
+//! path is in its links' frames ([`crate::joint_path`]): one relative pose and motion per joint
+//! and step, then per segment one point moved into that frame. Lengths and velocities are
+//! rigid-motion invariant, so they are the world-space ones to rounding, joint drift included.
+//!
 //! The muscle's forces at its points equal that torque pair plus a force pair at the joint,
 //! which the joint takes up; so the motion is the muscle's. A joint with a motor of the user's
 //! own is left to body forces.
 
-use crate::math::{cross, Real, Vector};
+use crate::joint_path::HingeSegment;
+use crate::math::{Real, Vector};
+use crate::path::MovingFrame;
 use crate::rapier::dynamics::{
     ImpulseJointHandle, ImpulseJointSet, JointAxesMask, JointAxis, JointMotor, MotorModel,
     RigidBodyHandle,
@@ -26,18 +33,24 @@ use crate::rapier::dynamics::{
 
 /// One segment of a muscle path that spans an impulse revolute joint.
 #[derive(Clone, Copy, Debug, PartialEq)]
-pub(crate) struct ImpulseHinge {
+struct ImpulseHinge {
     /// The joint in [`ImpulseDrive::joints`].
     entry: usize,
-    /// The segment's first attachment (the second is the next one).
-    first: usize,
-    /// The segment's second attachment is on the joint's second body (the child).
-    second_on_child: bool,
+    /// The segment's end on the joint's first body, in that body's frame, m.
+    point1: Vector,
+    /// The segment's end on the joint's second body (which the joint angle turns), in its
+    /// frame, m.
+    point2: Vector,
+    /// This step: `dl/dq` (m/rad) and `d^2 l / dq^2` (m/rad^2) in the joint angle.
+    dl_dq: Real,
+    d2l_dq2: Real,
 }
 
 /// A muscle path over impulse revolute joints (see the module docs).
 #[derive(Clone, Debug, PartialEq)]
 pub(crate) struct ImpulsePath {
+    /// The total length of the segments that lie on one body, m.
+    fixed_length_m: Real,
     hinges: Vec<ImpulseHinge>,
 }
 
@@ -52,8 +65,9 @@ struct DrivenJoint {
     slots: (usize, usize),
     /// The joint anchor on the second body, in its frame, m.
     anchor2: Vector,
-    /// This step: that anchor in the world (made by the first muscle that spans the joint), m.
-    anchor_in_world: Option<Vector>,
+    /// This step: the second body's pose and motion in the first body's frame, and the anchor
+    /// there (m); `None` if a body is gone or no muscle uses the joint.
+    relative: Option<(MovingFrame, Vector)>,
     /// This step's sums: torque on the second body relative to the first (N m) and stiffness
     /// (N m/rad).
     tau: Real,
@@ -98,24 +112,41 @@ impl ImpulseDrive {
         self.planned_joint_count = None;
     }
 
-    /// The path of a muscle with attachments on `bodies` (in order: handle and load slot), if
-    /// every segment lies on one body or spans one revolute impulse joint the set may drive.
+    /// The path of a muscle with `attachments` (in order: body, load slot, point in the body's
+    /// frame), if it spans at least one joint and every segment lies on one body or spans one
+    /// revolute impulse joint the set may drive.
     pub(crate) fn plan_path(
         &mut self,
         impulse_joints: &ImpulseJointSet,
-        bodies: &[(RigidBodyHandle, usize)],
+        attachments: &[(RigidBodyHandle, usize, Vector)],
     ) -> Option<ImpulsePath> {
+        let mut fixed_length_m = 0.0;
         let mut hinges = Vec::new();
-        for (first, pair) in bodies.windows(2).enumerate() {
-            let ((a, slot_a), (b, slot_b)) = (pair[0], pair[1]);
+        for pair in attachments.windows(2) {
+            let ((a, slot_a, point_a), (b, slot_b, point_b)) = (pair[0], pair[1]);
             if a == b {
+                fixed_length_m += (point_b - point_a).length();
                 continue;
             }
             let (handle, joint) = impulse_joints
                 .joints_between(a, b)
                 .find(|(_, j)| j.data.locked_axes == JointAxesMask::LOCKED_REVOLUTE_AXES)?;
+            // The load table may have been made again since the joint was planned: its slots
+            // and frames are taken afresh.
+            let slots = if joint.body1() == a {
+                (slot_a, slot_b)
+            } else {
+                (slot_b, slot_a)
+            };
+            let (body1, body2) = (joint.body1(), joint.body2());
+            let anchor2 = joint.data.local_frame2.translation;
             let entry = match self.joints.iter().position(|j| j.handle == handle) {
-                Some(entry) => entry,
+                Some(entry) => {
+                    let known = &mut self.joints[entry];
+                    (known.body1, known.body2, known.slots, known.anchor2) =
+                        (body1, body2, slots, anchor2);
+                    entry
+                }
                 None => {
                     if joint.data.motor_axes.contains(JointAxesMask::ANG_X) {
                         // The user's own motor: not ours to write.
@@ -123,15 +154,11 @@ impl ImpulseDrive {
                     }
                     self.joints.push(DrivenJoint {
                         handle,
-                        body1: joint.body1(),
-                        body2: joint.body2(),
-                        slots: if joint.body1() == a {
-                            (slot_a, slot_b)
-                        } else {
-                            (slot_b, slot_a)
-                        },
-                        anchor2: joint.data.local_frame2.translation,
-                        anchor_in_world: None,
+                        body1,
+                        body2,
+                        slots,
+                        anchor2,
+                        relative: None,
                         tau: 0.0,
                         stiffness: 0.0,
                         written: None,
@@ -141,64 +168,77 @@ impl ImpulseDrive {
                     self.joints.len() - 1
                 }
             };
+            let (point1, point2) = if b == self.joints[entry].body2 {
+                (point_a, point_b)
+            } else {
+                (point_b, point_a)
+            };
             hinges.push(ImpulseHinge {
                 entry,
-                first,
-                second_on_child: b == self.joints[entry].body2,
+                point1,
+                point2,
+                dl_dq: 0.0,
+                d2l_dq2: 0.0,
             });
+        }
+        if hinges.is_empty() {
+            return None;
         }
         for hinge in &hinges {
             self.joints[hinge.entry].used = true;
         }
-        Some(ImpulsePath { hinges })
+        Some(ImpulsePath {
+            fixed_length_m,
+            hinges,
+        })
     }
 
-    /// Zeroes the sums for a new step.
-    pub(crate) fn clear(&mut self) {
+    /// Starts a step: zeroes the sums and takes each used joint's relative pose and motion
+    /// from `frame_of(load slot)`, its bodies' world frames this step (`None` if gone).
+    pub(crate) fn begin_step<'f>(&mut self, frame_of: impl Fn(usize) -> Option<&'f MovingFrame>) {
         for joint in &mut self.joints {
             joint.tau = 0.0;
             joint.stiffness = 0.0;
-            joint.anchor_in_world = None;
+            joint.relative = None;
+            if !joint.used {
+                continue;
+            }
+            if let (Some(first), Some(second)) = (frame_of(joint.slots.0), frame_of(joint.slots.1))
+            {
+                let relative = second.relative_to(first);
+                joint.relative = Some((relative, relative.point(joint.anchor2)));
+            }
         }
     }
 
-    /// Adds a muscle at `tension` (N) to the sums, from its sampled world points and
-    /// `point_on(attachment, local)`, the world position of a point fixed to an attachment's
-    /// body (for the joints' anchors), and the tension's slope in the length over the step
-    /// (N/m).
-    pub(crate) fn add(
-        &mut self,
-        path: &ImpulsePath,
-        points_in_world: impl Fn(usize) -> Vector,
-        point_on: impl Fn(usize, Vector) -> Vector,
-        tension: Real,
-        slope: Real,
-    ) {
-        for hinge in &path.hinges {
-            let joint = &mut self.joints[hinge.entry];
-            let (a, b) = (
-                points_in_world(hinge.first),
-                points_in_world(hinge.first + 1),
-            );
-            // `child` on the second body, which the joint angle turns about the anchor.
-            let (parent, child, child_attachment) = if hinge.second_on_child {
-                (a, b, hinge.first + 1)
-            } else {
-                (b, a, hinge.first)
-            };
-            let anchor2 = joint.anchor2;
-            let anchor = *joint
-                .anchor_in_world
-                .get_or_insert_with(|| point_on(child_attachment, anchor2));
-            let (arm, delta) = (child - anchor, child - parent);
-            let length = delta.length();
-            if length.is_nan() || length <= 0.0 {
-                continue;
+    /// A path's length (m) and lengthening velocity (m/s) this step; keeps each segment's
+    /// `dl/dq` for [`Self::add`]. `None` if a body of a spanned joint is gone.
+    #[inline]
+    pub(crate) fn sample(&self, path: &mut ImpulsePath) -> Option<(Real, Real)> {
+        let mut length_m = path.fixed_length_m;
+        let mut velocity = 0.0;
+        for hinge in &mut path.hinges {
+            let (frame, anchor) = self.joints.get(hinge.entry)?.relative.as_ref()?;
+            let (child, child_velocity) = frame.point_and_velocity(hinge.point2);
+            let segment = HingeSegment::new(hinge.point1, child, *anchor);
+            (hinge.dl_dq, hinge.d2l_dq2) = (segment.dl_dq, segment.d2l_dq2);
+            length_m += segment.length_m;
+            if segment.length_m > 0.0 {
+                velocity += (child - hinge.point1).dot(child_velocity) / segment.length_m;
             }
-            let dl_dq = cross(arm, delta) / length;
-            let d2l_dq2 = (arm.length_squared() - arm.dot(delta) - dl_dq * dl_dq) / length;
-            joint.tau -= tension * dl_dq;
-            joint.stiffness += slope * dl_dq * dl_dq + tension * d2l_dq2;
+        }
+        Some((length_m, velocity))
+    }
+
+    /// Adds a muscle at `tension` (N) to the sums, from its path's last [`Self::sample`] and the
+    /// tension's slope in the length over the step (N/m).
+    #[inline]
+    pub(crate) fn add(&mut self, path: &ImpulsePath, tension: Real, slope: Real) {
+        for hinge in &path.hinges {
+            if let Some(joint) = self.joints.get_mut(hinge.entry) {
+                joint.tau -= tension * hinge.dl_dq;
+                joint.stiffness += slope * hinge.dl_dq * hinge.dl_dq + tension * hinge.d2l_dq2;
+            }
         }
     }
 
@@ -325,7 +365,7 @@ mod tests {
             body2: RigidBodyHandle::invalid(),
             slots: (0, 1),
             anchor2: Vector::ZERO,
-            anchor_in_world: None,
+            relative: None,
             tau,
             stiffness,
             written: None,

@@ -142,6 +142,40 @@ impl JointPath {
     }
 }
 
+/// The geometry of a segment over a revolute joint, in the joint's parent frame: from
+/// `parent_point` (fixed there) to `child_point` (turned by the joint angle `q` about `anchor`).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub(crate) struct HingeSegment {
+    /// `l`, m.
+    pub(crate) length_m: Real,
+    /// `dl/dq`, m/rad (zero for a zero-length segment).
+    pub(crate) dl_dq: Real,
+    /// `d^2 l / dq^2`, m/rad^2 (zero for a zero-length segment).
+    pub(crate) d2l_dq2: Real,
+}
+
+impl HingeSegment {
+    #[inline(always)]
+    pub(crate) fn new(parent_point: Vector, child_point: Vector, anchor: Vector) -> Self {
+        let delta = child_point - parent_point;
+        let length_m = delta.length();
+        let (dl_dq, d2l_dq2) = if length_m > 0.0 {
+            let arm = child_point - anchor;
+            let dl_dq = cross(arm, delta) / length_m;
+            // d/dq of (arm x delta) / l, with d(arm)/dq = d(delta)/dq = perp(arm).
+            let d2l_dq2 = (arm.length_squared() - arm.dot(delta) - dl_dq * dl_dq) / length_m;
+            (dl_dq, d2l_dq2)
+        } else {
+            (0.0, 0.0)
+        };
+        Self {
+            length_m,
+            dl_dq,
+            d2l_dq2,
+        }
+    }
+}
+
 impl Hinge {
     /// The segment's length (m) and lengthening velocity (m/s) in the multibody's current pose
     /// and motion (`velocities` its generalized velocities); keeps `dl/dq`. `None` if the
@@ -151,17 +185,9 @@ impl Hinge {
         let link = multibody.link(self.link_id)?;
         let child_in_parent = link.local_to_parent().transform_point(self.child_point);
         let anchor = link.joint.data.local_frame1.translation;
-        let delta = child_in_parent - self.parent_point;
-        let segment_length = delta.length();
-        let arm = child_in_parent - anchor;
-        (self.dl_dq, self.d2l_dq2) = if segment_length > 0.0 {
-            let dl_dq = cross(arm, delta) / segment_length;
-            // d/dq of (arm x delta) / l, with d(arm)/dq = d(delta)/dq = perp(arm).
-            let d2l_dq2 = (arm.length_squared() - arm.dot(delta) - dl_dq * dl_dq) / segment_length;
-            (dl_dq, d2l_dq2)
-        } else {
-            (0.0, 0.0)
-        };
+        let segment = HingeSegment::new(self.parent_point, child_in_parent, anchor);
+        let segment_length = segment.length_m;
+        (self.dl_dq, self.d2l_dq2) = (segment.dl_dq, segment.d2l_dq2);
         let velocity = self.dl_dq * velocities.get(self.dof).copied().unwrap_or(0.0);
         Some((segment_length, velocity))
     }

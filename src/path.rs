@@ -121,7 +121,7 @@ impl MovingFrame {
             cos: pose.rotation.re,
             sin: pose.rotation.im,
             translation: pose.translation,
-            velocity_at_origin: twist.linear - crate::math::angular_cross(twist.angular, com),
+            velocity_at_origin: twist.linear - angular_cross(twist.angular, com),
             angular: twist.angular,
         }
     }
@@ -132,9 +132,29 @@ impl MovingFrame {
         self.point_and_velocity(local).0
     }
 
+    /// This frame seen from `parent`'s: the body's pose in the parent body's frame, and the
+    /// velocity of its points relative to the parent body, in the parent's axes (a point fixed
+    /// on the parent has none). Lengths between points of the two bodies are the same in it.
+    #[inline]
+    pub(crate) fn relative_to(&self, parent: &MovingFrame) -> MovingFrame {
+        let (cos, sin) = (parent.cos, parent.sin);
+        // The parent's rotation undone: R^T v.
+        let unrotate = |v: Vector| Vector::new(cos * v.x + sin * v.y, cos * v.y - sin * v.x);
+        let angular = self.angular - parent.angular;
+        let origin = parent.translation;
+        let relative_velocity = self.velocity_at_origin - parent.velocity_at_origin;
+        MovingFrame {
+            cos: cos * self.cos + sin * self.sin,
+            sin: cos * self.sin - sin * self.cos,
+            translation: unrotate(self.translation - origin),
+            velocity_at_origin: unrotate(relative_velocity + angular_cross(angular, origin)),
+            angular,
+        }
+    }
+
     /// The world point of `local` and its velocity.
     #[inline(always)]
-    fn point_and_velocity(&self, local: Vector) -> (Vector, Vector) {
+    pub(crate) fn point_and_velocity(&self, local: Vector) -> (Vector, Vector) {
         let x = self.cos * local.x - self.sin * local.y + self.translation.x;
         let y = self.sin * local.x + self.cos * local.y + self.translation.y;
         let vx = self.velocity_at_origin.x - self.angular * y;

@@ -1,12 +1,15 @@
 //! The velocity motors the muscles write on impulse joints: what they hold, that they go when the
-//! muscles do, and that a motor of the user's own is left alone.
+//! muscles do, that a motor of the user's own is left alone, and that the paths they are made
+//! from (evaluated in the joints' frames) are the world-space ones.
 
 mod common;
 
 use common::game::game_arm_of;
-use rapier_muscles::arm::{GameArm, GameJoint, JointKind};
-use rapier_muscles::math::Vector;
-use rapier_muscles::muscle::MuscleSet;
+use common::{assert_close, tol};
+use rapier_muscles::arm::{preset, GameArm, GameArmBuilder, GameJoint, JointKind};
+use rapier_muscles::math::{Real, Vector};
+use rapier_muscles::muscle::{Muscle, MuscleSet};
+use rapier_muscles::path::body_twist;
 use rapier_muscles::rapier::prelude::*;
 
 fn arm(user_motor_on_base: Option<JointMotor>) -> (PhysicsWorld, MuscleSet, GameArm) {
@@ -95,4 +98,59 @@ fn a_motor_of_the_users_own_is_left_alone_and_its_muscles_push_on_the_bodies() {
     assert!(base.user_force() != Vector::ZERO || base.user_torque() != 0.0);
     // The other joint is the muscles'.
     assert!(motor(&world, &arm, 1).is_some_and(|m| m.damping > 0.0));
+}
+
+/// A muscle's path length (m) and lengthening velocity (m/s) in world space, from the bodies'
+/// poses and velocities: the sum over segments of `|p1 - p0|` and `u . (v(p1) - v(p0))`.
+fn world_space_spindle(world: &PhysicsWorld, muscle: &Muscle) -> (Real, Real) {
+    let point = |i: usize| {
+        let attachment = muscle.attachments()[i];
+        let body = &world.bodies[attachment.body];
+        let p = body.position().transform_point(attachment.local_point);
+        let twist = body_twist(attachment.body, body, &world.multibody_joints);
+        (p, twist.point_velocity(p))
+    };
+    let (mut length, mut velocity) = (0.0, 0.0);
+    for i in 1..muscle.attachments().len() {
+        let ((p0, v0), (p1, v1)) = (point(i - 1), point(i));
+        let delta = p1 - p0;
+        length += delta.length();
+        velocity += delta.normalize().dot(v1 - v0);
+    }
+    (length, velocity)
+}
+
+#[test]
+fn paths_on_impulse_joints_sense_the_world_space_length_and_velocity() {
+    // The biarticular arm: single-joint muscles and two-joint ones (a via point on the base).
+    let mut world = PhysicsWorld::new();
+    let mut muscles = MuscleSet::new();
+    let arm = GameArmBuilder::new(preset("two-dof-biarticular").unwrap())
+        .joint_kind(JointKind::Impulse)
+        .strength(100.0)
+        .build(&mut world, &mut muscles)
+        .unwrap();
+    let mut largest_velocity: Real = 0.0;
+    for frame in 0..120 {
+        // Activations that swap every 20 frames keep the arm moving.
+        for (k, &m) in arm.muscles.iter().enumerate() {
+            let high = (k + frame / 20) % 2 == 0;
+            muscles.set_activation(m, if high { 80.0 } else { 5.0 }).unwrap();
+        }
+        muscles.step_world(&mut world).unwrap();
+        for &m in &arm.muscles {
+            // Sensed at the step's start, before the physics step moves the bodies.
+            let muscle = &muscles[m];
+            let (length, velocity) = world_space_spindle(&world, muscle);
+            let sensed = muscle.spindle();
+            let what = format!("{} at frame {frame}", muscle.name());
+            assert_close(&what, sensed.length_m, length, tol(1e-13, 1e-5));
+            let velocity_tol = tol(1e-12, 1e-4) * (1.0 + velocity.abs());
+            assert_close(&what, sensed.lengthening_velocity, velocity, velocity_tol);
+            largest_velocity = largest_velocity.max(velocity.abs());
+        }
+        world.step();
+    }
+    // The comparison saw real motion.
+    assert!(largest_velocity > 0.05, "{largest_velocity}");
 }

@@ -340,34 +340,36 @@ impl Actuation {
         again
     }
 
-    /// The impulse path of a muscle with attachments `(body, load slot)`, if it is implicit and
-    /// every segment lies on one body or spans one revolute impulse joint the set may drive.
+    /// The impulse path of a muscle with attachments `(body, load slot, point in the body's
+    /// frame)`, if it is implicit and every segment lies on one body or spans one revolute
+    /// impulse joint the set may drive (see [`ImpulseDrive::plan_path`]).
     pub(crate) fn impulse_path(
         &mut self,
         impulse_joints: &ImpulseJointSet,
-        attachments: &[(RigidBodyHandle, usize)],
+        attachments: &[(RigidBodyHandle, usize, Vector)],
     ) -> Option<ImpulsePath> {
         (self.coupling == Coupling::Implicit)
             .then(|| self.impulse.plan_path(impulse_joints, attachments))
             .flatten()
     }
 
-    /// Adds a muscle on impulse joints at `tension` (N) to the motors' sums, from its sampled
-    /// world points `point_in_world(attachment)` and the slots of its attachments' loads (see
-    /// [`ImpulseDrive::add`]); `slope` is the tension's slope in the length (N/m).
+    /// An impulse path's length (m) and lengthening velocity (m/s) this step (see
+    /// [`ImpulseDrive::sample`]); `None` if a body is gone.
+    #[inline]
+    pub(crate) fn sample_impulse_path(&self, path: &mut ImpulsePath) -> Option<(Real, Real)> {
+        self.impulse.sample(path)
+    }
+
+    /// Adds a muscle on impulse joints at `tension` (N) to the motors' sums, from its path's
+    /// last sample; `slope` is the tension's slope in the length (N/m).
     #[inline]
     pub(crate) fn add_impulse_path_tension(
         &mut self,
         path: &ImpulsePath,
-        point_in_world: impl Fn(usize) -> Vector,
-        slot_of: impl Fn(usize) -> usize,
         tension: Real,
         slope: Real,
     ) {
-        let loads = &self.loads;
-        let point_on = |i: usize, local| loads[slot_of(i)].frame.point(local);
-        self.impulse
-            .add(path, point_in_world, point_on, tension, slope);
+        self.impulse.add(path, tension, slope);
     }
 
     /// Writes this step's sums into the world (impulse motors, multibody joint springs, body
@@ -409,9 +411,12 @@ impl Actuation {
         body_load::write_loads(&mut self.loads, bodies)
     }
 
-    /// Clears this step's impulse sums (call before the muscle pass).
-    pub(crate) fn clear_impulse(&mut self) {
-        self.impulse.clear();
+    /// Starts this step's impulse sums and the driven joints' relative frames (call before the
+    /// muscle pass, after [`Self::prepare`]).
+    pub(crate) fn begin_impulse_step(&mut self) {
+        let loads = &self.loads;
+        let frame_of = |slot: usize| loads.get(slot).filter(|l| l.present).map(|l| &l.frame);
+        self.impulse.begin_step(frame_of);
     }
 
     /// The user's own spring `(stiffness, rest)` on `axis` of the joint whose child body is

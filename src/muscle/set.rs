@@ -213,7 +213,7 @@ impl MuscleSet {
         if let Some(joints) = impulse_joints.as_deref() {
             self.plan_impulse_paths(joints, replanned);
         }
-        self.actuation.clear_impulse();
+        self.actuation.begin_impulse_step();
         step_muscles(
             &mut self.muscles,
             &mut self.actuation,
@@ -246,7 +246,7 @@ impl MuscleSet {
                     .attachments
                     .iter()
                     .zip(&muscle.points)
-                    .map(|(a, p)| (a.body, p.load_slot)),
+                    .map(|(a, p)| (a.body, p.load_slot, p.local_point)),
             );
             muscle.impulse_path = self.actuation.impulse_path(impulse_joints, &bodies);
         }
@@ -454,7 +454,13 @@ fn step_muscles(
     let mut last_multibody = None;
     for (index, muscle) in muscles.iter_mut() {
         let on_impulse_joints = impulse_joints && muscle.impulse_path.is_some();
-        let sampled = sample(muscle, actuation, multibodies, &mut last_multibody);
+        let sampled = sample(
+            muscle,
+            actuation,
+            on_impulse_joints,
+            multibodies,
+            &mut last_multibody,
+        );
         let Some((length_m, velocity)) = sampled else {
             muscle.tension = 0.0;
             muscle.step_start = None;
@@ -475,13 +481,7 @@ fn step_muscles(
         if let Some(path) = &muscle.joint_path {
             actuation.add_joint_path_tension(path, tension, slope);
         } else if let Some(path) = muscle.impulse_path.as_ref().filter(|_| on_impulse_joints) {
-            actuation.add_impulse_path_tension(
-                path,
-                |i| points[i].sample.point_in_world,
-                |i| points[i].load_slot,
-                tension,
-                slope,
-            );
+            actuation.add_impulse_path_tension(path, tension, slope);
         } else {
             for point in points {
                 let sample = &point.sample;
@@ -492,15 +492,19 @@ fn step_muscles(
     }
 }
 
-/// A muscle's path length (m) and lengthening velocity (m/s) now, in joint space or in world
-/// space; `None` if a body is gone.
+/// A muscle's path length (m) and lengthening velocity (m/s) now, in joint space (a multibody's,
+/// or impulse joints' if `on_impulse_joints`) or in world space; `None` if a body is gone.
 #[inline]
 fn sample<'m>(
     muscle: &mut Muscle,
     actuation: &Actuation,
+    on_impulse_joints: bool,
     multibodies: &'m MultibodyJointSet,
     last_multibody: &mut Option<(usize, &'m Multibody)>,
 ) -> Option<(Real, Real)> {
+    if let Some(path) = muscle.impulse_path.as_mut().filter(|_| on_impulse_joints) {
+        return actuation.sample_impulse_path(path);
+    }
     if let Some(path) = &mut muscle.joint_path {
         let multibody = match *last_multibody {
             Some((driven, multibody)) if driven == path.driven => multibody,
