@@ -18,6 +18,7 @@
 //! path is in its links' frames ([`crate::joint_path`]): one relative pose and motion per joint
 //! and step, then per segment one point moved into that frame. Lengths and velocities are
 //! rigid-motion invariant, so they are the world-space ones to rounding, joint drift included.
+//! A joint's anchor is read when the paths are planned (joints or muscles added or removed).
 //!
 //! The muscle's forces at its points equal that torque pair plus a force pair at the joint,
 //! which the joint takes up; so the motion is the muscle's. A joint with a motor of the user's
