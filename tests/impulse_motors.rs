@@ -135,7 +135,9 @@ fn paths_on_impulse_joints_sense_the_world_space_length_and_velocity() {
         // Activations that swap every 20 frames keep the arm moving.
         for (k, &m) in arm.muscles.iter().enumerate() {
             let high = (k + frame / 20) % 2 == 0;
-            muscles.set_activation(m, if high { 80.0 } else { 5.0 }).unwrap();
+            muscles
+                .set_activation(m, if high { 80.0 } else { 5.0 })
+                .unwrap();
         }
         muscles.step_world(&mut world).unwrap();
         for &m in &arm.muscles {

@@ -16,10 +16,10 @@
 //!   no world poses or Jacobians; the same physics to rounding (`tests/channels.rs`).
 //! - **Impulse revolute joints** ([`crate::muscle::MuscleSet::step_world`]): a muscle whose
 //!   segments each lie on one body or span one such joint is evaluated in each spanned joint's
-//!   first-body frame ([`crate::impulse`]) and drives the joint's velocity motor
-//!   (`MotorModel::ForceBased`, damping `k dt`, target velocity `tau / (k dt)`; a joint with no
-//!   restoring stiffness gets a body torque pair instead) and does not push on its bodies. A
-//!   joint whose motor the user set is left to body forces.
+//!   first-body frame (one relative pose per joint and step) and drives the joint's velocity
+//!   motor (`MotorModel::ForceBased`, damping `k dt`, target velocity `tau / (k dt)`; a joint
+//!   with no restoring stiffness gets a body torque pair instead) and does not push on its
+//!   bodies. A joint whose motor the user set is left to body forces.
 //! - **Body channel** (every other body, or all with [`ForceChannel::BodyForces`]): the bodies'
 //!   user force and torque.
 //!
