@@ -8,7 +8,7 @@ use common::game::game_arm_of;
 use common::{assert_close, tol};
 use rapier_muscles::arm::{preset, GameArm, GameArmBuilder, GameJoint, JointKind};
 use rapier_muscles::math::{Real, Vector};
-use rapier_muscles::muscle::{Muscle, MuscleSet};
+use rapier_muscles::muscle::{Muscle, MuscleBuilder, MuscleSet};
 use rapier_muscles::path::body_twist;
 use rapier_muscles::rapier::prelude::*;
 
@@ -130,17 +130,29 @@ fn paths_on_impulse_joints_sense_the_world_space_length_and_velocity() {
         .strength(100.0)
         .build(&mut world, &mut muscles)
         .unwrap();
+    // A copy of every muscle with its points in the other order (insertion first).
+    let mut all = arm.muscles.clone();
+    for &m in &arm.muscles {
+        let muscle = &muscles[m];
+        let mut reversed = MuscleBuilder::new(format!("{} reversed", muscle.name()))
+            .params(*muscle.params())
+            .max_activation(muscle.max_activation());
+        for attachment in muscle.attachments().iter().rev() {
+            reversed = reversed.attach(attachment.body, attachment.local_point);
+        }
+        all.push(muscles.insert(reversed.build(&world.bodies).unwrap()));
+    }
     let mut largest_velocity: Real = 0.0;
     for frame in 0..120 {
         // Activations that swap every 20 frames keep the arm moving.
-        for (k, &m) in arm.muscles.iter().enumerate() {
+        for (k, &m) in all.iter().enumerate() {
             let high = (k + frame / 20) % 2 == 0;
             muscles
                 .set_activation(m, if high { 80.0 } else { 5.0 })
                 .unwrap();
         }
         muscles.step_world(&mut world).unwrap();
-        for &m in &arm.muscles {
+        for &m in &all {
             // Sensed at the step's start, before the physics step moves the bodies.
             let muscle = &muscles[m];
             let (length, velocity) = world_space_spindle(&world, muscle);
