@@ -132,8 +132,8 @@ impl ImpulseDrive {
             let (handle, joint) = impulse_joints
                 .joints_between(a, b)
                 .find(|(_, j)| j.data.locked_axes == JointAxesMask::LOCKED_REVOLUTE_AXES)?;
-            // The load table may have been made again since the joint was planned: its slots
-            // and frames are taken afresh.
+            // The load table may have been made again since the joint was first planned: its
+            // slots, bodies and anchor are taken afresh.
             let slots = if joint.body1() == a {
                 (slot_a, slot_b)
             } else {
