@@ -185,6 +185,9 @@ pub(crate) struct HillStep {
     gain: Real,
     /// `expm1(-rate dt)`.
     decay_m1: Real,
+    /// The end tension's slope in the length change over a taut step, N/m (see
+    /// [`Self::step_tension_held_with_slope`]).
+    taut_slope_n_per_m: Real,
 }
 
 impl HillStep {
@@ -192,12 +195,16 @@ impl HillStep {
     #[must_use]
     pub fn new(params: HillParams, dt_secs: Real) -> Self {
         let rate = params.rate_per_sec();
+        let (gain, decay_m1) = (params.gain(), (-rate * dt_secs).exp_m1());
+        let (kp, b) = (params.kp, params.b);
+        let d_dv = gain * kp * dt_secs - gain * (b - kp / rate) * decay_m1;
         Self {
             params,
             dt_secs,
             rate,
-            gain: params.gain(),
-            decay_m1: (-rate * dt_secs).exp_m1(),
+            gain,
+            decay_m1,
+            taut_slope_n_per_m: d_dv / dt_secs,
         }
     }
 
@@ -226,35 +233,38 @@ impl HillStep {
         }
     }
 
-    /// [`Self::step_tension`] and the end tension's slope in the length change over the step,
-    /// `(T, dT/dl)` (N, N/m): a muscle held over one step is a spring of this stiffness about
-    /// the length it reaches at the stretch rate given. It is `(dT/dv) / dt` with
-    /// `dT/dv = g Kp dt + g (b - Kp / lambda) (1 - e)`, `e = exp(-lambda dt)` (about `Ks` for a
-    /// short step), while the muscle stays taut over the step; zero otherwise (a slack or
-    /// slackening muscle's end tension does not depend smoothly on the motion).
+    /// [`Self::step_tension`] at a length held over the step (stretch rate 0), and the end
+    /// tension's slope in the length change over the step, `(T, dT/dl)` (N, N/m): a muscle held
+    /// over one step is a spring of this stiffness about the length it stays at. The slope is
+    /// `(dT/dv) / dt` with `dT/dv = g Kp dt + g (b - Kp / lambda) (1 - e)`,
+    /// `e = exp(-lambda dt)` (about `Ks` for a short step), while the muscle stays taut over the
+    /// step; zero otherwise (a slack or slackening muscle's end tension does not depend smoothly
+    /// on the motion).
     #[inline]
     #[must_use]
-    pub fn step_tension_with_slope(
+    pub fn step_tension_held_with_slope(
         &self,
         tension: Real,
         stretch: Real,
-        stretch_rate: Real,
         activation: Real,
     ) -> (Real, Real) {
         let tension = tension.max(0.0);
-        let step = LinearStep::new(self, stretch, stretch_rate, activation);
-        match step.advance_taut(tension, self.dt_secs, self.decay_m1) {
-            Some(at_end) if at_end > 0.0 => {
-                let (kp, b, g) = (self.params.kp, self.params.b, self.gain);
-                let d_dv = g * kp * self.dt_secs - g * (b - kp / self.rate) * self.decay_m1;
-                (at_end, d_dv / self.dt_secs)
+        // `LinearStep::advance_taut` with no drive slope and no lag: the same result, bit for
+        // bit, at less cost (this is the implicit coupling's step for every muscle).
+        let drive = self.gain * (self.params.kp * stretch + activation);
+        if self.dt_secs > 0.0 && (tension > 0.0 || drive > 0.0) {
+            let at_end = tension + (tension - drive) * self.decay_m1;
+            if at_end >= 0.0 && drive >= 0.0 {
+                let slope = if at_end > 0.0 {
+                    self.taut_slope_n_per_m
+                } else {
+                    0.0
+                };
+                return (at_end.max(0.0), slope);
             }
-            Some(at_end) => (at_end, 0.0),
-            None => (
-                self.step_tension_general(tension, stretch, stretch_rate, activation),
-                0.0,
-            ),
         }
+        let general = self.step_tension_general(tension, stretch, 0.0, activation);
+        (general, 0.0)
     }
 
     /// [`Self::step_tension`] in every case, out of line: it makes the step again from its
@@ -488,8 +498,8 @@ mod tests {
     fn the_step_slope_equals_finite_differences_of_the_step() {
         let dt = 1.0 / 60.0;
         let step = HillStep::new(HillParams::new(750.0, 1360.0, 500.0).unwrap(), dt);
-        let (t0, x, v, a) = (20.0, 0.01, -0.05, 30.0);
-        let (tension, slope) = step.step_tension_with_slope(t0, x, v, a);
+        let (t0, x, v, a) = (20.0, 0.01, 0.0, 30.0);
+        let (tension, slope) = step.step_tension_held_with_slope(t0, x, a);
         assert_eq!(tension, step.step_tension(t0, x, v, a));
         // The taut step is affine in v: a central difference is exact to rounding. A length
         // change dl over the step is a rate change dl / dt.
@@ -503,9 +513,34 @@ mod tests {
         assert!((slope / 1360.0 - 1.0).abs() < 0.05, "{slope}");
         // Slack: no slope.
         assert_eq!(
-            step.step_tension_with_slope(0.0, -0.5, 0.0, 0.0),
+            step.step_tension_held_with_slope(0.0, -0.5, 0.0),
             (0.0, 0.0)
         );
+    }
+
+    #[test]
+    fn the_held_step_is_the_general_step_at_rate_zero_bit_for_bit() {
+        // Taut, slack, slackening and on the threshold; the step's slope only while taut.
+        let step = HillStep::new(HillParams::new(750.0, 1360.0, 500.0).unwrap(), 1.0 / 60.0);
+        let values = [-0.3, -1e-3, 0.0, 1e-3, 0.02, 0.5];
+        for tension in [0.0, 1e-6, 3.0, 40.0] {
+            for stretch in values {
+                for activation in [0.0, 0.5, 10.0] {
+                    let (held, slope) =
+                        step.step_tension_held_with_slope(tension, stretch, activation);
+                    let general = step.step_tension(tension, stretch, 0.0, activation);
+                    assert_eq!(
+                        held.to_bits(),
+                        general.to_bits(),
+                        "{tension} {stretch} {activation}"
+                    );
+                    let taut = step.step_tension_general(tension, stretch, 0.0, activation) > 0.0
+                        && 750.0 * stretch + activation >= 0.0;
+                    let expected = if taut { step.taut_slope_n_per_m } else { 0.0 };
+                    assert_eq!(slope, expected, "{tension} {stretch} {activation}");
+                }
+            }
+        }
     }
 
     #[test]

@@ -310,7 +310,7 @@ impl Actuation {
 
     /// Adds a joint-space path's generalized forces at `tension` (N) to this step's sums, with
     /// `step_stiffness` (N/m) the tension's slope in the path length over the step (see
-    /// [`crate::hill::HillStep::step_tension_with_slope`]; unused when explicit).
+    /// [`crate::hill::HillStep::step_tension_held_with_slope`]; unused when explicit).
     #[inline]
     pub(crate) fn add_joint_path_tension(
         &mut self,

@@ -511,7 +511,7 @@ impl Muscle {
             // Predicted at rest: the motion within the step is the solver's, through the slope
             // (the taut step is affine in the rate; and impulse-jointed bodies report velocities
             // at rest that are not motion).
-            hill.step_tension_with_slope(self.tension, stretch, 0.0, self.activation)
+            hill.step_tension_held_with_slope(self.tension, stretch, self.activation)
         } else {
             self.step_start = None;
             let velocity = self.spindle.lengthening_velocity;
