@@ -25,7 +25,7 @@
 //! own is left to body forces.
 
 use crate::joint_path::HingeSegment;
-use crate::math::{Real, Vector};
+use crate::math::{all_finite, Real, Vector};
 use crate::path::MovingFrame;
 use crate::rapier::dynamics::{
     ImpulseJointHandle, ImpulseJointSet, JointAxesMask, JointAxis, JointMotor, MotorModel,
@@ -333,9 +333,9 @@ impl ImpulseDrive {
 fn motor_for(joint: &DrivenJoint, dt_secs: Real) -> (Option<JointMotor>, Real) {
     let damping = joint.stiffness * dt_secs;
     let target_vel = joint.tau / damping;
-    if !(damping > 0.0 && damping.is_finite() && target_vel.is_finite()) {
+    if !(damping > 0.0 && all_finite([damping, target_vel])) {
         // No restoring stiffness (or nothing finite): the torque as it is, over the step.
-        let explicit = if joint.tau.is_finite() {
+        let explicit = if all_finite([joint.tau]) {
             joint.tau
         } else {
             0.0

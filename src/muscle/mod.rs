@@ -30,7 +30,7 @@ use crate::error::{MuscleError, ParameterError};
 use crate::hill::{HillParams, HillStep};
 use crate::impulse::ImpulsePath;
 use crate::joint_path::JointPath;
-use crate::math::{is_finite_vector, Real, Vector};
+use crate::math::{all_finite, is_finite_vector, Real, Vector};
 use crate::path::{self, Attachment, PathSample};
 use crate::rapier::data::Index;
 use crate::rapier::dynamics::{MultibodyIndex, MultibodyJointSet, RigidBodyHandle, RigidBodySet};
@@ -498,7 +498,7 @@ impl Muscle {
                 let rate = (stretch - start.stretch) / dt_secs;
                 let redone =
                     hill.step_tension(start.tension, start.stretch, rate, start.activation);
-                if redone.is_finite() {
+                if all_finite([redone]) {
                     self.tension = redone;
                 }
             }
@@ -520,7 +520,7 @@ impl Muscle {
                 0.0,
             )
         };
-        self.tension = if tension.is_finite() { tension } else { 0.0 };
+        self.tension = if all_finite([tension]) { tension } else { 0.0 };
         slope
     }
 }
