@@ -18,7 +18,8 @@
 //! path is in its links' frames ([`crate::joint_path`]): one relative pose and motion per joint
 //! and step, then per segment one point moved into that frame. Lengths and velocities are
 //! rigid-motion invariant, so they are the world-space ones to rounding, joint drift included.
-//! A joint's anchor is read when the paths are planned (joints or muscles added or removed).
+//! A joint's anchor is read when the paths are planned (joints or muscles added or removed, or a
+//! driven joint moved to other bodies).
 //!
 //! The muscle's forces at its points equal that torque pair plus a force pair at the joint,
 //! which the joint takes up; so the motion is the muscle's. A joint with a motor of the user's
@@ -91,13 +92,16 @@ pub(crate) struct ImpulseDrive {
 }
 
 impl ImpulseDrive {
-    /// `true` if the paths must be planned again for `impulse_joints`.
+    /// `true` if the paths must be planned again for `impulse_joints`: joints were added or
+    /// removed, or a driven joint is gone or joins other bodies (`ImpulseJointSet::set_bodies`).
     pub(crate) fn needs_plan(&self, impulse_joints: &ImpulseJointSet) -> bool {
+        let moved = |j: &DrivenJoint| {
+            impulse_joints
+                .get(j.handle)
+                .is_none_or(|joint| (joint.body1(), joint.body2()) != (j.body1, j.body2))
+        };
         self.planned_joint_count != Some(impulse_joints.len())
-            || self
-                .joints
-                .iter()
-                .any(|j| j.used && !impulse_joints.contains(j.handle))
+            || self.joints.iter().any(|j| j.used && moved(j))
     }
 
     /// Starts a new plan: every joint is unused until a path claims it.

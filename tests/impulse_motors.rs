@@ -1,6 +1,7 @@
 //! The velocity motors the muscles write on impulse joints: what they hold, that they go when the
-//! muscles do, that a motor of the user's own is left alone, and that the paths they are made
-//! from (evaluated in the joints' frames) are the world-space ones.
+//! muscles do or the joint moves to other bodies, that a motor of the user's own is left alone,
+//! and that the paths they are made from (evaluated in the joints' frames) are the world-space
+//! ones.
 
 mod common;
 
@@ -98,6 +99,33 @@ fn a_motor_of_the_users_own_is_left_alone_and_its_muscles_push_on_the_bodies() {
     assert!(base.user_force() != Vector::ZERO || base.user_torque() != 0.0);
     // The other joint is the muscles'.
     assert!(motor(&world, &arm, 1).is_some_and(|m| m.damping > 0.0));
+}
+
+#[test]
+fn a_joint_moved_to_other_bodies_is_no_longer_driven_and_its_muscles_push_on_their_bodies() {
+    let (mut world, mut muscles, arm) = arm(None);
+    frames(&mut world, &mut muscles, 30);
+    assert!(motor(&world, &arm, 1).is_some());
+    // The elbow now joins the upper limb to a new body: no joint between the limbs the elbow
+    // muscles span.
+    let spare = world.insert_body(RigidBodyBuilder::dynamic().translation(Vector::new(5.0, 5.0)));
+    let elbow = handle(&arm, 1);
+    let upper = world.impulse_joints.get(elbow).unwrap().body1();
+    assert_eq!(upper, arm.bodies[0]);
+    world.impulse_joints.set_bodies(elbow, upper, spare, true);
+    frames(&mut world, &mut muscles, 1);
+    assert_eq!(
+        motor(&world, &arm, 1),
+        None,
+        "the moved joint keeps the muscles' motor"
+    );
+    let forearm = &world.bodies[arm.bodies[1]];
+    assert!(
+        forearm.user_force() != Vector::ZERO,
+        "the elbow muscles no longer pull"
+    );
+    // The shoulder is untouched.
+    assert!(motor(&world, &arm, 0).is_some_and(|m| m.damping > 0.0));
 }
 
 /// A muscle's path length (m) and lengthening velocity (m/s) in world space, from the bodies'
