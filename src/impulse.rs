@@ -23,14 +23,16 @@
 //!
 //! The muscle's forces at its points equal that torque pair plus a force pair at the joint,
 //! which the joint takes up; so the motion is the muscle's. A joint with a motor of the user's
-//! own is left to body forces.
+//! own is left to body forces: one there when the paths are planned, or one set later (a motor
+//! the set did not write; that step's torque goes to the bodies, the next step's paths avoid
+//! the joint). The muscles take such a joint back at a later plan, once its motor is gone.
 
 use crate::joint_path::HingeSegment;
 use crate::math::{all_finite, Real, Vector};
 use crate::path::MovingFrame;
 use crate::rapier::dynamics::{
-    ImpulseJointHandle, ImpulseJointSet, JointAxesMask, JointAxis, JointMotor, MotorModel,
-    RigidBodyHandle,
+    GenericJoint, ImpulseJointHandle, ImpulseJointSet, JointAxesMask, JointAxis, JointMotor,
+    MotorModel, RigidBodyHandle,
 };
 
 /// One segment of a muscle path that spans an impulse revolute joint.
@@ -107,6 +109,10 @@ impl ImpulseDrive {
     /// Starts a new plan: every joint is unused until a path claims it.
     pub(crate) fn begin_plan(&mut self, impulse_joints: &ImpulseJointSet) {
         self.planned_joint_count = Some(impulse_joints.len());
+        // Only here, before the paths take their joints' places: joints that hold no motor of
+        // the set's are dropped (the others until their motor is taken off).
+        self.joints
+            .retain(|j| j.written.is_some() && impulse_joints.contains(j.handle));
         for joint in &mut self.joints {
             joint.used = false;
         }
@@ -145,7 +151,15 @@ impl ImpulseDrive {
             };
             let (body1, body2) = (joint.body1(), joint.body2());
             let anchor2 = joint.data.local_frame2.translation;
-            let entry = match self.joints.iter().position(|j| j.handle == handle) {
+            let known = self.joints.iter().position(|j| j.handle == handle);
+            if !holds(
+                &joint.data,
+                known.and_then(|entry| self.joints[entry].written),
+            ) {
+                // The user's own motor: not ours to write.
+                return None;
+            }
+            let entry = match known {
                 Some(entry) => {
                     let known = &mut self.joints[entry];
                     (known.body1, known.body2, known.slots, known.anchor2) =
@@ -153,10 +167,6 @@ impl ImpulseDrive {
                     entry
                 }
                 None => {
-                    if joint.data.motor_axes.contains(JointAxesMask::ANG_X) {
-                        // The user's own motor: not ours to write.
-                        return None;
-                    }
                     self.joints.push(DrivenJoint {
                         handle,
                         body1,
@@ -249,13 +259,18 @@ impl ImpulseDrive {
 
     /// Writes each driven joint's motor for a step of `dt_secs`, with `sleeps(load slot)` whether
     /// each of its bodies sleeps (`None` if gone). The torques the motors cannot carry are then
-    /// in [`Self::remainders`] (to be applied as body torques).
+    /// in [`Self::remainders`] (to be applied as body torques). A joint whose motor is not the
+    /// one last written is left to the user, and a joint whose motor came off because no muscle
+    /// uses it any more is let go: either makes a new plan at the next step.
     pub(crate) fn write(
         &mut self,
         dt_secs: Real,
         sleeps: impl Fn(usize) -> Option<bool>,
         impulse_joints: &mut ImpulseJointSet,
     ) {
+        // A joint left to the user, or one whose motor was taken off because no muscle uses it
+        // any more: the next plan leaves it out.
+        let mut replan = false;
         for joint in &mut self.joints {
             joint.remainder = 0.0;
             let (Some(asleep1), Some(asleep2)) = (sleeps(joint.slots.0), sleeps(joint.slots.1))
@@ -267,37 +282,21 @@ impl ImpulseDrive {
             } else {
                 (None, 0.0)
             };
-            // A motor unlike the one last written (the common case: the torque changes every
-            // step) is written without reading the joint first; otherwise the joint is read, to
-            // leave it untouched if it holds what is wanted.
-            let unlike_ours = motor.is_some() && motor != joint.written;
-            if !unlike_ours {
+            if motor == joint.written {
+                // Nothing to change (no restoring stiffness, or a world at rest): the joint is
+                // only read, as Rapier rebuilds a joint it hands out mutably.
                 let Some(current) = impulse_joints.get(joint.handle) else {
                     continue;
                 };
-                if remainder.is_finite() {
-                    joint.remainder = remainder;
-                }
-                let data = &current.data;
-                let holds = data.motors[JointAxis::AngX as usize];
-                let driven = data.motor_axes.contains(JointAxesMask::ANG_X);
-                let unchanged = match (motor, joint.written) {
-                    (Some(m), _) => {
-                        driven
-                            && holds
-                                == JointMotor {
-                                    impulse: holds.impulse,
-                                    ..m
-                                }
+                if holds(&current.data, joint.written) {
+                    if all_finite([remainder]) {
+                        joint.remainder = remainder;
                     }
-                    // Not driven now: unchanged if we never wrote or the motor is gone already.
-                    (None, None) => true,
-                    (None, Some(_)) => !driven,
-                };
-                if unchanged {
-                    joint.written = motor;
-                    continue;
+                } else {
+                    joint.give_up();
+                    replan = true;
                 }
+                continue;
             }
             // Waking goes through a hash set in Rapier: only when a body sleeps.
             let wake = asleep1 || asleep2;
@@ -305,6 +304,11 @@ impl ImpulseDrive {
                 continue;
             };
             let data = &mut target.data;
+            if !holds(data, joint.written) {
+                joint.give_up();
+                replan = true;
+                continue;
+            }
             match motor {
                 Some(m) => {
                     data.motor_axes |= JointAxesMask::ANG_X;
@@ -315,11 +319,14 @@ impl ImpulseDrive {
                 None => {
                     data.motor_axes.remove(JointAxesMask::ANG_X);
                     data.motors[JointAxis::AngX as usize] = JointMotor::default();
+                    replan |= !joint.used;
                 }
             }
             joint.written = motor;
         }
-        self.joints.retain(|j| j.used || j.written.is_some());
+        if replan {
+            self.invalidate();
+        }
     }
 
     /// The torques of the last [`Self::write`] its motors do not carry: `(load slot, torque)`
@@ -329,6 +336,35 @@ impl ImpulseDrive {
             .iter()
             .filter(|j| j.remainder != 0.0)
             .flat_map(|j| [(j.slots.1, j.remainder), (j.slots.0, -j.remainder)])
+    }
+}
+
+impl DrivenJoint {
+    /// Leaves the joint to a motor the user set on it since the last write: this step's torque
+    /// goes to the bodies, and the muscles' paths over it to body forces from the next plan on.
+    fn give_up(&mut self) {
+        self.written = None;
+        if self.used && all_finite([self.tau]) {
+            self.remainder = self.tau;
+        }
+    }
+}
+
+/// `true` if the joint's angular motor is `written` (the set's last write, `None` for none), its
+/// warm-start impulse aside: anything else is a motor of the user's own.
+fn holds(data: &GenericJoint, written: Option<JointMotor>) -> bool {
+    let driven = data.motor_axes.contains(JointAxesMask::ANG_X);
+    let held = data.motors[JointAxis::AngX as usize];
+    match written {
+        Some(m) => {
+            driven
+                && held
+                    == JointMotor {
+                        impulse: held.impulse,
+                        ..m
+                    }
+        }
+        None => !driven,
     }
 }
 

@@ -1,7 +1,7 @@
 //! The velocity motors the muscles write on impulse joints: what they hold, that they go when the
-//! muscles do or the joint moves to other bodies, that a motor of the user's own is left alone,
-//! and that the paths they are made from (evaluated in the joints' frames) are the world-space
-//! ones.
+//! muscles do (and leave the other joints theirs) or the joint moves to other bodies, that a
+//! motor of the user's own (set before or while the muscles drive the joint) is left alone, and
+//! that the paths they are made from (evaluated in the joints' frames) are the world-space ones.
 
 mod common;
 
@@ -98,6 +98,70 @@ fn a_motor_of_the_users_own_is_left_alone_and_its_muscles_push_on_the_bodies() {
     let base = &world.bodies[arm.bodies[0]];
     assert!(base.user_force() != Vector::ZERO || base.user_torque() != 0.0);
     // The other joint is the muscles'.
+    assert!(motor(&world, &arm, 1).is_some_and(|m| m.damping > 0.0));
+}
+
+#[test]
+fn a_motor_the_user_sets_on_a_driven_joint_is_left_alone_from_then_on() {
+    let mine = JointMotor {
+        target_vel: -0.5,
+        damping: 2.0,
+        max_force: 4.0,
+        ..JointMotor::default()
+    };
+    let (mut world, mut muscles, arm) = arm(None);
+    frames(&mut world, &mut muscles, 30);
+    assert!(motor(&world, &arm, 0).is_some_and(|m| m.damping > 0.0));
+    let base = arm.bodies[0];
+    assert_eq!(world.bodies[base].user_torque(), 0.0);
+    let joint = world.impulse_joints.get_mut(handle(&arm, 0), true).unwrap();
+    joint.data.motors[JointAxis::AngX as usize] = mine;
+    for frame in 0..30 {
+        muscles.step_world(&mut world).unwrap();
+        let held = motor(&world, &arm, 0).unwrap();
+        assert_eq!(
+            JointMotor {
+                impulse: 0.0,
+                ..held
+            },
+            mine,
+            "frame {frame}"
+        );
+        // From the first step on, the base muscles' torque acts on the bodies.
+        let pushed = &world.bodies[base];
+        assert!(pushed.user_force() != Vector::ZERO || pushed.user_torque() != 0.0);
+        world.step();
+    }
+    // The other joint is still the muscles'.
+    assert!(motor(&world, &arm, 1).is_some_and(|m| m.damping > 0.0));
+}
+
+#[test]
+fn a_joint_that_loses_its_muscles_leaves_the_other_joints_their_paths() {
+    let (mut world, mut muscles, arm) = arm(None);
+    // Keeps the base referenced once its muscles are gone: both points on it, no joint.
+    let on_base = MuscleBuilder::new("on the base")
+        .attach(arm.base, Vector::new(0.1, 0.0))
+        .attach(arm.base, Vector::new(-0.1, 0.0))
+        .build(&world.bodies)
+        .unwrap();
+    muscles.insert(on_base);
+    frames(&mut world, &mut muscles, 30);
+    // The shoulder's muscles go; the elbow's stay, on bodies still in use.
+    for &m in &arm.muscles[..2] {
+        muscles.remove(m);
+    }
+    for frame in 0..30 {
+        muscles.step_world(&mut world).unwrap();
+        for &m in &arm.muscles[2..] {
+            let muscle = &muscles[m];
+            let (length, _) = world_space_spindle(&world, muscle);
+            let what = format!("{} at frame {frame}", muscle.name());
+            assert_close(&what, muscle.spindle().length_m, length, tol(1e-13, 1e-5));
+        }
+        world.step();
+    }
+    assert_eq!(motor(&world, &arm, 0), None);
     assert!(motor(&world, &arm, 1).is_some_and(|m| m.damping > 0.0));
 }
 
