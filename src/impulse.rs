@@ -19,7 +19,8 @@
 //! and step, then per segment one point moved into that frame. Lengths and velocities are
 //! rigid-motion invariant, so they are the world-space ones to rounding, joint drift included.
 //! A joint's anchor is read when the paths are planned (joints or muscles added or removed, or a
-//! driven joint moved to other bodies).
+//! driven joint disabled or moved to other bodies). A disabled joint carries no motor: its
+//! muscles push on the bodies, and take the joint back at a later plan once it is enabled.
 //!
 //! The muscle's forces at its points equal that torque pair plus a force pair at the joint,
 //! which the joint takes up; so the motion is the muscle's. A joint with a motor of the user's
@@ -95,12 +96,13 @@ pub(crate) struct ImpulseDrive {
 
 impl ImpulseDrive {
     /// `true` if the paths must be planned again for `impulse_joints`: joints were added or
-    /// removed, or a driven joint is gone or joins other bodies (`ImpulseJointSet::set_bodies`).
+    /// removed, or a driven joint is gone, disabled or joins other bodies
+    /// (`ImpulseJointSet::set_bodies`).
     pub(crate) fn needs_plan(&self, impulse_joints: &ImpulseJointSet) -> bool {
         let moved = |j: &DrivenJoint| {
-            impulse_joints
-                .get(j.handle)
-                .is_none_or(|joint| (joint.body1(), joint.body2()) != (j.body1, j.body2))
+            impulse_joints.get(j.handle).is_none_or(|joint| {
+                (joint.body1(), joint.body2()) != (j.body1, j.body2) || !joint.data.is_enabled()
+            })
         };
         self.planned_joint_count != Some(impulse_joints.len())
             || self.joints.iter().any(|j| j.used && moved(j))
@@ -125,7 +127,7 @@ impl ImpulseDrive {
 
     /// The path of a muscle with `attachments` (in order: body, load slot, point in the body's
     /// frame), if it spans at least one joint and every segment lies on one body or spans one
-    /// revolute impulse joint the set may drive.
+    /// enabled revolute impulse joint the set may drive.
     pub(crate) fn plan_path(
         &mut self,
         impulse_joints: &ImpulseJointSet,
@@ -139,9 +141,9 @@ impl ImpulseDrive {
                 fixed_length_m += (point_b - point_a).length();
                 continue;
             }
-            let (handle, joint) = impulse_joints
-                .joints_between(a, b)
-                .find(|(_, j)| j.data.locked_axes == JointAxesMask::LOCKED_REVOLUTE_AXES)?;
+            let (handle, joint) = impulse_joints.joints_between(a, b).find(|(_, j)| {
+                j.data.locked_axes == JointAxesMask::LOCKED_REVOLUTE_AXES && j.data.is_enabled()
+            })?;
             // The load table may have been made again since the joint was first planned: its
             // slots, bodies and anchor are taken afresh.
             let slots = if joint.body1() == a {

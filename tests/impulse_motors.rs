@@ -1,7 +1,8 @@
 //! The velocity motors the muscles write on impulse joints: what they hold, that they go when the
-//! muscles do (and leave the other joints theirs) or the joint moves to other bodies, that a
-//! motor of the user's own (set before or while the muscles drive the joint) is left alone, and
-//! that the paths they are made from (evaluated in the joints' frames) are the world-space ones.
+//! muscles do (and leave the other joints theirs) or the joint is disabled or moves to other
+//! bodies, that a motor of the user's own (set before or while the muscles drive the joint) is
+//! left alone, and that the paths they are made from (evaluated in the joints' frames) are the
+//! world-space ones.
 
 mod common;
 
@@ -163,6 +164,40 @@ fn a_joint_that_loses_its_muscles_leaves_the_other_joints_their_paths() {
     }
     assert_eq!(motor(&world, &arm, 0), None);
     assert!(motor(&world, &arm, 1).is_some_and(|m| m.damping > 0.0));
+}
+
+#[test]
+fn a_disabled_joint_is_no_longer_driven_and_its_muscles_push_on_their_bodies() {
+    let (mut world, mut muscles, arm) = arm(None);
+    frames(&mut world, &mut muscles, 30);
+    let forearm = arm.bodies[1];
+    assert_eq!(world.bodies[forearm].user_force(), Vector::ZERO);
+    let elbow = world.impulse_joints.get_mut(handle(&arm, 1), true).unwrap();
+    elbow.data.set_enabled(false);
+    frames(&mut world, &mut muscles, 1);
+    assert_eq!(
+        motor(&world, &arm, 1),
+        None,
+        "the disabled joint keeps the muscles' motor"
+    );
+    let pushed = &world.bodies[forearm];
+    assert!(
+        pushed.user_force() != Vector::ZERO,
+        "the elbow muscles no longer pull"
+    );
+    assert!(motor(&world, &arm, 0).is_some_and(|m| m.damping > 0.0));
+    // Enabled again, the joint is the muscles' from the next plan on (here: a muscle added).
+    let elbow = world.impulse_joints.get_mut(handle(&arm, 1), true).unwrap();
+    elbow.data.set_enabled(true);
+    let on_base = MuscleBuilder::new("on the base")
+        .attach(arm.base, Vector::new(0.1, 0.0))
+        .attach(arm.base, Vector::new(-0.1, 0.0))
+        .build(&world.bodies)
+        .unwrap();
+    muscles.insert(on_base);
+    frames(&mut world, &mut muscles, 1);
+    assert!(motor(&world, &arm, 1).is_some_and(|m| m.damping > 0.0));
+    assert_eq!(world.bodies[forearm].user_force(), Vector::ZERO);
 }
 
 #[test]
