@@ -35,6 +35,7 @@ use crate::rapier::dynamics::{
     GenericJoint, ImpulseJointHandle, ImpulseJointSet, JointAxesMask, JointAxis, JointMotor,
     MotorModel, RigidBodyHandle,
 };
+use serde::{Deserialize, Serialize};
 
 /// One segment of a muscle path that spans an impulse revolute joint.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -59,38 +60,48 @@ pub(crate) struct ImpulsePath {
     hinges: Vec<ImpulseHinge>,
 }
 
-/// One impulse joint the muscles drive.
-#[derive(Clone, Debug, PartialEq)]
+/// One impulse joint the muscles drive. Saved: the joint and the motor the set wrote on it, so
+/// that a restored set knows that motor as its own; the rest is made again by the next plan.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 struct DrivenJoint {
     handle: ImpulseJointHandle,
     body1: RigidBodyHandle,
     body2: RigidBodyHandle,
     /// The two bodies' slots in the muscle set's load table (the plan is made again whenever
     /// that table is).
+    #[serde(skip)]
     slots: (usize, usize),
     /// The joint anchor on the second body, in its frame, m.
+    #[serde(skip)]
     anchor2: Vector,
     /// This step: the second body's pose and motion in the first body's frame, and the anchor
     /// there (m); `None` if a body is gone or no muscle uses the joint.
+    #[serde(skip)]
     relative: Option<(MovingFrame, Vector)>,
     /// This step's sums: torque on the second body relative to the first (N m) and stiffness
     /// (N m/rad).
+    #[serde(skip)]
     tau: Real,
+    #[serde(skip)]
     stiffness: Real,
     /// The motor the set last wrote (its warm-start impulse left at 0: Rapier's own).
     written: Option<JointMotor>,
     /// The torque of the last write the motor does not carry, N m (on the second body; its
     /// opposite on the first).
+    #[serde(skip)]
     remainder: Real,
     /// Still used by a muscle (joints no muscle uses get their motor removed, then dropped).
+    #[serde(skip)]
     used: bool,
 }
 
-/// The impulse joints the muscles drive, and the per-step sums for them.
-#[derive(Clone, Debug, Default)]
+/// The impulse joints the muscles drive, and the per-step sums for them. A restored drive makes
+/// a new plan at its first step.
+#[derive(Clone, Debug, Default, Serialize, Deserialize)]
 pub(crate) struct ImpulseDrive {
     joints: Vec<DrivenJoint>,
     /// The number of impulse joints when the paths were planned (a change makes a new plan).
+    #[serde(skip)]
     planned_joint_count: Option<usize>,
 }
 

@@ -1,8 +1,8 @@
 //! The velocity motors the muscles write on impulse joints: what they hold, that they go when the
 //! muscles do (and leave the other joints theirs) or the joint is disabled or moves to other
 //! bodies, that a motor of the user's own (set before or while the muscles drive the joint) is
-//! left alone, and that the paths they are made from (evaluated in the joints' frames) are the
-//! world-space ones.
+//! left alone, that a saved set knows its motors when restored, and that the paths they are made
+//! from (evaluated in the joints' frames) are the world-space ones.
 
 mod common;
 
@@ -198,6 +198,40 @@ fn a_disabled_joint_is_no_longer_driven_and_its_muscles_push_on_their_bodies() {
     frames(&mut world, &mut muscles, 1);
     assert!(motor(&world, &arm, 1).is_some_and(|m| m.damping > 0.0));
     assert_eq!(world.bodies[forearm].user_force(), Vector::ZERO);
+}
+
+#[test]
+fn a_saved_world_and_muscle_set_continue_bit_identically() {
+    let (mut world, mut muscles, arm) = arm(None);
+    frames(&mut world, &mut muscles, 30);
+    let saved = (
+        serde_json::to_string(&world).unwrap(),
+        serde_json::to_string(&muscles).unwrap(),
+    );
+    let mut restored_world: PhysicsWorld = serde_json::from_str(&saved.0).unwrap();
+    let mut restored: MuscleSet = serde_json::from_str(&saved.1).unwrap();
+    // The restored set knows the motors on the joints as its own: it keeps driving them.
+    for frame in 0..60 {
+        muscles.step_world(&mut world).unwrap();
+        restored.step_world(&mut restored_world).unwrap();
+        for (&body, what) in arm.bodies.iter().zip(["base limb", "outer limb"]) {
+            let (a, b) = (&world.bodies[body], &restored_world.bodies[body]);
+            assert_eq!(
+                b.user_force(),
+                Vector::ZERO,
+                "{what} pushed at frame {frame}"
+            );
+            assert_eq!(a.position(), b.position(), "{what} at frame {frame}");
+        }
+        for joint in 0..2 {
+            assert_eq!(
+                motor(&world, &arm, joint),
+                motor(&restored_world, &arm, joint)
+            );
+        }
+        world.step();
+        restored_world.step();
+    }
 }
 
 #[test]

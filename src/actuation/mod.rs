@@ -116,8 +116,9 @@ pub(crate) struct Actuation {
     /// This step's sums per driven multibody of the plan.
     #[serde(skip)]
     driven: Vec<DrivenStep>,
-    /// The impulse joints the muscles drive (planned again after a restore).
-    #[serde(skip)]
+    /// The impulse joints the muscles drive and the motors the set wrote on them (the plan is
+    /// made again after a restore).
+    #[serde(default)]
     impulse: ImpulseDrive,
 }
 
