@@ -1,8 +1,8 @@
 //! The velocity motors the muscles write on impulse joints: what they hold, that they go when the
-//! muscles do (and leave the other joints theirs) or the joint is disabled or moves to other
-//! bodies, that a motor of the user's own (set before or while the muscles drive the joint) is
-//! left alone, that a saved set knows its motors when restored, and that the paths they are made
-//! from (evaluated in the joints' frames) are the world-space ones.
+//! muscles do (and leave the other joints theirs) or the joint is removed, disabled or moved to
+//! other bodies, that a motor of the user's own (set before or while the muscles drive the
+//! joint) is left alone, that a saved set knows its motors when restored, and that the paths
+//! they are made from (evaluated in the joints' frames) are the world-space ones.
 
 mod common;
 
@@ -232,6 +232,22 @@ fn a_saved_world_and_muscle_set_continue_bit_identically() {
         world.step();
         restored_world.step();
     }
+}
+
+#[test]
+fn muscles_over_a_removed_joint_push_on_their_bodies() {
+    let (mut world, mut muscles, arm) = arm(None);
+    frames(&mut world, &mut muscles, 30);
+    let forearm = arm.bodies[1];
+    assert_eq!(world.bodies[forearm].user_force(), Vector::ZERO);
+    world.impulse_joints.remove(handle(&arm, 1), true);
+    frames(&mut world, &mut muscles, 1);
+    let pushed = &world.bodies[forearm];
+    assert!(
+        pushed.user_force() != Vector::ZERO,
+        "the elbow muscles no longer pull"
+    );
+    assert!(motor(&world, &arm, 0).is_some_and(|m| m.damping > 0.0));
 }
 
 #[test]
