@@ -41,6 +41,16 @@ fn motor(world: &PhysicsWorld, arm: &GameArm, joint: usize) -> Option<JointMotor
         .then(|| data.motors[JointAxis::AngX as usize])
 }
 
+/// A muscle with both points on the arm's base: no joint, no net force (it keeps the base in use).
+fn insert_muscle_on_base(world: &PhysicsWorld, muscles: &mut MuscleSet, arm: &GameArm) {
+    let on_base = MuscleBuilder::new("on the base")
+        .attach(arm.base, Vector::new(0.1, 0.0))
+        .attach(arm.base, Vector::new(-0.1, 0.0))
+        .build(&world.bodies)
+        .unwrap();
+    muscles.insert(on_base);
+}
+
 fn frames(world: &mut PhysicsWorld, muscles: &mut MuscleSet, n: usize) {
     for _ in 0..n {
         muscles.step_world(world).unwrap();
@@ -140,13 +150,8 @@ fn a_motor_the_user_sets_on_a_driven_joint_is_left_alone_from_then_on() {
 #[test]
 fn a_joint_that_loses_its_muscles_leaves_the_other_joints_their_paths() {
     let (mut world, mut muscles, arm) = arm(None);
-    // Keeps the base referenced once its muscles are gone: both points on it, no joint.
-    let on_base = MuscleBuilder::new("on the base")
-        .attach(arm.base, Vector::new(0.1, 0.0))
-        .attach(arm.base, Vector::new(-0.1, 0.0))
-        .build(&world.bodies)
-        .unwrap();
-    muscles.insert(on_base);
+    // Keeps the base in use once its muscles are gone.
+    insert_muscle_on_base(&world, &mut muscles, &arm);
     frames(&mut world, &mut muscles, 30);
     // The shoulder's muscles go; the elbow's stay, on bodies still in use.
     for &m in &arm.muscles[..2] {
@@ -189,12 +194,7 @@ fn a_disabled_joint_is_no_longer_driven_and_its_muscles_push_on_their_bodies() {
     // Enabled again, the joint is the muscles' from the next plan on (here: a muscle added).
     let elbow = world.impulse_joints.get_mut(handle(&arm, 1), true).unwrap();
     elbow.data.set_enabled(true);
-    let on_base = MuscleBuilder::new("on the base")
-        .attach(arm.base, Vector::new(0.1, 0.0))
-        .attach(arm.base, Vector::new(-0.1, 0.0))
-        .build(&world.bodies)
-        .unwrap();
-    muscles.insert(on_base);
+    insert_muscle_on_base(&world, &mut muscles, &arm);
     frames(&mut world, &mut muscles, 1);
     assert!(motor(&world, &arm, 1).is_some_and(|m| m.damping > 0.0));
     assert_eq!(world.bodies[forearm].user_force(), Vector::ZERO);
