@@ -244,8 +244,9 @@ fn the_stability_map_has_no_blow_up() {
                             outcome.tension_max <= 2.0 * bound,
                             "{kind:?} x{strength} {limb_mass_kg} kg dt {dt_secs} it {iterations}: {outcome:?}"
                         );
+                        // A row of the map in docs/game-worlds.md.
                         rows.push(format!(
-                            "{kind:?} x{strength} {limb_mass_kg} kg dt 1/{:.0} it {iterations}: rate {:.1e} rad/s, T_max / bound {:.2}",
+                            "| {kind:?} | x{strength} | {limb_mass_kg} kg | 1/{:.0} s | {iterations} | {:.1e} | {:.2} |",
                             1.0 / dt_secs,
                             outcome.pose_rate_last_second,
                             outcome.tension_max / bound
