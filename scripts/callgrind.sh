@@ -31,3 +31,17 @@ per_iteration() {
     b=$(instructions "$function" "${@/#\{n\}/$long}")
     echo $(((b - a) / (long - short)))
 }
+
+# game_loop_binary impulse|multibody [--f32]: the arguments of the game-world scripts. Sets KIND
+# and builds benches/game_loop.rs (the f32 build in target/f32 with --f32) into $bin.
+game_loop_binary() {
+    local usage="usage: $0 impulse|multibody [--f32]" build=()
+    case "${1:-}" in impulse | multibody) ;; *) echo "$usage" >&2; exit 2 ;; esac
+    KIND=$1
+    case "${2:-}" in
+    "") ;;
+    --f32) build=(--no-default-features --features f32 --target-dir target/f32) ;;
+    *) echo "$usage" >&2; exit 2 ;;
+    esac
+    bin=$(bench_binary game_loop "${build[@]}")
+}

@@ -11,17 +11,8 @@
 # (what games use; in target/f32).
 set -euo pipefail
 cd "$(dirname "$0")/.."
-usage="usage: $0 impulse|multibody [--f32]"
-case "${1:-}" in impulse | multibody) ;; *) echo "$usage" >&2; exit 2 ;; esac
-KIND=$1
-build=()
-case "${2:-}" in
-"") ;;
---f32) build=(--no-default-features --features f32 --target-dir target/f32) ;;
-*) echo "$usage" >&2; exit 2 ;;
-esac
 source scripts/callgrind.sh
-bin=$(bench_binary game_loop "${build[@]}")
+game_loop_binary "$@"
 
 # per_frame MODE [FUNCTION]: instructions per frame (inside FUNCTION only, if given)
 per_frame() {

@@ -12,17 +12,8 @@
 # is (count over 200 frames - count over 50 frames) / 150, so set-up and warm-up cancel.
 set -euo pipefail
 cd "$(dirname "$0")/.."
-usage="usage: $0 impulse|multibody [--f32]"
-case "${1:-}" in impulse | multibody) ;; *) echo "$usage" >&2; exit 2 ;; esac
-KIND=$1
-build=()
-case "${2:-}" in
-"") ;;
---f32) build=(--no-default-features --features f32 --target-dir target/f32) ;;
-*) echo "$usage" >&2; exit 2 ;;
-esac
 source scripts/callgrind.sh
-bin=$(bench_binary game_loop "${build[@]}")
+game_loop_binary "$@"
 out=$(mktemp -d)
 trap 'rm -rf "$out"' EXIT
 
