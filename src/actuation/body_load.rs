@@ -77,7 +77,7 @@ impl BodyLoad {
 
     /// Reads the body for this step (its pose and motion only if a world-space path uses it)
     /// and clears the sums.
-    #[inline]
+    #[inline(always)]
     pub(super) fn read(
         &mut self,
         bodies: &RigidBodySet,

@@ -486,9 +486,9 @@ impl Muscle {
     /// tension's slope in the length over the step (N/m) if `implicit`, else zero.
     #[inline]
     fn advance(&mut self, dt_secs: Real, implicit: bool) -> Real {
-        let hill = match self.hill_step {
+        let hill = match &self.hill_step {
             Some(step) if step.dt_secs() == dt_secs => step,
-            _ => *self.hill_step.insert(HillStep::new(self.params, dt_secs)),
+            _ => &*self.hill_step.insert(HillStep::new(self.params, dt_secs)),
         };
         let stretch = self.spindle.length_m - self.rest_length_m;
         let (tension, slope) = if implicit {
