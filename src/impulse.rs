@@ -167,7 +167,7 @@ impl ImpulseDrive {
             let known = self.joints.iter().position(|j| j.handle == handle);
             if !holds(
                 &joint.data,
-                known.and_then(|entry| self.joints[entry].written),
+                known.and_then(|entry| self.joints[entry].written.as_ref()),
             ) {
                 // The user's own motor: not ours to write.
                 return None;
@@ -301,7 +301,7 @@ impl ImpulseDrive {
                 let Some(current) = impulse_joints.get(joint.handle) else {
                     continue;
                 };
-                if holds(&current.data, joint.written) {
+                if holds(&current.data, joint.written.as_ref()) {
                     if all_finite([remainder]) {
                         joint.remainder = remainder;
                     }
@@ -317,7 +317,7 @@ impl ImpulseDrive {
                 continue;
             };
             let data = &mut target.data;
-            if !holds(data, joint.written) {
+            if !holds(data, joint.written.as_ref()) {
                 joint.give_up();
                 replan = true;
                 continue;
@@ -365,16 +365,16 @@ impl DrivenJoint {
 
 /// `true` if the joint's angular motor is `written` (the set's last write, `None` for none), its
 /// warm-start impulse aside: anything else is a motor of the user's own.
-fn holds(data: &GenericJoint, written: Option<JointMotor>) -> bool {
+fn holds(data: &GenericJoint, written: Option<&JointMotor>) -> bool {
     let driven = data.motor_axes.contains(JointAxesMask::ANG_X);
-    let held = data.motors[JointAxis::AngX as usize];
+    let held = &data.motors[JointAxis::AngX as usize];
     match written {
         Some(m) => {
             driven
-                && held
+                && *held
                     == JointMotor {
                         impulse: held.impulse,
-                        ..m
+                        ..*m
                     }
         }
         None => !driven,
