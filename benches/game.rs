@@ -17,9 +17,10 @@ mod common;
 
 use common::game_world::{drive, hand_torques, remove_muscle_drives, world_of_arms};
 use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion};
-use rapier_muscles::analysis::controller::{ArmModel, GoalController};
+use rapier_muscles::analysis::controller::GoalController;
 use rapier_muscles::arm::{two_dof, GameArmBuilder, JointKind};
 use rapier_muscles::math::Real;
+use rapier_muscles::model::ArmModel;
 use rapier_muscles::muscle::MuscleSet;
 use rapier_muscles::rapier::prelude::*;
 use std::hint::black_box;

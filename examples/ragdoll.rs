@@ -13,9 +13,10 @@
 //! `cargo run --release --example ragdoll`
 #![allow(clippy::unnecessary_cast)] // casts are needed in the f32 build
 
-use rapier_muscles::analysis::controller::{ArmModel, GoalController};
+use rapier_muscles::analysis::controller::GoalController;
 use rapier_muscles::arm::{two_dof, GameArmBuilder, JointKind};
 use rapier_muscles::math::{Real, Vector};
+use rapier_muscles::model::ArmModel;
 use rapier_muscles::muscle::MuscleSet;
 use rapier_muscles::rapier::prelude::*;
 use std::process::ExitCode;

@@ -1,24 +1,18 @@
-//! The names most programs need: `use rapier_muscles::prelude::*;` next to Rapier's own prelude.
+//! The game layer's names: `use rapier_muscles::prelude::*;` next to Rapier's own prelude.
 //!
 //! Muscles in your world ([`MuscleSet`], [`MuscleBuilder`], [`GameArmBuilder`]), how they drive
-//! it ([`Coupling`], [`ForceChannel`], [`MissingBodyPolicy`]), the runtime controllers
-//! ([`GoalController`] on an [`ArmModel`], [`PpsController`]) and the paper's analysis on a
-//! [`Rig`] (rest states, stiffness, static equilibria).
+//! it ([`Coupling`], [`ForceChannel`], [`MissingBodyPolicy`]), the arm's static model
+//! ([`ArmModel`]) and the runtime controllers ([`GoalController`], [`PpsController`]). The
+//! paper's protocol ([`crate::arm::Rig`], rest states, sweeps, PPS tables, the audit) lives in
+//! [`crate::analysis`] and [`crate::arm`].
 
 pub use crate::actuation::{Coupling, ForceChannel};
-pub use crate::analysis::controller::{
-    ArmModel, ControlOutput, ControllerError, GoalController, ModelRest,
-};
-pub use crate::analysis::pps::{calibrate, calibrate_model, CalibrationSettings, PpsController};
-pub use crate::analysis::{
-    simulate_to_rest, solve_equilibrium, stiffness_at, RestCriterion, RestState, Stiffness,
-};
-pub use crate::arm::{preset, ArmSpec, Rig, RigError};
+pub use crate::analysis::controller::{ControlOutput, GoalController};
+pub use crate::analysis::pps::PpsController;
 pub use crate::arm::{GameArm, GameArmBuilder, GameJoint, JointKind};
-pub use crate::error::{MuscleError, ParameterError};
+pub use crate::error::MuscleError;
 pub use crate::hill::HillParams;
-pub use crate::math::{Real, Vector};
+pub use crate::model::{ArmModel, ModelError};
 pub use crate::muscle::{
     MissingBodyPolicy, Muscle, MuscleBuilder, MuscleHandle, MuscleSet, RestLength, Spindle,
 };
-pub use crate::path::Attachment;

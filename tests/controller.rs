@@ -6,11 +6,12 @@
 mod common;
 
 use common::game::game_arm_of;
-use rapier_muscles::analysis::controller::{ArmModel, ControllerError, GoalController};
+use rapier_muscles::analysis::controller::GoalController;
 use rapier_muscles::analysis::inverse::{inverse, InverseSettings};
-use rapier_muscles::analysis::{solve_equilibrium, SolverSettings};
+use rapier_muscles::analysis::{solve_equilibrium, SolverSettings, Stability};
 use rapier_muscles::arm::{preset, GameArm, GameArmBuilder, GameJoint, JointKind, Rig};
 use rapier_muscles::math::{Real, Vector};
+use rapier_muscles::model::{ArmModel, ModelError};
 use rapier_muscles::muscle::MuscleSet;
 use rapier_muscles::rapier::math::{Pose, Rotation};
 use rapier_muscles::rapier::prelude::*;
@@ -52,7 +53,8 @@ fn model_and_rest(
 fn the_static_model_of_a_world_arm_balances_at_its_simulated_rest() {
     let (mut world, mut muscles, arm) = game_arm();
     let (model, rest) = model_and_rest(&mut world, &mut muscles, &arm);
-    let (torques, stiffness) = model.static_state(&rest, &ACTIVATIONS);
+    let model_state = model.state(&rest, &ACTIVATIONS).unwrap();
+    let (torques, stiffness) = (model_state.torques_nm, model_state.stiffness.diagonal());
     // Gravity alone is about 0.96 * 9.81 * 0.6 = 5.7 N m on the base joint.
     let tolerance = if cfg!(feature = "f64") { 1e-9 } else { 1e-3 };
     for t in &torques {
@@ -77,8 +79,13 @@ fn the_static_rest_of_a_world_arm_is_where_it_comes_to_rest_on_both_joint_kinds(
         let (mut world, mut muscles, arm) = game_arm_of(kind);
         world.integration_parameters.num_internal_pgs_iterations = pgs_iterations;
         let (model, simulated) = model_and_rest(&mut world, &mut muscles, &arm);
-        let solved = model.rest(&ACTIVATIONS, &[0.0, 0.0]);
-        assert!(solved.converged && solved.stable, "{solved:?}");
+        let solved = model
+            .equilibrium(&ACTIVATIONS, &[0.0, 0.0], &SolverSettings::default())
+            .unwrap();
+        assert!(
+            solved.converged && solved.stability == Stability::Stable,
+            "{solved:?}"
+        );
         let error = simulated
             .iter()
             .zip(&solved.angles_rad)
@@ -96,7 +103,8 @@ fn the_static_rest_of_a_world_arm_is_where_it_comes_to_rest_on_both_joint_kinds(
 fn the_inverse_of_a_rest_gives_back_its_activations_and_holds_when_simulated() {
     let (mut world, mut muscles, arm) = game_arm();
     let (model, rest) = model_and_rest(&mut world, &mut muscles, &arm);
-    let (_, stiffness) = model.static_state(&rest, &ACTIVATIONS);
+    let model_state = model.state(&rest, &ACTIVATIONS).unwrap();
+    let (_, stiffness) = (model_state.torques_nm, model_state.stiffness.diagonal());
     let goals: Vec<(Real, Real)> = rest.iter().copied().zip(stiffness).collect();
     let mut controller = GoalController::new(model);
     let output = controller.solve(&goals).unwrap();
@@ -140,7 +148,7 @@ fn the_controller_agrees_with_the_rigs_inverse_under_gravity() {
     let mut controller = GoalController::new(model);
     let output = controller.solve(&goals).unwrap();
     assert!(output.reachable, "{output:?}");
-    let lm = inverse(&mut rig, &goals, &InverseSettings::default()).unwrap();
+    let lm = inverse(&rig, &goals, &InverseSettings::default()).unwrap();
     let tolerance = if cfg!(feature = "f64") { 1e-8 } else { 1e-2 };
     for ((a, b), c) in output
         .activations
@@ -166,7 +174,8 @@ fn an_unreachable_goal_says_so_within_the_bounds_and_bad_goals_are_errors() {
     }
     assert_eq!(
         controller.solve(&[(0.2, -10.0)]).unwrap_err(),
-        ControllerError::WrongGoalCount {
+        ModelError::WrongCount {
+            what: "goals",
             got: 1,
             expected: 2
         }
@@ -175,7 +184,7 @@ fn an_unreachable_goal_says_so_within_the_bounds_and_bad_goals_are_errors() {
         controller
             .solve(&[(Real::NAN, -10.0), (0.0, -5.0)])
             .unwrap_err(),
-        ControllerError::NonFiniteGoal { index: 0 }
+        ModelError::NonFiniteGoal { index: 0 }
     );
 }
 
@@ -188,7 +197,7 @@ fn an_arm_on_a_moving_root_is_modelled_in_its_roots_frame() {
     world.bodies[arm.base].set_body_type(RigidBodyType::Dynamic, true);
     assert_eq!(
         ArmModel::new(&world, &muscles, &arm.joints, &arm.muscles).unwrap_err(),
-        ControllerError::FreeRoot
+        ModelError::FreeRoot
     );
     let mut model = ArmModel::on_moving_root(&world, &muscles, &arm.joints, &arm.muscles).unwrap();
     let turn = 0.7;
@@ -214,8 +223,13 @@ fn an_arm_on_a_moving_root_is_modelled_in_its_roots_frame() {
     )
     .unwrap();
     let pose = [0.3, -0.5];
-    let (torques, stiffness) = model.static_state(&pose, &ACTIVATIONS);
-    let (expected_torques, expected_stiffness) = unturned.static_state(&pose, &ACTIVATIONS);
+    let model_state = model.state(&pose, &ACTIVATIONS).unwrap();
+    let (torques, stiffness) = (model_state.torques_nm, model_state.stiffness.diagonal());
+    let unturned_state = unturned.state(&pose, &ACTIVATIONS).unwrap();
+    let (expected_torques, expected_stiffness) = (
+        unturned_state.torques_nm,
+        unturned_state.stiffness.diagonal(),
+    );
     // Sums of a few terms of tens of N m, each rounded to the precision's epsilon (about 2e-5
     // in f32 and 3e-14 in f64; measured 5e-6 and 3e-14).
     let tolerance: Real = if cfg!(feature = "f64") { 1e-12 } else { 2e-5 };
@@ -232,7 +246,7 @@ fn an_arm_on_a_moving_root_is_modelled_in_its_roots_frame() {
     world.remove_body(arm.base);
     assert_eq!(
         model.follow_root(&world).unwrap_err(),
-        ControllerError::MissingJoint { index: 0 }
+        ModelError::MissingRoot
     );
 }
 
@@ -249,9 +263,11 @@ fn a_rest_held_at_every_limit_is_stable_with_no_free_direction() {
         .unwrap();
     let model = ArmModel::new(&world, &muscles, &arm.joints, &arm.muscles).unwrap();
     let max = model.max_activations();
-    let rest = model.rest(&[max[0], 0.0], &[0.0]);
+    let rest = model
+        .equilibrium(&[max[0], 0.0], &[0.0], &SolverSettings::default())
+        .unwrap();
     assert_eq!(rest.at_limit, vec![true]);
-    assert!(rest.converged && rest.stable);
+    assert!(rest.converged && rest.stability == Stability::Stable);
     assert_eq!(rest.angles_rad, vec![0.1]);
     // Pushed into the upper limit: a positive static torque there.
     assert!(rest.torques_nm[0] > 0.0);

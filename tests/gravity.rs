@@ -5,6 +5,7 @@
 #![allow(clippy::unnecessary_cast)] // casts are needed in the f32 build
 #![allow(clippy::needless_range_loop)] // index loops read best over matrices
 
+mod common;
 use rapier_muscles::analysis::inverse::{inverse, InverseSettings};
 use rapier_muscles::analysis::{
     simulate_to_rest, solve_equilibrium, RestCriterion, SolverSettings, Stability,
@@ -33,7 +34,7 @@ const ANGLE_TOLERANCE: Real = if cfg!(feature = "f64") { 1e-8 } else { 1e-4 };
 #[cfg(feature = "f64")]
 mod exact {
     use super::*;
-    use rapier_muscles::analysis::{finite_difference_stiffness, stiffness_at};
+    use crate::common::stiffness::finite_difference_stiffness;
     use rapier_muscles::path::center_of_mass_in_world;
 
     /// Potential energy `-sum m g . p_com`, J, at `angles`.
@@ -89,7 +90,7 @@ mod exact {
         {
             rig.set_activations(activations).unwrap();
             rig.set_joint_angles(&pose).unwrap();
-            let analytic = stiffness_at(&rig).unwrap();
+            let analytic = rig.static_state().unwrap().stiffness;
             assert!(analytic.gravity.iter().flatten().any(|k| k.abs() > 1e-3));
             let numeric = finite_difference_stiffness(&mut rig, &pose, 1e-3).unwrap();
             let scale = analytic
@@ -150,7 +151,7 @@ fn the_inverse_under_gravity_reaches_its_goal_when_simulated() {
     let goals: Vec<(Real, Real)> = (0..2)
         .map(|j| (source.angles_rad[j], source.stiffness.matrix[j][j]))
         .collect();
-    let found = inverse(&mut rig, &goals, &InverseSettings::default()).unwrap();
+    let found = inverse(&rig, &goals, &InverseSettings::default()).unwrap();
     assert!(found.reachable, "{found:?}");
     let rest = simulate_to_rest(
         &mut rig,

@@ -143,7 +143,7 @@ mod precise {
             let mut rig = Rig::from_spec(&spec).unwrap();
             for goal in &goals {
                 let wanted = joint_goals(goal);
-                let inv = inverse(&mut rig, &wanted, &InverseSettings::default()).unwrap();
+                let inv = inverse(&rig, &wanted, &InverseSettings::default()).unwrap();
                 assert!(inv.reachable, "{arm}: {wanted:?} -> {:?}", inv.reached);
                 // Checked in the physics world: run the activations to rest.
                 let sim =
@@ -167,9 +167,9 @@ mod precise {
     #[test]
     fn unreachable_goals_are_reported_with_the_nearest_reachable_point() {
         let spec = preset("one-dof").unwrap();
-        let mut rig = Rig::from_spec(&spec).unwrap();
+        let rig = Rig::from_spec(&spec).unwrap();
         // Much stiffer than any activation can make the arm (the envelope ends near -0.085).
-        let inv = inverse(&mut rig, &[(0.5, -0.2)], &InverseSettings::default()).unwrap();
+        let inv = inverse(&rig, &[(0.5, -0.2)], &InverseSettings::default()).unwrap();
         assert!(!inv.reachable);
         assert!(
             inv.reached[0].1 > -0.1 && inv.reached[0].1 < -0.05,
@@ -177,7 +177,7 @@ mod precise {
         );
         assert!(inv.activations.iter().all(|a| (0.0..=1.0).contains(a)));
         // An angle beyond what the muscles can pull to.
-        let inv = inverse(&mut rig, &[(1.4, -0.03)], &InverseSettings::default()).unwrap();
+        let inv = inverse(&rig, &[(1.4, -0.03)], &InverseSettings::default()).unwrap();
         assert!(!inv.reachable && inv.reached[0].0 < 1.0, "{inv:?}");
     }
 
@@ -187,9 +187,9 @@ mod precise {
         // taut set gives zero stiffness, so the linear solution cannot; all muscles off does.
         for arm in ["one-dof", "two-dof"] {
             let spec = preset(arm).unwrap();
-            let mut rig = Rig::from_spec(&spec).unwrap();
+            let rig = Rig::from_spec(&spec).unwrap();
             let goals = vec![(0.0, 0.0); spec.joints.len()];
-            let inv = inverse(&mut rig, &goals, &InverseSettings::default()).unwrap();
+            let inv = inverse(&rig, &goals, &InverseSettings::default()).unwrap();
             assert!(inv.reachable, "{arm}: {inv:?}");
             assert!(inv.activations.iter().all(|&a| a == 0.0), "{arm}: {inv:?}");
         }

@@ -3,11 +3,11 @@
 //! its goals as well as the spec's controller does.
 #![allow(clippy::unnecessary_cast)] // casts are needed in the f32 build
 
-use rapier_muscles::analysis::controller::ArmModel;
 use rapier_muscles::analysis::pps::{calibrate, calibrate_model, CalibrationSettings, PpsError};
 use rapier_muscles::analysis::{RestMethod, SweepSettings};
 use rapier_muscles::arm::{preset, ArmSpec, GameArmBuilder, JointKind};
 use rapier_muscles::math::Real;
+use rapier_muscles::model::ArmModel;
 use rapier_muscles::muscle::MuscleSet;
 use rapier_muscles::rapier::prelude::PhysicsWorld;
 

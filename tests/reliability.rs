@@ -103,7 +103,7 @@ fn stale_handles_and_bad_values_are_errors_that_change_nothing() {
         &Default::default()
     )
     .is_err());
-    assert!(rapier_muscles::analysis::stiffness_at(&rig).is_err());
+    assert!(rig.static_state().is_err());
     assert_eq!(rig.tensions().len(), 2);
     let _ = rapier_muscles::draw::arm_svg(&rig);
 }

@@ -1,6 +1,8 @@
 //! Stiffness, static equilibria and the paper's parameter claims, from the physics world.
 #![cfg(feature = "f64")]
 
+mod common;
+use common::stiffness::finite_difference_stiffness;
 use rapier_muscles::analysis::*;
 use rapier_muscles::arm::{preset, ArmSpec, MuscleParam, Rig};
 use std::f64::consts::FRAC_PI_2;

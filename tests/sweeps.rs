@@ -2,7 +2,6 @@
 //! geometry the analytic stiffness is built on.
 #![cfg(feature = "f64")]
 
-use rapier_muscles::analysis::geometry::path_derivatives;
 use rapier_muscles::analysis::*;
 use rapier_muscles::arm::{preset, MuscleParam, Rig};
 use std::sync::atomic::{AtomicUsize, Ordering};
@@ -185,14 +184,15 @@ fn path_gradient_matches_the_jacobian_moment_arms_and_the_hessian_matches_differ
     let mut rig = Rig::from_spec(&preset("two-dof-biarticular").unwrap()).unwrap();
     let pose = [0.7, -0.4];
     rig.set_joint_angles(&pose).unwrap();
-    let paths = path_derivatives(&rig);
+    let model = rig.model().unwrap();
+    let paths = model.geometry(&pose);
     let arms = rig.moment_arms().unwrap();
-    for (path, arm) in paths.iter().zip(&arms) {
+    for (m, arm) in arms.iter().enumerate() {
         for j in 0..2 {
             assert!(
-                (path.gradient[j] + arm[j]).abs() < 1e-15,
+                (paths.gradient(m)[j] + arm[j]).abs() < 1e-15,
                 "{:?} vs {:?}",
-                path.gradient,
+                paths.gradient(m),
                 arm
             );
         }
@@ -201,17 +201,15 @@ fn path_gradient_matches_the_jacobian_moment_arms_and_the_hessian_matches_differ
     for j in 0..2 {
         let mut plus = pose;
         plus[j] += h;
-        rig.set_joint_angles(&plus).unwrap();
-        let gp = path_derivatives(&rig);
+        let gp = model.geometry(&plus);
         let mut minus = pose;
         minus[j] -= h;
-        rig.set_joint_angles(&minus).unwrap();
-        let gm = path_derivatives(&rig);
-        for m in 0..paths.len() {
+        let gm = model.geometry(&minus);
+        for m in 0..arms.len() {
             for i in 0..2 {
-                let fd = (gp[m].gradient[i] - gm[m].gradient[i]) / (2.0 * h);
+                let fd = (gp.gradient(m)[i] - gm.gradient(m)[i]) / (2.0 * h);
                 assert!(
-                    (paths[m].hessian[i][j] - fd).abs() < 1e-8,
+                    (paths.hessian(m, i, j) - fd).abs() < 1e-8,
                     "muscle {m} [{i}][{j}]"
                 );
             }

@@ -1,17 +1,18 @@
 //! A goal controller for an arm in your own world: a wanted angle and stiffness per joint become
 //! activations, fast enough to run every frame for many arms.
 //!
-//! At a goal pose the static model ([`ArmModel`]) is linear in the activations: each taut muscle
-//! pulls with `T = g (Kp x + A)`, so the torque balance `sum_m -T_m dl_m/dq_j + G_j = 0` and the
-//! stiffness `k_jj = sum_m (-keff_m (dl_m/dq_j)^2 - T_m d^2l_m/dq_j^2) + Kg_jj` (see
-//! [`super::stiffness`], gravity included) are linear equations in `A`. They are solved by least
+//! At a goal pose the static model ([`ArmModel`]) is affine in the activations: each taut muscle
+//! pulls with `T = T0 + T1 A` and stiffens by `dT/dl = S0 + S1 A` (the linear Hill muscle:
+//! `T = g (Kp x + A)`, `dT/dl = keff`), so the torque balance `sum_m -T_m dl_m/dq_j + G_j = 0` and
+//! the stiffness `k_jj = sum_m (-dT_m/dl (dl_m/dq_j)^2 - T_m d^2l_m/dq_j^2) + Kg_jj` (see
+//! [`crate::model`], gravity included) are linear equations in `A`. They are solved by least
 //! squares with the bounds `0 <= A <= A_max` (an active set, started from the last solve's) and
 //! slack muscles taken out. The pose is the goal, so nothing is iterated over angles: the answer
 //! is exact for the static model, and the arm rests at the goal wherever that rest is stable.
 
-use super::arm_model::PoseGeometry;
-pub use super::arm_model::{ArmModel, ControllerError, ModelRest};
 use crate::math::{na, Real};
+use crate::model::steady_affine;
+use crate::model::{ArmModel, ModelError, PathGeometry};
 use crate::muscle::MuscleSet;
 
 /// The controller's answer for one set of goals.
@@ -35,7 +36,6 @@ pub const CONTROL_TOLERANCE: Real = if cfg!(feature = "f64") { 1e-9 } else { 1e-
 ///
 /// # Example
 /// ```
-/// use rapier_muscles::analysis::controller::{ArmModel, GoalController};
 /// use rapier_muscles::arm::{two_dof, GameArmBuilder, JointKind};
 /// use rapier_muscles::prelude::*;
 /// use rapier_muscles::rapier::prelude::*;
@@ -57,14 +57,28 @@ pub struct GoalController {
     model: ArmModel,
     /// The muscles held at a bound by the last solve: `Some(false)` at 0, `Some(true)` at max.
     held: Vec<Option<bool>>,
+    /// Muscles the controller leaves off (at 0) whatever the goals.
+    off: Vec<bool>,
 }
 
 impl GoalController {
     /// A controller for `model`.
     #[must_use]
     pub fn new(model: ArmModel) -> Self {
-        let held = vec![None; model.muscles.len()];
-        Self { model, held }
+        let held = vec![None; model.muscle_count()];
+        let off = vec![false; model.muscle_count()];
+        Self { model, held, off }
+    }
+
+    /// A controller that uses only the muscles `used` marks (the model's muscle order); the
+    /// others stay at 0 (their passive tension still counts).
+    #[must_use]
+    pub(crate) fn using(model: ArmModel, used: &[bool]) -> Self {
+        let mut controller = Self::new(model);
+        for (off, &used) in controller.off.iter_mut().zip(used) {
+            *off = !used;
+        }
+        controller
     }
 
     /// The arm's model.
@@ -81,10 +95,11 @@ impl GoalController {
     /// The activations that hold the arm at `goals` (per joint: angle in rad, stiffness
     /// `k_jj` in N m/rad, negative = restoring), or the nearest the bounds allow (least squares,
     /// torque in N m and stiffness in N m/rad weighed alike) with `reachable = false`.
-    pub fn solve(&mut self, goals: &[(Real, Real)]) -> Result<ControlOutput, ControllerError> {
+    pub fn solve(&mut self, goals: &[(Real, Real)]) -> Result<ControlOutput, ModelError> {
         let n = self.model.joint_count();
         if goals.len() != n {
-            return Err(ControllerError::WrongGoalCount {
+            return Err(ModelError::WrongCount {
+                what: "goals",
                 got: goals.len(),
                 expected: n,
             });
@@ -93,29 +108,34 @@ impl GoalController {
             .iter()
             .position(|g| !(g.0.is_finite() && g.1.is_finite()))
         {
-            return Err(ControllerError::NonFiniteGoal { index });
+            return Err(ModelError::NonFiniteGoal { index });
         }
         let angles: Vec<Real> = goals.iter().map(|g| g.0).collect();
-        let eval = self.model.evaluate(&angles);
+        let geometry = self.model.geometry_with(&angles, false);
         // Warm: the bounds the last answer held; if that does not reach the goals, cold.
-        let warm = self.solve_at(&eval, goals);
+        let warm = self.solve_at(&geometry, goals);
         if warm.reachable || self.held.iter().all(Option::is_none) {
             return Ok(warm);
         }
         self.held.iter_mut().for_each(|h| *h = None);
-        Ok(self.solve_at(&eval, goals))
+        Ok(self.solve_at(&geometry, goals))
     }
 
-    /// [`Self::solve`] at the goal pose's geometry `eval`, from the held bounds `self.held`.
-    fn solve_at(&mut self, eval: &PoseGeometry, goals: &[(Real, Real)]) -> ControlOutput {
+    /// [`Self::solve`] at the goal pose's geometry, from the held bounds `self.held`.
+    fn solve_at(&mut self, geometry: &PathGeometry, goals: &[(Real, Real)]) -> ControlOutput {
         let n = goals.len();
         let muscles = &self.model.muscles;
         let m = muscles.len();
-        let stretch: Vec<Real> = muscles
+        let affine: Vec<_> = muscles
             .iter()
-            .zip(&eval.muscles)
-            .map(|(muscle, (l, _, _))| l - muscle.rest_length_m)
+            .enumerate()
+            .map(|(k, muscle)| steady_affine(muscle, geometry.length_m(k)))
             .collect();
+        for (held, &off) in self.held.iter_mut().zip(&self.off) {
+            if off {
+                *held = Some(false);
+            }
+        }
         let mut activations = vec![0.0; m];
         for _ in 0..=m {
             for (k, held) in self.held.iter().enumerate() {
@@ -132,32 +152,33 @@ impl GoalController {
             let mut rows = na::DMatrix::<Real>::zeros(2 * n, free.len());
             let mut rhs = na::DVector::<Real>::zeros(2 * n);
             for j in 0..n {
-                rhs[j] = -eval.gravity[j].0;
-                rhs[n + j] = goals[j].1 - eval.gravity[j].1;
+                rhs[j] = -geometry.gravity_torque_nm(j);
+                rhs[n + j] = goals[j].1 - geometry.gravity_stiffness(j, j);
             }
-            for (k, muscle) in muscles.iter().enumerate() {
-                let (_, gradient, curvature) = &eval.muscles[k];
-                let base = muscle.gain * muscle.kp * stretch[k];
+            for (k, steady) in affine.iter().enumerate() {
+                let gradient = geometry.gradient(k);
                 let column = free.iter().position(|&f| f == k);
                 // A muscle held at 0 whose stretch cannot make it pull is slack: no terms.
-                let drive = muscle.kp * stretch[k] + activations[k];
-                if column.is_none() && drive <= 0.0 {
+                if column.is_none() && steady.tension_at(activations[k]) <= 0.0 {
                     continue;
                 }
-                let fixed_tension = base
-                    + muscle.gain
-                        * if column.is_some() {
-                            0.0
-                        } else {
-                            activations[k]
-                        };
+                let held_activation = if column.is_some() {
+                    0.0
+                } else {
+                    activations[k]
+                };
+                let fixed_tension = steady.tension_at(held_activation);
+                let fixed_slope =
+                    steady.slope_n_per_m + steady.slope_per_activation * held_activation;
                 for j in 0..n {
+                    let curvature = geometry.hessian(k, j, j);
                     rhs[j] += fixed_tension * gradient[j];
-                    rhs[n + j] += muscle.effective_stiffness * gradient[j] * gradient[j]
-                        + fixed_tension * curvature[j];
+                    rhs[n + j] +=
+                        fixed_slope * gradient[j] * gradient[j] + fixed_tension * curvature;
                     if let Some(c) = column {
-                        rows[(j, c)] = -muscle.gain * gradient[j];
-                        rows[(n + j, c)] = -muscle.gain * curvature[j];
+                        rows[(j, c)] = -steady.tension_per_activation * gradient[j];
+                        rows[(n + j, c)] = -steady.tension_per_activation * curvature
+                            - steady.slope_per_activation * gradient[j] * gradient[j];
                     }
                 }
             }
@@ -190,7 +211,7 @@ impl GoalController {
             activations[k] = activations[k].clamp(0.0, muscle.max_activation);
         }
         let (torque_residual, stiffness_residual, scale) =
-            self.residuals(eval, &stretch, &activations, goals);
+            self.residuals(geometry, &activations, goals);
         let reachable = torque_residual.max(stiffness_residual) <= CONTROL_TOLERANCE * scale;
         ControlOutput {
             activations,
@@ -201,38 +222,28 @@ impl GoalController {
     }
 
     /// The largest torque and stiffness errors of `activations` at the goal pose, and their
-    /// scale (N m): the model evaluated with `max(0, .)` tensions.
+    /// scale (N m), from the model's static state there.
     fn residuals(
         &self,
-        eval: &PoseGeometry,
-        stretch: &[Real],
+        geometry: &PathGeometry,
         activations: &[Real],
         goals: &[(Real, Real)],
     ) -> (Real, Real, Real) {
-        let n = goals.len();
-        let mut torque: Vec<Real> = eval.gravity.iter().map(|g| g.0).collect();
-        let mut stiffness: Vec<Real> = eval.gravity.iter().map(|g| g.1).collect();
-        let mut scale: Real = eval.gravity.iter().map(|g| g.0.abs() + g.1.abs()).sum();
-        for (k, muscle) in self.model.muscles.iter().enumerate() {
-            let drive = muscle.kp * stretch[k] + activations[k];
-            if drive <= 0.0 {
-                continue;
-            }
-            let tension = muscle.gain * drive;
-            let (_, gradient, curvature) = &eval.muscles[k];
-            for j in 0..n {
-                torque[j] -= tension * gradient[j];
-                stiffness[j] -=
-                    muscle.effective_stiffness * gradient[j] * gradient[j] + tension * curvature[j];
-                scale += tension * gradient[j].abs();
-            }
-        }
-        let torque_residual = torque.iter().map(|t| t.abs()).fold(0.0, Real::max);
-        let stiffness_residual = stiffness
+        let state = self.model.state_at(geometry, activations);
+        let gravity: Real = (0..goals.len())
+            .map(|j| geometry.gravity_torque_nm(j).abs())
+            .sum();
+        let torque_residual = state
+            .torques_nm
             .iter()
-            .zip(goals)
-            .map(|(k, g)| (k - g.1).abs())
+            .map(|t| t.abs())
             .fold(0.0, Real::max);
+        let stiffness_residual = goals
+            .iter()
+            .enumerate()
+            .map(|(j, g)| (state.stiffness.matrix[j][j] - g.1).abs())
+            .fold(0.0, Real::max);
+        let scale = state.torque_scale_nm + gravity;
         (
             torque_residual,
             stiffness_residual,

@@ -1,4 +1,5 @@
-//! The static equilibrium solver: the rest posture for held activations without simulating time.
+//! The static equilibrium solver: the rest posture for held activations without simulating time,
+//! on an [`ArmModel`] ([`ArmModel::equilibrium`]; [`solve_equilibrium`] on a [`Rig`]).
 //!
 //! Solves `tau(theta) = 0` (steady-state tensions) inside the joint limits by projected
 //! pseudo-transient continuation: each iteration solves `(D/h - K) dtheta = tau` with the analytic
@@ -12,13 +13,10 @@
 //! [`Stability::Neutral`] (a slack direction, e.g. both muscles of a joint slack: the arm can rest
 //! anywhere in that interval, and a simulation coasts to a dynamics-dependent angle there).
 
-use super::geometry::path_derivatives;
 use super::rest::RestState;
-use super::stiffness::{
-    static_muscles, stiffness_from, stiffness_matrix, torques_with_gravity, Stiffness,
-};
 use crate::arm::{Rig, RigError};
 use crate::math::{na, Real};
+use crate::model::{ArmModel, ModelError, StaticState, Stiffness};
 use serde::{Deserialize, Serialize};
 
 /// Eigenvalues within this of zero count as neutral, N m/rad.
@@ -169,62 +167,22 @@ pub fn count_kinds(states: &[Equilibrium]) -> Vec<(RestKind, usize)> {
         .collect()
 }
 
-/// Torques, stiffness matrix and muscle states at one pose (the full stiffness breakdown is
-/// built only for the final pose).
-struct Evaluation {
-    torques: Vec<Real>,
-    matrix: Vec<Vec<Real>>,
-    paths: Vec<super::geometry::PathDerivatives>,
-    muscles: Vec<super::stiffness::StaticMuscle>,
-    torque_scale: Real,
-    slack: Vec<bool>,
-}
-
-fn evaluate(rig: &mut Rig, angles: &[Real]) -> Result<Evaluation, RigError> {
-    rig.set_joint_angles(angles)?;
-    let paths = path_derivatives(rig);
-    let muscles = static_muscles(rig, &paths);
-    let tensions: Vec<Real> = muscles.iter().map(|m| m.tension_n).collect();
-    let torques = torques_with_gravity(rig, &tensions)?;
-    let n = angles.len();
-    // Gravity's part of the scale: each joint's largest possible gravity torque.
-    let gravity = rig.gravity_stiffness();
-    let mut torque_scale: Real = (0..n).map(|j| gravity[j][j].abs()).sum();
-    let mut slack = vec![true; n];
-    for (path, state) in paths.iter().zip(&muscles) {
-        for j in 0..n {
-            let r = path.gradient[j].abs();
-            torque_scale += state.tension_n * r;
-            if state.taut && r > 0.0 {
-                slack[j] = false;
-            }
-        }
-    }
-    let matrix = stiffness_matrix(rig, &paths, &muscles);
-    Ok(Evaluation {
-        torques,
-        matrix,
-        paths,
-        muscles,
-        torque_scale,
-        slack,
-    })
-}
-
-fn clamp_to_limits(rig: &Rig, angles: &mut [Real]) {
-    for (angle, joint) in angles.iter_mut().zip(rig.joints()) {
-        *angle = angle.clamp(joint.limits_rad[0], joint.limits_rad[1]);
+fn clamp_to_limits(model: &ArmModel, angles: &mut [Real]) {
+    for (j, angle) in angles.iter_mut().enumerate() {
+        let [lower, upper] = model.limits_rad(j);
+        *angle = angle.clamp(lower, upper);
     }
 }
 
 /// Joints held at a limit: past it (a simulated joint rests a little beyond its limit, Rapier's
 /// limit being a soft constraint), or at it and pushed into it (or not pulled away).
-fn held_at_limit(rig: &Rig, angles: &[Real], torques: &[Real]) -> Vec<bool> {
-    rig.joints()
+fn held_at_limit(model: &ArmModel, angles: &[Real], torques: &[Real]) -> Vec<bool> {
+    angles
         .iter()
-        .zip(angles.iter().zip(torques))
-        .map(|(joint, (&angle, &torque))| {
-            let [lower, upper] = joint.limits_rad;
+        .zip(torques)
+        .enumerate()
+        .map(|(j, (&angle, &torque))| {
+            let [lower, upper] = model.limits_rad(j);
             let past = angle > upper || angle < lower;
             past || (angle >= upper && torque >= 0.0) || (angle <= lower && torque <= 0.0)
         })
@@ -239,8 +197,222 @@ fn max_free_residual(torques: &[Real], held: &[bool]) -> Real {
         .fold(0.0, |m, (t, _)| m.max(t.abs()))
 }
 
-/// The rest posture for `activations` (N, spec order) from `start_rad` (the protocol starts at
-/// zero angles). The rig's activations are set, its pose ends at the equilibrium.
+impl ArmModel {
+    /// The rest posture for held `activations` (N, the model's muscle order, within `[0, max]`)
+    /// from `start_rad` (the protocol starts at zero angles): see the module docs.
+    pub fn equilibrium(
+        &self,
+        activations: &[Real],
+        start_rad: &[Real],
+        settings: &SolverSettings,
+    ) -> Result<Equilibrium, ModelError> {
+        self.check_counts(start_rad, activations)?;
+        self.check_activations(activations)?;
+        if let Some(index) = start_rad.iter().position(|a| !a.is_finite()) {
+            return Err(ModelError::NonFiniteAngle {
+                index,
+                value: start_rad[index],
+            });
+        }
+        let n = self.joint_count();
+        let mut angles = start_rad.to_vec();
+        clamp_to_limits(self, &mut angles);
+        let mut eval = self.state_at(&self.geometry(&angles), activations);
+        let mut pseudo_step = settings.initial_pseudo_step;
+        let mut iterations = 0;
+        let mut converged = false;
+        while iterations < settings.max_iterations {
+            let held = held_at_limit(self, &angles, &eval.torques_nm);
+            let residual = max_free_residual(&eval.torques_nm, &held);
+            let balanced = settings.relative_torque_tolerance * eval.torque_scale_nm;
+            if residual <= balanced || residual <= 1e-300 {
+                converged = true;
+                break;
+            }
+            iterations += 1;
+            let free: Vec<usize> = (0..n).filter(|&j| !held[j]).collect();
+            let m = free.len();
+            let matrix = &eval.stiffness.matrix;
+            // Scaled pseudo-damping: the step is dimensionless, relative to each joint's stiffness.
+            let floor = 1e-6 * eval.torque_scale_nm.max(1e-12);
+            let system = na::DMatrix::from_fn(m, m, |a, b| {
+                let (i, j) = (free[a], free[b]);
+                let damping = matrix[i][i].abs().max(floor);
+                let diagonal = if a == b { damping / pseudo_step } else { 0.0 };
+                diagonal - matrix[i][j]
+            });
+            // A joint already in balance stays put: rounding-level torques along a neutral (zero
+            // stiffness) direction would otherwise be amplified by the growing pseudo step.
+            let rhs = na::DVector::from_fn(m, |a, _| {
+                let torque = eval.torques_nm[free[a]];
+                if torque.abs() <= balanced {
+                    0.0
+                } else {
+                    torque
+                }
+            });
+            let Some(delta) = system.lu().solve(&rhs) else {
+                pseudo_step *= 0.25;
+                continue;
+            };
+            let mut trial = angles.clone();
+            for (a, &j) in free.iter().enumerate() {
+                trial[j] += delta[a];
+            }
+            clamp_to_limits(self, &mut trial);
+            let moved = trial.iter().zip(&angles).any(|(a, b)| a != b);
+            if !moved {
+                // The step is below the angles' resolution: as close as the arithmetic allows.
+                converged = true;
+                break;
+            }
+            let trial_eval = self.state_at(&self.geometry(&trial), activations);
+            let trial_held = held_at_limit(self, &trial, &trial_eval.torques_nm);
+            let trial_residual = max_free_residual(&trial_eval.torques_nm, &trial_held);
+            if trial_residual < residual || pseudo_step < 1e-3 * settings.initial_pseudo_step {
+                // Switched evolution relaxation: grow the pseudo step as the residual falls.
+                let ratio = if trial_residual > 0.0 {
+                    residual / trial_residual
+                } else {
+                    1e6
+                };
+                let growth = if trial_residual < residual {
+                    ratio.clamp(2.0, 1e6)
+                } else {
+                    1.0
+                };
+                pseudo_step = (pseudo_step * growth).min(1e15);
+                angles = trial;
+                eval = trial_eval;
+            } else {
+                pseudo_step *= 0.25;
+            }
+        }
+        Ok(self.classify(activations.to_vec(), angles, eval, iterations, converged))
+    }
+
+    /// The rest state at `angles_rad` for held `activations` (e.g. where a simulation came to
+    /// rest after `steps` steps): its stiffness, verdict and flags.
+    pub fn analyse_rest(
+        &self,
+        activations: &[Real],
+        angles_rad: &[Real],
+        steps: usize,
+        converged: bool,
+    ) -> Result<Equilibrium, ModelError> {
+        let state = self.state(angles_rad, activations)?;
+        Ok(self.classify(
+            activations.to_vec(),
+            angles_rad.to_vec(),
+            state,
+            steps,
+            converged,
+        ))
+    }
+
+    /// The equilibrium at `angles` (held `activations`), from its static state there.
+    fn classify(
+        &self,
+        activations: Vec<Real>,
+        angles_rad: Vec<Real>,
+        state: StaticState,
+        steps: usize,
+        converged: bool,
+    ) -> Equilibrium {
+        let at_limit = held_at_limit(self, &angles_rad, &state.torques_nm);
+        let free: Vec<usize> = (0..angles_rad.len()).filter(|&j| !at_limit[j]).collect();
+        let eigenvalues = free_eigenvalues(&state.stiffness.matrix, &free);
+        Equilibrium {
+            activations,
+            angles_rad,
+            tensions_n: state.stiffness.tensions_n.clone(),
+            torques_nm: state.torques_nm,
+            stiffness: state.stiffness,
+            stability: verdict(&eigenvalues),
+            eigenvalues,
+            at_limit,
+            slack: state.slack,
+            steps,
+            converged,
+        }
+    }
+
+    /// Every distinct equilibrium for `activations`: the solver started from a grid of
+    /// `samples_per_joint` poses per joint over the joint ranges (limits included; a joint
+    /// without limits over `[-pi, pi]`), with a large initial pseudo step (Newton),
+    /// deduplicated to 1e-6 rad (degenerate zero-stiffness roots converge slowly and land a few
+    /// 1e-7 rad apart). Sorted by angles.
+    pub fn equilibria(
+        &self,
+        activations: &[Real],
+        samples_per_joint: usize,
+    ) -> Result<Vec<Equilibrium>, ModelError> {
+        let n = self.joint_count();
+        let samples = samples_per_joint.max(2);
+        let settings = SolverSettings {
+            initial_pseudo_step: 1e3,
+            ..SolverSettings::default()
+        };
+        let mut found: Vec<Equilibrium> = Vec::new();
+        let total = (samples as u128).pow(n as u32);
+        if total > 1 << 24 {
+            return Err(ModelError::TooManyStarts { total });
+        }
+        for index in 0..total as usize {
+            let mut k = index;
+            let start: Vec<Real> = (0..n)
+                .map(|j| {
+                    let [lower, upper] = self.limits_rad(j);
+                    let (lower, upper) = if lower.is_finite() && upper.is_finite() {
+                        (lower, upper)
+                    } else {
+                        (
+                            -core::f64::consts::PI as Real,
+                            core::f64::consts::PI as Real,
+                        )
+                    };
+                    let i = k % samples;
+                    k /= samples;
+                    lower + (upper - lower) * i as Real / (samples - 1) as Real
+                })
+                .collect();
+            let eq = self.equilibrium(activations, &start, &settings)?;
+            if !eq.converged {
+                continue;
+            }
+            let duplicate = found.iter().any(|other| {
+                other
+                    .angles_rad
+                    .iter()
+                    .zip(&eq.angles_rad)
+                    .all(|(a, b)| (a - b).abs() < 1e-6)
+            });
+            if !duplicate {
+                found.push(eq);
+            }
+        }
+        found.sort_by(|a, b| {
+            a.angles_rad
+                .iter()
+                .zip(&b.angles_rad)
+                .map(|(x, y)| x.total_cmp(y))
+                .find(|o| o.is_ne())
+                .unwrap_or(core::cmp::Ordering::Equal)
+        });
+        Ok(found)
+    }
+}
+
+/// The rig's static model, after the rig's own checks (its messages name the arm's joints and
+/// muscles).
+fn model_of(rig: &Rig) -> Result<ArmModel, RigError> {
+    rig.check_intact()?;
+    Ok(ArmModel::of_rig(rig)?)
+}
+
+/// The rest posture of `rig` for `activations` (N, spec order) from `start_rad` (the protocol
+/// starts at zero angles), by [`ArmModel::equilibrium`]. The rig's activations are set, its pose
+/// ends at the equilibrium.
 pub fn solve_equilibrium_from(
     rig: &mut Rig,
     activations: &[Real],
@@ -248,92 +420,13 @@ pub fn solve_equilibrium_from(
     settings: &SolverSettings,
 ) -> Result<Equilibrium, RigError> {
     rig.set_activations(activations)?;
-    let n = rig.joints().len();
-    let mut angles = start_rad.to_vec();
-    if angles.len() != n {
-        // Let the rig produce its error message for a wrong count.
-        rig.set_joint_angles(&angles)?;
+    if start_rad.len() != rig.joints().len() || start_rad.iter().any(|a| !a.is_finite()) {
+        // The rig's own message for a wrong count or angle.
+        rig.set_joint_angles(start_rad)?;
     }
-    clamp_to_limits(rig, &mut angles);
-    let mut eval = evaluate(rig, &angles)?;
-    let mut pseudo_step = settings.initial_pseudo_step;
-    let mut iterations = 0;
-    let mut converged = false;
-    while iterations < settings.max_iterations {
-        let held = held_at_limit(rig, &angles, &eval.torques);
-        let residual = max_free_residual(&eval.torques, &held);
-        if residual <= settings.relative_torque_tolerance * eval.torque_scale || residual <= 1e-300
-        {
-            converged = true;
-            break;
-        }
-        iterations += 1;
-        let free: Vec<usize> = (0..n).filter(|&j| !held[j]).collect();
-        let m = free.len();
-        // Scaled pseudo-damping: the step is dimensionless, relative to each joint's stiffness.
-        let floor = 1e-6 * eval.torque_scale.max(1e-12);
-        let system = na::DMatrix::from_fn(m, m, |a, b| {
-            let (i, j) = (free[a], free[b]);
-            let damping = eval.matrix[i][i].abs().max(floor);
-            let diagonal = if a == b { damping / pseudo_step } else { 0.0 };
-            diagonal - eval.matrix[i][j]
-        });
-        // A joint already in balance stays put: rounding-level torques along a neutral (zero
-        // stiffness) direction would otherwise be amplified by the growing pseudo step.
-        let balanced = settings.relative_torque_tolerance * eval.torque_scale;
-        let rhs = na::DVector::from_fn(m, |a, _| {
-            let torque = eval.torques[free[a]];
-            if torque.abs() <= balanced {
-                0.0
-            } else {
-                torque
-            }
-        });
-        let Some(delta) = system.lu().solve(&rhs) else {
-            pseudo_step *= 0.25;
-            continue;
-        };
-        let mut trial = angles.clone();
-        for (a, &j) in free.iter().enumerate() {
-            trial[j] += delta[a];
-        }
-        clamp_to_limits(rig, &mut trial);
-        let trial_eval = evaluate(rig, &trial)?;
-        let trial_held = held_at_limit(rig, &trial, &trial_eval.torques);
-        let trial_residual = max_free_residual(&trial_eval.torques, &trial_held);
-        let moved = trial.iter().zip(&angles).any(|(a, b)| a != b);
-        if !moved {
-            // The step is below the angles' resolution: as close as the arithmetic allows.
-            converged = true;
-            break;
-        }
-        if trial_residual < residual || pseudo_step < 1e-3 * settings.initial_pseudo_step {
-            // Switched evolution relaxation: grow the pseudo step as the residual falls.
-            let ratio = if trial_residual > 0.0 {
-                residual / trial_residual
-            } else {
-                1e6
-            };
-            let growth = if trial_residual < residual {
-                ratio.clamp(2.0, 1e6)
-            } else {
-                1.0
-            };
-            pseudo_step = (pseudo_step * growth).min(1e15);
-            angles = trial;
-            eval = trial_eval;
-        } else {
-            pseudo_step *= 0.25;
-        }
-    }
-    classify(
-        rig,
-        activations.to_vec(),
-        angles,
-        eval,
-        iterations,
-        converged,
-    )
+    let eq = model_of(rig)?.equilibrium(activations, start_rad, settings)?;
+    rig.set_joint_angles(&eq.angles_rad)?;
+    Ok(eq)
 }
 
 /// Analyses where a simulation came to rest (see [`simulate_to_rest`]) as a rest state: the
@@ -342,45 +435,14 @@ pub fn solve_equilibrium_from(
 ///
 /// [`simulate_to_rest`]: super::rest::simulate_to_rest
 pub fn analyse_rest_state(rig: &mut Rig, rest: RestState) -> Result<Equilibrium, RigError> {
-    let eval = evaluate(rig, &rest.angles_rad)?;
-    classify(
-        rig,
-        rest.activations,
-        rest.angles_rad,
-        eval,
+    rig.set_joint_angles(&rest.angles_rad)?;
+    let eq = model_of(rig)?.analyse_rest(
+        &rest.activations,
+        &rest.angles_rad,
         rest.steps,
         rest.converged,
-    )
-}
-
-/// The equilibrium at `angles` (held `activations`), from its evaluation there.
-fn classify(
-    rig: &mut Rig,
-    activations: Vec<Real>,
-    angles_rad: Vec<Real>,
-    eval: Evaluation,
-    steps: usize,
-    converged: bool,
-) -> Result<Equilibrium, RigError> {
-    rig.set_joint_angles(&angles_rad)?;
-    let n = angles_rad.len();
-    let at_limit = held_at_limit(rig, &angles_rad, &eval.torques);
-    let free: Vec<usize> = (0..n).filter(|&j| !at_limit[j]).collect();
-    let stiffness = stiffness_from(rig, &eval.paths, &eval.muscles);
-    let eigenvalues = free_eigenvalues(&stiffness.matrix, &free);
-    Ok(Equilibrium {
-        activations,
-        angles_rad,
-        tensions_n: stiffness.tensions_n.clone(),
-        torques_nm: eval.torques,
-        stiffness,
-        stability: verdict(&eigenvalues),
-        eigenvalues,
-        at_limit,
-        slack: eval.slack,
-        steps,
-        converged,
-    })
+    )?;
+    Ok(eq)
 }
 
 /// The rest posture for `activations` from the protocol's start pose (all joints at 0 rad).
@@ -422,57 +484,13 @@ fn verdict(eigenvalues: &[Real]) -> Stability {
     }
 }
 
-/// Every distinct equilibrium for `activations`: the solver started from a grid of
-/// `samples_per_joint` poses per joint over the joint ranges (limits included), with a large
-/// initial pseudo step (Newton), deduplicated to 1e-6 rad (degenerate zero-stiffness roots
-/// converge slowly and land a few 1e-7 rad apart). Sorted by angles.
+/// Every distinct equilibrium of `rig` for `activations` ([`ArmModel::equilibria`]). The rig's
+/// activations are set.
 pub fn scan_equilibria(
     rig: &mut Rig,
     activations: &[Real],
     samples_per_joint: usize,
 ) -> Result<Vec<Equilibrium>, RigError> {
-    let n = rig.joints().len();
-    let samples = samples_per_joint.max(2);
-    let settings = SolverSettings {
-        initial_pseudo_step: 1e3,
-        ..SolverSettings::default()
-    };
-    let mut found: Vec<Equilibrium> = Vec::new();
-    let total = samples.pow(n as u32);
-    for index in 0..total {
-        let mut k = index;
-        let start: Vec<Real> = rig
-            .joints()
-            .iter()
-            .map(|joint| {
-                let [lower, upper] = joint.limits_rad;
-                let i = k % samples;
-                k /= samples;
-                lower + (upper - lower) * i as Real / (samples - 1) as Real
-            })
-            .collect();
-        let eq = solve_equilibrium_from(rig, activations, &start, &settings)?;
-        if !eq.converged {
-            continue;
-        }
-        let duplicate = found.iter().any(|other| {
-            other
-                .angles_rad
-                .iter()
-                .zip(&eq.angles_rad)
-                .all(|(a, b)| (a - b).abs() < 1e-6)
-        });
-        if !duplicate {
-            found.push(eq);
-        }
-    }
-    found.sort_by(|a, b| {
-        a.angles_rad
-            .iter()
-            .zip(&b.angles_rad)
-            .map(|(x, y)| x.total_cmp(y))
-            .find(|o| o.is_ne())
-            .unwrap_or(core::cmp::Ordering::Equal)
-    });
-    Ok(found)
+    rig.set_activations(activations)?;
+    Ok(model_of(rig)?.equilibria(activations, samples_per_joint)?)
 }

@@ -2,22 +2,23 @@
 //! diagonal stiffness at every joint, and the controller audit (reachable envelope, error map).
 //!
 //! At a fixed pose the equilibrium `sum_m T_m r_m = 0` and the stiffness
-//! `k_jj = sum_m (-keff_m r_mj^2 [taut] - T_m d2l_m/dtheta_j^2)` are linear in the tensions, and
-//! `A_m = T_m / g_m - Kp_m x_m` for a taut muscle. So the inverse starts from the exact linear
-//! solution at the goal pose (over the possible taut sets of the pair muscles), then polishes it
+//! `k_jj = sum_m (-keff_m r_mj^2 [taut] - T_m d2l_m/dtheta_j^2)` are linear in the activations.
+//! So the inverse starts from the exact linear solution at the goal pose (the goal controller's,
+//! [`GoalController::solve`], on the pair muscles), then polishes it
 //! by bounded nonlinear least squares (projected Levenberg-Marquardt, activations within their
 //! limits) on the static solver started from the protocol's start pose, which also guarantees the
 //! activations lead there. A goal outside the envelope gets `reachable = false` and the nearest
 //! reachable point the least squares found (distance in `(theta, k / k_scale)`).
 
-use super::equilibrium::{solve_equilibrium, SolverSettings};
-use super::geometry::path_derivatives;
-use super::pps::{joint_pairs, JointPair, PpsController, PpsError};
+use super::controller::GoalController;
+use super::equilibrium::SolverSettings;
+use super::pps::{joint_pairs, PpsController, PpsError};
 use super::sweep::{
     activation_grid, max_activations, run_sweep, RestMethod, SweepError, SweepSettings,
 };
 use crate::arm::{ArmSpec, Rig};
 use crate::math::{na, Real};
+use crate::model::{ArmModel, ModelError};
 use serde::{Deserialize, Serialize};
 
 /// Settings of the inverse.
@@ -63,9 +64,9 @@ pub struct InverseResult {
     pub iterations: usize,
 }
 
-fn reached(rig: &mut Rig, activations: &[Real]) -> Result<Vec<(Real, Real)>, PpsError> {
-    let eq = solve_equilibrium(rig, activations, &SolverSettings::default())
-        .map_err(SweepError::from)?;
+fn reached(model: &ArmModel, activations: &[Real]) -> Result<Vec<(Real, Real)>, ModelError> {
+    let start = vec![0.0; model.joint_count()];
+    let eq = model.equilibrium(activations, &start, &SolverSettings::default())?;
     Ok((0..eq.angles_rad.len())
         .map(|j| (eq.angles_rad[j], eq.stiffness.matrix[j][j]))
         .collect())
@@ -83,100 +84,53 @@ fn residual(goals: &[(Real, Real)], reached: &[(Real, Real)], k_scale: Real) -> 
     })
 }
 
-/// The exact linear solution at the goal pose: activations (clamped into the limits) from the
-/// best taut set of the pair muscles.
-fn linear_guess(
-    rig: &mut Rig,
-    pairs: &[JointPair],
-    goals: &[(Real, Real)],
-) -> Result<Vec<Real>, PpsError> {
-    let angles: Vec<Real> = goals.iter().map(|g| g.0).collect();
-    rig.set_joint_angles(&angles).map_err(SweepError::from)?;
-    let paths = path_derivatives(rig);
-    let handles = rig.muscle_handles().to_vec();
-    let muscles: Vec<usize> = pairs.iter().flat_map(|p| [p.flexor, p.extensor]).collect();
-    let n = goals.len();
-    let max = rig.activations().len();
-    let mut best: Option<(Real, Vec<Real>)> = None;
-    for mask in 1u32..(1 << muscles.len()) {
-        let taut: Vec<usize> = (0..muscles.len())
-            .filter(|b| mask & (1 << b) != 0)
-            .map(|b| muscles[b])
-            .collect();
-        // Rows: n torque balances, then n stiffness goals. Columns: tensions of `taut`.
-        let a = na::DMatrix::from_fn(2 * n, taut.len(), |row, col| {
-            let m = taut[col];
-            let j = row % n;
-            if row < n {
-                -paths[m].gradient[j]
-            } else {
-                -paths[m].hessian[j][j]
-            }
-        });
-        let b = na::DVector::from_fn(2 * n, |row, _| {
-            let j = row % n;
-            if row < n {
-                0.0
-            } else {
-                let elastic: Real = taut
-                    .iter()
-                    .map(|&m| {
-                        let keff = rig.muscles[handles[m]].params().effective_stiffness();
-                        keff * paths[m].gradient[j] * paths[m].gradient[j]
-                    })
-                    .sum();
-                goals[j].1 + elastic
-            }
-        });
-        let Ok(tensions) = a.clone().svd(true, true).solve(&b, 1e-14) else {
-            continue;
-        };
-        let misfit = (&a * &tensions - &b).norm();
-        let mut activations = vec![0.0; max];
-        let mut violation = 0.0;
-        for (col, &m) in taut.iter().enumerate() {
-            let muscle = &rig.muscles[handles[m]];
-            let p = muscle.params();
-            let stretch = paths[m].length_m - muscle.rest_length_m();
-            let t = tensions[col];
-            violation += (-t).max(0.0);
-            let act = t / p.gain() - p.kp * stretch;
-            let limit = muscle.max_activation();
-            violation += (-act).max(0.0) + (act - limit).max(0.0);
-            activations[m] = act.clamp(0.0, limit);
-        }
-        let score = misfit + violation;
-        if best.as_ref().is_none_or(|(s, _)| score < *s) {
-            best = Some((score, activations));
-        }
-    }
-    Ok(best.map(|(_, a)| a).unwrap_or_else(|| vec![0.0; max]))
-}
-
 /// The activations that reach `goals` (one `(angle, stiffness)` per joint) on the static model of
-/// `rig`, or the nearest reachable point with `reachable = false`.
+/// `rig`, moving the joints' flexor/extensor pairs only, or the nearest reachable point with
+/// `reachable = false`.
 pub fn inverse(
-    rig: &mut Rig,
+    rig: &Rig,
     goals: &[(Real, Real)],
     settings: &InverseSettings,
 ) -> Result<InverseResult, PpsError> {
-    let spec = rig.spec().clone();
-    let pairs = joint_pairs(&spec)?;
+    let pairs = joint_pairs(rig.spec())?;
     if goals.len() != pairs.len() {
         return Err(PpsError::WrongGoalCount {
             got: goals.len(),
             expected: pairs.len(),
         });
     }
-    let limits = max_activations(&spec);
-    let free: Vec<usize> = pairs.iter().flat_map(|p| [p.flexor, p.extensor]).collect();
+    rig.check_intact().map_err(SweepError::from)?;
+    let model = ArmModel::of_rig(rig)?;
+    let mut used = vec![false; model.muscle_count()];
+    for pair in &pairs {
+        used[pair.flexor] = true;
+        used[pair.extensor] = true;
+    }
+    inverse_of_model(&model, &used, goals, settings)
+}
+
+/// The activations that reach `goals` on `model`, moving only the muscles `used` marks (the
+/// others at 0): the goal controller's exact linear solve at the goal pose, polished by bounded
+/// least squares on the static solver from the zero pose (see the module docs).
+pub fn inverse_of_model(
+    model: &ArmModel,
+    used: &[bool],
+    goals: &[(Real, Real)],
+    settings: &InverseSettings,
+) -> Result<InverseResult, PpsError> {
+    let limits = model.max_activations();
+    let free: Vec<usize> = (0..limits.len())
+        .filter(|&m| used.get(m) == Some(&true))
+        .collect();
     // Start from the exact linear solution at the goal pose or from all muscles off (slack
     // goals: zero stiffness, which no taut set gives), whichever lands nearer.
-    let mut activations = linear_guess(rig, &pairs, goals)?;
-    let mut now = reached(rig, &activations)?;
+    let mut activations = GoalController::using(model.clone(), used)
+        .solve(goals)?
+        .activations;
+    let mut now = reached(model, &activations)?;
     let mut r = residual(goals, &now, settings.k_scale);
     let off = vec![0.0; limits.len()];
-    let off_now = reached(rig, &off)?;
+    let off_now = reached(model, &off)?;
     let off_r = residual(goals, &off_now, settings.k_scale);
     if off_r.norm() < r.norm() {
         (activations, now, r) = (off, off_now, off_r);
@@ -198,7 +152,7 @@ pub fn inverse(
             let mut probe = activations.clone();
             let step = if probe[m] + h <= limits[m] { h } else { -h };
             probe[m] += step;
-            let rp = residual(goals, &reached(rig, &probe)?, settings.k_scale);
+            let rp = residual(goals, &reached(model, &probe)?, settings.k_scale);
             jac.set_column(col, &((rp - &r) / step));
         }
         let gradient = jac.transpose() * &r;
@@ -239,7 +193,7 @@ pub fn inverse(
             for (col, &m) in free.iter().enumerate() {
                 trial[m] = (trial[m] + delta[col]).clamp(0.0, limits[m]);
             }
-            let trial_now = reached(rig, &trial)?;
+            let trial_now = reached(model, &trial)?;
             let trial_r = residual(goals, &trial_now, settings.k_scale);
             if trial_r.norm() < r.norm() {
                 activations = trial;

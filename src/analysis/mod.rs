@@ -1,14 +1,11 @@
 //! Analysis from the physics world: rest states by simulation, stiffness, static equilibria,
 //! sweeps.
 
-pub mod arm_model;
 pub mod controller;
 pub mod equilibrium;
-pub mod geometry;
 pub mod inverse;
 pub mod pps;
 pub mod rest;
-pub mod stiffness;
 pub mod sweep;
 pub mod trajectory;
 
@@ -17,7 +14,6 @@ pub use equilibrium::{
     Equilibrium, RestKind, SolverSettings, Stability,
 };
 pub use rest::{simulate_to_rest, RestCriterion, RestState, StepChanges};
-pub use stiffness::{finite_difference_stiffness, static_torques, stiffness_at, Stiffness};
 pub use sweep::{
     activation_grid, analyse_point, apply_overrides, max_activations, random_activations,
     run_sweep, shard_range, Override, RestMethod, SweepError, SweepPlan, SweepPoint, SweepSettings,

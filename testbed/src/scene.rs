@@ -1,10 +1,12 @@
 //! A scene: a world, its muscles, and the arms in it with what drives each.
 
-use rapier_muscles::analysis::controller::{ArmModel, ControllerError, GoalController};
+use rapier_muscles::analysis::controller::GoalController;
 use rapier_muscles::analysis::pps::{PpsController, PpsError};
+use rapier_muscles::analysis::{SolverSettings, Stability};
 use rapier_muscles::arm::{GameArm, SpecError};
 use rapier_muscles::error::MuscleError;
 use rapier_muscles::math::{Real, Vector};
+use rapier_muscles::model::{ArmModel, ModelError};
 use rapier_muscles::muscle::MuscleSet;
 use rapier_muscles::rapier::prelude::*;
 use std::cell::RefCell;
@@ -89,7 +91,7 @@ pub enum SceneError {
     Muscle(#[from] MuscleError),
     /// The static model or the controller refused the arm or a goal.
     #[error(transparent)]
-    Controller(#[from] ControllerError),
+    Controller(#[from] ModelError),
     /// The PPS controller could not be calibrated or commanded.
     #[error(transparent)]
     Pps(#[from] PpsError),
@@ -381,11 +383,22 @@ impl Scene {
         let rest = match cache.as_ref() {
             Some(rest) if rest.activations == activations => rest,
             _ => {
-                let solved = scene_arm.model.rest(&activations, &self.angles(arm));
+                let solved = scene_arm.model.equilibrium(
+                    &activations,
+                    &self.angles(arm),
+                    &SolverSettings::default(),
+                );
+                let (angles_rad, stable) = match solved {
+                    Ok(rest) => (
+                        rest.angles_rad,
+                        rest.converged && rest.stability == Stability::Stable,
+                    ),
+                    Err(_) => (self.angles(arm), false),
+                };
                 cache.insert(CachedRest {
                     activations,
-                    angles_rad: solved.angles_rad,
-                    stable: solved.converged && solved.stable,
+                    angles_rad,
+                    stable,
                 })
             }
         };

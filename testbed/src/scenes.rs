@@ -3,12 +3,13 @@
 use crate::scene::{
     Drive, GoalDrive, Scene, SceneArm, SceneError, SceneKind, Script, StepTimes, View,
 };
-use rapier_muscles::analysis::controller::{ArmModel, GoalController};
+use rapier_muscles::analysis::controller::GoalController;
 use rapier_muscles::analysis::pps::{
     calibrate_model, joint_pairs, CalibrationSettings, PpsController,
 };
 use rapier_muscles::arm::{one_dof, two_dof, ArmSpec, GameArm, GameArmBuilder, JointKind};
 use rapier_muscles::math::{Real, Vector};
+use rapier_muscles::model::ArmModel;
 use rapier_muscles::muscle::MuscleSet;
 use rapier_muscles::rapier::prelude::*;
 use std::cell::RefCell;

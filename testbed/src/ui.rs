@@ -52,7 +52,9 @@ fn paper(ui: &mut egui::Ui, scene: &mut Scene) {
     let arm = &scene.arms[0];
     let stiffness = arm
         .model
-        .stiffness_matrix(&scene.angles(0), &scene.activations(0));
+        .state(&scene.angles(0), &scene.activations(0))
+        .map(|state| state.stiffness.matrix)
+        .unwrap_or_default();
     ui.label("Stiffness matrix d tau_i / d q_j at the current state (N m/rad):");
     egui::Grid::new("stiffness").striped(true).show(ui, |ui| {
         for row in &stiffness {

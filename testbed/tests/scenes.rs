@@ -2,6 +2,7 @@
 //! everything stays finite, tensions stay within what the muscles can pull, and the scenes that
 //! should come to rest do, where their static models say.
 
+use rapier_muscles::analysis::{SolverSettings, Stability};
 use rapier_muscles::math::Real;
 use rapier_muscles_testbed::overlay::muscle_polylines;
 use rapier_muscles_testbed::{Drive, Scene, SceneKind};
@@ -55,8 +56,11 @@ fn the_paper_arms_come_to_the_rest_their_static_model_predicts() {
             kind.name()
         );
         let angles = scene.angles(0);
-        let rest = scene.arms[0].model.rest(&scene.activations(0), &angles);
-        assert!(rest.converged && rest.stable);
+        let rest = scene.arms[0]
+            .model
+            .equilibrium(&scene.activations(0), &angles, &SolverSettings::default())
+            .unwrap();
+        assert!(rest.converged && rest.stability == Stability::Stable);
         // f32 resolves a rest to about 1e-5 rad.
         let gap = largest_gap(&angles, &rest.angles_rad);
         assert!(
@@ -164,7 +168,12 @@ fn the_ghost_follows_the_activations() {
     let solve = |scene: &Scene| {
         let rest = scene.arms[0]
             .model
-            .rest(&scene.activations(0), &scene.angles(0));
+            .equilibrium(
+                &scene.activations(0),
+                &scene.angles(0),
+                &SolverSettings::default(),
+            )
+            .unwrap();
         scene.limbs_at(0, &rest.angles_rad)
     };
     let (first, _) = scene.predicted_rest(0);

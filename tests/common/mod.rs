@@ -6,6 +6,7 @@
 pub mod cli;
 pub mod game;
 pub mod joints;
+pub mod stiffness;
 
 use rapier_muscles::math::Real;
 

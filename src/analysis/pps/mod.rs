@@ -11,11 +11,12 @@ mod evaluate;
 
 pub use evaluate::{evaluate, joint_goals, EvaluatedGoal, Evaluation, JointEvaluation};
 
-use super::arm_model::{ArmModel, ModelRest};
+use super::equilibrium::{Equilibrium, SolverSettings};
 use super::sweep::{random_activations, run_sweep, SweepError, SweepPoint, SweepSettings};
 use crate::arm::ArmSpec;
 use crate::error::MuscleError;
 use crate::math::{na, Real};
+use crate::model::{ArmModel, ModelError};
 use crate::muscle::{MuscleHandle, MuscleSet};
 use serde::{Deserialize, Serialize};
 use thiserror::Error;
@@ -61,6 +62,9 @@ pub enum PpsError {
     /// Setting an activation failed.
     #[error(transparent)]
     Muscle(#[from] MuscleError),
+    /// The arm's static model refused the question.
+    #[error(transparent)]
+    Model(#[from] ModelError),
 }
 
 /// A joint and the indices (spec order) of its antagonist pair.
@@ -398,7 +402,7 @@ pub struct ModelCalibration {
     /// The controller, in the model's joint and muscle order.
     pub controller: PpsController,
     /// The calibration activations (N) and the static rest each came to.
-    pub rests: Vec<(Vec<Real>, ModelRest)>,
+    pub rests: Vec<(Vec<Real>, Equilibrium)>,
     /// Per joint fit quality.
     pub fits: Vec<FitQuality>,
 }
@@ -406,14 +410,14 @@ pub struct ModelCalibration {
 /// Calibrates a controller on an arm built in your own world, gravity included:
 /// `pairs[j] = (flexor, extensor)` are joint `j`'s antagonists in the model's muscle order, and
 /// each of `settings.calibrations` random activation sets (seed `settings.seed`, muscles outside
-/// the pairs at zero) comes to rest by the model's static solver ([`ArmModel::rest`], from the
-/// zero pose). Rests that did not converge are left out of the fit.
+/// the pairs at zero) comes to rest by the model's static solver ([`ArmModel::equilibrium`],
+/// from the zero pose). Rests that did not converge are left out of the fit.
 pub fn calibrate_model(
     model: &ArmModel,
     pairs: &[(usize, usize)],
     settings: &CalibrationSettings,
 ) -> Result<ModelCalibration, PpsError> {
-    let muscles = model.muscles.len();
+    let muscles = model.muscle_count();
     if pairs.len() != model.joint_count() {
         return Err(PpsError::WrongGoalCount {
             got: pairs.len(),
@@ -448,21 +452,20 @@ pub fn calibrate_model(
         masked[pair.extensor] = max[pair.extensor];
     }
     let start = vec![0.0; model.joint_count()];
-    let rests: Vec<(Vec<Real>, ModelRest)> =
-        random_activations(&masked, settings.calibrations, settings.seed)
-            .into_iter()
-            .map(|a| {
-                let rest = model.rest(&a, &start);
-                (a, rest)
-            })
-            .filter(|(_, rest)| rest.converged)
-            .collect();
+    let rests = random_activations(&masked, settings.calibrations, settings.seed)
+        .into_iter()
+        .map(|a| {
+            let rest = model.equilibrium(&a, &start, &SolverSettings::default())?;
+            Ok((a, rest))
+        })
+        .filter(|rest| rest.as_ref().map_or(true, |(_, rest)| rest.converged))
+        .collect::<Result<Vec<_>, ModelError>>()?;
     let samples: Vec<FitSample<'_>> = rests
         .iter()
         .map(|(a, rest)| FitSample {
             activations: a,
             angles_rad: &rest.angles_rad,
-            stiffness: &rest.stiffness,
+            stiffness: &rest.stiffness.matrix,
         })
         .collect();
     let (joints, fits) = fit_pairs(joint_pairs, &samples, settings.symmetric)?;

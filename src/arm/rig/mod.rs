@@ -59,6 +59,9 @@ pub enum RigError {
         /// The arm.
         arm: String,
     },
+    /// The arm's static model could not be read or asked.
+    #[error(transparent)]
+    Model(#[from] crate::model::ModelError),
     /// A saved rig state could not be written or read back.
     #[error("rig state: {message}")]
     State {

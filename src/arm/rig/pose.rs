@@ -1,8 +1,10 @@
-//! What the muscles and gravity do in a [`Rig`]'s present pose: path lengths, moment arms,
-//! the generalized torques of given tensions and of gravity, and gravity's stiffness.
+//! What the muscles and gravity do in a [`Rig`]'s present pose, read through Rapier's body
+//! Jacobians (what the physics applies): path lengths, moment arms, the generalized torques of
+//! given tensions and of gravity; and the rig's static model.
 
 use super::{mb_ref, Rig, RigError};
 use crate::math::{Real, Vector};
+use crate::model::{ArmModel, StaticState};
 
 impl Rig {
     /// Path lengths in the current pose, spec order, m.
@@ -102,59 +104,18 @@ impl Rig {
             .collect())
     }
 
-    /// The stiffness of gravity `d tau_g,i / d theta_j` (N m/rad, spec order) in the current
-    /// pose: `-sum_b m_b g . (p_b - c_deeper(i, j))` over the bodies `b` below both joints, with
-    /// `p_b` a body's centre of mass and `c` a joint's anchor in world coordinates (a turn of
-    /// joint `i` moves `p_b` by `perp(p_b - c_i)`). Symmetric.
-    #[must_use]
-    pub fn gravity_stiffness(&self) -> Vec<Vec<Real>> {
-        let n = self.joints.len();
-        let mut matrix = vec![vec![0.0; n]; n];
-        let gravity = self.world.gravity;
-        if gravity == Vector::ZERO {
-            return matrix;
-        }
-        let bodies = &self.world.bodies;
-        let anchors: Vec<Option<Vector>> = self
-            .joints
-            .iter()
-            .zip(&self.spec.joints)
-            .map(|(joint, spec)| {
-                let child = bodies.get(joint.child)?;
-                Some(
-                    child
-                        .position()
-                        .transform_point(Vector::from(spec.child_anchor)),
-                )
-            })
-            .collect();
-        // The joints above each joint's child body, itself first.
-        let chain = |mut joint: usize| {
-            let mut chain = vec![joint];
-            while let Some(parent) = self.joints[joint].parent_joint {
-                chain.push(parent);
-                joint = parent;
-            }
-            chain
-        };
-        for (below, joint) in self.joints.iter().enumerate() {
-            let Some(body) = bodies.get(joint.child) else {
-                continue;
-            };
-            let weight = body.mass() * gravity;
-            let com = crate::path::center_of_mass_in_world(body);
-            let above = chain(below);
-            // `above` runs from the body up: of two joints in it the deeper comes first.
-            for (depth_i, &i) in above.iter().enumerate() {
-                for (depth_j, &j) in above.iter().enumerate() {
-                    let deeper = above[depth_i.min(depth_j)];
-                    if let Some(anchor) = anchors[deeper] {
-                        matrix[i][j] -= weight.dot(com - anchor);
-                    }
-                }
-            }
-        }
-        matrix
+    /// The arm's static model ([`ArmModel::of_rig`]), after the rig's own checks.
+    pub fn model(&self) -> Result<ArmModel, RigError> {
+        self.check_intact()?;
+        Ok(ArmModel::of_rig(self)?)
+    }
+
+    /// The static state (torques, stiffness matrix, steady tensions) at the present pose and
+    /// activations, from [`Self::model`].
+    pub fn static_state(&self) -> Result<StaticState, RigError> {
+        Ok(self
+            .model()?
+            .state(&self.joint_angles()?, &self.activations())?)
     }
 
     /// The muscles' generalized torques on each joint for their current tensions, N m.

@@ -441,8 +441,8 @@ fn inverse_cmd(args: InverseArgs) -> Result<()> {
         );
     }
     let goals: Vec<(Real, Real)> = numbers.chunks(2).map(|c| (c[0], c[1])).collect();
-    let mut rig = Rig::from_spec(&spec)?;
-    let result = inverse(&mut rig, &goals, &InverseSettings::default())?;
+    let rig = Rig::from_spec(&spec)?;
+    let result = inverse(&rig, &goals, &InverseSettings::default())?;
     if args.json {
         let mut record = output::inverse_record(&spec, &result);
         // The inverse solves the static model, so its method is `static`.
