@@ -11,7 +11,7 @@
 //! is exact for the static model, and the arm rests at the goal wherever that rest is stable.
 
 use crate::math::{na, Real};
-use crate::model::steady_affine;
+use crate::model::{steady_affine, steady_muscle};
 use crate::model::{ArmModel, ModelError, PathGeometry};
 use crate::muscle::MuscleSet;
 
@@ -222,28 +222,36 @@ impl GoalController {
     }
 
     /// The largest torque and stiffness errors of `activations` at the goal pose, and their
-    /// scale (N m), from the model's static state there.
+    /// scale (N m): the diagonal of [`ArmModel::state`]'s terms, with each muscle's steady state.
     fn residuals(
         &self,
         geometry: &PathGeometry,
         activations: &[Real],
         goals: &[(Real, Real)],
     ) -> (Real, Real, Real) {
-        let state = self.model.state_at(geometry, activations);
-        let gravity: Real = (0..goals.len())
-            .map(|j| geometry.gravity_torque_nm(j).abs())
-            .sum();
-        let torque_residual = state
-            .torques_nm
+        let n = goals.len();
+        let mut torque: Vec<Real> = (0..n).map(|j| geometry.gravity_torque_nm(j)).collect();
+        let mut stiffness: Vec<Real> = (0..n).map(|j| geometry.gravity_stiffness(j, j)).collect();
+        let mut scale: Real = (0..n).map(|j| torque[j].abs() + stiffness[j].abs()).sum();
+        for (k, muscle) in self.model.muscles.iter().enumerate() {
+            let steady = steady_muscle(muscle, geometry.length_m(k), activations[k]);
+            if !steady.taut {
+                continue;
+            }
+            let gradient = geometry.gradient(k);
+            for j in 0..n {
+                torque[j] -= steady.tension_n * gradient[j];
+                stiffness[j] -= steady.slope_n_per_m * gradient[j] * gradient[j]
+                    + steady.tension_n * geometry.hessian(k, j, j);
+                scale += steady.tension_n * gradient[j].abs();
+            }
+        }
+        let torque_residual = torque.iter().map(|t| t.abs()).fold(0.0, Real::max);
+        let stiffness_residual = stiffness
             .iter()
-            .map(|t| t.abs())
+            .zip(goals)
+            .map(|(k, g)| (k - g.1).abs())
             .fold(0.0, Real::max);
-        let stiffness_residual = goals
-            .iter()
-            .enumerate()
-            .map(|(j, g)| (state.stiffness.matrix[j][j] - g.1).abs())
-            .fold(0.0, Real::max);
-        let scale = state.torque_scale_nm + gravity;
         (
             torque_residual,
             stiffness_residual,

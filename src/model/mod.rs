@@ -21,5 +21,5 @@ mod state;
 pub use arm_model::ArmModel;
 pub use error::ModelError;
 pub use geometry::PathGeometry;
-pub(crate) use state::steady_affine;
+pub(crate) use state::{steady_affine, steady_muscle};
 pub use state::{StaticMuscle, StaticState, Stiffness, THRESHOLD_TOLERANCE_N};
