@@ -1,9 +1,11 @@
-//! How the muscles' forces reach a Rapier world, and how the user's own forces and joint springs
-//! are kept.
+//! How the muscles' forces reach a Rapier world, and how the user's own forces, springs and
+//! motors are kept.
 //!
-//! Every step, [`crate::muscle::MuscleSet::step`] evaluates each muscle once and adds its
-//! tension to the set's sums, which are then written into the world in one place. Where a
-//! muscle's force goes:
+//! When the plan is made, each muscle gets one route to Rapier (`Route`: a joint spring, an
+//! impulse-joint motor, or body forces). Every step, [`crate::muscle::MuscleSet::step`]
+//! prepares the actuation (reads the bodies, checks the plan), then per muscle samples its path
+//! through its route, steps its Hill model and adds the tension to the route's sums, and finally
+//! writes every sum into the world in one place. Where a muscle's force goes:
 //!
 //! - **Joint channel** ([`ForceChannel::Automatic`], links of a multibody whose root does not
 //!   move by itself): generalized forces `tau = J^T w` (what Rapier's multibody solver makes of a
@@ -11,12 +13,14 @@
 //!   with a rest position that makes the spring's force `tau` in the present pose. Rigid bodies
 //!   are not touched: Rapier marks a body modified on every mutable access and rebuilds cached
 //!   solver data for it.
-//! - **Joint-space paths**: on the joint channel, a muscle whose segments each lie on one link or
-//!   span one revolute joint is evaluated from the joints' poses in their parents' frames, with
-//!   no world poses or Jacobians; the same physics to rounding (`tests/channels.rs`).
+//! - **Hinge paths** (`hinge_path`): on the joint channel, a muscle whose segments each lie on
+//!   one link or span one revolute joint is evaluated from the joints' poses in their parents'
+//!   frames, with no world poses or Jacobians; the same physics to rounding
+//!   (`tests/channels.rs`).
 //! - **Impulse revolute joints** ([`crate::muscle::MuscleSet::step_world`]): a muscle whose
-//!   segments each lie on one body or span one such joint is evaluated in each spanned joint's
-//!   first-body frame (one relative pose per joint and step) and drives the joint's velocity
+//!   segments each lie on one body or span one such joint is a hinge path too, evaluated in each
+//!   spanned joint's first-body frame (one relative pose per joint and step) and drives the
+//!   joint's velocity
 //!   motor (`MotorModel::ForceBased`, damping `k dt`, target velocity `tau / (k dt)`; a joint
 //!   with no restoring stiffness gets a body torque pair instead) and does not push on its
 //!   bodies. A joint whose motor the user set is left to body forces.
@@ -58,20 +62,26 @@
 //!   When no muscle acts on a joint any more, your spring (or none) is restored exactly.
 
 mod body_load;
+mod hinge_path;
+mod joint_plan;
+mod motors;
+mod route;
 mod springs;
 
-use crate::impulse::{ImpulseDrive, ImpulsePath};
-use crate::joint_path::JointPath;
-use crate::joint_plan::{JointPlan, PlannedDof};
+pub(crate) use hinge_path::is_revolute;
+
 use crate::math::{cross, Real, Vector};
-use crate::path::MovingFrame;
+use crate::path::{sample_moving_points, Attachment, MovingFrame, PathSample};
 use crate::rapier::dynamics::{
     ImpulseJointSet, Multibody, MultibodyJointSet, MultibodyLinkId, RigidBodyHandle, RigidBodySet,
 };
 use body_load::BodyLoad;
+use hinge_path::{HingePath, JointSums};
+use joint_plan::{JointPlan, PlannedDof};
+use motors::ImpulseDrive;
+use route::{MuscleRoute, Route, StepPoint};
 use serde::{Deserialize, Serialize};
 use springs::{drive_multibody, JointLoad};
-
 /// Which Rapier input the muscle forces are written to (see the module docs).
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
@@ -99,8 +109,8 @@ pub enum Coupling {
     Explicit,
 }
 
-/// The muscles' loads on the world's bodies and joints: what the muscle pass adds to, and the
-/// one writer that hands it to Rapier.
+/// The muscles' loads on the world's bodies and joints: each muscle's route, the sums the
+/// muscle pass adds to, and the one writer that hands them to Rapier.
 #[derive(Clone, Debug, Default, Serialize, Deserialize)]
 pub(crate) struct Actuation {
     loads: Vec<BodyLoad>,
@@ -120,16 +130,18 @@ pub(crate) struct Actuation {
     /// made again after a restore).
     #[serde(default)]
     impulse: ImpulseDrive,
+    /// Each muscle's points and route, in the muscle arena's order (made again after a
+    /// restore).
+    #[serde(skip)]
+    routes: Vec<MuscleRoute>,
 }
 
 /// One step's sums for a planned multibody.
 #[derive(Clone, Debug, Default)]
 struct DrivenStep {
-    /// Generalized forces, per degree of freedom.
-    tau: Vec<Real>,
-    /// Stiffness `-dtau/dq` over the step, per degree of freedom (see
-    /// `JointPath::add_step_stiffness`).
-    stiffness: Vec<Real>,
+    /// Generalized forces and stiffness `-dtau/dq` over the step, per degree of freedom (see
+    /// [`HingePath::add`]).
+    sums: Vec<JointSums>,
     /// The joint load of each planned degree of freedom, once a muscle force has reached it.
     joints: Vec<Option<usize>>,
 }
@@ -148,7 +160,7 @@ impl Actuation {
         self.coupling
     }
 
-    /// Chooses the coupling; the next step plans the impulse paths again.
+    /// Chooses the coupling; the next step plans the motor routes again.
     pub(crate) fn set_coupling(&mut self, coupling: Coupling) {
         if coupling != self.coupling {
             self.coupling = coupling;
@@ -156,19 +168,34 @@ impl Actuation {
         }
     }
 
-    /// Starts a new table of loads: every load is unreferenced until [`Self::attach`] claims
-    /// it, and the plans are made again.
-    pub(crate) fn begin_attachments(&mut self) {
+    /// Gives every muscle (its attachments, in the muscle arena's order) its bodies' load slots
+    /// and a route to be planned: after muscles were inserted or removed, or a restore.
+    pub(crate) fn attach_muscles<'a>(&mut self, muscles: impl Iterator<Item = &'a [Attachment]>) {
         self.plan = None;
         self.impulse.invalidate();
         for load in &mut self.loads {
             load.referenced = false;
             load.world_space = true;
         }
+        self.routes.clear();
+        for attachments in muscles {
+            let points = attachments
+                .iter()
+                .map(|attachment| StepPoint {
+                    load_slot: self.attach(attachment.body),
+                    local_point: attachment.local_point,
+                    sample: PathSample::default(),
+                })
+                .collect();
+            self.routes.push(MuscleRoute {
+                points,
+                route: Route::BodyForces,
+            });
+        }
     }
 
     /// The load slot of `body`, made if new.
-    pub(crate) fn attach(&mut self, body: RigidBodyHandle) -> usize {
+    fn attach(&mut self, body: RigidBodyHandle) -> usize {
         let slot = match self.loads.iter().position(|l| l.body == Some(body)) {
             Some(slot) => slot,
             None => {
@@ -180,10 +207,33 @@ impl Actuation {
         slot
     }
 
-    /// Reads the loads' bodies and checks the joint plan against the world; makes a new plan
-    /// if it does not hold. Returns `true` then: the muscles' joint-space paths must be made
-    /// again (see [`Self::joint_path`], then [`Self::set_world_space`]).
+    /// Starts a step: reads the loads' bodies, checks the joint plan and the motor routes
+    /// against the world (`impulse_joints`: the world's impulse joints, if the step drives
+    /// them) and makes new ones where they do not hold, and zeroes the sums.
     pub(crate) fn prepare(
+        &mut self,
+        bodies: &RigidBodySet,
+        impulse_joints: Option<&ImpulseJointSet>,
+        multibodies: &mut MultibodyJointSet,
+    ) {
+        let replanned = self.check_joint_plan(bodies, multibodies);
+        if replanned {
+            self.route_joint_springs(multibodies);
+        }
+        match impulse_joints {
+            Some(joints) => self.route_motors(joints, replanned),
+            // The motor routes were made over: plan them at the next step that has the joints.
+            None if replanned => self.impulse.invalidate(),
+            None => {}
+        }
+        let loads = &self.loads;
+        let frame_of = |slot: usize| loads.get(slot).filter(|l| l.present).map(|l| &l.frame);
+        self.impulse.begin_step(frame_of);
+    }
+
+    /// Reads the loads' bodies and checks the joint plan against the world; makes a new plan
+    /// if it does not hold, and returns `true` then (the routes must be made again).
+    fn check_joint_plan(
         &mut self,
         bodies: &RigidBodySet,
         multibodies: &mut MultibodyJointSet,
@@ -221,10 +271,8 @@ impl Actuation {
         }
         let plan = self.plan.as_ref().expect("made above");
         for (planned, step) in plan.multibodies.iter().zip(&mut self.driven) {
-            for sums in [&mut step.tau, &mut step.stiffness] {
-                sums.resize(planned.ndofs, 0.0);
-                sums.fill(0.0);
-            }
+            step.sums.clear();
+            step.sums.resize(planned.ndofs, JointSums::default());
             if !planned.free {
                 for &(slot, _) in &planned.loads {
                     self.loads[slot].carried = true;
@@ -234,28 +282,36 @@ impl Actuation {
         !holds
     }
 
-    /// Marks the loads a world-space path uses (`slots`), after the paths were planned: only
-    /// their bodies' poses and motions are read from the next step on.
-    pub(crate) fn set_world_space(&mut self, slots: impl Iterator<Item = usize>) {
+    /// After a new joint plan: each muscle whose path is a hinge path over a driven multibody
+    /// gets the joint-spring route, every other one body forces (until a motor route is
+    /// planned); only the bodies of those are read in world space from the next step on.
+    fn route_joint_springs(&mut self, multibodies: &MultibodyJointSet) {
+        for index in 0..self.routes.len() {
+            let route = match self.hinge_path(multibodies, &self.routes[index].points) {
+                Some((driven, path)) => Route::JointSpring { driven, path },
+                None => Route::BodyForces,
+            };
+            self.routes[index].route = route;
+        }
         for load in &mut self.loads {
             // A load no muscle uses any more is withdrawn through the body channel.
             load.world_space = !load.referenced;
         }
-        for slot in slots {
-            if let Some(load) = self.loads.get_mut(slot) {
+        let world_space = self.routes.iter().filter(|r| !r.is_joint_spring());
+        for point in world_space.flat_map(|r| &r.points) {
+            if let Some(load) = self.loads.get_mut(point.load_slot) {
                 load.world_space = true;
             }
         }
     }
 
-    /// The path of a muscle's points `(load slot, point in the body's frame)` in joint space, if
-    /// all of them lie on links of one multibody the joint channel drives and every segment lies
-    /// on one link or spans one revolute joint (see [`crate::joint_path`]).
-    pub(crate) fn joint_path(
+    /// The hinge path of a muscle's `points` over the plan's driven multibody that holds them
+    /// all, if every segment lies on one link or spans one revolute joint.
+    fn hinge_path(
         &self,
         multibodies: &MultibodyJointSet,
-        points: impl Iterator<Item = (usize, Vector)> + Clone,
-    ) -> Option<JointPath> {
+        points: &[StepPoint],
+    ) -> Option<(usize, HingePath)> {
         let plan = self.plan.as_ref()?;
         let link_of = |slot: usize| -> Option<MultibodyLinkId> {
             let load = self.loads.get(slot)?;
@@ -266,112 +322,67 @@ impl Actuation {
                     .flatten()
             })
         };
-        let (first_slot, _) = points.clone().next()?;
-        let index = link_of(first_slot)?.multibody;
+        let index = link_of(points.first()?.load_slot)?.multibody;
         let driven = plan
             .multibodies
             .iter()
             .position(|d| d.index == index && !d.free)?;
         let multibody = multibodies.get_multibody(index)?;
         let links: Option<Vec<(usize, Vector)>> = points
-            .map(|(slot, point)| {
-                let link = link_of(slot)?;
-                (link.multibody == index).then_some((link.id, point))
+            .iter()
+            .map(|point| {
+                let link = link_of(point.load_slot)?;
+                (link.multibody == index).then_some((link.id, point.local_point))
             })
             .collect();
-        JointPath::new(driven, multibody, links?.into_iter())
+        let path = HingePath::over_multibody(multibody, links?.into_iter())?;
+        Some((driven, path))
     }
 
-    /// The multibody of the plan's driven multibody `driven` (a [`JointPath::driven`]).
-    #[inline]
-    pub(crate) fn driven_multibody<'m>(
-        &self,
-        multibodies: &'m MultibodyJointSet,
-        driven: usize,
-    ) -> Option<&'m Multibody> {
-        let index = self.plan.as_ref()?.multibodies.get(driven)?.index;
-        multibodies.get_multibody(index)
-    }
-
-    /// The world pose and motion of the load `slot`'s body this step, if it exists.
-    #[inline]
-    pub(crate) fn frame(&self, slot: usize) -> Option<&MovingFrame> {
-        self.loads.get(slot).filter(|l| l.present).map(|l| &l.frame)
-    }
-
-    /// Adds a muscle force `force` (N) acting at `point_in_world` to the load `slot`'s body, if
-    /// it is dynamic. Sums that are not finite are never written into the world.
-    #[inline]
-    pub(crate) fn add_force_at(&mut self, slot: usize, force: Vector, point_in_world: Vector) {
-        if let Some(load) = self.loads.get_mut(slot).filter(|l| l.dynamic) {
-            load.force += force;
-            load.torque += cross(point_in_world - load.center_of_mass, force);
+    /// Plans the motor routes if the impulse joints changed since the last plan or the joint
+    /// plan was made again (`replanned`): each muscle without a joint-spring route whose every
+    /// segment lies on one body or spans one revolute impulse joint the set may drive gets one,
+    /// if the coupling is implicit.
+    fn route_motors(&mut self, impulse_joints: &ImpulseJointSet, replanned: bool) {
+        if !(replanned || self.impulse.needs_plan(impulse_joints)) {
+            return;
         }
-    }
-
-    /// Adds a joint-space path's generalized forces at `tension` (N) to this step's sums, with
-    /// `step_stiffness` (N/m) the tension's slope in the path length over the step (see
-    /// [`crate::hill::HillStep::step_tension_held_with_slope`]; unused when explicit).
-    #[inline]
-    pub(crate) fn add_joint_path_tension(
-        &mut self,
-        path: &JointPath,
-        tension: Real,
-        step_stiffness: Real,
-    ) {
-        if let Some(step) = self.driven.get_mut(path.driven) {
-            path.add_generalized_forces(tension, &mut step.tau);
-            if self.coupling == Coupling::Implicit {
-                path.add_step_stiffness(tension, step_stiffness, &mut step.stiffness);
+        self.impulse.begin_plan(impulse_joints);
+        let implicit = self.coupling == Coupling::Implicit;
+        let mut attachments = Vec::new();
+        for muscle in &mut self.routes {
+            if muscle.is_joint_spring() {
+                continue;
             }
+            attachments.clear();
+            let mut known = true;
+            for point in &muscle.points {
+                match self.loads.get(point.load_slot).and_then(|l| l.body) {
+                    Some(body) => attachments.push((body, point.load_slot, point.local_point)),
+                    None => known = false,
+                }
+            }
+            let path = (implicit && known)
+                .then(|| self.impulse.plan_path(impulse_joints, &attachments))
+                .flatten();
+            muscle.route = path.map_or(Route::BodyForces, Route::Motor);
         }
     }
 
-    /// Starts planning which muscles drive impulse joints, if the joints changed since the last
-    /// plan or `replanned`: `true` if the muscles' impulse paths must be made again (then
-    /// [`Self::impulse_path`] for each).
-    pub(crate) fn begin_impulse_plan(
-        &mut self,
-        impulse_joints: &ImpulseJointSet,
-        replanned: bool,
-    ) -> bool {
-        let again = replanned || self.impulse.needs_plan(impulse_joints);
-        if again {
-            self.impulse.begin_plan(impulse_joints);
+    /// The muscle pass of a step (after [`Self::prepare`]): [`MusclePass::drive`] per muscle,
+    /// in the muscle arena's order. `motors`: the step drives the
+    /// world's impulse joints (else motor routes push on their bodies).
+    pub(crate) fn pass<'a, 'm>(
+        &'a mut self,
+        multibodies: &'m MultibodyJointSet,
+        motors: bool,
+    ) -> MusclePass<'a, 'm> {
+        MusclePass {
+            actuation: self,
+            multibodies,
+            motors,
+            last_multibody: None,
         }
-        again
-    }
-
-    /// The impulse path of a muscle with attachments `(body, load slot, point in the body's
-    /// frame)`, if it is implicit and every segment lies on one body or spans one revolute
-    /// impulse joint the set may drive (see [`ImpulseDrive::plan_path`]).
-    pub(crate) fn impulse_path(
-        &mut self,
-        impulse_joints: &ImpulseJointSet,
-        attachments: &[(RigidBodyHandle, usize, Vector)],
-    ) -> Option<ImpulsePath> {
-        (self.coupling == Coupling::Implicit)
-            .then(|| self.impulse.plan_path(impulse_joints, attachments))
-            .flatten()
-    }
-
-    /// An impulse path's length (m) and lengthening velocity (m/s) this step (see
-    /// [`ImpulseDrive::sample`]); `None` if a body is gone.
-    #[inline]
-    pub(crate) fn sample_impulse_path(&self, path: &mut ImpulsePath) -> Option<(Real, Real)> {
-        self.impulse.sample(path)
-    }
-
-    /// Adds a muscle on impulse joints at `tension` (N) to the motors' sums, from its path's
-    /// last sample; `slope` is the tension's slope in the length (N/m).
-    #[inline]
-    pub(crate) fn add_impulse_path_tension(
-        &mut self,
-        path: &ImpulsePath,
-        tension: Real,
-        slope: Real,
-    ) {
-        self.impulse.add(path, tension, slope);
     }
 
     /// Writes this step's sums into the world (impulse motors, multibody joint springs, body
@@ -413,14 +424,13 @@ impl Actuation {
         body_load::write_loads(&mut self.loads, bodies)
     }
 
-    /// Starts this step's impulse sums and the driven joints' relative frames (call before the
-    /// muscle pass, after [`Self::prepare`]).
-    pub(crate) fn begin_impulse_step(&mut self) {
-        let loads = &self.loads;
-        let frame_of = |slot: usize| loads.get(slot).filter(|l| l.present).map(|l| &l.frame);
-        self.impulse.begin_step(frame_of);
+    /// `true` if muscle `index` (the muscle arena's order) has a joint-spring route.
+    #[cfg(test)]
+    pub(crate) fn is_joint_spring(&self, index: usize) -> bool {
+        self.routes
+            .get(index)
+            .is_some_and(MuscleRoute::is_joint_spring)
     }
-
     /// The user's own spring `(stiffness, rest)` on `axis` of the joint whose child body is
     /// `body`, if the set drives that joint.
     pub(crate) fn user_spring(&self, body: RigidBodyHandle, axis: usize) -> Option<(Real, Real)> {
@@ -462,5 +472,95 @@ impl Actuation {
             }
             false
         });
+    }
+}
+
+/// One step's muscle pass over the routes (see [`Actuation::pass`]).
+pub(crate) struct MusclePass<'a, 'm> {
+    actuation: &'a mut Actuation,
+    multibodies: &'m MultibodyJointSet,
+    motors: bool,
+    /// The multibody of the last joint-spring route (muscles usually share one).
+    last_multibody: Option<(usize, &'m Multibody)>,
+}
+
+impl MusclePass<'_, '_> {
+    /// Drives muscle `index` (the muscle arena's order) for one step through its route: samples
+    /// its path length (m) and lengthening velocity (m/s), hands them to `advance` with whether
+    /// the coupling is implicit on this route (it returns the new tension, N, and its slope in
+    /// the length over the step, N/m), and adds the tension to the route's sums. `false` if a
+    /// body of the path is gone (nothing is added).
+    #[inline]
+    pub(crate) fn drive(
+        &mut self,
+        index: usize,
+        advance: impl FnOnce((Real, Real), bool) -> (Real, Real),
+    ) -> bool {
+        let Actuation {
+            loads,
+            coupling,
+            plan,
+            driven,
+            impulse,
+            routes,
+            ..
+        } = &mut *self.actuation;
+        let Some(muscle) = routes.get_mut(index) else {
+            return false;
+        };
+        let implicit = *coupling == Coupling::Implicit;
+        // The path sampled through the route, and whether the route is coupled implicitly.
+        let sampled = match &mut muscle.route {
+            Route::JointSpring { driven, path } => {
+                let multibody = match self.last_multibody {
+                    Some((last, multibody)) if last == *driven => Some(multibody),
+                    _ => plan
+                        .as_ref()
+                        .and_then(|plan| plan.multibodies.get(*driven))
+                        .and_then(|planned| self.multibodies.get_multibody(planned.index)),
+                };
+                multibody.and_then(|multibody| {
+                    self.last_multibody = Some((*driven, multibody));
+                    Some((path.sample_multibody(multibody)?, implicit))
+                })
+            }
+            Route::Motor(path) if self.motors => impulse.sample(path).map(|s| (s, implicit)),
+            _ => {
+                let points = muscle.points.iter_mut().map(|point| {
+                    let load = loads.get(point.load_slot).filter(|l| l.present);
+                    (point.local_point, load.map(|l| &l.frame), &mut point.sample)
+                });
+                sample_moving_points::<&MovingFrame>(points)
+                    .ok()
+                    .map(|s| (s, false))
+            }
+        };
+        let Some((spindle, implicit)) = sampled else {
+            return false;
+        };
+        let (tension, slope) = advance(spindle, implicit);
+        if tension == 0.0 {
+            // A slack muscle adds nothing, its slope included.
+            return true;
+        }
+        match &muscle.route {
+            Route::JointSpring { driven: d, path } => {
+                if let Some(step) = driven.get_mut(*d) {
+                    path.add(tension, slope, implicit, &mut step.sums);
+                }
+            }
+            Route::Motor(path) if self.motors => impulse.add(path, tension, slope),
+            _ => {
+                for point in &muscle.points {
+                    if let Some(load) = loads.get_mut(point.load_slot).filter(|l| l.dynamic) {
+                        let sample = &point.sample;
+                        let force = tension * sample.force_direction;
+                        load.force += force;
+                        load.torque += cross(sample.point_in_world - load.center_of_mass, force);
+                    }
+                }
+            }
+        }
+        true
     }
 }

@@ -2,8 +2,8 @@
 //! generalized force and step stiffness on top of the user's own spring.
 
 use super::body_load::BodyLoad;
+use super::joint_plan::PlannedMultibody;
 use super::DrivenStep;
-use crate::joint_plan::PlannedMultibody;
 use crate::math::{all_finite, Real, Vector};
 use crate::rapier::dynamics::{Multibody, MultibodyJoint, RigidBodyHandle, RigidBodySet};
 use serde::{Deserialize, Serialize};
@@ -33,7 +33,7 @@ pub(super) struct JointLoad {
 }
 
 /// Writes one planned multibody's generalized forces and stiffnesses into its joint springs:
-/// the joint-space paths' part (already in `step.tau`) plus every carried load's `J^T w`.
+/// the hinge paths' part (already in `step.sums`) plus every carried load's `J^T w`.
 #[inline]
 pub(super) fn drive_multibody(
     planned: &PlannedMultibody,
@@ -53,18 +53,16 @@ pub(super) fn drive_multibody(
         let (force, torque) = load.muscle_load();
         // Column-major 3 x ndofs: each column is one DoF's (vx, vy, w).
         let jacobian = multibody.body_jacobian(link_id).as_slice();
-        for (tau, column) in step.tau.iter_mut().zip(jacobian.chunks_exact(3)) {
-            *tau += column[0] * force.x + column[1] * force.y + column[2] * torque;
+        for (sum, column) in step.sums.iter_mut().zip(jacobian.chunks_exact(3)) {
+            sum.tau += column[0] * force.x + column[1] * force.y + column[2] * torque;
         }
     }
     let mut changed = false;
     for (planned_dof, joint_slot) in planned.dofs.iter().zip(&mut step.joints) {
-        let tau = step.tau.get(planned_dof.dof).copied().unwrap_or(0.0);
+        let sum = step.sums.get(planned_dof.dof).copied().unwrap_or_default();
+        let tau = sum.tau;
         // The solver takes only a restoring stiffness: a destabilising part stays explicit.
-        let stiffness = step
-            .stiffness
-            .get(planned_dof.dof)
-            .map_or(0.0, |k| k.max(0.0));
+        let stiffness = sum.stiffness.max(0.0);
         let Some(link) = multibody.link_mut(planned_dof.link_id) else {
             continue;
         };

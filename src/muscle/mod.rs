@@ -28,8 +28,6 @@ pub use set::{MissingBodyPolicy, MuscleSet};
 
 use crate::error::{MuscleError, ParameterError};
 use crate::hill::{HillParams, HillStep};
-use crate::impulse::ImpulsePath;
-use crate::joint_path::JointPath;
 use crate::math::{all_finite, is_finite_vector, Real, Vector};
 use crate::path::{self, Attachment, PathSample};
 use crate::rapier::data::Index;
@@ -71,21 +69,10 @@ pub struct Muscle {
     tension: Real,
     spindle: Spindle,
     attachments: Vec<Attachment>,
-    /// For each attachment: its body's slot in the set's load table and its last sample.
-    #[serde(skip)]
-    points: Vec<StepPoint>,
     /// The last step's Hill constants, reused while `dt` and `params` stay (the one cache of the
     /// step: see BENCHMARKS.md).
     #[serde(skip)]
     hill_step: Option<HillStep>,
-    /// The path in joint coordinates, if the joint channel drives it that way (made with the
-    /// joint plan, see [`crate::joint_path`]).
-    #[serde(skip)]
-    joint_path: Option<JointPath>,
-    /// The path over impulse revolute joints, if the set drives it through their motors (see
-    /// [`crate::impulse`]).
-    #[serde(skip)]
-    impulse_path: Option<ImpulsePath>,
     /// The start of the last step of an implicitly coupled muscle: its tension is made again
     /// from it with the length change the step really had.
     #[serde(default)]
@@ -457,10 +444,7 @@ impl MuscleBuilder {
                 lengthening_velocity: 0.0,
             },
             attachments: self.attachments,
-            points: Vec::new(),
             hill_step: None,
-            joint_path: None,
-            impulse_path: None,
             step_start: None,
         };
         muscle.set_activation(self.activation)?;
@@ -468,24 +452,24 @@ impl MuscleBuilder {
     }
 }
 
-/// One attachment point as the step sees it: where its body's state is, and its last sample.
-#[derive(Clone, Copy, Debug, PartialEq)]
-struct StepPoint {
-    /// The attachment's body in the set's load table.
-    load_slot: usize,
-    /// The attachment point in the body's frame, m (a copy of the attachment's).
-    local_point: Vector,
-    sample: PathSample,
-}
-
 /// Segments shorter than this at build time are rejected as coincident points, m.
 pub const MIN_SEGMENT_LENGTH_M: Real = 1e-6;
 
 impl Muscle {
-    /// Advances the tension over `dt_secs` from the spindle signals just sampled; returns the
-    /// tension's slope in the length over the step (N/m) if `implicit`, else zero.
+    /// Takes the spindle signals `(length m, lengthening velocity m/s)` just sampled and
+    /// advances the tension over `dt_secs`; returns the tension's slope in the length over the
+    /// step (N/m) if `implicit`, else zero.
     #[inline]
-    fn advance(&mut self, dt_secs: Real, implicit: bool) -> Real {
+    fn advance(
+        &mut self,
+        (length_m, lengthening_velocity): (Real, Real),
+        dt_secs: Real,
+        implicit: bool,
+    ) -> Real {
+        self.spindle = Spindle {
+            length_m,
+            lengthening_velocity,
+        };
         let hill = match &self.hill_step {
             Some(step) if step.dt_secs() == dt_secs => step,
             _ => &*self.hill_step.insert(HillStep::new(self.params, dt_secs)),
@@ -522,5 +506,11 @@ impl Muscle {
         };
         self.tension = if all_finite([tension]) { tension } else { 0.0 };
         slope
+    }
+
+    /// A step found a body of the muscle gone: no tension, and nothing to redo.
+    fn lose_body(&mut self) {
+        self.tension = 0.0;
+        self.step_start = None;
     }
 }

@@ -1,14 +1,13 @@
 //! [`MuscleSet`]: the arena of muscles and its step (see the stepping contract in
 //! [`crate::muscle`]).
 
-use super::{Muscle, MuscleHandle, Spindle, StepPoint};
+use super::{Muscle, MuscleHandle};
 use crate::actuation::{Actuation, Coupling, ForceChannel};
 use crate::error::MuscleError;
 use crate::math::Real;
-use crate::path::{self, PathSample};
 use crate::rapier::data::Arena;
 use crate::rapier::dynamics::{
-    ImpulseJointSet, Multibody, MultibodyIndex, MultibodyJointSet, RigidBodyHandle, RigidBodySet,
+    ImpulseJointSet, MultibodyIndex, MultibodyJointSet, RigidBodyHandle, RigidBodySet,
 };
 use crate::rapier::pipeline::PhysicsWorld;
 use serde::{Deserialize, Serialize};
@@ -196,7 +195,7 @@ impl MuscleSet {
         &mut self,
         dt_secs: Real,
         bodies: &mut RigidBodySet,
-        mut impulse_joints: Option<&mut ImpulseJointSet>,
+        impulse_joints: Option<&mut ImpulseJointSet>,
         multibodies: &mut MultibodyJointSet,
     ) -> Result<(), MuscleError> {
         // Positive and finite (NaN fails both comparisons).
@@ -204,52 +203,28 @@ impl MuscleSet {
             return Err(MuscleError::InvalidTimeStep { dt_secs });
         }
         if self.loads_dirty {
-            self.rebuild_loads();
+            let attachments = self.muscles.iter().map(|(_, m)| m.attachments.as_slice());
+            self.actuation.attach_muscles(attachments);
+            self.loads_dirty = false;
         }
-        let replanned = self.actuation.prepare(bodies, multibodies);
-        if replanned {
-            self.plan_joint_paths(multibodies);
+        self.actuation
+            .prepare(bodies, impulse_joints.as_deref(), multibodies);
+        self.missing.clear();
+        let mut pass = self.actuation.pass(multibodies, impulse_joints.is_some());
+        for (route, (index, muscle)) in self.muscles.iter_mut().enumerate() {
+            let driven = pass.drive(route, |spindle, implicit| {
+                let slope = muscle.advance(spindle, dt_secs, implicit);
+                (muscle.tension, slope)
+            });
+            if !driven {
+                muscle.lose_body();
+                self.missing.push(MuscleHandle(index));
+            }
         }
-        if let Some(joints) = impulse_joints.as_deref() {
-            self.plan_impulse_paths(joints, replanned);
-        }
-        self.actuation.begin_impulse_step();
-        step_muscles(
-            &mut self.muscles,
-            &mut self.actuation,
-            impulse_joints.is_some(),
-            dt_secs,
-            multibodies,
-            &mut self.missing,
-        );
         let dropped = self
             .actuation
-            .write(dt_secs, bodies, impulse_joints.take(), multibodies);
+            .write(dt_secs, bodies, impulse_joints, multibodies);
         self.finish_step(dropped)
-    }
-
-    /// Decides which muscles (of those not in joint space) drive impulse joints, if the joints
-    /// or the joint plan changed.
-    fn plan_impulse_paths(&mut self, impulse_joints: &ImpulseJointSet, replanned: bool) {
-        if !self.actuation.begin_impulse_plan(impulse_joints, replanned) {
-            return;
-        }
-        let mut bodies = Vec::new();
-        for (_, muscle) in self.muscles.iter_mut() {
-            muscle.impulse_path = None;
-            if muscle.joint_path.is_some() {
-                continue;
-            }
-            bodies.clear();
-            bodies.extend(
-                muscle
-                    .attachments
-                    .iter()
-                    .zip(&muscle.points)
-                    .map(|(a, p)| (a.body, p.load_slot, p.local_point)),
-            );
-            muscle.impulse_path = self.actuation.impulse_path(impulse_joints, &bodies);
-        }
     }
 
     /// The end of [`Self::step`]: the load slots are made again if loads were dropped, and the
@@ -405,119 +380,6 @@ impl MuscleSet {
     pub fn user_spring(&self, joint_body: RigidBodyHandle, axis: usize) -> Option<(Real, Real)> {
         self.actuation.user_spring(joint_body, axis)
     }
-
-    /// Decides, after a new joint plan, which muscles' paths go in joint space; the bodies the
-    /// others use are read in full each step.
-    fn plan_joint_paths(&mut self, multibodies: &MultibodyJointSet) {
-        for (_, muscle) in self.muscles.iter_mut() {
-            let points = muscle.points.iter().map(|p| (p.load_slot, p.local_point));
-            muscle.joint_path = self.actuation.joint_path(multibodies, points);
-        }
-        let world_space = self
-            .muscles
-            .iter()
-            .filter(|(_, m)| m.joint_path.is_none())
-            .flat_map(|(_, m)| m.points.iter().map(|p| p.load_slot));
-        self.actuation.set_world_space(world_space);
-    }
-
-    /// Gives every attachment its body's load slot (after muscles were inserted or removed).
-    fn rebuild_loads(&mut self) {
-        self.actuation.begin_attachments();
-        for (_, muscle) in self.muscles.iter_mut() {
-            muscle.points.clear();
-            for attachment in &muscle.attachments {
-                muscle.points.push(StepPoint {
-                    load_slot: self.actuation.attach(attachment.body),
-                    local_point: attachment.local_point,
-                    sample: PathSample::default(),
-                });
-            }
-        }
-        self.loads_dirty = false;
-    }
-}
-
-/// The muscle pass of [`MuscleSet::step`]: samples every path, steps every muscle's Hill model
-/// and adds its tension to the sums. Lists the muscles whose bodies are gone in `missing`.
-fn step_muscles(
-    muscles: &mut Arena<Muscle>,
-    actuation: &mut Actuation,
-    impulse_joints: bool,
-    dt_secs: Real,
-    multibodies: &MultibodyJointSet,
-    missing: &mut Vec<MuscleHandle>,
-) {
-    missing.clear();
-    let implicit_coupling = actuation.coupling() == Coupling::Implicit;
-    // The multibody of the last joint-space path (muscles usually share one).
-    let mut last_multibody = None;
-    for (index, muscle) in muscles.iter_mut() {
-        let on_impulse_joints = impulse_joints && muscle.impulse_path.is_some();
-        let sampled = sample(
-            muscle,
-            actuation,
-            on_impulse_joints,
-            multibodies,
-            &mut last_multibody,
-        );
-        let Some((length_m, velocity)) = sampled else {
-            muscle.tension = 0.0;
-            muscle.step_start = None;
-            missing.push(MuscleHandle(index));
-            continue;
-        };
-        muscle.spindle = Spindle {
-            length_m,
-            lengthening_velocity: velocity,
-        };
-        let implicit = implicit_coupling && (muscle.joint_path.is_some() || on_impulse_joints);
-        let slope = muscle.advance(dt_secs, implicit);
-        let tension = muscle.tension;
-        if tension == 0.0 {
-            continue;
-        }
-        let points = &muscle.points;
-        if let Some(path) = &muscle.joint_path {
-            actuation.add_joint_path_tension(path, tension, slope);
-        } else if let Some(path) = muscle.impulse_path.as_ref().filter(|_| on_impulse_joints) {
-            actuation.add_impulse_path_tension(path, tension, slope);
-        } else {
-            for point in points {
-                let sample = &point.sample;
-                let force = tension * sample.force_direction;
-                actuation.add_force_at(point.load_slot, force, sample.point_in_world);
-            }
-        }
-    }
-}
-
-/// A muscle's path length (m) and lengthening velocity (m/s) now, in joint space (a multibody's,
-/// or impulse joints' if `on_impulse_joints`) or in world space; `None` if a body is gone.
-#[inline]
-fn sample<'m>(
-    muscle: &mut Muscle,
-    actuation: &Actuation,
-    on_impulse_joints: bool,
-    multibodies: &'m MultibodyJointSet,
-    last_multibody: &mut Option<(usize, &'m Multibody)>,
-) -> Option<(Real, Real)> {
-    if let Some(path) = muscle.impulse_path.as_mut().filter(|_| on_impulse_joints) {
-        return actuation.sample_impulse_path(path);
-    }
-    if let Some(path) = &mut muscle.joint_path {
-        let multibody = match *last_multibody {
-            Some((driven, multibody)) if driven == path.driven => multibody,
-            _ => actuation.driven_multibody(multibodies, path.driven)?,
-        };
-        *last_multibody = Some((path.driven, multibody));
-        return path.sample(multibody);
-    }
-    let path = muscle.points.iter_mut().map(|point| {
-        let frame = actuation.frame(point.load_slot);
-        (point.local_point, frame, &mut point.sample)
-    });
-    path::sample_moving_points(path).ok()
 }
 
 /// # Panics
@@ -539,10 +401,12 @@ mod tests {
     /// The names of the rig's muscles whose paths go in joint space, after a step.
     fn joint_space_muscles(rig: &mut Rig) -> Vec<String> {
         rig.step().unwrap();
-        rig.muscles
+        let muscles = &rig.muscles;
+        muscles
             .iter()
-            .filter(|(_, m)| m.joint_path.is_some())
-            .map(|(_, m)| m.name().to_string())
+            .enumerate()
+            .filter(|&(route, _)| muscles.actuation.is_joint_spring(route))
+            .map(|(_, (_, m))| m.name().to_string())
             .collect()
     }
 

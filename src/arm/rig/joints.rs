@@ -3,7 +3,7 @@
 //! set are public).
 
 use super::{mb_ref, JointPlace, Rig, RigError, RigJoint};
-use crate::joint_path::is_revolute;
+use crate::actuation::is_revolute;
 use crate::rapier::dynamics::{Multibody, MultibodyIndex, MultibodyLink};
 
 impl Rig {

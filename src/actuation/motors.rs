@@ -4,7 +4,7 @@
 //! `ImpulseJointSet` (how Rapier ragdolls are built) does not push on its bodies. Per spanned
 //! joint, its generalized torque `tau = -T dl/dq` and its stiffness over the step
 //! `k = s (dl/dq)^2 + T d^2l/dq^2` (`s` the Hill step's slope in the length, see
-//! [`crate::joint_path`]) make the muscle's torque linearised in the motion over the step,
+//! [`super::hinge_path`]) make the muscle's torque linearised in the motion over the step,
 //! `tau - k (q' - q) = tau - k dt q_dot'`. That is the joint's velocity motor
 //! ([`MotorModel::ForceBased`], damping `d = k dt`, target velocity `tau / d`), whose force
 //! `d (tau / d - q_dot')` Rapier solves implicitly; with the tension made again from the motion
@@ -14,8 +14,8 @@
 //! A velocity motor needs no joint angle: neither this writer nor Rapier's solver (which
 //! measures a position target's error with an `atan2` per motor and substep) computes one.
 //!
-//! Such a path is evaluated in each spanned joint's first-body frame, as a multibody's joint-space
-//! path is in its links' frames ([`crate::joint_path`]): one relative pose and motion per joint
+//! Such a path (a [`HingePath`]) is evaluated in each spanned joint's first-body frame, as a
+//! multibody's is in its links' frames: one relative pose and motion per joint
 //! and step, then per segment one point moved into that frame. Lengths and velocities are
 //! rigid-motion invariant, so they are the world-space ones to rounding, joint drift included.
 //! A joint's anchor is read when the paths are planned (joints or muscles added or removed, or a
@@ -28,7 +28,7 @@
 //! the set did not write; that step's torque goes to the bodies, the next step's paths avoid
 //! the joint). The muscles take such a joint back at a later plan, once its motor is gone.
 
-use crate::joint_path::HingeSegment;
+use super::hinge_path::{Hinge, HingePath, JointSums};
 use crate::math::{all_finite, Real, Vector};
 use crate::path::MovingFrame;
 use crate::rapier::dynamics::{
@@ -36,29 +36,6 @@ use crate::rapier::dynamics::{
     MotorModel, RigidBodyHandle,
 };
 use serde::{Deserialize, Serialize};
-
-/// One segment of a muscle path that spans an impulse revolute joint.
-#[derive(Clone, Copy, Debug, PartialEq)]
-struct ImpulseHinge {
-    /// The joint in [`ImpulseDrive::joints`].
-    entry: usize,
-    /// The segment's end on the joint's first body, in that body's frame, m.
-    point1: Vector,
-    /// The segment's end on the joint's second body (which the joint angle turns), in its
-    /// frame, m.
-    point2: Vector,
-    /// This step: `dl/dq` (m/rad) and `d^2 l / dq^2` (m/rad^2) in the joint angle.
-    dl_dq: Real,
-    d2l_dq2: Real,
-}
-
-/// A muscle path over impulse revolute joints (see the module docs).
-#[derive(Clone, Debug, PartialEq)]
-pub(crate) struct ImpulsePath {
-    /// The total length of the segments that lie on one body, m.
-    fixed_length_m: Real,
-    hinges: Vec<ImpulseHinge>,
-}
 
 /// One impulse joint the muscles drive. Saved: the joint and the motor the set wrote on it, so
 /// that a restored set knows that motor as its own; the rest is made again by the next plan.
@@ -74,16 +51,6 @@ struct DrivenJoint {
     /// The joint anchor on the second body, in its frame, m.
     #[serde(skip)]
     anchor2: Vector,
-    /// This step: the second body's pose and motion in the first body's frame, and the anchor
-    /// there (m); `None` if a body is gone or no muscle uses the joint.
-    #[serde(skip)]
-    relative: Option<(MovingFrame, Vector)>,
-    /// This step's sums: torque on the second body relative to the first (N m) and stiffness
-    /// (N m/rad).
-    #[serde(skip)]
-    tau: Real,
-    #[serde(skip)]
-    stiffness: Real,
     /// The motor the set last wrote (its warm-start impulse left at 0: Rapier's own).
     written: Option<JointMotor>,
     /// The torque of the last write the motor does not carry, N m (on the second body; its
@@ -100,6 +67,14 @@ struct DrivenJoint {
 #[derive(Clone, Debug, Default, Serialize, Deserialize)]
 pub(crate) struct ImpulseDrive {
     joints: Vec<DrivenJoint>,
+    /// This step, per joint: the second body's pose and motion in the first body's frame, and
+    /// the anchor there (m); `None` if a body is gone or no muscle uses the joint.
+    #[serde(skip)]
+    relative: Vec<Option<(MovingFrame, Vector)>>,
+    /// This step's sums per joint: torque on the second body relative to the first (N m) and
+    /// stiffness (N m/rad).
+    #[serde(skip)]
+    sums: Vec<JointSums>,
     /// The number of impulse joints when the paths were planned (a change makes a new plan).
     #[serde(skip)]
     planned_joint_count: Option<usize>,
@@ -143,7 +118,7 @@ impl ImpulseDrive {
         &mut self,
         impulse_joints: &ImpulseJointSet,
         attachments: &[(RigidBodyHandle, usize, Vector)],
-    ) -> Option<ImpulsePath> {
+    ) -> Option<HingePath> {
         let mut fixed_length_m = 0.0;
         let mut hinges = Vec::new();
         for pair in attachments.windows(2) {
@@ -186,9 +161,6 @@ impl ImpulseDrive {
                         body2,
                         slots,
                         anchor2,
-                        relative: None,
-                        tau: 0.0,
-                        stiffness: 0.0,
                         written: None,
                         remainder: 0.0,
                         used: false,
@@ -201,21 +173,15 @@ impl ImpulseDrive {
             } else {
                 (point_b, point_a)
             };
-            hinges.push(ImpulseHinge {
-                entry,
-                point1,
-                point2,
-                dl_dq: 0.0,
-                d2l_dq2: 0.0,
-            });
+            hinges.push(Hinge::new(entry, entry, point1, point2));
         }
         if hinges.is_empty() {
             return None;
         }
         for hinge in &hinges {
-            self.joints[hinge.entry].used = true;
+            self.joints[hinge.joint].used = true;
         }
-        Some(ImpulsePath {
+        Some(HingePath {
             fixed_length_m,
             hinges,
         })
@@ -224,50 +190,40 @@ impl ImpulseDrive {
     /// Starts a step: zeroes the sums and takes each used joint's relative pose and motion
     /// from `frame_of(load slot)`, its bodies' world frames this step (`None` if gone).
     pub(crate) fn begin_step<'f>(&mut self, frame_of: impl Fn(usize) -> Option<&'f MovingFrame>) {
-        for joint in &mut self.joints {
-            joint.tau = 0.0;
-            joint.stiffness = 0.0;
-            joint.relative = None;
+        let count = self.joints.len();
+        self.sums.resize(count, JointSums::default());
+        self.relative.resize(count, None);
+        for ((joint, sums), relative) in self
+            .joints
+            .iter()
+            .zip(&mut self.sums)
+            .zip(&mut self.relative)
+        {
+            *sums = JointSums::default();
+            *relative = None;
             if !joint.used {
                 continue;
             }
             if let (Some(first), Some(second)) = (frame_of(joint.slots.0), frame_of(joint.slots.1))
             {
-                let relative = second.relative_to(first);
-                joint.relative = Some((relative, relative.point(joint.anchor2)));
+                let frame = second.relative_to(first);
+                *relative = Some((frame, frame.point(joint.anchor2)));
             }
         }
     }
 
     /// A path's length (m) and lengthening velocity (m/s) this step; keeps each segment's
-    /// `dl/dq` for [`Self::add`]. `None` if a body of a spanned joint is gone.
+    /// derivatives for [`Self::add`]. `None` if a body of a spanned joint is gone.
     #[inline]
-    pub(crate) fn sample(&self, path: &mut ImpulsePath) -> Option<(Real, Real)> {
-        let mut length_m = path.fixed_length_m;
-        let mut velocity = 0.0;
-        for hinge in &mut path.hinges {
-            let (frame, anchor) = self.joints.get(hinge.entry)?.relative.as_ref()?;
-            let (child, child_velocity) = frame.point_and_velocity(hinge.point2);
-            let segment = HingeSegment::new(hinge.point1, child, *anchor);
-            (hinge.dl_dq, hinge.d2l_dq2) = (segment.dl_dq, segment.d2l_dq2);
-            length_m += segment.length_m;
-            if segment.length_m > 0.0 {
-                velocity += (child - hinge.point1).dot(child_velocity) / segment.length_m;
-            }
-        }
-        Some((length_m, velocity))
+    pub(crate) fn sample(&self, path: &mut HingePath) -> Option<(Real, Real)> {
+        path.sample_relative(&self.relative)
     }
 
     /// Adds a muscle at `tension` (N) to the sums, from its path's last [`Self::sample`] and the
     /// tension's slope in the length over the step (N/m).
     #[inline]
-    pub(crate) fn add(&mut self, path: &ImpulsePath, tension: Real, slope: Real) {
-        for hinge in &path.hinges {
-            if let Some(joint) = self.joints.get_mut(hinge.entry) {
-                joint.tau -= tension * hinge.dl_dq;
-                joint.stiffness += slope * hinge.dl_dq * hinge.dl_dq + tension * hinge.d2l_dq2;
-            }
-        }
+    pub(crate) fn add(&mut self, path: &HingePath, tension: Real, slope: Real) {
+        path.add(tension, slope, true, &mut self.sums);
     }
 
     /// Writes each driven joint's motor for a step of `dt_secs`, with `sleeps(load slot)` whether
@@ -284,14 +240,15 @@ impl ImpulseDrive {
         // A joint left to the user, or one whose motor was taken off because no muscle uses it
         // any more: the next plan leaves it out.
         let mut replan = false;
-        for joint in &mut self.joints {
+        for (entry, joint) in self.joints.iter_mut().enumerate() {
             joint.remainder = 0.0;
+            let JointSums { tau, stiffness } = self.sums.get(entry).copied().unwrap_or_default();
             let (Some(asleep1), Some(asleep2)) = (sleeps(joint.slots.0), sleeps(joint.slots.1))
             else {
                 continue;
             };
             let (motor, remainder) = if joint.used {
-                motor_for(joint, dt_secs)
+                motor_for(tau, stiffness, dt_secs)
             } else {
                 (None, 0.0)
             };
@@ -306,7 +263,7 @@ impl ImpulseDrive {
                         joint.remainder = remainder;
                     }
                 } else {
-                    joint.give_up();
+                    joint.give_up(tau);
                     replan = true;
                 }
                 continue;
@@ -318,7 +275,7 @@ impl ImpulseDrive {
             };
             let data = &mut target.data;
             if !holds(data, joint.written.as_ref()) {
-                joint.give_up();
+                joint.give_up(tau);
                 replan = true;
                 continue;
             }
@@ -355,10 +312,10 @@ impl ImpulseDrive {
 impl DrivenJoint {
     /// Leaves the joint to a motor the user set on it since the last write: this step's torque
     /// goes to the bodies, and the muscles' paths over it to body forces from the next plan on.
-    fn give_up(&mut self) {
+    fn give_up(&mut self, tau: Real) {
         self.written = None;
-        if self.used && all_finite([self.tau]) {
-            self.remainder = self.tau;
+        if self.used && all_finite([tau]) {
+            self.remainder = tau;
         }
     }
 }
@@ -381,18 +338,14 @@ fn holds(data: &GenericJoint, written: Option<&JointMotor>) -> bool {
     }
 }
 
-/// The motor that carries a joint's sums over a step of `dt_secs`, and the constant torque it
-/// cannot carry (N m).
-fn motor_for(joint: &DrivenJoint, dt_secs: Real) -> (Option<JointMotor>, Real) {
-    let damping = joint.stiffness * dt_secs;
-    let target_vel = joint.tau / damping;
+/// The motor that carries a joint's sums (torque `tau`, N m, and stiffness, N m/rad) over a
+/// step of `dt_secs`, and the constant torque it cannot carry (N m).
+fn motor_for(tau: Real, stiffness: Real, dt_secs: Real) -> (Option<JointMotor>, Real) {
+    let damping = stiffness * dt_secs;
+    let target_vel = tau / damping;
     if !(damping > 0.0 && all_finite([damping, target_vel])) {
         // No restoring stiffness (or nothing finite): the torque as it is, over the step.
-        let explicit = if all_finite([joint.tau]) {
-            joint.tau
-        } else {
-            0.0
-        };
+        let explicit = if all_finite([tau]) { tau } else { 0.0 };
         return (None, explicit);
     }
     // d (tau / d - q_dot') = tau - k dt q_dot'.
@@ -412,27 +365,11 @@ fn motor_for(joint: &DrivenJoint, dt_secs: Real) -> (Option<JointMotor>, Real) {
 mod tests {
     use super::*;
 
-    fn joint(tau: Real, stiffness: Real) -> DrivenJoint {
-        DrivenJoint {
-            handle: ImpulseJointHandle::invalid(),
-            body1: RigidBodyHandle::invalid(),
-            body2: RigidBodyHandle::invalid(),
-            slots: (0, 1),
-            anchor2: Vector::ZERO,
-            relative: None,
-            tau,
-            stiffness,
-            written: None,
-            remainder: 0.0,
-            used: true,
-        }
-    }
-
     #[test]
     fn a_joint_with_restoring_stiffness_gets_a_velocity_motor_and_no_remainder() {
         // `d (tau / d - q_dot)` with `d = k dt`: tau at rest, `-k dt` per rad/s, and no angle.
         let (tau, k, dt): (Real, Real, Real) = (0.7, 9.7, 1.0 / 60.0);
-        let (motor, remainder) = motor_for(&joint(tau, k), dt);
+        let (motor, remainder) = motor_for(tau, k, dt);
         assert_eq!(remainder, 0.0);
         let motor = motor.unwrap();
         assert_eq!((motor.stiffness, motor.damping), (0.0, k * dt));
@@ -441,8 +378,8 @@ mod tests {
         assert!((torque_at(0.0) - tau).abs() <= 4.0 * Real::EPSILON * tau);
         assert!((torque_at(1.0) - (tau - k * dt)).abs() <= 4.0 * Real::EPSILON * tau);
         // No restoring stiffness: all of it is explicit, and nothing that is not finite.
-        assert_eq!(motor_for(&joint(5.0, -1.0), dt), (None, 5.0));
-        assert_eq!(motor_for(&joint(5.0, 0.0), dt), (None, 5.0));
-        assert_eq!(motor_for(&joint(Real::NAN, 1.0), dt), (None, 0.0));
+        assert_eq!(motor_for(5.0, -1.0, dt), (None, 5.0));
+        assert_eq!(motor_for(5.0, 0.0, dt), (None, 5.0));
+        assert_eq!(motor_for(Real::NAN, 1.0, dt), (None, 0.0));
     }
 }
