@@ -17,8 +17,8 @@ mod common;
 
 use common::game_world::{drive, hand_torques, remove_muscle_drives, world_of_arms};
 use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion};
-use rapier_muscles::analysis::controller::GoalController;
-use rapier_muscles::arm::{two_dof, GameArmBuilder, JointKind};
+use rapier_muscles::arm::{two_dof, ArmBuilder, JointKind};
+use rapier_muscles::control::GoalController;
 use rapier_muscles::math::Real;
 use rapier_muscles::model::ArmModel;
 use rapier_muscles::muscle::MuscleSet;
@@ -112,7 +112,7 @@ fn controller(c: &mut Criterion) {
     for body in &mut spec.bodies {
         body.mass_kg = 0.96;
     }
-    let arm = GameArmBuilder::new(spec)
+    let arm = ArmBuilder::new(spec)
         .strength(300.0)
         .build(&mut world, &mut muscles)
         .unwrap();

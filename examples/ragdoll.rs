@@ -13,8 +13,8 @@
 //! `cargo run --release --example ragdoll`
 #![allow(clippy::unnecessary_cast)] // casts are needed in the f32 build
 
-use rapier_muscles::analysis::controller::GoalController;
-use rapier_muscles::arm::{two_dof, GameArmBuilder, JointKind};
+use rapier_muscles::arm::{two_dof, ArmBuilder, JointKind};
+use rapier_muscles::control::GoalController;
 use rapier_muscles::math::{Real, Vector};
 use rapier_muscles::model::ArmModel;
 use rapier_muscles::muscle::MuscleSet;
@@ -54,7 +54,7 @@ fn main() -> ExitCode {
     }
     let mut players = Vec::new();
     for i in 0..3 {
-        let arm = GameArmBuilder::new(spec.clone())
+        let arm = ArmBuilder::new(spec.clone())
             .joint_kind(JointKind::Impulse)
             .strength(300.0)
             .origin(Vector::new(1.5 * i as Real, 0.0))

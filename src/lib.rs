@@ -5,14 +5,14 @@
 //!
 //! # Quick start
 //! ```
-//! use rapier_muscles::arm::{two_dof, GameArmBuilder, JointKind};
+//! use rapier_muscles::arm::{two_dof, ArmBuilder, JointKind};
 //! use rapier_muscles::prelude::*;
 //! use rapier_muscles::rapier::prelude::*;
 //!
 //! // A two-link arm on impulse joints in your world, its muscles 100x the paper's.
 //! let mut world = PhysicsWorld::new();
 //! let mut muscles = MuscleSet::new();
-//! let arm = GameArmBuilder::new(two_dof()).joint_kind(JointKind::Impulse)
+//! let arm = ArmBuilder::new(two_dof()).joint_kind(JointKind::Impulse)
 //!     .build(&mut world, &mut muscles).unwrap();
 //! // Hold it at an angle and a stiffness per joint (rad, N m/rad).
 //! let model = ArmModel::new(&world, &muscles, &arm.joints, &arm.muscles).unwrap();
@@ -33,7 +33,7 @@
 //! | how tensions reach Rapier (joint springs, impulse-joint motors, body forces) | [`actuation`] |
 //! | what an arm does at a pose: torques, stiffness matrix, steady tensions | [`model`] |
 //! | where an arm rests for held activations, and is that rest stable | [`analysis::equilibrium`] |
-//! | which activations hold a goal angle and stiffness, every frame | [`analysis::controller`] |
+//! | which activations hold a goal angle and stiffness, every frame | [`control`] |
 //! | the paper's protocol: simulate to rest, sweeps, PPS, the inverse and its audit | [`analysis`] |
 //! | an arm described as data (TOML/JSON), the paper's presets, the paper's world | [`arm`] |
 //! | drawing arms and muscles as SVG | [`draw`] |
@@ -65,12 +65,13 @@ pub use rapier2d_f64 as rapier;
 pub mod actuation;
 pub mod analysis;
 pub mod arm;
+pub mod control;
 pub mod draw;
 pub mod error;
 pub mod hill;
 pub mod math;
 pub mod model;
 pub mod muscle;
-pub mod path;
+pub(crate) mod path;
 
 pub mod prelude;

@@ -11,21 +11,21 @@ pub use crate::rapier::na;
 /// The 2D cross product `a x b` (a scalar: the z component).
 #[inline]
 #[must_use]
-pub fn cross(a: Vector, b: Vector) -> Real {
+pub(crate) fn cross(a: Vector, b: Vector) -> Real {
     a.x * b.y - a.y * b.x
 }
 
 /// `w x r` for an angular velocity `w` about the z axis: the velocity of a point at offset `r`.
 #[inline]
 #[must_use]
-pub fn angular_cross(angular: Real, offset: Vector) -> Vector {
+pub(crate) fn angular_cross(angular: Real, offset: Vector) -> Vector {
     Vector::new(-angular * offset.y, angular * offset.x)
 }
 
 /// `true` if the value is finite (neither NaN nor infinite).
 #[inline]
 #[must_use]
-pub fn is_finite_vector(v: Vector) -> bool {
+pub(crate) fn is_finite_vector(v: Vector) -> bool {
     v.x.is_finite() && v.y.is_finite()
 }
 
@@ -34,7 +34,7 @@ pub fn is_finite_vector(v: Vector) -> bool {
 /// value.
 #[inline]
 #[must_use]
-pub fn all_finite<const N: usize>(values: [Real; N]) -> bool {
+pub(crate) fn all_finite<const N: usize>(values: [Real; N]) -> bool {
     values.iter().fold(0.0, |sum, &v| sum + 0.0 * v) == 0.0
 }
 

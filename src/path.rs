@@ -203,31 +203,9 @@ pub struct BodyTwist {
     pub angular: Real,
 }
 
-impl BodyTwist {
-    /// The velocity of a world point moving with the body, m/s.
-    #[inline]
-    #[must_use]
-    pub fn point_velocity(&self, point_in_world: Vector) -> Vector {
-        self.linear + angular_cross(self.angular, point_in_world - self.center_of_mass)
-    }
-}
-
-/// The exact twist of `body`: for a multibody link `J q_dot` from the multibody's body Jacobian
-/// and generalized velocities (the rigid body's own velocity lags a substep); for any other
-/// moving body its rigid-body velocity; zero for a fixed body.
-#[must_use]
-pub fn body_twist(
-    body_handle: RigidBodyHandle,
-    body: &RigidBody,
-    multibodies: &MultibodyJointSet,
-) -> BodyTwist {
-    let link = multibodies.rigid_body_link(body_handle);
-    let multibody = link.and_then(|l| multibodies.get_multibody(l.multibody));
-    body_twist_in(body, multibody.zip(link.map(|l| l.id)))
-}
-
-/// [`body_twist`] with the body's multibody and link id, if it is a multibody link, looked up
-/// already.
+/// The exact twist of a body: for a multibody link (`link`: its multibody and link id) `J q_dot`
+/// from the multibody's body Jacobian and generalized velocities (the rigid body's own velocity
+/// lags a substep); for any other moving body its rigid-body velocity; zero for a fixed body.
 #[inline]
 #[must_use]
 pub(crate) fn body_twist_in(body: &RigidBody, link: Option<(&Multibody, usize)>) -> BodyTwist {

@@ -1,15 +1,15 @@
 //! The game layer's names: `use rapier_muscles::prelude::*;` next to Rapier's own prelude.
 //!
-//! Muscles in your world ([`MuscleSet`], [`MuscleBuilder`], [`GameArmBuilder`]), how they drive
+//! Muscles in your world ([`MuscleSet`], [`MuscleBuilder`], [`ArmBuilder`]), how they drive
 //! it ([`Coupling`], [`ForceChannel`], [`MissingBodyPolicy`]), the arm's static model
 //! ([`ArmModel`]) and the runtime controllers ([`GoalController`], [`PpsController`]). The
 //! paper's protocol ([`crate::arm::Rig`], rest states, sweeps, PPS tables, the audit) lives in
 //! [`crate::analysis`] and [`crate::arm`].
 
 pub use crate::actuation::{Coupling, ForceChannel};
-pub use crate::analysis::controller::{ControlOutput, GoalController};
 pub use crate::analysis::pps::PpsController;
-pub use crate::arm::{GameArm, GameArmBuilder, GameJoint, JointKind};
+pub use crate::arm::{ArmBuilder, ArmHandles, JointHandle, JointKind};
+pub use crate::control::{ControlOutput, GoalController};
 pub use crate::error::MuscleError;
 pub use crate::hill::HillParams;
 pub use crate::model::{ArmModel, ModelError};

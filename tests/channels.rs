@@ -151,10 +151,7 @@ fn both_channels_drive_the_arm_alike() {
             rig.set_activations(&activations).unwrap();
             rig
         };
-        let (mut joint, mut body) = (
-            make(ForceChannel::Automatic),
-            make(ForceChannel::BodyForces),
-        );
+        let (mut joint, mut body) = (make(ForceChannel::Joints), make(ForceChannel::BodyForces));
         let mut largest: Real = 0.0;
         for _ in 0..600 {
             joint.step().unwrap();
@@ -193,7 +190,7 @@ fn a_branching_tree_is_driven_alike_by_both_channels() {
     // freedom, which here include a sibling branch's and a descendant's: skipping a column that
     // is not zero would move this tree differently from the body channel, where Rapier applies
     // the full Jacobian itself.
-    let (mut joint_world, mut joint_muscles, links) = branching_tree(ForceChannel::Automatic);
+    let (mut joint_world, mut joint_muscles, links) = branching_tree(ForceChannel::Joints);
     let (mut body_world, mut body_muscles, _) = branching_tree(ForceChannel::BodyForces);
     let mut largest: Real = 0.0;
     for step in 0..600 {
@@ -253,10 +250,8 @@ fn with_substeps_the_channels_agree_to_first_order_in_dt() {
                 rig.set_activations(&activations).unwrap();
                 rig
             };
-            let (mut joint, mut body) = (
-                make(ForceChannel::Automatic),
-                make(ForceChannel::BodyForces),
-            );
+            let (mut joint, mut body) =
+                (make(ForceChannel::Joints), make(ForceChannel::BodyForces));
             let largest_gap = |joint: &Rig, body: &Rig| {
                 joint
                     .joint_angles()
@@ -352,10 +347,7 @@ fn joint_space_paths_match_the_body_jacobians_in_any_pose_and_motion() {
                 step_muscles(&mut rig);
                 rig
             };
-            let (joint, body) = (
-                make(ForceChannel::Automatic),
-                make(ForceChannel::BodyForces),
-            );
+            let (joint, body) = (make(ForceChannel::Joints), make(ForceChannel::BodyForces));
             for ((_, a), (_, b)) in joint.muscles.iter().zip(body.muscles.iter()) {
                 let (sa, sb) = (a.spindle(), b.spindle());
                 largest_length = largest_length.max((sa.length_m - sb.length_m).abs());

@@ -6,10 +6,10 @@
 mod common;
 
 use common::game::game_arm_of;
-use rapier_muscles::analysis::controller::GoalController;
 use rapier_muscles::analysis::inverse::{inverse, InverseSettings};
 use rapier_muscles::analysis::{solve_equilibrium, SolverSettings, Stability};
-use rapier_muscles::arm::{preset, GameArm, GameArmBuilder, GameJoint, JointKind, Rig};
+use rapier_muscles::arm::{preset, ArmBuilder, ArmHandles, JointHandle, JointKind, Rig};
+use rapier_muscles::control::GoalController;
 use rapier_muscles::math::{Real, Vector};
 use rapier_muscles::model::{ArmModel, ModelError};
 use rapier_muscles::muscle::MuscleSet;
@@ -23,7 +23,7 @@ const ACTIVATIONS: [Real; 4] = [240.0, 60.0, 90.0, 180.0];
 const ANGLE_TOLERANCE: Real = if cfg!(feature = "f64") { 1e-8 } else { 1e-4 };
 
 /// A 0.96 kg-limb two-link arm on multibody joints, 300x the paper's muscles, under gravity.
-fn game_arm() -> (PhysicsWorld, MuscleSet, GameArm) {
+fn game_arm() -> (PhysicsWorld, MuscleSet, ArmHandles) {
     game_arm_of(JointKind::Multibody)
 }
 
@@ -38,7 +38,7 @@ fn settle(world: &mut PhysicsWorld, muscles: &mut MuscleSet, secs: Real) {
 fn model_and_rest(
     world: &mut PhysicsWorld,
     muscles: &mut MuscleSet,
-    arm: &GameArm,
+    arm: &ArmHandles,
 ) -> (ArmModel, Vec<Real>) {
     let model = ArmModel::new(world, muscles, &arm.joints, &arm.muscles).unwrap();
     for (&m, a) in arm.muscles.iter().zip(ACTIVATIONS) {
@@ -139,10 +139,10 @@ fn the_controller_agrees_with_the_rigs_inverse_under_gravity() {
     let goals: Vec<(Real, Real)> = (0..2)
         .map(|j| (source.angles_rad[j], source.stiffness.matrix[j][j]))
         .collect();
-    let joints: Vec<GameJoint> = rig
+    let joints: Vec<JointHandle> = rig
         .joints()
         .iter()
-        .map(|j| GameJoint::Multibody(j.handle))
+        .map(|j| JointHandle::Multibody(j.handle))
         .collect();
     let model = ArmModel::new(&rig.world, &rig.muscles, &joints, rig.muscle_handles()).unwrap();
     let mut controller = GoalController::new(model);
@@ -257,7 +257,7 @@ fn a_rest_held_at_every_limit_is_stable_with_no_free_direction() {
     spec.joints[0].limits_rad = [-0.1, 0.1];
     let mut world = PhysicsWorld::new();
     let mut muscles = MuscleSet::new();
-    let arm = GameArmBuilder::new(spec)
+    let arm = ArmBuilder::new(spec)
         .joint_kind(JointKind::Multibody)
         .build(&mut world, &mut muscles)
         .unwrap();

@@ -1,18 +1,18 @@
 //! Despawning a limb: the muscles on a body can be listed and removed in one call, and the user
 //! chooses what a step does with muscles whose body is gone (an error, a skip, or removal).
 
-use rapier_muscles::arm::{two_dof, GameArm, GameArmBuilder, JointKind};
+use rapier_muscles::arm::{two_dof, ArmBuilder, ArmHandles, JointKind};
 use rapier_muscles::error::MuscleError;
 use rapier_muscles::math::Vector;
 use rapier_muscles::muscle::{MissingBodyPolicy, MuscleSet};
 use rapier_muscles::rapier::prelude::*;
 
 /// Two impulse-jointed game arms, side by side, activated, stepped for a second.
-fn two_arms() -> (PhysicsWorld, MuscleSet, [GameArm; 2]) {
+fn two_arms() -> (PhysicsWorld, MuscleSet, [ArmHandles; 2]) {
     let mut world = PhysicsWorld::new();
     let mut muscles = MuscleSet::new();
     let mut build = |x| {
-        GameArmBuilder::new(two_dof())
+        ArmBuilder::new(two_dof())
             .joint_kind(JointKind::Impulse)
             .origin(Vector::new(x, 0.0))
             .build(&mut world, &mut muscles)

@@ -5,7 +5,7 @@
 #![allow(clippy::unnecessary_cast)] // casts are needed in the f32 build
 
 use rapier_muscles::actuation::Coupling;
-use rapier_muscles::arm::{two_dof, GameArm, GameArmBuilder, JointKind};
+use rapier_muscles::arm::{two_dof, ArmBuilder, ArmHandles, JointKind};
 use rapier_muscles::math::Real;
 use rapier_muscles::muscle::MuscleSet;
 use rapier_muscles::rapier::prelude::*;
@@ -42,7 +42,7 @@ impl Setup {
     }
 }
 
-fn build(setup: &Setup) -> (PhysicsWorld, MuscleSet, GameArm) {
+fn build(setup: &Setup) -> (PhysicsWorld, MuscleSet, ArmHandles) {
     let mut spec = two_dof();
     for body in &mut spec.bodies {
         body.mass_kg = setup.limb_mass_kg;
@@ -52,7 +52,7 @@ fn build(setup: &Setup) -> (PhysicsWorld, MuscleSet, GameArm) {
     world.integration_parameters.num_solver_iterations = setup.iterations;
     let mut muscles = MuscleSet::new();
     muscles.set_coupling(setup.coupling);
-    let arm = GameArmBuilder::new(spec)
+    let arm = ArmBuilder::new(spec)
         .joint_kind(setup.kind)
         .strength(setup.strength)
         .build(&mut world, &mut muscles)
@@ -66,7 +66,7 @@ fn build(setup: &Setup) -> (PhysicsWorld, MuscleSet, GameArm) {
 }
 
 /// The limbs' world angles, rad.
-fn angles(world: &PhysicsWorld, arm: &GameArm) -> Vec<Real> {
+fn angles(world: &PhysicsWorld, arm: &ArmHandles) -> Vec<Real> {
     arm.bodies
         .iter()
         .map(|&b| world.bodies[b].rotation().angle())

@@ -34,8 +34,8 @@ const ANGLE_TOLERANCE: Real = if cfg!(feature = "f64") { 1e-8 } else { 1e-4 };
 #[cfg(feature = "f64")]
 mod exact {
     use super::*;
+    use crate::common::bodies::center_of_mass_in_world;
     use crate::common::stiffness::finite_difference_stiffness;
-    use rapier_muscles::path::center_of_mass_in_world;
 
     /// Potential energy `-sum m g . p_com`, J, at `angles`.
     fn potential(rig: &mut Rig, angles: &[Real]) -> Real {

@@ -6,15 +6,15 @@
 
 mod common;
 
+use common::bodies::body_twist;
 use common::game::game_arm_of;
 use common::{assert_close, tol};
-use rapier_muscles::arm::{preset, GameArm, GameArmBuilder, GameJoint, JointKind};
+use rapier_muscles::arm::{preset, ArmBuilder, ArmHandles, JointHandle, JointKind};
 use rapier_muscles::math::{Real, Vector};
 use rapier_muscles::muscle::{Muscle, MuscleBuilder, MuscleSet};
-use rapier_muscles::path::body_twist;
 use rapier_muscles::rapier::prelude::*;
 
-fn arm(user_motor_on_base: Option<JointMotor>) -> (PhysicsWorld, MuscleSet, GameArm) {
+fn arm(user_motor_on_base: Option<JointMotor>) -> (PhysicsWorld, MuscleSet, ArmHandles) {
     let (mut world, mut muscles, arm) = game_arm_of(JointKind::Impulse);
     for (&m, a) in arm.muscles.iter().zip([0.8, 0.2, 0.3, 0.6]) {
         muscles.set_activation(m, a * 300.0).unwrap();
@@ -27,14 +27,14 @@ fn arm(user_motor_on_base: Option<JointMotor>) -> (PhysicsWorld, MuscleSet, Game
     (world, muscles, arm)
 }
 
-fn handle(arm: &GameArm, joint: usize) -> ImpulseJointHandle {
+fn handle(arm: &ArmHandles, joint: usize) -> ImpulseJointHandle {
     match arm.joints[joint] {
-        GameJoint::Impulse(h) => h,
-        GameJoint::Multibody(_) => panic!("an impulse arm"),
+        JointHandle::Impulse(h) => h,
+        JointHandle::Multibody(_) => panic!("an impulse arm"),
     }
 }
 
-fn motor(world: &PhysicsWorld, arm: &GameArm, joint: usize) -> Option<JointMotor> {
+fn motor(world: &PhysicsWorld, arm: &ArmHandles, joint: usize) -> Option<JointMotor> {
     let data = &world.impulse_joints.get(handle(arm, joint)).unwrap().data;
     data.motor_axes
         .contains(JointAxesMask::ANG_X)
@@ -42,7 +42,7 @@ fn motor(world: &PhysicsWorld, arm: &GameArm, joint: usize) -> Option<JointMotor
 }
 
 /// A muscle with both points on the arm's base: no joint, no net force (it keeps the base in use).
-fn insert_muscle_on_base(world: &PhysicsWorld, muscles: &mut MuscleSet, arm: &GameArm) {
+fn insert_muscle_on_base(world: &PhysicsWorld, muscles: &mut MuscleSet, arm: &ArmHandles) {
     let on_base = MuscleBuilder::new("on the base")
         .attach(arm.base, Vector::new(0.1, 0.0))
         .attach(arm.base, Vector::new(-0.1, 0.0))
@@ -302,7 +302,7 @@ fn paths_on_impulse_joints_sense_the_world_space_length_and_velocity() {
     // The biarticular arm: single-joint muscles and two-joint ones (a via point on the base).
     let mut world = PhysicsWorld::new();
     let mut muscles = MuscleSet::new();
-    let arm = GameArmBuilder::new(preset("two-dof-biarticular").unwrap())
+    let arm = ArmBuilder::new(preset("two-dof-biarticular").unwrap())
         .joint_kind(JointKind::Impulse)
         .strength(100.0)
         .build(&mut world, &mut muscles)

@@ -2,13 +2,13 @@
 #![allow(clippy::unnecessary_cast)] // casts are needed in the f32 build
 
 mod common;
+use common::bodies::center_of_mass_in_world;
 use common::{assert_close, tol};
 use rapier_muscles::actuation::ForceChannel;
 use rapier_muscles::arm::{preset, Rig};
 use rapier_muscles::error::MuscleError;
-use rapier_muscles::math::{cross, Real, Vector};
+use rapier_muscles::math::{Real, Vector};
 use rapier_muscles::muscle::{MuscleBuilder, MuscleSet};
-use rapier_muscles::path::center_of_mass_in_world;
 use rapier_muscles::rapier::prelude::*;
 
 fn sqrt_tenth() -> Real {
@@ -35,7 +35,7 @@ fn one_dof_at_zero_has_the_papers_lengths_and_moment_arms() {
 fn hinge_torque_of_user_forces(rig: &Rig, body: &str, hinge: Vector) -> Real {
     let limb = &rig.world.bodies[rig.body(body).unwrap()];
     let com = center_of_mass_in_world(limb);
-    limb.user_torque() + cross(com - hinge, limb.user_force())
+    limb.user_torque() + (com - hinge).perp_dot(limb.user_force())
 }
 
 /// The generalized force on the revolute joint whose child body is `joint_body`, read from the
@@ -56,7 +56,7 @@ fn spring_torque(rig: &Rig, joint_body: RigidBodyHandle) -> Real {
 
 #[test]
 fn applied_forces_do_the_virtual_work_of_tension_times_moment_arm() {
-    for channel in [ForceChannel::BodyForces, ForceChannel::Automatic] {
+    for channel in [ForceChannel::BodyForces, ForceChannel::Joints] {
         let mut rig = Rig::from_spec(&preset("one-dof").unwrap()).unwrap();
         rig.muscles.set_force_channel(channel);
         rig.set_activations(&[0.7, 0.0]).unwrap();
@@ -76,7 +76,7 @@ fn applied_forces_do_the_virtual_work_of_tension_times_moment_arm() {
         // Exactly one channel carries the force, to rounding.
         let (carried, other) = match channel {
             ForceChannel::BodyForces => (body_torque, joint_torque),
-            ForceChannel::Automatic => (joint_torque, body_torque),
+            ForceChannel::Joints => (joint_torque, body_torque),
         };
         let what = format!("{channel:?} hinge torque");
         assert_close(&what, carried, expected, tol(1e-12, 1e-6) * expected);
@@ -176,7 +176,7 @@ fn muscle_forces_replace_themselves_and_keep_the_users_forces() {
         }
         let com = center_of_mass_in_world(body);
         let expected_force = user_force + muscle_force;
-        let expected_torque = user_torque + cross(insertion - com, muscle_force);
+        let expected_torque = user_torque + (insertion - com).perp_dot(muscle_force);
         let f = body.user_force();
         assert_close(
             &format!("fx step {step}"),

@@ -156,7 +156,7 @@ fn after_an_edit_the_new_joint_plan_holds() {
             rig.muscles.set_force_channel(ForceChannel::BodyForces);
         }),
         ("joint channel again", |rig| {
-            rig.muscles.set_force_channel(ForceChannel::Automatic);
+            rig.muscles.set_force_channel(ForceChannel::Joints);
         }),
     ];
     for (edit, apply) in edits {

@@ -4,9 +4,11 @@
 //! (implicit).
 #![cfg(feature = "f64")]
 
+mod common;
+
+use common::bodies::body_twist;
 use rapier_muscles::actuation::Coupling;
 use rapier_muscles::arm::{preset, Rig};
-use rapier_muscles::path::body_twist;
 
 fn total_energy(rig: &Rig) -> f64 {
     let mut energy = 0.0;

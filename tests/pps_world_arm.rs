@@ -5,7 +5,7 @@
 
 use rapier_muscles::analysis::pps::{calibrate, calibrate_model, CalibrationSettings, PpsError};
 use rapier_muscles::analysis::{RestMethod, SweepSettings};
-use rapier_muscles::arm::{preset, ArmSpec, GameArmBuilder, JointKind};
+use rapier_muscles::arm::{preset, ArmBuilder, ArmSpec, JointKind};
 use rapier_muscles::math::Real;
 use rapier_muscles::model::ArmModel;
 use rapier_muscles::muscle::MuscleSet;
@@ -25,7 +25,7 @@ fn world_model(spec: &ArmSpec) -> ArmModel {
         rapier_muscles::math::Vector::new(g[0], g[1])
     });
     let mut muscles = MuscleSet::new();
-    let arm = GameArmBuilder::new(spec.clone())
+    let arm = ArmBuilder::new(spec.clone())
         .joint_kind(JointKind::Multibody)
         .strength(1.0)
         .build(&mut world, &mut muscles)

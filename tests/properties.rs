@@ -1,10 +1,12 @@
 //! Property tests over random parameters, activations, poses and paths.
 #![cfg(feature = "f64")]
 
+mod common;
+
 use proptest::prelude::*;
 use rapier_muscles::arm::{preset, Rig};
 use rapier_muscles::hill::HillParams;
-use rapier_muscles::math::{cross, Vector};
+use rapier_muscles::math::Vector;
 use rapier_muscles::muscle::{MuscleBuilder, MuscleSet, RestLength};
 use rapier_muscles::rapier::prelude::*;
 
@@ -86,7 +88,7 @@ proptest! {
             prop_assert!(f.x.is_finite() && f.y.is_finite() && t.is_finite());
             net_force += f;
             // Torque about the world origin: own torque about the COM plus COM x F.
-            net_torque += t + cross(rapier_muscles::path::center_of_mass_in_world(body), f);
+            net_torque += t + common::bodies::center_of_mass_in_world(body).perp_dot(f);
         }
         let scale = 1e-12 * (1.0 + tension) * points.len() as f64;
         prop_assert!(net_force.length() <= scale, "net force {net_force:?}, T = {tension}");

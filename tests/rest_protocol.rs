@@ -6,7 +6,7 @@ use common::{assert_close, tol};
 use rapier_muscles::analysis::{simulate_to_rest, RestCriterion};
 use rapier_muscles::arm::{preset, Rig};
 
-fn rest(arm: &str, activations: &[f64]) -> rapier_muscles::analysis::RestState {
+fn rest(arm: &str, activations: &[f64]) -> rapier_muscles::analysis::SimulatedRest {
     let mut rig = Rig::from_spec(&preset(arm).unwrap()).unwrap();
     let activations: Vec<_> = activations.iter().map(|&a| a as _).collect();
     let state = simulate_to_rest(&mut rig, &activations, &RestCriterion::for_precision()).unwrap();

@@ -11,7 +11,7 @@ fn grid(spec: &ArmSpec, levels: usize) -> Vec<Vec<f64>> {
     activation_grid(&max_activations(spec), levels).unwrap()
 }
 
-fn sweep(spec: &ArmSpec, points: &[Vec<f64>], method: RestMethod) -> Vec<SweepPoint> {
+fn sweep(spec: &ArmSpec, points: &[Vec<f64>], method: RestMethod) -> Vec<RestState> {
     let settings = SweepSettings {
         method,
         ..SweepSettings::default()
@@ -26,7 +26,7 @@ fn with(arm: &str, param: MuscleParam, value: f64) -> ArmSpec {
 }
 
 /// Analytic vs finite differences in the world at every rest state of `points`; symmetry.
-fn check_analytic_against_finite_differences(spec: &ArmSpec, points: &[SweepPoint]) {
+fn check_analytic_against_finite_differences(spec: &ArmSpec, points: &[RestState]) {
     let mut rig = Rig::from_spec(spec).unwrap();
     for p in points {
         rig.set_activations(&p.activations).unwrap();
@@ -53,7 +53,7 @@ fn check_analytic_against_finite_differences(spec: &ArmSpec, points: &[SweepPoin
 }
 
 /// Static solver vs simulation on every strict equilibrium; neutral ones are flagged.
-fn check_static_against_simulation(simulated: &[SweepPoint], solved: &[SweepPoint]) -> usize {
+fn check_static_against_simulation(simulated: &[RestState], solved: &[RestState]) -> usize {
     let mut strict = 0;
     for (sim, st) in simulated.iter().zip(solved) {
         assert_eq!(sim.activations, st.activations);
@@ -225,7 +225,7 @@ fn ks_leaves_angles_and_scales_stiffness_by_its_gain() {
     }
 }
 
-fn angle_range(points: &[SweepPoint], joint: usize) -> (f64, f64) {
+fn angle_range(points: &[RestState], joint: usize) -> (f64, f64) {
     points.iter().fold((f64::MAX, f64::MIN), |(lo, hi), p| {
         (lo.min(p.angles_rad[joint]), hi.max(p.angles_rad[joint]))
     })
@@ -267,7 +267,7 @@ fn kp_and_rest_length_shape_the_angle_range_as_the_paper_says() {
         &points,
         RestMethod::Simulate,
     );
-    let zero: Vec<&SweepPoint> = long
+    let zero: Vec<&RestState> = long
         .iter()
         .filter(|p| p.stiffness.matrix[0][0] == 0.0)
         .collect();

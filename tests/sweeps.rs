@@ -108,7 +108,7 @@ fn sweeps_are_bit_identical_for_one_or_two_threads_and_keep_input_order() {
         };
         let (one, two) = (run(1), run(2));
         assert_eq!(one, two, "{method}");
-        let as_json = |r: &Vec<SweepPoint>| serde_json::to_string(r).unwrap();
+        let as_json = |r: &Vec<RestState>| serde_json::to_string(r).unwrap();
         assert_eq!(as_json(&one), as_json(&two));
         for (p, input) in one.iter().zip(&points) {
             assert_eq!(&p.activations, input);

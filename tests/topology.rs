@@ -107,10 +107,7 @@ fn a_joint_moved_to_another_parent_takes_its_paths_out_of_joint_space() {
         multibody.update_rigid_bodies(&mut rig.world.bodies, true);
         rig
     };
-    let (mut joint, mut body) = (
-        make(ForceChannel::Automatic),
-        make(ForceChannel::BodyForces),
-    );
+    let (mut joint, mut body) = (make(ForceChannel::Joints), make(ForceChannel::BodyForces));
     let (id, moved) = link_of(&joint.world, joint.body("link2").unwrap());
     assert_eq!(id, 3, "link2 kept its link id");
     assert_eq!(moved.parent_id(), Some(1), "link2 now hangs from link0");

@@ -190,7 +190,7 @@ fn switching_channels_moves_the_force_and_leaves_nothing_behind() {
     step_muscles(&mut rig);
     assert_eq!(spring(&rig, limb), (0.0, 0.0), "the spring is withdrawn");
     assert_ne!(rig.world.bodies[limb].user_force(), user_force);
-    rig.muscles.set_force_channel(ForceChannel::Automatic);
+    rig.muscles.set_force_channel(ForceChannel::Joints);
     step_muscles(&mut rig);
     assert_eq!(
         rig.world.bodies[limb].user_force(),
@@ -214,7 +214,7 @@ fn a_channel_switched_away_and_back_between_steps_changes_nothing() {
     for step in 0..120 {
         if step % 7 == 3 {
             switched.muscles.set_force_channel(ForceChannel::BodyForces);
-            switched.muscles.set_force_channel(ForceChannel::Automatic);
+            switched.muscles.set_force_channel(ForceChannel::Joints);
         }
         switched.step().unwrap();
         twin.step().unwrap();

@@ -2,7 +2,7 @@
 //! limbs, colliders, a ground, gravity, 400 muscles at 300x) in Rapier's default loop, driven by
 //! muscles with activations that change every frame or by hand-written joint torques.
 
-use rapier_muscles::arm::{two_dof, GameArm, GameArmBuilder, GameJoint, JointKind};
+use rapier_muscles::arm::{two_dof, ArmBuilder, ArmHandles, JointHandle, JointKind};
 use rapier_muscles::math::{Real, Vector};
 use rapier_muscles::muscle::MuscleSet;
 use rapier_muscles::rapier::prelude::*;
@@ -10,7 +10,7 @@ use rapier_muscles::rapier::prelude::*;
 pub const ARMS: usize = 100;
 
 /// 100 arms in a row over a ground, activated and settled for a second.
-pub fn world_of_arms(kind: JointKind) -> (PhysicsWorld, MuscleSet, Vec<GameArm>) {
+pub fn world_of_arms(kind: JointKind) -> (PhysicsWorld, MuscleSet, Vec<ArmHandles>) {
     let mut world = PhysicsWorld::new();
     let ground = world.insert_body(RigidBodyBuilder::fixed().translation(Vector::new(0.0, -1.5)));
     world.insert_collider(ColliderBuilder::cuboid(200.0, 0.1), Some(ground));
@@ -19,9 +19,9 @@ pub fn world_of_arms(kind: JointKind) -> (PhysicsWorld, MuscleSet, Vec<GameArm>)
     for body in &mut spec.bodies {
         body.mass_kg = 0.96;
     }
-    let arms: Vec<GameArm> = (0..ARMS)
+    let arms: Vec<ArmHandles> = (0..ARMS)
         .map(|i| {
-            GameArmBuilder::new(spec.clone())
+            ArmBuilder::new(spec.clone())
                 .joint_kind(kind)
                 .strength(300.0)
                 .origin(Vector::new(2.0 * i as Real, 0.0))
@@ -38,7 +38,7 @@ pub fn world_of_arms(kind: JointKind) -> (PhysicsWorld, MuscleSet, Vec<GameArm>)
 }
 
 /// Activations that change every frame (a slow sway per arm).
-pub fn drive(muscles: &mut MuscleSet, arms: &[GameArm], frame: usize) {
+pub fn drive(muscles: &mut MuscleSet, arms: &[ArmHandles], frame: usize) {
     for (i, arm) in arms.iter().enumerate() {
         let phase = (frame as Real * 0.05 + i as Real).sin();
         for (k, &m) in arm.muscles.iter().enumerate() {
@@ -51,16 +51,16 @@ pub fn drive(muscles: &mut MuscleSet, arms: &[GameArm], frame: usize) {
 }
 
 /// Takes the muscles' motors and springs out of `arms`' joints: only hand torques act then.
-pub fn remove_muscle_drives(world: &mut PhysicsWorld, arms: &[GameArm]) {
+pub fn remove_muscle_drives(world: &mut PhysicsWorld, arms: &[ArmHandles]) {
     for arm in arms {
         for joint in &arm.joints {
             match *joint {
-                GameJoint::Impulse(h) => {
+                JointHandle::Impulse(h) => {
                     if let Some(j) = world.impulse_joints.get_mut(h, true) {
                         j.data.motor_axes = JointAxesMask::empty();
                     }
                 }
-                GameJoint::Multibody(h) => {
+                JointHandle::Multibody(h) => {
                     if let Some((mb, link)) = world.multibody_joints.get_mut(h) {
                         if let Some(link) = mb.link_mut(link) {
                             link.joint.set_spring(2, 0.0, 0.0);
@@ -73,7 +73,7 @@ pub fn remove_muscle_drives(world: &mut PhysicsWorld, arms: &[GameArm]) {
 }
 
 /// Hand-written actuation: per joint a PD torque pair on its two bodies.
-pub fn hand_torques(world: &mut PhysicsWorld, arms: &[GameArm], frame: usize) {
+pub fn hand_torques(world: &mut PhysicsWorld, arms: &[ArmHandles], frame: usize) {
     for (i, arm) in arms.iter().enumerate() {
         let target = 0.3 * (frame as Real * 0.05 + i as Real).sin();
         let mut parent = arm.base;

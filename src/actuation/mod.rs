@@ -7,7 +7,7 @@
 //! through its route, steps its Hill model and adds the tension to the route's sums, and finally
 //! writes every sum into the world in one place. Where a muscle's force goes:
 //!
-//! - **Joint channel** ([`ForceChannel::Automatic`], links of a multibody whose root does not
+//! - **Joint channel** ([`ForceChannel::Joints`], links of a multibody whose root does not
 //!   move by itself): generalized forces `tau = J^T w` (what Rapier's multibody solver makes of a
 //!   force on a link), carried by each joint's implicit spring (`MultibodyJoint::set_spring`),
 //!   with a rest position that makes the spring's force `tau` in the present pose. Rigid bodies
@@ -89,7 +89,8 @@ pub enum ForceChannel {
     /// Generalized forces through the joint springs for links of multibodies with a fixed or
     /// kinematic root; user forces for every other body.
     #[default]
-    Automatic,
+    #[serde(alias = "automatic")]
+    Joints,
     /// User forces on every body (what `RigidBody::user_force` shows), e.g. to read the muscle
     /// forces back from the bodies.
     BodyForces,
@@ -238,7 +239,7 @@ impl Actuation {
         bodies: &RigidBodySet,
         multibodies: &mut MultibodyJointSet,
     ) -> bool {
-        let joints = self.channel == ForceChannel::Automatic;
+        let joints = self.channel == ForceChannel::Joints;
         for load in &mut self.loads {
             load.read(bodies, multibodies, joints);
         }

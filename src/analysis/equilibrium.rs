@@ -13,7 +13,7 @@
 //! [`Stability::Neutral`] (a slack direction, e.g. both muscles of a joint slack: the arm can rest
 //! anywhere in that interval, and a simulation coasts to a dynamics-dependent angle there).
 
-use super::rest::RestState;
+use super::rest::SimulatedRest;
 use crate::arm::{Rig, RigError};
 use crate::math::{na, Real};
 use crate::model::{ArmModel, ModelError, StaticState, Stiffness};
@@ -59,10 +59,10 @@ impl Default for SolverSettings {
     }
 }
 
-/// A rest state and its analysis: a static equilibrium found by the solver, or the pose where a
-/// simulation came to rest (see [`super::sweep::SweepPoint`], the same type).
+/// A rest state and its analysis, the one type for a rest everywhere: a static equilibrium found
+/// by the solver, the pose where a simulation came to rest, a sweep's point, a PPS calibration.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-pub struct Equilibrium {
+pub struct RestState {
     /// Held activations, spec order, N.
     pub activations: Vec<Real>,
     /// Joint angles, spec order, rad.
@@ -87,7 +87,7 @@ pub struct Equilibrium {
     pub converged: bool,
 }
 
-/// What a result state is, one word for every row of every output (see [`Equilibrium::kind`]).
+/// What a result state is, one word for every row of every output (see [`RestState::kind`]).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum RestKind {
@@ -133,7 +133,7 @@ impl std::fmt::Display for RestKind {
     }
 }
 
-impl Equilibrium {
+impl RestState {
     /// `true` for a strict equilibrium: stable or unstable, not neutral, and converged.
     #[must_use]
     pub fn is_strict(&self) -> bool {
@@ -160,7 +160,7 @@ impl Equilibrium {
 /// How many of `states` are of each kind, in [`RestKind::ALL`]'s order (kinds with none
 /// included).
 #[must_use]
-pub fn count_kinds(states: &[Equilibrium]) -> Vec<(RestKind, usize)> {
+pub fn count_kinds(states: &[RestState]) -> Vec<(RestKind, usize)> {
     RestKind::ALL
         .iter()
         .map(|&kind| (kind, states.iter().filter(|s| s.kind() == kind).count()))
@@ -205,7 +205,7 @@ impl ArmModel {
         activations: &[Real],
         start_rad: &[Real],
         settings: &SolverSettings,
-    ) -> Result<Equilibrium, ModelError> {
+    ) -> Result<RestState, ModelError> {
         self.check_counts(start_rad, activations)?;
         self.check_activations(activations)?;
         if let Some(index) = start_rad.iter().position(|a| !a.is_finite()) {
@@ -299,7 +299,7 @@ impl ArmModel {
         angles_rad: &[Real],
         steps: usize,
         converged: bool,
-    ) -> Result<Equilibrium, ModelError> {
+    ) -> Result<RestState, ModelError> {
         let state = self.state(angles_rad, activations)?;
         Ok(self.classify(
             activations.to_vec(),
@@ -318,11 +318,11 @@ impl ArmModel {
         state: StaticState,
         steps: usize,
         converged: bool,
-    ) -> Equilibrium {
+    ) -> RestState {
         let at_limit = held_at_limit(self, &angles_rad, &state.torques_nm);
         let free: Vec<usize> = (0..angles_rad.len()).filter(|&j| !at_limit[j]).collect();
         let eigenvalues = free_eigenvalues(&state.stiffness.matrix, &free);
-        Equilibrium {
+        RestState {
             activations,
             angles_rad,
             tensions_n: state.stiffness.tensions_n.clone(),
@@ -346,14 +346,14 @@ impl ArmModel {
         &self,
         activations: &[Real],
         samples_per_joint: usize,
-    ) -> Result<Vec<Equilibrium>, ModelError> {
+    ) -> Result<Vec<RestState>, ModelError> {
         let n = self.joint_count();
         let samples = samples_per_joint.max(2);
         let settings = SolverSettings {
             initial_pseudo_step: 1e3,
             ..SolverSettings::default()
         };
-        let mut found: Vec<Equilibrium> = Vec::new();
+        let mut found: Vec<RestState> = Vec::new();
         let total = (samples as u128).pow(n as u32);
         if total > 1 << 24 {
             return Err(ModelError::TooManyStarts { total });
@@ -418,7 +418,7 @@ pub fn solve_equilibrium_from(
     activations: &[Real],
     start_rad: &[Real],
     settings: &SolverSettings,
-) -> Result<Equilibrium, RigError> {
+) -> Result<RestState, RigError> {
     rig.set_activations(activations)?;
     if start_rad.len() != rig.joints().len() || start_rad.iter().any(|a| !a.is_finite()) {
         // The rig's own message for a wrong count or angle.
@@ -434,7 +434,7 @@ pub fn solve_equilibrium_from(
 /// at that pose.
 ///
 /// [`simulate_to_rest`]: super::rest::simulate_to_rest
-pub fn analyse_rest_state(rig: &mut Rig, rest: RestState) -> Result<Equilibrium, RigError> {
+pub fn analyse_rest_state(rig: &mut Rig, rest: SimulatedRest) -> Result<RestState, RigError> {
     rig.set_joint_angles(&rest.angles_rad)?;
     let eq = model_of(rig)?.analyse_rest(
         &rest.activations,
@@ -450,7 +450,7 @@ pub fn solve_equilibrium(
     rig: &mut Rig,
     activations: &[Real],
     settings: &SolverSettings,
-) -> Result<Equilibrium, RigError> {
+) -> Result<RestState, RigError> {
     let start = vec![0.0; rig.joints().len()];
     solve_equilibrium_from(rig, activations, &start, settings)
 }
@@ -490,7 +490,7 @@ pub fn scan_equilibria(
     rig: &mut Rig,
     activations: &[Real],
     samples_per_joint: usize,
-) -> Result<Vec<Equilibrium>, RigError> {
+) -> Result<Vec<RestState>, RigError> {
     rig.set_activations(activations)?;
     Ok(model_of(rig)?.equilibria(activations, samples_per_joint)?)
 }

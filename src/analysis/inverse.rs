@@ -10,13 +10,13 @@
 //! activations lead there. A goal outside the envelope gets `reachable = false` and the nearest
 //! reachable point the least squares found (distance in `(theta, k / k_scale)`).
 
-use super::controller::GoalController;
 use super::equilibrium::SolverSettings;
 use super::pps::{joint_pairs, PpsController, PpsError};
 use super::sweep::{
     activation_grid, max_activations, run_sweep, RestMethod, SweepError, SweepSettings,
 };
 use crate::arm::{ArmSpec, Rig};
+use crate::control::GoalController;
 use crate::math::{na, Real};
 use crate::model::{ArmModel, ModelError};
 use serde::{Deserialize, Serialize};

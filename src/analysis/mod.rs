@@ -1,7 +1,8 @@
-//! Analysis from the physics world: rest states by simulation, stiffness, static equilibria,
-//! sweeps.
+//! The paper's protocol and the analyses on it: rest states by simulation in the world
+//! ([`rest`], [`trajectory`]), the static solver on the arm's model ([`equilibrium`]), sweeps
+//! ([`sweep`]), the PPS controller and its tables ([`pps`]), the inverse and its audit
+//! ([`inverse`]). The game layer's goal controller is [`crate::control`].
 
-pub mod controller;
 pub mod equilibrium;
 pub mod inverse;
 pub mod pps;
@@ -11,12 +12,11 @@ pub mod trajectory;
 
 pub use equilibrium::{
     analyse_rest_state, count_kinds, scan_equilibria, solve_equilibrium, solve_equilibrium_from,
-    Equilibrium, RestKind, SolverSettings, Stability,
+    RestKind, RestState, SolverSettings, Stability,
 };
-pub use rest::{simulate_to_rest, RestCriterion, RestState, StepChanges};
+pub use rest::{simulate_to_rest, RestCriterion, SimulatedRest, StepChanges};
 pub use sweep::{
     activation_grid, analyse_point, apply_overrides, max_activations, random_activations,
-    run_sweep, shard_range, Override, RestMethod, SweepError, SweepPlan, SweepPoint, SweepSettings,
-    Variant,
+    run_sweep, shard_range, Override, RestMethod, SweepError, SweepPlan, SweepSettings, Variant,
 };
 pub use trajectory::{simulate_schedule, ActivationSchedule, Trajectory, TrajectorySample};

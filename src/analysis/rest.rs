@@ -80,7 +80,7 @@ pub struct StepChanges {
 
 /// The outcome of running the protocol.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-pub struct RestState {
+pub struct SimulatedRest {
     /// Held activations, spec order, N.
     pub activations: Vec<Real>,
     /// Joint angles at rest, spec order, rad.
@@ -104,7 +104,7 @@ pub fn simulate_to_rest(
     rig: &mut Rig,
     activations: &[Real],
     criterion: &RestCriterion,
-) -> Result<RestState, RigError> {
+) -> Result<SimulatedRest, RigError> {
     rig.reset()?;
     rig.set_activations(activations)?;
     let muscle_count = rig.muscle_handles().len();
@@ -144,7 +144,7 @@ pub fn simulate_to_rest(
             break;
         }
     }
-    Ok(RestState {
+    Ok(SimulatedRest {
         activations: activations.to_vec(),
         angles_rad: rig.joint_angles()?,
         tensions_n: rig.tensions(),

@@ -4,7 +4,7 @@
 //! Results come back in input order and are bit-identical for any number of threads: each
 //! simulated point runs in a freshly built world, and nothing is shared between points.
 
-use super::equilibrium::{analyse_rest_state, solve_equilibrium, Equilibrium, SolverSettings};
+use super::equilibrium::{analyse_rest_state, solve_equilibrium, RestState, SolverSettings};
 use super::rest::{simulate_to_rest, RestCriterion};
 use crate::arm::{ArmSpec, MuscleParam, Rig, RigError, SpecError};
 use crate::math::Real;
@@ -60,9 +60,6 @@ pub struct SweepSettings {
     /// Worker threads (`None`: rayon's default, one per core).
     pub threads: Option<usize>,
 }
-
-/// One analysed point of a sweep: the rest state (simulated or solved) and its analysis.
-pub type SweepPoint = Equilibrium;
 
 /// What went wrong in a sweep.
 #[derive(Clone, Debug, PartialEq, Error)]
@@ -242,7 +239,7 @@ pub fn analyse_point(
     rig: &mut Rig,
     activations: &[Real],
     settings: &SweepSettings,
-) -> Result<SweepPoint, RigError> {
+) -> Result<RestState, RigError> {
     match settings.method {
         RestMethod::Simulate => {
             let rest = simulate_to_rest(rig, activations, &settings.criterion)?;
@@ -259,19 +256,19 @@ pub fn run_sweep(
     points: &[Vec<Real>],
     settings: &SweepSettings,
     progress: Option<&(dyn Fn(usize) + Sync)>,
-) -> Result<Vec<SweepPoint>, SweepError> {
+) -> Result<Vec<RestState>, SweepError> {
     spec.validate()?;
     // Fail early, with the arm's own message, on a malformed point.
     if let Some(first) = points.first() {
         Rig::from_spec(spec)?.set_activations(first)?;
     }
     let done = AtomicUsize::new(0);
-    let work = || -> Result<Vec<SweepPoint>, SweepError> {
+    let work = || -> Result<Vec<RestState>, SweepError> {
         points
             .par_iter()
             .map_init(
                 || None::<Rig>,
-                |cached, activations| -> Result<SweepPoint, SweepError> {
+                |cached, activations| -> Result<RestState, SweepError> {
                     // A simulated point always gets a fresh world (no state carried between
                     // points); the static solver has no state, so its rig is reused.
                     if settings.method == RestMethod::Simulate || cached.is_none() {

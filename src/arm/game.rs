@@ -26,13 +26,13 @@ pub enum JointKind {
 ///
 /// # Example
 /// ```
-/// use rapier_muscles::arm::{two_dof, GameArmBuilder, JointKind};
+/// use rapier_muscles::arm::{two_dof, ArmBuilder, JointKind};
 /// use rapier_muscles::prelude::*;
 /// use rapier_muscles::rapier::prelude::*;
 ///
 /// let mut world = PhysicsWorld::new();
 /// let mut muscles = MuscleSet::new();
-/// let arm = GameArmBuilder::new(two_dof())
+/// let arm = ArmBuilder::new(two_dof())
 ///     .joint_kind(JointKind::Impulse)
 ///     .strength(100.0)
 ///     .build(&mut world, &mut muscles)
@@ -43,7 +43,7 @@ pub enum JointKind {
 /// ```
 #[must_use]
 #[derive(Clone, Debug, PartialEq)]
-pub struct GameArmBuilder {
+pub struct ArmBuilder {
     /// The arm. Its `simulation` settings are not used (the world has its own).
     pub spec: ArmSpec,
     /// The joint set. Default: [`JointKind::Impulse`].
@@ -56,29 +56,29 @@ pub struct GameArmBuilder {
     pub half_width_m: Real,
 }
 
-/// The handles of an arm built by [`GameArmBuilder`].
+/// The handles of an arm built by [`ArmBuilder`].
 #[derive(Clone, Debug, PartialEq)]
-pub struct GameArm {
+pub struct ArmHandles {
     /// The fixed body standing for the spec's ground.
     pub base: RigidBodyHandle,
     /// The spec's bodies, in spec order.
     pub bodies: Vec<RigidBodyHandle>,
     /// The joints in spec order (impulse-joint handles or multibody-joint handles).
-    pub joints: Vec<GameJoint>,
+    pub joints: Vec<JointHandle>,
     /// The muscles, in spec order.
     pub muscles: Vec<MuscleHandle>,
 }
 
-/// A joint of a [`GameArm`].
+/// A joint of a [`ArmHandles`].
 #[derive(Clone, Copy, Debug, PartialEq)]
-pub enum GameJoint {
+pub enum JointHandle {
     /// In the world's `ImpulseJointSet`.
     Impulse(ImpulseJointHandle),
     /// In the world's `MultibodyJointSet`.
     Multibody(MultibodyJointHandle),
 }
 
-impl GameArmBuilder {
+impl ArmBuilder {
     /// A builder for `spec` with the defaults.
     pub fn new(spec: ArmSpec) -> Self {
         Self {
@@ -113,7 +113,7 @@ impl GameArmBuilder {
         &self,
         world: &mut PhysicsWorld,
         muscles: &mut MuscleSet,
-    ) -> Result<GameArm, SpecError> {
+    ) -> Result<ArmHandles, SpecError> {
         let spec = &self.spec;
         spec.validate()?;
         let base = world.insert_body(RigidBodyBuilder::fixed().translation(self.origin));
@@ -157,9 +157,9 @@ impl GameArmBuilder {
                 index,
                 match self.joint_kind {
                     JointKind::Impulse => {
-                        GameJoint::Impulse(world.insert_impulse_joint(parent, body, revolute))
+                        JointHandle::Impulse(world.insert_impulse_joint(parent, body, revolute))
                     }
-                    JointKind::Multibody => GameJoint::Multibody(
+                    JointKind::Multibody => JointHandle::Multibody(
                         world
                             .insert_multibody_joint(parent, body, revolute)
                             .ok_or_else(|| not_a_tree(&joint.name))?,
@@ -176,7 +176,7 @@ impl GameArmBuilder {
             let builder = muscle.builder(&named)?.strength(self.strength);
             handles.push(muscles.insert(builder.build(&world.bodies)?));
         }
-        Ok(GameArm {
+        Ok(ArmHandles {
             base,
             bodies,
             joints: joints.into_iter().map(|(_, j)| j).collect(),

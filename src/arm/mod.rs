@@ -5,7 +5,7 @@ mod presets;
 mod rig;
 mod spec;
 
-pub use game::{GameArm, GameArmBuilder, GameJoint, JointKind};
+pub use game::{ArmBuilder, ArmHandles, JointHandle, JointKind};
 pub use presets::{
     chain, one_dof, preset, two_dof, two_dof_biarticular, LIMB_LENGTH_M, LIMB_MASS_KG, PRESET_NAMES,
 };

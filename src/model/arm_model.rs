@@ -1,7 +1,7 @@
 //! [`ArmModel`]: an arm's kinematics, masses and muscles, read from a Rapier world once.
 
 use super::error::ModelError;
-use crate::arm::{GameJoint, Rig};
+use crate::arm::{JointHandle, Rig};
 use crate::hill::HillParams;
 use crate::math::{Pose, Real, Rotation, Vector};
 use crate::muscle::{MuscleHandle, MuscleSet};
@@ -19,7 +19,7 @@ pub(super) struct ModelJoint {
     /// The joint's frames in its parent and child body.
     frame1: Pose,
     frame2: Pose,
-    handle: GameJoint,
+    handle: JointHandle,
     /// The child body: mass (kg) and centre of mass in its frame (m).
     pub(super) mass: Real,
     pub(super) local_com: Vector,
@@ -45,14 +45,14 @@ pub(crate) struct ModelMuscle {
 ///
 /// # Example
 /// ```
-/// use rapier_muscles::arm::{two_dof, GameArmBuilder, JointKind};
+/// use rapier_muscles::arm::{two_dof, ArmBuilder, JointKind};
 /// use rapier_muscles::model::ArmModel;
 /// use rapier_muscles::prelude::*;
 /// use rapier_muscles::rapier::prelude::*;
 ///
 /// let mut world = PhysicsWorld::new();
 /// let mut muscles = MuscleSet::new();
-/// let arm = GameArmBuilder::new(two_dof()).joint_kind(JointKind::Impulse).build(&mut world, &mut muscles).unwrap();
+/// let arm = ArmBuilder::new(two_dof()).joint_kind(JointKind::Impulse).build(&mut world, &mut muscles).unwrap();
 /// let model = ArmModel::new(&world, &muscles, &arm.joints, &arm.muscles).unwrap();
 /// let state = model.state(&[0.3, -0.2], &[50.0, 0.0, 20.0, 20.0]).unwrap();
 /// println!("torques {:?} N m, stiffness {:?} N m/rad", state.torques_nm, state.stiffness.matrix);
@@ -75,7 +75,7 @@ impl ArmModel {
     pub fn new(
         world: &PhysicsWorld,
         muscles: &MuscleSet,
-        joints: &[GameJoint],
+        joints: &[JointHandle],
         arm_muscles: &[MuscleHandle],
     ) -> Result<Self, ModelError> {
         Self::read(world, muscles, joints, arm_muscles, false)
@@ -88,7 +88,7 @@ impl ArmModel {
     pub fn on_moving_root(
         world: &PhysicsWorld,
         muscles: &MuscleSet,
-        joints: &[GameJoint],
+        joints: &[JointHandle],
         arm_muscles: &[MuscleHandle],
     ) -> Result<Self, ModelError> {
         Self::read(world, muscles, joints, arm_muscles, true)
@@ -96,10 +96,10 @@ impl ArmModel {
 
     /// The model of a [`Rig`]'s arm: its joints and muscles in spec order.
     pub fn of_rig(rig: &Rig) -> Result<Self, ModelError> {
-        let joints: Vec<GameJoint> = rig
+        let joints: Vec<JointHandle> = rig
             .joints()
             .iter()
-            .map(|j| GameJoint::Multibody(j.handle))
+            .map(|j| JointHandle::Multibody(j.handle))
             .collect();
         Self::new(&rig.world, &rig.muscles, &joints, rig.muscle_handles())
     }
@@ -125,7 +125,7 @@ impl ArmModel {
     fn read(
         world: &PhysicsWorld,
         muscles: &MuscleSet,
-        joints: &[GameJoint],
+        joints: &[JointHandle],
         arm_muscles: &[MuscleHandle],
         moving_root: bool,
     ) -> Result<Self, ModelError> {
@@ -307,18 +307,18 @@ impl ArmModel {
 /// A joint's bodies and data in the world, if it is revolute.
 fn read_joint(
     world: &PhysicsWorld,
-    handle: GameJoint,
+    handle: JointHandle,
     index: usize,
 ) -> Result<(RigidBodyHandle, RigidBodyHandle, GenericJoint), ModelError> {
     let (body1, body2, data) = match handle {
-        GameJoint::Impulse(h) => {
+        JointHandle::Impulse(h) => {
             let joint = world
                 .impulse_joints
                 .get(h)
                 .ok_or(ModelError::MissingJoint { index })?;
             (joint.body1(), joint.body2(), joint.data)
         }
-        GameJoint::Multibody(h) => {
+        JointHandle::Multibody(h) => {
             let (multibody, link) = world
                 .multibody_joints
                 .get(h)
@@ -362,9 +362,9 @@ fn tree_depths(parents: &[Option<usize>]) -> Result<Vec<usize>, ModelError> {
 }
 
 /// Rapier's revolute angle of a joint in `world`, rad.
-fn joint_angle(world: &PhysicsWorld, handle: GameJoint) -> Option<Real> {
+fn joint_angle(world: &PhysicsWorld, handle: JointHandle) -> Option<Real> {
     match handle {
-        GameJoint::Impulse(h) => {
+        JointHandle::Impulse(h) => {
             let joint = world.impulse_joints.get(h)?;
             let b1 = world.bodies.get(joint.body1())?;
             let b2 = world.bodies.get(joint.body2())?;
@@ -372,7 +372,7 @@ fn joint_angle(world: &PhysicsWorld, handle: GameJoint) -> Option<Real> {
             let frame2 = b2.rotation() * joint.data.local_frame2.rotation;
             Some((frame1.inverse() * frame2).angle())
         }
-        GameJoint::Multibody(h) => {
+        JointHandle::Multibody(h) => {
             let (multibody, link) = world.multibody_joints.get(h)?;
             Some(multibody.link(link)?.joint().coords()[2])
         }

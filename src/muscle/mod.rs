@@ -24,12 +24,13 @@
 
 mod set;
 
+pub use crate::path::{Attachment, PathSample};
 pub use set::{MissingBodyPolicy, MuscleSet};
 
 use crate::error::{MuscleError, ParameterError};
 use crate::hill::{HillParams, HillStep};
 use crate::math::{all_finite, is_finite_vector, Real, Vector};
-use crate::path::{self, Attachment, PathSample};
+use crate::path;
 use crate::rapier::data::Index;
 use crate::rapier::dynamics::{MultibodyIndex, MultibodyJointSet, RigidBodyHandle, RigidBodySet};
 use serde::{Deserialize, Serialize};

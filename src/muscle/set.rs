@@ -429,7 +429,7 @@ mod tests {
             rig.muscles.set_force_channel(ForceChannel::BodyForces);
             assert!(joint_space_muscles(&mut rig).is_empty(), "{}", spec.name);
             // Back on the joint channel, the plan is made again.
-            rig.muscles.set_force_channel(ForceChannel::Automatic);
+            rig.muscles.set_force_channel(ForceChannel::Joints);
             assert_eq!(
                 joint_space_muscles(&mut rig).len(),
                 spec.muscles.len(),

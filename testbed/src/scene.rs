@@ -1,9 +1,9 @@
 //! A scene: a world, its muscles, and the arms in it with what drives each.
 
-use rapier_muscles::analysis::controller::GoalController;
+use rapier_muscles::control::GoalController;
 use rapier_muscles::analysis::pps::{PpsController, PpsError};
 use rapier_muscles::analysis::{SolverSettings, Stability};
-use rapier_muscles::arm::{GameArm, SpecError};
+use rapier_muscles::arm::{ArmHandles, SpecError};
 use rapier_muscles::error::MuscleError;
 use rapier_muscles::math::{Real, Vector};
 use rapier_muscles::model::{ArmModel, ModelError};
@@ -169,7 +169,7 @@ impl GoalDrive {
         &mut self,
         world: &PhysicsWorld,
         muscles: &mut MuscleSet,
-        arm: &GameArm,
+        arm: &ArmHandles,
         dt: Real,
     ) -> Result<(), SceneError> {
         let model = self.controller.model_mut();
@@ -220,7 +220,7 @@ pub enum Drive {
 #[derive(Clone, Debug)]
 pub struct SceneArm {
     /// Its handles in the world.
-    pub arm: GameArm,
+    pub arm: ArmHandles,
     /// Muscle names, spec order.
     pub muscle_names: Vec<String>,
     /// Joint names, spec order.

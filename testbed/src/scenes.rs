@@ -3,11 +3,11 @@
 use crate::scene::{
     Drive, GoalDrive, Scene, SceneArm, SceneError, SceneKind, Script, StepTimes, View,
 };
-use rapier_muscles::analysis::controller::GoalController;
+use rapier_muscles::control::GoalController;
 use rapier_muscles::analysis::pps::{
     calibrate_model, joint_pairs, CalibrationSettings, PpsController,
 };
-use rapier_muscles::arm::{one_dof, two_dof, ArmSpec, GameArm, GameArmBuilder, JointKind};
+use rapier_muscles::arm::{one_dof, two_dof, ArmSpec, ArmHandles, ArmBuilder, JointKind};
 use rapier_muscles::math::{Real, Vector};
 use rapier_muscles::model::ArmModel;
 use rapier_muscles::muscle::MuscleSet;
@@ -55,10 +55,10 @@ fn empty(kind: SceneKind, gravity: bool, view: View, tension_scale_n: Real) -> S
 /// gives it the drive `drive` makes from the model and the spec.
 fn add_arm(
     scene: &mut Scene,
-    builder: &GameArmBuilder,
+    builder: &ArmBuilder,
     moving_root: bool,
     drive: impl FnOnce(&ArmModel, &ArmSpec) -> Result<Drive, SceneError>,
-) -> Result<GameArm, SceneError> {
+) -> Result<ArmHandles, SceneError> {
     let arm = builder.build(&mut scene.world, &mut scene.muscles)?;
     if moving_root {
         scene.world.bodies[arm.base].set_body_type(RigidBodyType::Dynamic, true);
@@ -136,7 +136,7 @@ fn paper(kind: SceneKind, spec: ArmSpec, activations: &[Real]) -> Result<Scene, 
         zoom_px_per_m: 500.0,
     };
     let mut scene = empty(kind, false, view, 0.5);
-    let builder = GameArmBuilder::new(spec)
+    let builder = ArmBuilder::new(spec)
         .joint_kind(JointKind::Multibody)
         .strength(1.0);
     let held = activations.to_vec();
@@ -160,7 +160,7 @@ fn goal_control() -> Result<Scene, SceneError> {
         zoom_px_per_m: 500.0,
     };
     let mut scene = empty(SceneKind::GoalControl, true, view, 400.0);
-    let builder = GameArmBuilder::new(game_spec())
+    let builder = ArmBuilder::new(game_spec())
         .joint_kind(JointKind::Multibody)
         .strength(GAME_STRENGTH);
     add_arm(&mut scene, &builder, false, |model, spec| {
@@ -209,7 +209,7 @@ fn ragdoll() -> Result<Scene, SceneError> {
     let (half_width, half_height, torso_kg) = (0.25, 0.4, 30.0);
     for i in 0..3 {
         let origin = Vector::new(1.5 * i as Real, 1.2 + 0.2 * i as Real);
-        let builder = GameArmBuilder::new(game_spec())
+        let builder = ArmBuilder::new(game_spec())
             .joint_kind(JointKind::Impulse)
             .strength(GAME_STRENGTH)
             .origin(origin);
@@ -253,7 +253,7 @@ fn crowd() -> Result<Scene, SceneError> {
     let mut pps: Option<PpsController> = None;
     for i in 0..100 {
         let origin = Vector::new((i % 20) as Real * 1.05, (i / 20) as Real * 0.9);
-        let builder = GameArmBuilder::new(game_spec())
+        let builder = ArmBuilder::new(game_spec())
             .joint_kind(JointKind::Impulse)
             .strength(GAME_STRENGTH)
             .origin(origin);

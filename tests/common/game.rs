@@ -1,19 +1,19 @@
 //! The game arm of the controller and motor tests: the two-link arm with 0.96 kg limbs and 300x
 //! the paper's muscles, under Rapier's default gravity.
 
-use rapier_muscles::arm::{two_dof, GameArm, GameArmBuilder, JointKind};
+use rapier_muscles::arm::{two_dof, ArmBuilder, ArmHandles, JointKind};
 use rapier_muscles::muscle::MuscleSet;
 use rapier_muscles::rapier::prelude::*;
 
 /// The arm on `kind` joints in a world of its own.
-pub fn game_arm_of(kind: JointKind) -> (PhysicsWorld, MuscleSet, GameArm) {
+pub fn game_arm_of(kind: JointKind) -> (PhysicsWorld, MuscleSet, ArmHandles) {
     let mut spec = two_dof();
     for body in &mut spec.bodies {
         body.mass_kg = 0.96;
     }
     let mut world = PhysicsWorld::new();
     let mut muscles = MuscleSet::new();
-    let arm = GameArmBuilder::new(spec)
+    let arm = ArmBuilder::new(spec)
         .joint_kind(kind)
         .strength(300.0)
         .build(&mut world, &mut muscles)

@@ -2,6 +2,7 @@
 #![allow(clippy::unnecessary_cast)] // casts are needed in the f32 build
 #![allow(dead_code)]
 
+pub mod bodies;
 #[cfg(feature = "cli")]
 pub mod cli;
 pub mod game;

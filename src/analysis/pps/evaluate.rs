@@ -2,7 +2,8 @@
 //! random rest states, each commanded and run to rest, and the errors per joint.
 
 use super::{joint_pairs, pair_activations, Command, PpsController, PpsError};
-use crate::analysis::sweep::{run_sweep, SweepPoint, SweepSettings};
+use crate::analysis::equilibrium::RestState;
+use crate::analysis::sweep::{run_sweep, SweepSettings};
 use crate::arm::ArmSpec;
 use crate::math::Real;
 use serde::{Deserialize, Serialize};
@@ -50,7 +51,7 @@ pub struct Evaluation {
 
 /// The `(angle, diagonal stiffness)` of every joint of a rest state.
 #[must_use]
-pub fn joint_goals(point: &SweepPoint) -> Vec<(Real, Real)> {
+pub fn joint_goals(point: &RestState) -> Vec<(Real, Real)> {
     (0..point.angles_rad.len())
         .map(|j| (point.angles_rad[j], point.stiffness.matrix[j][j]))
         .collect()

@@ -11,8 +11,8 @@ mod evaluate;
 
 pub use evaluate::{evaluate, joint_goals, EvaluatedGoal, Evaluation, JointEvaluation};
 
-use super::equilibrium::{Equilibrium, SolverSettings};
-use super::sweep::{random_activations, run_sweep, SweepError, SweepPoint, SweepSettings};
+use super::equilibrium::{RestState, SolverSettings};
+use super::sweep::{random_activations, run_sweep, SweepError, SweepSettings};
 use crate::arm::ArmSpec;
 use crate::error::MuscleError;
 use crate::math::{na, Real};
@@ -238,7 +238,7 @@ pub struct Calibration {
     /// The controller.
     pub controller: PpsController,
     /// The calibration rest states (activations, angles, stiffness, ...).
-    pub samples: Vec<SweepPoint>,
+    pub samples: Vec<RestState>,
     /// Per joint fit quality.
     pub fits: Vec<FitQuality>,
 }
@@ -285,7 +285,7 @@ fn least_squares(a: na::DMatrix<Real>, b: na::DVector<Real>) -> Option<na::DVect
 /// Fits a controller to rest states already computed (one per calibration).
 pub fn fit(
     spec: &ArmSpec,
-    samples: Vec<SweepPoint>,
+    samples: Vec<RestState>,
     symmetric: bool,
 ) -> Result<Calibration, PpsError> {
     let pairs = joint_pairs(spec)?;
@@ -402,7 +402,7 @@ pub struct ModelCalibration {
     /// The controller, in the model's joint and muscle order.
     pub controller: PpsController,
     /// The calibration activations (N) and the static rest each came to.
-    pub rests: Vec<(Vec<Real>, Equilibrium)>,
+    pub rests: Vec<(Vec<Real>, RestState)>,
     /// Per joint fit quality.
     pub fits: Vec<FitQuality>,
 }

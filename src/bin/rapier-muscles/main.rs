@@ -221,7 +221,7 @@ const UNCONVERGED_STATUS: u8 = 3;
 fn print_rest(
     spec: &ArmSpec,
     args: &RestArgs,
-    point: &rapier_muscles::analysis::SweepPoint,
+    point: &rapier_muscles::analysis::RestState,
 ) -> Result<()> {
     outln!(
         "arm `{}` at rest ({}):",

@@ -4,7 +4,7 @@ use anyhow::{Context, Result};
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use rapier_muscles::analysis::inverse::InverseResult;
 use rapier_muscles::analysis::pps::{Calibration, Evaluation};
-use rapier_muscles::analysis::{Stability, SweepPoint};
+use rapier_muscles::analysis::{RestState, Stability};
 use rapier_muscles::arm::ArmSpec;
 use rapier_muscles::math::Real;
 use serde_json::{json, Map, Value};
@@ -214,7 +214,7 @@ pub fn csv_header(spec: &ArmSpec) -> Vec<String> {
     header
 }
 
-pub fn csv_row(point: &SweepPoint) -> Vec<String> {
+pub fn csv_row(point: &RestState) -> Vec<String> {
     let mut row: Vec<String> = Vec::new();
     row.extend(point.activations.iter().map(|v| v.to_string()));
     row.extend(point.angles_rad.iter().map(|v| v.to_string()));
@@ -253,7 +253,7 @@ pub fn provenance(
 }
 
 /// One CSV row per rest state, with the contract's header.
-pub fn sweep_csv(spec: &ArmSpec, points: &[SweepPoint]) -> Result<String> {
+pub fn sweep_csv(spec: &ArmSpec, points: &[RestState]) -> Result<String> {
     let mut writer = csv::Writer::from_writer(Vec::new());
     writer.write_record(csv_header(spec))?;
     for p in points {
@@ -264,7 +264,7 @@ pub fn sweep_csv(spec: &ArmSpec, points: &[SweepPoint]) -> Result<String> {
 }
 
 /// A rest state as one JSON object, keys named like the CSV columns.
-pub fn point_record(spec: &ArmSpec, point: &SweepPoint) -> Value {
+pub fn point_record(spec: &ArmSpec, point: &RestState) -> Value {
     let mut map = Map::new();
     for (m, v) in spec.muscles.iter().zip(&point.activations) {
         map.insert(format!("act_{}", m.name), json!(v));

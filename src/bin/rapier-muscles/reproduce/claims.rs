@@ -4,7 +4,7 @@
 
 use super::figures::{k_of, range, Beyond, Figure};
 use super::pps::PpsTables;
-use rapier_muscles::analysis::{RestKind, SweepPoint};
+use rapier_muscles::analysis::{RestKind, RestState};
 use rapier_muscles::math::Real;
 use serde::Serialize;
 
@@ -98,14 +98,14 @@ impl Claim {
 /// The results every claim is judged on (converged rests only, see `report`).
 pub struct Results<'a> {
     pub figures: &'a [Figure],
-    pub fig8: &'a [SweepPoint],
+    pub fig8: &'a [RestState],
     pub pps: &'a [PpsTables],
     pub beyond: &'a Beyond,
     pub levels_2dof: usize,
 }
 
 impl Results<'_> {
-    fn fig(&self, stem: &str) -> &[SweepPoint] {
+    fn fig(&self, stem: &str) -> &[RestState] {
         self.figures
             .iter()
             .find(|f| f.stem == stem)
@@ -184,12 +184,12 @@ fn inside_by(inner: (Real, Real), outer: (Real, Real)) -> f64 {
     f((inner.0 - outer.0).min(outer.1 - inner.1))
 }
 
-fn positive_k(points: &[SweepPoint]) -> usize {
+fn positive_k(points: &[RestState]) -> usize {
     points.iter().filter(|p| k_of(p, 0) > 1e-12).count()
 }
 
 /// Mean of the muscles' summed tension at rest, N (the paper's "effort").
-fn mean_effort(points: &[SweepPoint]) -> f64 {
+fn mean_effort(points: &[RestState]) -> f64 {
     let total: Real = points
         .iter()
         .map(|p| p.tensions_n.iter().sum::<Real>())
@@ -200,7 +200,7 @@ fn mean_effort(points: &[SweepPoint]) -> f64 {
 fn fig5(r: &Results<'_>) -> Vec<Claim> {
     let (base, short, long) = (r.fig("fig4"), r.fig("fig5_short"), r.fig("fig5_long"));
     let (b, s, l) = (range(base, 0), range(short, 0), range(long, 0));
-    let zeros: Vec<&SweepPoint> = long.iter().filter(|p| k_of(p, 0) == 0.0).collect();
+    let zeros: Vec<&RestState> = long.iter().filter(|p| k_of(p, 0) == 0.0).collect();
     let (zlo, zhi) = zeros.iter().fold((Real::MAX, Real::MIN), |(lo, hi), p| {
         (lo.min(p.angles_rad[0]), hi.max(p.angles_rad[0]))
     });
@@ -262,13 +262,13 @@ fn fig6(r: &Results<'_>) -> Vec<Claim> {
     claims
 }
 
-fn mean_abs_k(points: &[SweepPoint]) -> f64 {
+fn mean_abs_k(points: &[RestState]) -> f64 {
     points.iter().map(|p| f(k_of(p, 0).abs())).sum::<f64>() / points.len().max(1) as f64
 }
 
 /// The spread of k (max - min) over the rests whose |theta| lies in the outer third of the
 /// angle range, over that of the inner third.
-fn k_spread_outer_over_inner(points: &[SweepPoint]) -> (f64, f64, f64) {
+fn k_spread_outer_over_inner(points: &[RestState]) -> (f64, f64, f64) {
     let reach = points
         .iter()
         .map(|p| f(p.angles_rad[0].abs()))
@@ -295,7 +295,7 @@ fn fig7(r: &Results<'_>) -> Vec<Claim> {
     let (b, s, l) = (range(base, 0), range(small, 0), range(large, 0));
     let widths = |x: (Real, Real)| f(x.1 - x.0) / f(b.1 - b.0);
     let (spread_ratio, outer, inner) = k_spread_outer_over_inner(small);
-    let k_means = |x: &[SweepPoint]| {
+    let k_means = |x: &[RestState]| {
         format!(
             "mean |k| {:.4} vs {:.4} N m/rad",
             mean_abs_k(x),

@@ -6,7 +6,7 @@ use crate::plot::{write_figure, Panel};
 use anyhow::Result;
 use rapier_muscles::analysis::inverse::Audit;
 use rapier_muscles::analysis::{
-    run_sweep, scan_equilibria, solve_equilibrium, SolverSettings, Stability, SweepPoint,
+    run_sweep, scan_equilibria, solve_equilibrium, RestState, SolverSettings, Stability,
     SweepSettings,
 };
 use rapier_muscles::arm::{preset, ArmSpec, MuscleParam, Rig};
@@ -63,12 +63,12 @@ pub fn one_dof_figures() -> Vec<FigureSpec> {
 pub struct Figure {
     pub stem: &'static str,
     pub spec: ArmSpec,
-    pub points: Vec<SweepPoint>,
+    pub points: Vec<RestState>,
 }
 
 pub fn scatter_panel(
     title: &str,
-    points: &[SweepPoint],
+    points: &[RestState],
     joint: usize,
     flexor: usize,
     extensor: usize,
@@ -87,21 +87,21 @@ pub fn scatter_panel(
                 )
             })
             .collect(),
-        kinds: points.iter().map(SweepPoint::kind).collect(),
+        kinds: points.iter().map(RestState::kind).collect(),
         lines: Vec::new(),
         colour_label: "flexor - extensor activation (N)".into(),
     }
 }
 
 /// The lowest and highest angle of `joint` over `points`, rad.
-pub fn range(points: &[SweepPoint], joint: usize) -> (Real, Real) {
+pub fn range(points: &[RestState], joint: usize) -> (Real, Real) {
     points.iter().fold((Real::MAX, Real::MIN), |(lo, hi), p| {
         (lo.min(p.angles_rad[joint]), hi.max(p.angles_rad[joint]))
     })
 }
 
 /// The diagonal stiffness of `joint`, N m/rad.
-pub fn k_of(p: &SweepPoint, joint: usize) -> Real {
+pub fn k_of(p: &RestState, joint: usize) -> Real {
     p.stiffness.matrix[joint][joint]
 }
 
@@ -185,8 +185,8 @@ pub fn beyond_the_paper(figures: &[Figure]) -> Result<Beyond> {
         for p in &fig.points {
             let all = scan_equilibria(&mut rig, &p.activations, 7)?;
             let unstable =
-                |e: &&rapier_muscles::analysis::Equilibrium| e.stability == Stability::Unstable;
-            let on_limit = |e: &&rapier_muscles::analysis::Equilibrium| {
+                |e: &&rapier_muscles::analysis::RestState| e.stability == Stability::Unstable;
+            let on_limit = |e: &&rapier_muscles::analysis::RestState| {
                 let [lo, hi] = rig.joints()[0].limits_rad;
                 e.angles_rad[0] <= lo || e.angles_rad[0] >= hi
             };

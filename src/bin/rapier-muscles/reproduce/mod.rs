@@ -17,7 +17,7 @@ use rapier_muscles::analysis::inverse::audit;
 use rapier_muscles::analysis::pps::{calibrate, evaluate, CalibrationSettings};
 use rapier_muscles::analysis::{
     activation_grid, apply_overrides, count_kinds, max_activations, run_sweep, Override,
-    RestCriterion, RestMethod, SolverSettings, SweepPoint, SweepSettings,
+    RestCriterion, RestMethod, RestState, SolverSettings, SweepSettings,
 };
 use rapier_muscles::arm::{preset, ArmSpec};
 use rapier_muscles::math::Real;
@@ -120,7 +120,7 @@ pub fn run(options: &Options) -> Result<()> {
     let beyond = timings.time("beyond", || beyond_the_paper(&figures))?;
 
     // Claims are judged on rests of every kind but `unconverged` (no rest at all).
-    let settled = |points: &[SweepPoint]| -> Vec<SweepPoint> {
+    let settled = |points: &[RestState]| -> Vec<RestState> {
         points.iter().filter(|p| p.converged).cloned().collect()
     };
     let settled_figures: Vec<Figure> = figures
@@ -141,7 +141,7 @@ pub fn run(options: &Options) -> Result<()> {
     });
     let claims_json = json!({"provenance": provenance(options, None), "claims": claims});
     out.write_text("claims.json", &serde_json::to_string_pretty(&claims_json)?)?;
-    let mut states: Vec<(&str, &[SweepPoint])> = figures
+    let mut states: Vec<(&str, &[RestState])> = figures
         .iter()
         .map(|f| (f.stem, f.points.as_slice()))
         .collect();
@@ -233,7 +233,7 @@ fn two_dof_sweep(
     sizes: &Sizes,
     settings: &SweepSettings,
     timings: &mut Timings,
-) -> Result<Vec<SweepPoint>> {
+) -> Result<Vec<RestState>> {
     let grid = activation_grid(&max_activations(two), sizes.levels_2dof)?;
     let bar = output::progress(grid.len() as u64, "fig8");
     let report = |done: usize| bar.set_position(done as u64);
@@ -350,7 +350,7 @@ fn manifest(
     base: &ArmSpec,
     two: &ArmSpec,
     figures: &[Figure],
-    states: &[(&str, &[SweepPoint])],
+    states: &[(&str, &[RestState])],
     claims: &[claims::Claim],
     timings: &Timings,
     wall_total: f64,
@@ -389,7 +389,7 @@ fn manifest(
 }
 
 /// `{kind: count}` over `points`, every kind listed.
-fn kind_counts(points: &[SweepPoint]) -> serde_json::Value {
+fn kind_counts(points: &[RestState]) -> serde_json::Value {
     let counts: serde_json::Map<String, serde_json::Value> = count_kinds(points)
         .into_iter()
         .map(|(kind, n)| (kind.name().to_string(), json!(n)))

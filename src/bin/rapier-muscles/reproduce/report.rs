@@ -4,12 +4,12 @@ use super::claims::{Claim, Test};
 use super::figures::Beyond;
 use super::pps::{PpsTables, Spread};
 use rapier_muscles::analysis::inverse::Audit;
-use rapier_muscles::analysis::{count_kinds, RestMethod, SweepPoint};
+use rapier_muscles::analysis::{count_kinds, RestMethod, RestState};
 use rapier_muscles::arm::ArmSpec;
 use std::fmt::Write as _;
 
 /// The report's section on what each figure's states are, listing the unconverged ones.
-pub fn states_markdown(states: &[(&str, &[SweepPoint])]) -> String {
+pub fn states_markdown(states: &[(&str, &[RestState])]) -> String {
     let mut md = String::new();
     let _ = writeln!(md, "## What each state is
 
@@ -24,7 +24,7 @@ Every row of every CSV has a `kind`. In the figures: filled circle rest, filled 
         let _ = writeln!(md, "| {stem} | {} |", counts.join(" | "));
     }
     for (stem, points) in states {
-        let unconverged: Vec<&SweepPoint> = points.iter().filter(|p| !p.converged).collect();
+        let unconverged: Vec<&RestState> = points.iter().filter(|p| !p.converged).collect();
         if unconverged.is_empty() {
             continue;
         }
@@ -45,7 +45,7 @@ pub struct ReportInputs<'a> {
     pub method: RestMethod,
     pub quick: bool,
     pub claims: &'a [Claim],
-    pub states: &'a [(&'a str, &'a [SweepPoint])],
+    pub states: &'a [(&'a str, &'a [RestState])],
     pub pps: &'a [PpsTables],
     pub audits: &'a [(ArmSpec, Audit)],
     pub beyond: &'a Beyond,

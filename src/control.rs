@@ -36,13 +36,13 @@ pub const CONTROL_TOLERANCE: Real = if cfg!(feature = "f64") { 1e-9 } else { 1e-
 ///
 /// # Example
 /// ```
-/// use rapier_muscles::arm::{two_dof, GameArmBuilder, JointKind};
+/// use rapier_muscles::arm::{two_dof, ArmBuilder, JointKind};
 /// use rapier_muscles::prelude::*;
 /// use rapier_muscles::rapier::prelude::*;
 ///
 /// let mut world = PhysicsWorld::new();
 /// let mut muscles = MuscleSet::new();
-/// let arm = GameArmBuilder::new(two_dof()).joint_kind(JointKind::Impulse).build(&mut world, &mut muscles).unwrap();
+/// let arm = ArmBuilder::new(two_dof()).joint_kind(JointKind::Impulse).build(&mut world, &mut muscles).unwrap();
 /// let model = ArmModel::new(&world, &muscles, &arm.joints, &arm.muscles).unwrap();
 /// let mut controller = GoalController::new(model);
 /// // Each frame: goals in, activations out (the nearest within the bounds if unreachable).
