@@ -4,10 +4,11 @@
 #
 #   scripts/step_profile.sh impulse|multibody [--f32]
 #
-# Files are grouped in three: the model's arithmetic (the Hill step, path geometry, vector and
-# float maths), Rapier's own code (lookups in its sets, joint access), and the rest (the set's
-# bookkeeping: iteration, indexing, checks, and the code inlined into `impulse.rs` and
-# `actuation/`, which holds the joint sums and motor values too). The first two are what any
+# Files are grouped in three: the model's arithmetic (the Hill step, path geometry, the hinge
+# paths' joint-space geometry, vector and float maths), Rapier's own code (lookups in its sets,
+# joint access), and the rest (the set's bookkeeping: iteration, indexing, checks, and the code
+# inlined into the rest of `actuation/`, which holds the routes, the joint sums and the motor
+# values too). The first two are what any
 # implementation of this step runs: the floor BENCHMARKS.md compares the step with. Each figure
 # is (count over 200 frames - count over 50 frames) / 150, so set-up and warm-up cancel.
 set -euo pipefail
@@ -41,7 +42,7 @@ join -a 2 -e 0 -o 0,1.2,2.2 "$out/short" "$out/long" |
         # Files of this crate (paths relative to it, or absolute).
         if (index(f, src) == 1) f = "src/" substr(f, length(src) + 1)
         # math.rs is left out: its finiteness checks are bookkeeping.
-        if (f ~ /^src\/(hill|path|joint_path)\.rs$/) return "arithmetic"
+        if (f ~ /^src\/(hill|path|actuation\/hinge_path)\.rs$/) return "arithmetic"
         return "bookkeeping"
     }
     {

@@ -87,13 +87,13 @@ pub fn show(viewer: &mut TestbedViewer, scene: &mut Scene) {
     viewer.clear_scene();
     viewer.set_world(&mut scene.world);
     viewer.look_at(
-        Vec2::new(scene.view.at[0], scene.view.at[1]),
-        scene.view.zoom_px_per_m,
+        Vec2::new(scene.look.view.at[0], scene.look.view.at[1]),
+        scene.look.view.zoom_px_per_m,
     );
-    for &body in &scene.limb_bodies {
+    for &body in &scene.look.limb_bodies {
         viewer.set_initial_body_color(body, LIMB_COLOUR);
     }
-    for &body in &scene.base_bodies {
+    for &body in &scene.look.base_bodies {
         viewer.set_initial_body_color(body, BASE_COLOUR);
     }
 }
@@ -104,7 +104,7 @@ async fn interactive(viewer: &mut TestbedViewer) -> Result<(), String> {
     let mut ui = ui::Panel::default();
     loop {
         let kind = SceneKind::ALL[viewer.selected()];
-        let mut scene = Scene::build(kind).map_err(|e| e.to_string())?;
+        let mut scene = kind.build().map_err(|e| e.to_string())?;
         show(viewer, &mut scene);
         ui.error = None;
         let mut overlay = Overlay::default();

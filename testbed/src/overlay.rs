@@ -74,7 +74,7 @@ pub fn muscle_polylines(scene: &Scene) -> Vec<MusclePolyline> {
             Some(MusclePolyline {
                 points,
                 tension_n: muscle.tension(),
-                colour: tension_colour(muscle.tension(), scene.tension_scale_n),
+                colour: tension_colour(muscle.tension(), scene.look.tension_scale_n),
             })
         })
         .collect()

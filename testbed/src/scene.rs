@@ -1,220 +1,17 @@
-//! A scene: a world, its muscles, and the arms in it with what drives each.
+//! A scene: a world, its muscles, and the arms in it with what drives each; how the demo shows
+//! it; and its step.
 
-use rapier_muscles::control::GoalController;
-use rapier_muscles::analysis::pps::{PpsController, PpsError};
+use crate::drive::Drive;
+use crate::error::SceneError;
+use crate::SceneKind;
 use rapier_muscles::analysis::{SolverSettings, Stability};
-use rapier_muscles::arm::{ArmHandles, SpecError};
-use rapier_muscles::error::MuscleError;
+use rapier_muscles::arm::ArmHandles;
 use rapier_muscles::math::{Real, Vector};
-use rapier_muscles::model::{ArmModel, ModelError};
+use rapier_muscles::model::ArmModel;
 use rapier_muscles::muscle::MuscleSet;
 use rapier_muscles::rapier::prelude::*;
 use std::cell::RefCell;
 use std::time::Instant;
-use thiserror::Error;
-
-/// The scenes in the testbed's example list.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum SceneKind {
-    /// The paper's 1DOF arm, gravity off, activations from sliders.
-    PaperOneDof,
-    /// The paper's 2DOF arm, gravity off, activations from sliders.
-    PaperTwoDof,
-    /// A game-strength 2DOF arm under gravity held at goal angles and stiffnesses.
-    GoalControl,
-    /// Impulse-jointed arms on torsos falling onto a ground, then posing.
-    Ragdoll,
-    /// 100 arms swaying, with the frame's timings.
-    Crowd,
-}
-
-impl SceneKind {
-    /// Every scene, in the example list's order.
-    pub const ALL: [SceneKind; 5] = [
-        SceneKind::PaperOneDof,
-        SceneKind::PaperTwoDof,
-        SceneKind::GoalControl,
-        SceneKind::Ragdoll,
-        SceneKind::Crowd,
-    ];
-
-    /// The name in the example list.
-    #[must_use]
-    pub fn name(self) -> &'static str {
-        match self {
-            SceneKind::PaperOneDof => "Paper arm, 1DOF",
-            SceneKind::PaperTwoDof => "Paper arm, 2DOF",
-            SceneKind::GoalControl => "Goal control",
-            SceneKind::Ragdoll => "Ragdoll",
-            SceneKind::Crowd => "Crowd",
-        }
-    }
-
-    /// The group in the example list.
-    #[must_use]
-    pub fn group(self) -> &'static str {
-        match self {
-            SceneKind::PaperOneDof | SceneKind::PaperTwoDof => "Paper",
-            _ => "Game worlds",
-        }
-    }
-
-    /// A short file-name form of the name (`paper-1dof`, ...).
-    #[must_use]
-    pub fn slug(self) -> &'static str {
-        match self {
-            SceneKind::PaperOneDof => "paper-1dof",
-            SceneKind::PaperTwoDof => "paper-2dof",
-            SceneKind::GoalControl => "goal-control",
-            SceneKind::Ragdoll => "ragdoll",
-            SceneKind::Crowd => "crowd",
-        }
-    }
-
-    /// The scene of an example-list name or slug.
-    #[must_use]
-    pub fn from_name(name: &str) -> Option<Self> {
-        Self::ALL
-            .into_iter()
-            .find(|k| k.name() == name || k.slug() == name)
-    }
-}
-
-/// Why a scene could not be built or stepped.
-#[derive(Debug, Error)]
-pub enum SceneError {
-    /// An arm did not build.
-    #[error("the arm does not build: {0}")]
-    Spec(#[from] SpecError),
-    /// A muscle rejected a value or its bodies are gone.
-    #[error(transparent)]
-    Muscle(#[from] MuscleError),
-    /// The static model or the controller refused the arm or a goal.
-    #[error(transparent)]
-    Controller(#[from] ModelError),
-    /// The PPS controller could not be calibrated or commanded.
-    #[error(transparent)]
-    Pps(#[from] PpsError),
-}
-
-/// How goals become activations.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum Method {
-    /// The exact inverse of the arm's static model ([`GoalController`]).
-    Inverse,
-    /// The paper's linear PPS law, calibrated on the arm's static model.
-    Pps,
-}
-
-/// The largest correction of a goal angle by the integral, rad, and the angle error within
-/// which it integrates.
-const MAX_CORRECTION_RAD: Real = 0.1;
-const INTEGRATE_WITHIN_RAD: Real = 0.05;
-
-/// Goals per joint turned into activations every frame.
-#[derive(Clone, Debug)]
-pub struct GoalDrive {
-    /// Per joint: angle (rad) and stiffness `k_jj` (N m/rad, negative = restoring).
-    pub goals: Vec<(Real, Real)>,
-    /// Which controller turns them into activations.
-    pub method: Method,
-    /// Gain of the integral on each joint's angle error, 1/s (0: none). Impulse joints give a
-    /// little under load, which the static model does not know (see the `ragdoll` example).
-    pub integral_per_s: Real,
-    /// The last solve: every goal met by the static model (PPS: no activation clamped).
-    pub reachable: bool,
-    controller: GoalController,
-    pps: PpsController,
-    correction: Vec<Real>,
-}
-
-impl GoalDrive {
-    /// A drive holding `goals` with the inverse, or `method`.
-    pub fn new(
-        controller: GoalController,
-        pps: PpsController,
-        goals: Vec<(Real, Real)>,
-        integral_per_s: Real,
-    ) -> Self {
-        let joints = goals.len();
-        Self {
-            goals,
-            method: Method::Inverse,
-            integral_per_s,
-            reachable: true,
-            controller,
-            pps,
-            correction: vec![0.0; joints],
-        }
-    }
-
-    /// The PPS controller the drive uses when [`Method::Pps`] is chosen.
-    #[must_use]
-    pub fn pps(&self) -> &PpsController {
-        &self.pps
-    }
-
-    /// Per joint: the angle the arm is commanded to after the integral's correction, rad.
-    #[must_use]
-    pub fn commanded_angles(&self) -> Vec<Real> {
-        self.goals
-            .iter()
-            .zip(&self.correction)
-            .map(|(g, c)| g.0 + c)
-            .collect()
-    }
-
-    /// Sets the activations of `muscles` for this frame from the goals and the arm's angles.
-    fn drive(
-        &mut self,
-        world: &PhysicsWorld,
-        muscles: &mut MuscleSet,
-        arm: &ArmHandles,
-        dt: Real,
-    ) -> Result<(), SceneError> {
-        let model = self.controller.model_mut();
-        model.follow_root(world)?;
-        let angles = model.joint_angles(world);
-        // The integral only takes out the small static error near the goal (integrating a
-        // transient winds it up), and fades while the goal is out of reach.
-        for ((correction, goal), angle) in self.correction.iter_mut().zip(&self.goals).zip(angles) {
-            let error = goal.0 - angle;
-            if !self.reachable {
-                *correction *= 1.0 - (self.integral_per_s * dt).min(1.0);
-            } else if error.abs() < INTEGRATE_WITHIN_RAD {
-                *correction += self.integral_per_s * error * dt;
-                *correction = correction.clamp(-MAX_CORRECTION_RAD, MAX_CORRECTION_RAD);
-            }
-        }
-        let commanded: Vec<(Real, Real)> = self
-            .goals
-            .iter()
-            .zip(&self.correction)
-            .map(|(g, c)| (g.0 + c, g.1))
-            .collect();
-        match self.method {
-            Method::Inverse => {
-                let output = self.controller.solve(&commanded)?;
-                self.reachable = output.reachable;
-                self.controller.apply(&output, muscles)?;
-            }
-            Method::Pps => {
-                let command = self.pps.apply(&commanded, muscles, &arm.muscles)?;
-                self.reachable = command.clamped_count() == 0;
-            }
-        }
-        Ok(())
-    }
-}
-
-/// What sets an arm's activations.
-#[derive(Clone, Debug)]
-pub enum Drive {
-    /// Activations held as set, N, in the arm's muscle order.
-    Held(Vec<Real>),
-    /// Goals through a controller.
-    Goal(Box<GoalDrive>),
-}
 
 /// One arm of a scene.
 #[derive(Clone, Debug)]
@@ -282,6 +79,19 @@ pub struct Scene {
     pub arms: Vec<SceneArm>,
     /// Simulated time, s.
     pub time_s: Real,
+    /// How the demo shows it.
+    pub look: Look,
+    /// Goals over time for scenes that pose by themselves; `None`: the user's.
+    pub(crate) script: Option<Script>,
+    /// Timings of the last step.
+    pub(crate) times: StepTimes,
+    /// Per arm: each joint's angular rate over the last step, rad/s.
+    pub(crate) joint_rates: Vec<Vec<Real>>,
+}
+
+/// How the demo shows a scene.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Look {
     /// Where the camera starts.
     pub view: View,
     /// The tension drawn in the hottest colour, N (the overlay's legend).
@@ -290,20 +100,9 @@ pub struct Scene {
     pub limb_bodies: Vec<RigidBodyHandle>,
     /// The fixed bodies the arms hang from (drawn as shoulder plates).
     pub base_bodies: Vec<RigidBodyHandle>,
-    /// Goals over time for scenes that pose by themselves; `None`: the user's.
-    pub script: Option<Script>,
-    /// Timings of the last step.
-    pub times: StepTimes,
-    /// Per arm: each joint's angular rate over the last step, rad/s.
-    pub joint_rates: Vec<Vec<Real>>,
 }
 
 impl Scene {
-    /// Builds a scene at time 0.
-    pub fn build(kind: SceneKind) -> Result<Self, SceneError> {
-        crate::scenes::build(kind)
-    }
-
     /// One frame: the drives set activations, the muscles step, then Rapier.
     pub fn step(&mut self) -> Result<(), SceneError> {
         let dt = self.world.integration_parameters.dt;
@@ -344,6 +143,18 @@ impl Scene {
             })
             .collect();
         Ok(())
+    }
+
+    /// `true` if the scene sets its goals by itself (a script), `false` if the user does.
+    #[must_use]
+    pub fn is_scripted(&self) -> bool {
+        self.script.is_some()
+    }
+
+    /// The wall-clock times of the last step's parts.
+    #[must_use]
+    pub fn times(&self) -> StepTimes {
+        self.times
     }
 
     /// The arm's joint angles now, rad.

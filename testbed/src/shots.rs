@@ -26,7 +26,7 @@ pub async fn take(
 ) -> Result<(), String> {
     std::fs::create_dir_all(dir).map_err(|e| format!("cannot create {}: {e}", dir.display()))?;
     for &kind in scenes {
-        let mut scene = Scene::build(kind).map_err(|e| e.to_string())?;
+        let mut scene = kind.build().map_err(|e| e.to_string())?;
         crate::show(viewer, &mut scene);
         let mut overlay = Overlay::default();
         let mut panel = Panel::default();
@@ -70,13 +70,14 @@ pub async fn take(
 /// extensors, the goal arm gets [`SECOND_GOAL_RAD`]; the ragdolls and the crowd change their
 /// goals by their own scripts.
 fn change(scene: &mut Scene) {
+    let scripted = scene.is_scripted();
     match &mut scene.arms[0].drive {
         Drive::Held(activations) => {
             for pair in activations.chunks_mut(2) {
                 pair.swap(0, 1);
             }
         }
-        Drive::Goal(goal) if scene.script.is_none() => {
+        Drive::Goal(goal) if !scripted => {
             for (g, angle) in goal.goals.iter_mut().zip(SECOND_GOAL_RAD) {
                 g.0 = angle;
             }
@@ -108,7 +109,7 @@ fn describe(
             .collect()
     });
     let pixel = |p| {
-        let [x, y] = to_pixel(&scene.view, size, p);
+        let [x, y] = to_pixel(&scene.look.view, size, p);
         let covered = panels
             .iter()
             .any(|r| x >= r[0] - 4.0 && x <= r[2] + 4.0 && y >= r[1] - 4.0 && y <= r[3] + 4.0);

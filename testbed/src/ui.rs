@@ -31,7 +31,7 @@ impl Panel {
                     SceneKind::Crowd => crowd(ui, scene, timings),
                 }
                 ui.separator();
-                legend(ui, scene.tension_scale_n);
+                legend(ui, scene.look.tension_scale_n);
             });
     }
 }
@@ -118,7 +118,7 @@ fn ragdoll(ui: &mut egui::Ui, scene: &Scene) {
 
 /// The crowd's timings: what the muscles cost next to Rapier.
 fn crowd(ui: &mut egui::Ui, scene: &Scene, (frame_ms, overlay_ms): (f64, f64)) {
-    let t = scene.times;
+    let t = scene.times();
     ui.label(format!(
         "{} arms, {} muscles",
         scene.arms.len(),

@@ -10,7 +10,7 @@ use rapier_muscles_testbed::{Drive, Scene, SceneKind};
 const FRAMES: usize = 600;
 
 fn run(kind: SceneKind, frames: usize) -> Scene {
-    let mut scene = Scene::build(kind).unwrap();
+    let mut scene = kind.build().unwrap();
     for frame in 0..frames {
         scene
             .step()
@@ -164,7 +164,7 @@ fn the_crowd_sways_after_its_goals() {
 #[test]
 fn the_ghost_follows_the_activations() {
     // The predicted rest is solved again when the activations change, and only then.
-    let mut scene = Scene::build(SceneKind::PaperTwoDof).unwrap();
+    let mut scene = SceneKind::PaperTwoDof.build().unwrap();
     let solve = |scene: &Scene| {
         let rest = scene.arms[0]
             .model
@@ -197,7 +197,7 @@ fn the_crowd_shares_the_first_arms_pps_calibration() {
     // The arms are one arm translated: the first arm's calibration (nearest the origin, where
     // f32 positions are finest) serves all of them.
     use rapier_muscles::analysis::pps::{calibrate_model, joint_pairs, CalibrationSettings};
-    let scene = Scene::build(SceneKind::Crowd).unwrap();
+    let scene = SceneKind::Crowd.build().unwrap();
     let spec = rapier_muscles::arm::two_dof();
     let pairs: Vec<(usize, usize)> = joint_pairs(&spec)
         .unwrap()
