@@ -8,36 +8,51 @@ use crate::rapier::dynamics::{
 };
 use serde::{Deserialize, Serialize};
 
-/// One body the muscles attach to: its state read for the step, and what the set added to it.
+/// One body the muscles attach to: what the step read of it, what the muscles add to it, and
+/// what the set wrote into it.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub(super) struct BodyLoad {
     pub(super) body: Option<RigidBodyHandle>,
-    /// This step: the body exists.
+    /// What this step read of the body.
     #[serde(skip)]
-    pub(super) present: bool,
-    /// This step: the body is dynamic (forces act on it).
-    #[serde(skip)]
-    pub(super) dynamic: bool,
-    /// This step: the body sleeps.
-    #[serde(skip)]
-    pub(super) sleeping: bool,
-    /// This step: the body's pose and motion (read for loads a world-space path uses).
-    #[serde(skip)]
-    pub(super) frame: MovingFrame,
-    /// This step: the world position of the body's centre of mass, m.
-    #[serde(skip)]
-    pub(super) center_of_mass: Vector,
-    /// This step: the body's multibody link, if the joint channel may carry its load.
-    #[serde(skip)]
-    pub(super) link: Option<MultibodyLinkId>,
-    /// This step: the joint plan carries its load (a link of a driven multibody).
-    #[serde(skip)]
-    pub(super) carried: bool,
+    pub(super) now: BodyNow,
     /// Muscle force accumulated this step, N.
     pub(super) force: Vector,
     /// Muscle torque about the body's centre of mass accumulated this step, N m.
     pub(super) torque: Real,
-    /// The muscle force and torque written into the body's user force at the last write.
+    /// The body channel's last write, and the user's part of the body's user force.
+    #[serde(flatten)]
+    pub(super) written: WrittenLoad,
+    /// Still referenced by a muscle; unreferenced loads are retracted once, then dropped.
+    pub(super) referenced: bool,
+    /// A muscle evaluated in world space attaches to it: its pose and motion are read.
+    #[serde(skip)]
+    pub(super) world_space: bool,
+}
+
+/// What a step read of a body.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub(super) struct BodyNow {
+    /// The body exists.
+    pub(super) present: bool,
+    /// The body is dynamic (forces act on it).
+    pub(super) dynamic: bool,
+    /// The body sleeps.
+    pub(super) sleeping: bool,
+    /// The body's pose and motion (read for loads a world-space path uses).
+    pub(super) frame: MovingFrame,
+    /// The world position of the body's centre of mass, m.
+    pub(super) center_of_mass: Vector,
+    /// The body's multibody link, if the joint channel may carry its load.
+    pub(super) link: Option<MultibodyLinkId>,
+    /// The joint plan carries its load (a link of a driven multibody).
+    pub(super) carried: bool,
+}
+
+/// What the body channel last wrote into a body's user force and torque, and the user's part.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub(super) struct WrittenLoad {
+    /// The muscle force and torque written at the last write.
     pub(super) applied_force: Vector,
     pub(super) applied_torque: Real,
     /// The user's own force and torque on the body, as last seen.
@@ -47,13 +62,8 @@ pub(super) struct BodyLoad {
     /// the user).
     pub(super) written_force: Vector,
     pub(super) written_torque: Real,
-    /// The body holds a contribution of the set (body channel).
+    /// The body holds a contribution of the set.
     pub(super) has_written: bool,
-    /// Still referenced by a muscle; unreferenced loads are retracted once, then dropped.
-    pub(super) referenced: bool,
-    /// A muscle evaluated in world space attaches to it: its pose and motion are read.
-    #[serde(skip)]
-    pub(super) world_space: bool,
 }
 
 impl BodyLoad {
@@ -86,16 +96,16 @@ impl BodyLoad {
     ) {
         self.force = Vector::ZERO;
         self.torque = 0.0;
-        self.present = false;
-        self.link = None;
-        self.carried = false;
+        self.now.present = false;
+        self.now.link = None;
+        self.now.carried = false;
         let Some(handle) = self.body else { return };
         let Some(body) = bodies.get(handle) else {
             return;
         };
-        self.present = true;
-        self.dynamic = body.is_dynamic();
-        self.sleeping = body.is_sleeping();
+        self.now.present = true;
+        self.now.dynamic = body.is_dynamic();
+        self.now.sleeping = body.is_sleeping();
         let link = (!body.is_fixed())
             .then(|| multibodies.rigid_body_link(handle))
             .flatten()
@@ -103,12 +113,12 @@ impl BodyLoad {
         if self.world_space {
             let multibody = link.and_then(|l| multibodies.get_multibody(l.multibody));
             let twist = path::body_twist_in(body, multibody.zip(link.map(|l| l.id)));
-            self.center_of_mass = twist.center_of_mass;
-            self.frame = MovingFrame::new(body.position(), &twist);
+            self.now.center_of_mass = twist.center_of_mass;
+            self.now.frame = MovingFrame::new(body.position(), &twist);
         }
-        if joints && self.dynamic && self.referenced {
+        if joints && self.now.dynamic && self.referenced {
             // A link of a multibody that is gone is left out of the plan (body channel).
-            self.link = link;
+            self.now.link = link;
         }
     }
 }
@@ -121,11 +131,11 @@ pub(super) fn write_loads(loads: &mut Vec<BodyLoad>, bodies: &mut RigidBodySet) 
     let mut any_dropped = false;
     for load in loads.iter_mut() {
         let Some(handle) = load.body else { continue };
-        if load.present && !load.dynamic {
+        if load.now.present && !load.now.dynamic {
             // Forces on fixed or kinematic bodies do nothing: never touch them.
             continue;
         }
-        if load.carried && !load.has_written {
+        if load.now.carried && !load.written.has_written {
             // The joint channel carries this body's load and the body holds nothing of ours.
             if !load.referenced {
                 load.body = None;
@@ -134,7 +144,7 @@ pub(super) fn write_loads(loads: &mut Vec<BodyLoad>, bodies: &mut RigidBodySet) 
             continue;
         }
         // What the body should hold of ours: nothing if the joint channel carries it.
-        let (force, torque) = if load.carried || !load.referenced {
+        let (force, torque) = if load.now.carried || !load.referenced {
             (Vector::ZERO, 0.0)
         } else {
             load.muscle_load()
@@ -142,20 +152,22 @@ pub(super) fn write_loads(loads: &mut Vec<BodyLoad>, bodies: &mut RigidBodySet) 
         // Nothing of ours on the body before or after (e.g. its muscles drive impulse motors):
         // whatever the user's forces are, there is nothing to write.
         let zero = force == Vector::ZERO && torque == 0.0;
-        let none_before = load.applied_force == Vector::ZERO && load.applied_torque == 0.0;
-        if zero && none_before && load.referenced && load.present {
+        let none_before =
+            load.written.applied_force == Vector::ZERO && load.written.applied_torque == 0.0;
+        if zero && none_before && load.referenced && load.now.present {
             continue;
         }
         // Nothing to change (same muscle force, the user left the body's force alone): do not
         // touch the body. Rapier's mutable access marks a body modified, and the next physics
         // step rebuilds its cached solver data.
-        let unchanged = load.has_written
+        let unchanged = load.written.has_written
             && load.referenced
-            && !load.carried
-            && force == load.applied_force
-            && torque == load.applied_torque
+            && !load.now.carried
+            && force == load.written.applied_force
+            && torque == load.written.applied_torque
             && bodies.get(handle).is_some_and(|b| {
-                b.user_force() == load.written_force && b.user_torque() == load.written_torque
+                b.user_force() == load.written.written_force
+                    && b.user_torque() == load.written.written_torque
             });
         if unchanged {
             continue;
@@ -183,30 +195,30 @@ pub(super) fn write_loads(loads: &mut Vec<BodyLoad>, bodies: &mut RigidBodySet) 
 /// Replaces the set's part of `body`'s user force and torque with `force` and `torque`, keeping
 /// the user's part.
 pub(super) fn write_body(load: &mut BodyLoad, body: &mut RigidBody, force: Vector, torque: Real) {
-    let last_write = load.has_written;
-    load.user_force = users_part(
+    let last_write = load.written.has_written;
+    load.written.user_force = users_part(
         body.user_force(),
-        last_write.then_some((load.written_force, load.applied_force)),
-        load.user_force,
+        last_write.then_some((load.written.written_force, load.written.applied_force)),
+        load.written.user_force,
         Vector::ZERO,
     );
-    load.user_torque = users_part(
+    load.written.user_torque = users_part(
         body.user_torque(),
-        last_write.then_some((load.written_torque, load.applied_torque)),
-        load.user_torque,
+        last_write.then_some((load.written.written_torque, load.written.applied_torque)),
+        load.written.user_torque,
         0.0,
     );
-    let changed = force != load.applied_force || torque != load.applied_torque;
+    let changed = force != load.written.applied_force || torque != load.written.applied_torque;
     body.reset_forces(false);
     body.reset_torques(false);
-    body.add_force(load.user_force + force, changed);
-    body.add_torque(load.user_torque + torque, changed);
-    load.applied_force = force;
-    load.applied_torque = torque;
-    load.written_force = body.user_force();
-    load.written_torque = body.user_torque();
+    body.add_force(load.written.user_force + force, changed);
+    body.add_torque(load.written.user_torque + torque, changed);
+    load.written.applied_force = force;
+    load.written.applied_torque = torque;
+    load.written.written_force = body.user_force();
+    load.written.written_torque = body.user_torque();
     // Once retracted for the joint channel the body is the user's alone again.
-    load.has_written = !load.carried;
+    load.written.has_written = !load.now.carried;
 }
 
 /// The user's own part of a body's user force (or torque), given what the body holds now.

@@ -228,7 +228,12 @@ impl Actuation {
             None => {}
         }
         let loads = &self.loads;
-        let frame_of = |slot: usize| loads.get(slot).filter(|l| l.present).map(|l| &l.frame);
+        let frame_of = |slot: usize| {
+            loads
+                .get(slot)
+                .filter(|l| l.now.present)
+                .map(|l| &l.now.frame)
+        };
         self.impulse.begin_step(frame_of);
     }
 
@@ -243,17 +248,16 @@ impl Actuation {
         for load in &mut self.loads {
             load.read(bodies, multibodies, joints);
         }
-        let holds = self
-            .plan
-            .as_ref()
-            .is_some_and(|plan| plan.holds(self.loads.iter().map(|l| l.link), bodies, multibodies));
+        let holds = self.plan.as_ref().is_some_and(|plan| {
+            plan.holds(self.loads.iter().map(|l| l.now.link), bodies, multibodies)
+        });
         if !holds {
             for load in &mut self.loads {
                 // Every pose, for the muscles planned again this step.
                 load.world_space = true;
                 load.read(bodies, multibodies, joints);
             }
-            let links = self.loads.iter().map(|l| l.link);
+            let links = self.loads.iter().map(|l| l.now.link);
             self.plan = Some(JointPlan::new(links, bodies, multibodies));
             self.release_undriven_joints(multibodies);
             let plan = self.plan.as_ref().expect("just made");
@@ -276,7 +280,7 @@ impl Actuation {
             step.sums.resize(planned.ndofs, JointSums::default());
             if !planned.free {
                 for &(slot, _) in &planned.loads {
-                    self.loads[slot].carried = true;
+                    self.loads[slot].now.carried = true;
                 }
             }
         }
@@ -317,8 +321,8 @@ impl Actuation {
         let link_of = |slot: usize| -> Option<MultibodyLinkId> {
             let load = self.loads.get(slot)?;
             // A driven link carries its link; a fixed root (the ground) is found directly.
-            load.link.or_else(|| {
-                (load.present && !load.dynamic)
+            load.now.link.or_else(|| {
+                (load.now.present && !load.now.dynamic)
                     .then(|| multibodies.rigid_body_link(load.body?).copied())
                     .flatten()
             })
@@ -399,7 +403,8 @@ impl Actuation {
     ) -> bool {
         if let Some(impulse_joints) = impulse_joints {
             let loads = &self.loads;
-            let sleeps = |slot: usize| Some(loads.get(slot).filter(|l| l.present)?.sleeping);
+            let sleeps =
+                |slot: usize| Some(loads.get(slot).filter(|l| l.now.present)?.now.sleeping);
             self.impulse.write(dt_secs, sleeps, impulse_joints);
             for (slot, torque) in self.impulse.remainders() {
                 if let Some(load) = self.loads.get_mut(slot) {
@@ -444,7 +449,7 @@ impl Actuation {
     pub(crate) fn forget_applied_forces(&mut self, body: RigidBodyHandle) {
         for load in &mut self.loads {
             if load.body == Some(body) {
-                load.has_written = false;
+                load.written.has_written = false;
             }
         }
     }
@@ -528,8 +533,12 @@ impl MusclePass<'_, '_> {
             Route::Motor(path) if self.motors => impulse.sample(path).map(|s| (s, implicit)),
             _ => {
                 let points = muscle.points.iter_mut().map(|point| {
-                    let load = loads.get(point.load_slot).filter(|l| l.present);
-                    (point.local_point, load.map(|l| &l.frame), &mut point.sample)
+                    let load = loads.get(point.load_slot).filter(|l| l.now.present);
+                    (
+                        point.local_point,
+                        load.map(|l| &l.now.frame),
+                        &mut point.sample,
+                    )
                 });
                 sample_moving_points::<&MovingFrame>(points)
                     .ok()
@@ -553,11 +562,12 @@ impl MusclePass<'_, '_> {
             Route::Motor(path) if self.motors => impulse.add(path, tension, slope),
             _ => {
                 for point in &muscle.points {
-                    if let Some(load) = loads.get_mut(point.load_slot).filter(|l| l.dynamic) {
+                    if let Some(load) = loads.get_mut(point.load_slot).filter(|l| l.now.dynamic) {
                         let sample = &point.sample;
                         let force = tension * sample.force_direction;
                         load.force += force;
-                        load.torque += cross(sample.point_in_world - load.center_of_mass, force);
+                        load.torque +=
+                            cross(sample.point_in_world - load.now.center_of_mass, force);
                     }
                 }
             }

@@ -46,7 +46,7 @@ pub(super) fn drive_multibody(
     let mut asleep = false;
     for &(slot, link_id) in &planned.loads {
         let load = &loads[slot];
-        asleep |= load.sleeping;
+        asleep |= load.now.sleeping;
         if load.force == Vector::ZERO && load.torque == 0.0 {
             continue;
         }
