@@ -114,7 +114,13 @@ impl GoalController {
         let geometry = self.model.geometry_with(&angles, false);
         // Warm: the bounds the last answer held; if that does not reach the goals, cold.
         let warm = self.solve_at(&geometry, goals);
-        if warm.reachable || self.held.iter().all(Option::is_none) {
+        // Muscles left off are held by design: only the others' bounds make a warm start.
+        let cold = self
+            .held
+            .iter()
+            .zip(&self.off)
+            .all(|(h, &off)| off || h.is_none());
+        if warm.reachable || cold {
             return Ok(warm);
         }
         self.held.iter_mut().for_each(|h| *h = None);
