@@ -23,9 +23,39 @@ pub enum ParameterError {
         /// The rejected value.
         value: Real,
     },
+    /// A pair must be finite and strictly increasing.
+    #[error("parameter `{name}` is [{low}, {high}]: it must be two finite numbers, the first less than the second")]
+    NotIncreasing {
+        /// Which parameter (`range`, `lengthrange`, ...).
+        name: &'static str,
+        /// The first value.
+        low: Real,
+        /// The second value.
+        high: Real,
+    },
+    /// A value that breaks a rule the message states.
+    #[error("parameter `{name}` is {value}: {rule}")]
+    Invalid {
+        /// Which parameter.
+        name: &'static str,
+        /// The rejected value.
+        value: Real,
+        /// What the value must be, and how to fix it.
+        rule: &'static str,
+    },
 }
 
 impl ParameterError {
+    /// `Ok` if `pair` is finite and strictly increasing, else [`Self::NotIncreasing`].
+    pub(crate) fn check_increasing(name: &'static str, pair: [Real; 2]) -> Result<(), Self> {
+        let [low, high] = pair;
+        if low.is_finite() && high.is_finite() && low < high {
+            Ok(())
+        } else {
+            Err(Self::NotIncreasing { name, low, high })
+        }
+    }
+
     /// `Ok` if `value` is finite and strictly positive, else [`Self::NotPositive`] naming it.
     pub(crate) fn check_positive(name: &'static str, value: Real) -> Result<(), Self> {
         if value.is_finite() && value > 0.0 {

@@ -71,6 +71,7 @@ pub mod error;
 pub mod hill;
 pub mod math;
 pub mod model;
+pub mod mujoco;
 pub mod muscle;
 pub(crate) mod path;
 

@@ -312,7 +312,7 @@ fn paths_on_impulse_joints_sense_the_world_space_length_and_velocity() {
     for &m in &arm.muscles {
         let muscle = &muscles[m];
         let mut reversed = MuscleBuilder::new(format!("{} reversed", muscle.name()))
-            .params(*muscle.params())
+            .model(*muscle.model())
             .max_activation(muscle.max_activation());
         for attachment in muscle.attachments().iter().rev() {
             reversed = reversed.attach(attachment.body, attachment.local_point);

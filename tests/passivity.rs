@@ -26,7 +26,9 @@ fn total_energy(rig: &Rig) -> f64 {
     for (&h, length) in rig.muscle_handles().iter().zip(lengths) {
         let m = &rig.muscles[h];
         energy += m
-            .params()
+            .model()
+            .linear()
+            .expect("the paper's arms are linear")
             .stored_energy(m.tension(), length - m.rest_length_m());
     }
     energy

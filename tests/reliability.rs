@@ -6,7 +6,7 @@ use rapier_muscles::arm::{preset, Rig, RigError};
 use rapier_muscles::error::MuscleError;
 use rapier_muscles::hill::HillParams;
 use rapier_muscles::math::Real;
-use rapier_muscles::muscle::MuscleHandle;
+use rapier_muscles::muscle::{MuscleHandle, MuscleModel};
 use rapier_muscles::rapier::data::Index;
 
 /// Joint angles and tensions, bit for bit.
@@ -77,17 +77,19 @@ fn stale_handles_and_bad_values_are_errors_that_change_nothing() {
     ));
     let extensor = rig.muscle("extensor").unwrap();
     let muscle = rig.muscles.get_mut(extensor).unwrap();
-    let before = *muscle.params();
+    let before = *muscle.model().linear().unwrap();
     for bad in [Real::NAN, Real::INFINITY, -1.0, 0.0] {
         // kp = 0 is a muscle without a parallel spring; ks = 0 is not a muscle.
-        assert!(muscle.set_params(HillParams { ks: bad, ..before }).is_err());
+        assert!(muscle
+            .set_model(MuscleModel::Linear(HillParams { ks: bad, ..before }))
+            .is_err());
         assert!(muscle.set_rest_length_m(bad).is_err());
         assert!(muscle
             .set_activation(if bad == 0.0 { -0.5 } else { bad })
             .is_err());
     }
     assert!(muscle.set_tension(Real::NAN).is_err() && muscle.set_tension(-1.0).is_err());
-    assert_eq!(*muscle.params(), before);
+    assert_eq!(*muscle.model(), MuscleModel::Linear(before));
     assert!(rig.set_joint_angles(&[Real::NAN]).is_err());
     // The rig notices the removed muscle: a clear error from everything that needs it, no panic.
     let err = rig.step().unwrap_err().to_string();
@@ -253,7 +255,7 @@ fn a_long_run_with_random_activations_stays_finite_inside_the_limits_and_bounded
         }
         for &h in &handles {
             let m = &rig.muscles[h];
-            let p = m.params();
+            let p = m.model().linear().unwrap();
             let spindle = m.spindle();
             // The model's ceiling: T never exceeds the largest drive g (Kp x + b v + A) seen.
             let drive = p.gain()

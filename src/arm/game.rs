@@ -1,7 +1,7 @@
 //! An [`ArmSpec`] inserted into a game's own world: cuboid colliders, impulse or multibody
 //! revolute joints, muscles scaled to game strength, several arms per world.
 
-use super::spec::{ArmSpec, SpecError, GROUND};
+use super::spec::{length_range_model, with_length_range, ArmSpec, SpecError, GROUND};
 use crate::math::{Real, Vector};
 use crate::muscle::{MuscleHandle, MuscleSet};
 use crate::rapier::prelude::*;
@@ -170,16 +170,19 @@ impl ArmBuilder {
             named.push((joint.child.as_str(), body, origin));
         }
         joints.sort_by_key(|(index, _)| *index);
+        let joints: Vec<JointHandle> = joints.into_iter().map(|(_, j)| j).collect();
+        let range_model = length_range_model(spec, world, &joints)?;
         let mut handles = Vec::with_capacity(spec.muscles.len());
         let named: Vec<(&str, RigidBodyHandle)> = named.iter().map(|&(n, h, _)| (n, h)).collect();
         for muscle in &spec.muscles {
-            let builder = muscle.builder(&named)?.strength(self.strength);
+            let builder = with_length_range(muscle.builder(&named)?, range_model.as_ref())?
+                .strength(self.strength);
             handles.push(muscles.insert(builder.build(&world.bodies)?));
         }
         Ok(ArmHandles {
             base,
             bodies,
-            joints: joints.into_iter().map(|(_, j)| j).collect(),
+            joints,
             muscles: handles,
         })
     }

@@ -11,6 +11,6 @@ pub use presets::{
 };
 pub use rig::{flush_subnormal_velocities, Rig, RigError, RigJoint};
 pub use spec::{
-    ArmSpec, BodySpec, JointSpec, MuscleParam, MuscleSpec, PathPointSpec, SimulationSpec,
-    SpecError, DEFAULT_DT_SECS, DEFAULT_JOINT_DAMPING, DEFAULT_SUBSTEPS, GROUND,
+    ArmSpec, BodySpec, JointSpec, ModelKind, MujocoSpec, MuscleParam, MuscleSpec, PathPointSpec,
+    SimulationSpec, SpecError, DEFAULT_DT_SECS, DEFAULT_JOINT_DAMPING, DEFAULT_SUBSTEPS, GROUND,
 };

@@ -14,7 +14,6 @@
 use super::spec::{
     ArmSpec, BodySpec, JointSpec, MuscleSpec, PathPointSpec, SimulationSpec, GROUND,
 };
-use crate::hill::HillParams;
 use crate::math::Real;
 
 /// Mass of each limb of the presets, kg (not given by the paper). The muscles' forces are a few
@@ -65,22 +64,14 @@ fn joint(name: &str, parent: &str, child: &str, parent_anchor: [Real; 2]) -> Joi
 }
 
 fn muscle(name: &str, path: &[(&str, [Real; 2])]) -> MuscleSpec {
-    let params = HillParams::CAT_FEMUR;
-    MuscleSpec {
-        name: name.to_string(),
-        kp: params.kp,
-        ks: params.ks,
-        b: params.b,
-        rest_length: None,
-        max_activation: 1.0,
-        path: path
-            .iter()
-            .map(|(body, point)| PathPointSpec {
-                body: body.to_string(),
-                point: *point,
-            })
-            .collect(),
-    }
+    let path = path
+        .iter()
+        .map(|(body, point)| PathPointSpec {
+            body: body.to_string(),
+            point: *point,
+        })
+        .collect();
+    MuscleSpec::linear(name, path)
 }
 
 /// The paper's 1DOF arm (Fig. 2): muscles `flexor`, `extensor`; joint `base`.

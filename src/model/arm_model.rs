@@ -2,9 +2,8 @@
 
 use super::error::ModelError;
 use crate::arm::{JointHandle, Rig};
-use crate::hill::HillParams;
 use crate::math::{Pose, Real, Rotation, Vector};
-use crate::muscle::{MuscleHandle, MuscleSet};
+use crate::muscle::{Attachment, MuscleHandle, MuscleModel, MuscleSet};
 use crate::rapier::prelude::*;
 
 /// One revolute joint of the model and the body it carries.
@@ -20,6 +19,8 @@ pub(super) struct ModelJoint {
     frame1: Pose,
     frame2: Pose,
     handle: JointHandle,
+    /// The child body.
+    pub(super) child: RigidBodyHandle,
     /// The child body: mass (kg) and centre of mass in its frame (m).
     pub(super) mass: Real,
     pub(super) local_com: Vector,
@@ -34,7 +35,7 @@ pub(crate) struct ModelMuscle {
     /// Attachment points: the body (`None` the root, else the joint whose child it is) and the
     /// point in its frame.
     pub(super) points: Vec<(Option<usize>, Vector)>,
-    pub(crate) params: HillParams,
+    pub(crate) model: MuscleModel,
     pub(crate) rest_length_m: Real,
     pub(crate) max_activation: Real,
 }
@@ -59,7 +60,7 @@ pub(crate) struct ModelMuscle {
 /// ```
 #[derive(Clone, Debug)]
 pub struct ArmModel {
-    root: RigidBodyHandle,
+    pub(super) root: RigidBodyHandle,
     root_pose: Pose,
     gravity: Vector,
     pub(super) joints: Vec<ModelJoint>,
@@ -169,6 +170,7 @@ impl ArmModel {
                 frame1: data.local_frame1,
                 frame2: data.local_frame2,
                 handle,
+                child: *body2,
                 mass: child.mass(),
                 local_com: child.mass_properties().local_mprops.local_com,
                 limits_rad: data
@@ -183,46 +185,53 @@ impl ArmModel {
         if root_body.is_dynamic() && !moving_root {
             return Err(ModelError::FreeRoot);
         }
-        let model_muscles = arm_muscles
-            .iter()
-            .enumerate()
-            .map(|(index, &handle)| {
-                let muscle = muscles
-                    .get(handle)
-                    .ok_or(ModelError::MissingMuscle { index })?;
-                let points = muscle
-                    .attachments()
-                    .iter()
-                    .map(|a| {
-                        if a.body == root {
-                            return Ok((None, a.local_point));
-                        }
-                        let joint =
-                            children.iter().position(|&c| c == a.body).ok_or_else(|| {
-                                ModelError::AttachmentOffArm {
-                                    muscle: muscle.name().to_string(),
-                                }
-                            })?;
-                        Ok((Some(joint), a.local_point))
-                    })
-                    .collect::<Result<Vec<_>, _>>()?;
-                Ok(ModelMuscle {
-                    handle,
-                    points,
-                    params: *muscle.params(),
-                    rest_length_m: muscle.rest_length_m(),
-                    max_activation: muscle.max_activation(),
-                })
-            })
-            .collect::<Result<Vec<_>, ModelError>>()?;
-        Ok(Self {
+        let mut arm = Self {
             root,
             root_pose: *root_body.position(),
             gravity: world.gravity,
             joints: model,
             order,
-            muscles: model_muscles,
-        })
+            muscles: Vec::with_capacity(arm_muscles.len()),
+        };
+        for (index, &handle) in arm_muscles.iter().enumerate() {
+            let muscle = muscles
+                .get(handle)
+                .ok_or(ModelError::MissingMuscle { index })?;
+            let points = arm
+                .model_points(muscle.attachments())
+                .map_err(|_| ModelError::AttachmentOffArm {
+                    muscle: muscle.name().to_string(),
+                })?;
+            arm.muscles.push(ModelMuscle {
+                handle,
+                points,
+                model: *muscle.model(),
+                rest_length_m: muscle.rest_length_m(),
+                max_activation: muscle.max_activation(),
+            });
+        }
+        Ok(arm)
+    }
+
+    /// Attachment points as model points: the body (`None` the root, else the joint whose child
+    /// it is) and the point in its frame; an error for a body off the arm.
+    pub(super) fn model_points(
+        &self,
+        attachments: &[Attachment],
+    ) -> Result<Vec<(Option<usize>, Vector)>, ModelError> {
+        attachments
+            .iter()
+            .map(|a| {
+                if a.body == self.root {
+                    return Ok((None, a.local_point));
+                }
+                let joint = self.joints.iter().position(|j| j.child == a.body);
+                let joint = joint.ok_or_else(|| ModelError::AttachmentOffArm {
+                    muscle: String::new(),
+                })?;
+                Ok((Some(joint), a.local_point))
+            })
+            .collect()
     }
 
     /// The number of joints.

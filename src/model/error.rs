@@ -96,4 +96,13 @@ pub enum ModelError {
         /// Its joint.
         index: usize,
     },
+    /// A path whose length does not change over the joint limits (or is not finite): it has
+    /// no length range.
+    #[error("the path's length is {shortest_m} to {longest_m} m over the joint limits: a muscle needs a path that spans a joint with room to turn (and finite points)")]
+    FixedLength {
+        /// The shortest length found, m.
+        shortest_m: Real,
+        /// The longest length found, m.
+        longest_m: Real,
+    },
 }

@@ -16,10 +16,12 @@
 mod arm_model;
 mod error;
 mod geometry;
+mod length_range;
 mod state;
 
+pub use crate::muscle::THRESHOLD_TOLERANCE_N;
 pub use arm_model::ArmModel;
 pub use error::ModelError;
 pub use geometry::PathGeometry;
 pub(crate) use state::{steady_affine, steady_muscle};
-pub use state::{StaticMuscle, StaticState, Stiffness, THRESHOLD_TOLERANCE_N};
+pub use state::{StaticMuscle, StaticState, Stiffness};

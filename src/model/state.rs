@@ -3,33 +3,34 @@
 //!
 //! | term | formula | unit |
 //! |---|---|---|
-//! | steady tension | `T_m = max(0, Ks/(Ks+Kp) (Kp (l_m - l_rest) + A_m))` | N |
+//! | steady tension, linear model | `T_m = max(0, Ks/(Ks+Kp) (Kp (l_m - l_rest) + A_m))` | N |
 //! | its slope | `dT_m/dl = keff = Ks Kp / (Ks + Kp)` (taut), 0 (slack) | N/m |
+//! | steady tension, MuJoCo's | `T_m = F0 (A_m FL(L) + FP(L))` ([`crate::mujoco`]) | N |
+//! | its slope | `dT_m/dl = F0 (A_m FL'(L) + FP'(L)) / L0` | N/m |
 //! | torque | `tau = sum_m T_m r_m + tau_g`, `r_m = -dl_m/dq` | N m |
 //! | elastic term | `-sum_m dT_m/dl r_m r_m^T` | N m/rad |
 //! | geometric term | `sum_m T_m dr_m/dq = -sum_m T_m Hess(l_m)` | N m/rad |
 //! | gravity term | `-sum_b m_b g . (c_b - a_deeper(i,j))` | N m/rad |
 //! | stiffness | elastic + geometric + gravity | N m/rad |
 //!
-//! Negative stiffness = restoring. A muscle whose steady drive `Kp x + A` is within
-//! [`THRESHOLD_TOLERANCE_N`] of zero sits on its slack threshold: it turns taut on one side, so
+//! Negative stiffness = restoring. A linear muscle whose steady drive `Kp x + A` is within
+//! [`THRESHOLD_TOLERANCE_N`](crate::muscle::THRESHOLD_TOLERANCE_N) of zero sits on its slack threshold: it turns taut on one side, so
 //! the stiffness is one-sided there; the state flags it and gives the left and right diagonals.
 
 use super::arm_model::{ArmModel, ModelMuscle};
 use super::error::ModelError;
 use super::geometry::PathGeometry;
 use crate::math::Real;
+use crate::muscle::SteadyAffine;
 use serde::{Deserialize, Serialize};
-
-/// A muscle whose steady drive `Kp x + A` is within this of zero sits on its slack threshold, N.
-pub const THRESHOLD_TOLERANCE_N: Real = 1e-9;
 
 /// The steady state of one muscle at a pose.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct StaticMuscle {
     /// Path length, m.
     pub length_m: Real,
-    /// Steady drive `Kp (l - l_rest) + A`, N.
+    /// Steady drive, N: `Kp (l - l_rest) + A` for the linear model (its sign decides taut or
+    /// slack), the tension for MuJoCo's.
     pub drive_n: Real,
     /// Steady tension, N.
     pub tension_n: Real,
@@ -93,57 +94,28 @@ pub struct StaticState {
     pub slack: Vec<bool>,
 }
 
-/// One muscle's steady state at path length `length_m` and activation `activation` (N).
+/// One muscle's steady state at path length `length_m` and activation `activation`.
 pub(crate) fn steady_muscle(
     muscle: &ModelMuscle,
     length_m: Real,
     activation: Real,
 ) -> StaticMuscle {
-    let params = &muscle.params;
-    let drive = params.steady_drive(length_m - muscle.rest_length_m, activation);
-    let taut = drive > THRESHOLD_TOLERANCE_N;
+    let steady = muscle
+        .model
+        .steady(length_m, muscle.rest_length_m, activation);
     StaticMuscle {
         length_m,
-        drive_n: drive,
-        tension_n: if taut { params.gain() * drive } else { 0.0 },
-        slope_n_per_m: if taut {
-            params.effective_stiffness()
-        } else {
-            0.0
-        },
-        taut,
-        on_threshold: drive.abs() <= THRESHOLD_TOLERANCE_N,
-    }
-}
-
-/// A taut muscle's steady tension and slope at a fixed length as affine functions of its
-/// activation `A`: `T = tension_n + tension_per_activation A`, `dT/dl = slope_n_per_m +
-/// slope_per_activation A` (what the goal controller solves for at a goal pose).
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub(crate) struct SteadyAffine {
-    pub(crate) tension_n: Real,
-    pub(crate) tension_per_activation: Real,
-    pub(crate) slope_n_per_m: Real,
-    pub(crate) slope_per_activation: Real,
-}
-
-impl SteadyAffine {
-    /// The tension (N) at activation `a` (N), before the clamp at zero.
-    pub(crate) fn tension_at(&self, a: Real) -> Real {
-        self.tension_n + self.tension_per_activation * a
+        drive_n: steady.drive_n,
+        tension_n: steady.tension_n,
+        slope_n_per_m: steady.slope_n_per_m,
+        taut: steady.taut,
+        on_threshold: steady.on_threshold,
     }
 }
 
 /// [`SteadyAffine`] of a muscle at path length `length_m`.
 pub(crate) fn steady_affine(muscle: &ModelMuscle, length_m: Real) -> SteadyAffine {
-    let params = &muscle.params;
-    let gain = params.gain();
-    SteadyAffine {
-        tension_n: gain * params.kp * (length_m - muscle.rest_length_m),
-        tension_per_activation: gain,
-        slope_n_per_m: params.effective_stiffness(),
-        slope_per_activation: 0.0,
-    }
+    muscle.model.steady_affine(length_m, muscle.rest_length_m)
 }
 
 impl ArmModel {
@@ -221,7 +193,7 @@ impl ArmModel {
                 }
             } else if state.on_threshold {
                 // Taut on the side where the drive grows: d(drive)/dq_i = Kp dl/dq_i.
-                let slope = muscle.params.effective_stiffness();
+                let slope = muscle.model.threshold_slope();
                 for i in 0..n {
                     let k = -slope * gradient[i] * gradient[i];
                     if gradient[i] < 0.0 {

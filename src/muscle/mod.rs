@@ -22,14 +22,18 @@
 //! This module is the muscle and its builder; the set and its step are in `set` (re-exported
 //! here).
 
+mod model;
 mod set;
 
 pub use crate::path::{Attachment, PathSample};
+pub(crate) use model::SteadyAffine;
+pub use model::{MuscleModel, SteadyMuscle, THRESHOLD_TOLERANCE_N};
 pub use set::{MissingBodyPolicy, MuscleSet};
 
 use crate::error::{MuscleError, ParameterError};
 use crate::hill::{HillParams, HillStep};
 use crate::math::{all_finite, is_finite_vector, Real, Vector};
+use crate::mujoco::MujocoMuscle;
 use crate::path;
 use crate::rapier::data::Index;
 use crate::rapier::dynamics::{MultibodyIndex, MultibodyJointSet, RigidBodyHandle, RigidBodySet};
@@ -63,10 +67,14 @@ pub struct Spindle {
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Muscle {
     name: String,
-    params: HillParams,
+    model: MuscleModel,
     rest_length_m: Real,
     activation: Real,
     max_activation: Real,
+    /// The activation state: MuJoCo's `act`, which follows `activation` (its control) with the
+    /// activation dynamics; the linear model's equals its activation.
+    #[serde(default)]
+    act: Real,
     tension: Real,
     spindle: Spindle,
     attachments: Vec<Attachment>,
@@ -96,24 +104,26 @@ impl Muscle {
         &self.name
     }
 
-    /// The Hill constants.
+    /// The muscle model and its parameters.
     #[must_use]
-    pub fn params(&self) -> &HillParams {
-        &self.params
+    pub fn model(&self) -> &MuscleModel {
+        &self.model
     }
 
-    /// Replaces the Hill constants (validated; on error nothing changes).
-    pub fn set_params(&mut self, params: HillParams) -> Result<(), MuscleError> {
-        params
+    /// Replaces the model or its parameters (validated; on error nothing changes). The activation
+    /// must fit the new model's range; the activation state stays.
+    pub fn set_model(&mut self, model: MuscleModel) -> Result<(), MuscleError> {
+        model
             .validate()
+            .and_then(|()| check_model_fits(&model, self.max_activation))
             .map_err(|source| self.parameter_error(source))?;
-        self.params = params;
+        self.model = model;
         self.hill_step = None;
         self.step_start = None;
         Ok(())
     }
 
-    /// The rest length, m.
+    /// The rest length of the linear model, m (MuJoCo's muscle has a length range instead).
     #[must_use]
     pub fn rest_length_m(&self) -> Real {
         self.rest_length_m
@@ -128,10 +138,26 @@ impl Muscle {
         Ok(())
     }
 
-    /// The activation `A`, N.
+    /// The activation `A`: N for the linear model, MuJoCo's control (in `[0, 1]`) for MuJoCo's.
     #[must_use]
     pub fn activation(&self) -> Real {
         self.activation
+    }
+
+    /// The activation state after the last step: MuJoCo's `act`, which follows
+    /// [`Self::activation`] with the activation dynamics; the linear model's is its activation.
+    #[must_use]
+    pub fn act(&self) -> Real {
+        self.act
+    }
+
+    /// Sets the activation state (finite, within `[0, max_activation]`; on error nothing
+    /// changes), e.g. to start a MuJoCo muscle settled.
+    pub fn set_act(&mut self, act: Real) -> Result<(), MuscleError> {
+        self.check_activation(act)?;
+        self.act = act;
+        self.step_start = None;
+        Ok(())
     }
 
     /// The largest activation this muscle accepts, N (default 1).
@@ -143,15 +169,21 @@ impl Muscle {
     /// Sets the activation `A` (N). It must be finite and within `[0, max_activation]`; otherwise
     /// an error is returned and nothing changes.
     pub fn set_activation(&mut self, activation: Real) -> Result<(), MuscleError> {
-        if !(activation.is_finite() && activation >= 0.0 && activation <= self.max_activation) {
-            return Err(MuscleError::ActivationOutOfRange {
+        self.check_activation(activation)?;
+        self.activation = activation;
+        Ok(())
+    }
+
+    fn check_activation(&self, activation: Real) -> Result<(), MuscleError> {
+        if activation.is_finite() && activation >= 0.0 && activation <= self.max_activation {
+            Ok(())
+        } else {
+            Err(MuscleError::ActivationOutOfRange {
                 muscle: self.name.clone(),
                 value: activation,
                 max: self.max_activation,
-            });
+            })
         }
-        self.activation = activation;
-        Ok(())
     }
 
     /// The tension `T` after the last step, N (never negative).
@@ -191,8 +223,16 @@ impl Muscle {
     /// The steady tension `T*` (N) this muscle would settle to if held at `length_m`.
     #[must_use]
     pub fn steady_tension_at(&self, length_m: Real) -> Real {
-        self.params
-            .steady_tension(self.stretch(length_m), self.activation)
+        match &self.model {
+            MuscleModel::Linear(params) => {
+                params.steady_tension(self.stretch(length_m), self.activation)
+            }
+            model => {
+                model
+                    .steady(length_m, self.rest_length_m, self.activation)
+                    .tension_n
+            }
+        }
     }
 
     /// The path length in the current pose of `bodies`, m.
@@ -282,13 +322,14 @@ impl Muscle {
 pub struct MuscleBuilder {
     /// Name used in reports and errors. Default: empty.
     pub name: String,
-    /// Hill constants. Default: [`HillParams::CAT_FEMUR`].
-    pub params: HillParams,
-    /// Rest length. Default: [`RestLength::Balanced`].
+    /// The muscle model. Default: the linear model with [`HillParams::CAT_FEMUR`].
+    pub model: MuscleModel,
+    /// Rest length of the linear model. Default: [`RestLength::Balanced`].
     pub rest_length: RestLength,
-    /// Initial activation, N. Default 0.
+    /// Initial activation (N for the linear model, MuJoCo's control for MuJoCo's). Default 0.
     pub activation: Real,
-    /// Largest accepted activation, N. Default 1 (the paper's range is `[0, 1]`).
+    /// Largest accepted activation. Default 1 (the paper's range is `[0, 1]`, and MuJoCo's
+    /// control range; a MuJoCo muscle accepts no more).
     pub max_activation: Real,
     /// Attachment points, origin first. At least two.
     pub attachments: Vec<Attachment>,
@@ -299,7 +340,7 @@ impl MuscleBuilder {
     pub fn new(name: impl Into<String>) -> Self {
         Self {
             name: name.into(),
-            params: HillParams::CAT_FEMUR,
+            model: MuscleModel::default(),
             rest_length: RestLength::Balanced,
             activation: 0.0,
             max_activation: 1.0,
@@ -313,9 +354,22 @@ impl MuscleBuilder {
         self
     }
 
-    /// Sets the Hill constants.
+    /// Makes it a linear-model muscle with these Hill constants.
     pub fn params(mut self, params: HillParams) -> Self {
-        self.params = params;
+        self.model = MuscleModel::Linear(params);
+        self
+    }
+
+    /// Makes it a MuJoCo muscle with these parameters (its `lengthrange` must be set: see
+    /// [`crate::model::ArmModel::length_range`] to compute it from the joint limits).
+    pub fn mujoco(mut self, muscle: MujocoMuscle) -> Self {
+        self.model = MuscleModel::Mujoco(muscle);
+        self
+    }
+
+    /// Sets the muscle model.
+    pub fn model(mut self, model: MuscleModel) -> Self {
+        self.model = model;
         self
     }
 
@@ -370,12 +424,17 @@ impl MuscleBuilder {
     ///     .build(&bodies)
     ///     .unwrap();
     /// assert_eq!(muscle.max_activation(), 100.0);
-    /// assert_eq!(muscle.params().ks, 1360.0);
+    /// assert_eq!(muscle.model().linear().unwrap().ks, 1360.0);
     /// ```
+    ///
+    /// A MuJoCo muscle's `force` (or `scale`) is multiplied instead; its control range stays
+    /// `[0, 1]`.
     pub fn strength(mut self, factor: Real) -> Self {
-        self.params = self.params.scaled(factor);
-        self.max_activation *= factor;
-        self.activation *= factor;
+        if self.model.activation_is_force() {
+            self.max_activation *= factor;
+            self.activation *= factor;
+        }
+        self.model = self.model.scaled(factor);
         self
     }
 
@@ -387,8 +446,9 @@ impl MuscleBuilder {
             muscle: name.clone(),
             problem,
         };
-        self.params.validate().map_err(parameter_error)?;
+        self.model.validate().map_err(parameter_error)?;
         ParameterError::check_positive("max_activation", self.max_activation)
+            .and_then(|()| check_model_fits(&self.model, self.max_activation))
             .map_err(parameter_error)?;
         if self.attachments.len() < 2 {
             return Err(MuscleError::TooFewPoints {
@@ -435,9 +495,10 @@ impl MuscleBuilder {
         };
         let mut muscle = Muscle {
             name,
-            params: self.params,
+            model: self.model,
             rest_length_m,
             activation: 0.0,
+            act: 0.0,
             max_activation: self.max_activation,
             tension: 0.0,
             spindle: Spindle {
@@ -453,27 +514,89 @@ impl MuscleBuilder {
     }
 }
 
+/// An error if `model` cannot take activations up to `max_activation`, or a MuJoCo muscle has
+/// no length range.
+fn check_model_fits(model: &MuscleModel, max_activation: Real) -> Result<(), ParameterError> {
+    let MuscleModel::Mujoco(muscle) = model else {
+        return Ok(());
+    };
+    if max_activation > 1.0 {
+        return Err(ParameterError::Invalid {
+            name: "max_activation",
+            value: max_activation,
+            rule: "a MuJoCo muscle's control is in [0, 1]: make it stronger with `force` instead",
+        });
+    }
+    if muscle.lengthrange.is_none() {
+        return Err(ParameterError::Invalid {
+            name: "lengthrange",
+            value: Real::NAN,
+            rule: "a MuJoCo muscle needs its length range: give it, or compute it from the joint \
+                   limits with ArmModel::length_range (model files and ArmBuilder do)",
+        });
+    }
+    Ok(())
+}
+
 /// Segments shorter than this at build time are rejected as coincident points, m.
 pub const MIN_SEGMENT_LENGTH_M: Real = 1e-6;
 
 impl Muscle {
     /// Takes the spindle signals `(length m, lengthening velocity m/s)` just sampled and
-    /// advances the tension over `dt_secs`; returns the tension's slope in the length over the
-    /// step (N/m) if `implicit`, else zero.
+    /// advances the model over `dt_secs`; returns the tension the route adds for the step (N) and,
+    /// if `implicit`, its slope in the length change over the step (N/m; else zero): the route's
+    /// force over the step is `tension + slope dl`.
     #[inline]
     fn advance(
         &mut self,
         (length_m, lengthening_velocity): (Real, Real),
         dt_secs: Real,
         implicit: bool,
-    ) -> Real {
+    ) -> (Real, Real) {
         self.spindle = Spindle {
             length_m,
             lengthening_velocity,
         };
+        match self.model {
+            MuscleModel::Linear(params) => {
+                let slope = self.advance_linear(params, dt_secs, implicit);
+                (self.tension, slope)
+            }
+            MuscleModel::Mujoco(ref muscle) => {
+                self.step_start = None;
+                self.act = muscle.step_activation(self.activation, self.act, dt_secs);
+                let force = muscle.force(length_m, lengthening_velocity, self.act);
+                let finite = all_finite([
+                    force.tension_n,
+                    force.slope_n_per_m,
+                    force.damping_n_s_per_m,
+                ]);
+                if !finite {
+                    self.tension = 0.0;
+                    return (0.0, 0.0);
+                }
+                self.tension = force.tension_n;
+                if implicit {
+                    // Linear in the step's length change dl at the velocity dl / dt:
+                    // T(l, v) + dT/dl dl + dT/dv (dl / dt - v).
+                    let damping = force.damping_n_s_per_m;
+                    let at_rest = force.tension_n - damping * lengthening_velocity;
+                    (at_rest, force.slope_n_per_m + damping / dt_secs)
+                } else {
+                    (force.tension_n, 0.0)
+                }
+            }
+        }
+    }
+
+    /// The linear model's step (see [`Self::advance`]): the new tension is `self.tension`, the
+    /// slope is returned.
+    #[inline]
+    fn advance_linear(&mut self, params: HillParams, dt_secs: Real, implicit: bool) -> Real {
+        self.act = self.activation;
         let hill = match &self.hill_step {
             Some(step) if step.dt_secs() == dt_secs => step,
-            _ => &*self.hill_step.insert(HillStep::new(self.params, dt_secs)),
+            _ => &*self.hill_step.insert(HillStep::new(params, dt_secs)),
         };
         let stretch = self.spindle.length_m - self.rest_length_m;
         let (tension, slope) = if implicit {

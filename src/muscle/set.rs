@@ -213,8 +213,7 @@ impl MuscleSet {
         let mut pass = self.actuation.pass(multibodies, impulse_joints.is_some());
         for (route, (index, muscle)) in self.muscles.iter_mut().enumerate() {
             let driven = pass.drive(route, |spindle, implicit| {
-                let slope = muscle.advance(spindle, dt_secs, implicit);
-                (muscle.tension, slope)
+                muscle.advance(spindle, dt_secs, implicit)
             });
             if !driven {
                 muscle.lose_body();

@@ -3,6 +3,7 @@
 
 use rapier_muscles::arm::{Rig, RigError};
 use rapier_muscles::math::Real;
+use rapier_muscles::muscle::MuscleModel;
 
 /// The muscles' (at steady tension) plus gravity's torques through Rapier's body Jacobians at
 /// the rig's present pose, with each muscle taut or slack as `taut` says.
@@ -15,11 +16,13 @@ fn world_torques(rig: &Rig, taut: &[bool]) -> Result<Vec<Real>, RigError> {
         .zip(taut)
         .map(|((&h, &l), &is_taut)| {
             let m = &rig.muscles[h];
-            let p = m.params();
-            if is_taut {
-                p.gain() * p.steady_drive(l - m.rest_length_m(), m.activation())
-            } else {
-                0.0
+            match m.model() {
+                _ if !is_taut => 0.0,
+                MuscleModel::Linear(p) => {
+                    p.gain() * p.steady_drive(l - m.rest_length_m(), m.activation())
+                }
+                // The step's own force law at rest, not the static model's affine form.
+                MuscleModel::Mujoco(mujoco) => mujoco.force(l, 0.0, m.activation()).tension_n,
             }
         })
         .collect();

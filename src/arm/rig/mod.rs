@@ -3,7 +3,8 @@
 mod joints;
 mod pose;
 
-use super::spec::{ArmSpec, SpecError, GROUND};
+use super::spec::{length_range_model, with_length_range, ArmSpec, SpecError, GROUND};
+use super::game::JointHandle;
 use crate::error::MuscleError;
 
 use crate::math::{Real, Vector};
@@ -280,8 +281,13 @@ impl Rig {
         let mut muscle_handles = Vec::with_capacity(spec.muscles.len());
         let named: Vec<(&str, RigidBodyHandle)> =
             bodies.iter().map(|(n, h)| (n.as_str(), *h)).collect();
+        let arm_joints: Vec<JointHandle> = joints
+            .iter()
+            .map(|j| JointHandle::Multibody(j.handle))
+            .collect();
+        let range_model = length_range_model(spec, &world, &arm_joints)?;
         for muscle_spec in &spec.muscles {
-            let builder = muscle_spec.builder(&named)?;
+            let builder = with_length_range(muscle_spec.builder(&named)?, range_model.as_ref())?;
             muscle_handles.push(muscles.insert(builder.build(&world.bodies)?));
         }
         Ok(Self {

@@ -37,6 +37,14 @@
 //! # rest_length = 0.3     # m; omit for "balanced" (the path length at zero angles)
 //! max_activation = 1.0    # N (default 1)
 //! path = [ { body = "ground", point = [0.0, 0.1] }, { body = "base", point = [0.3, 0.0] } ]
+//!
+//! [[muscles]]             # MuJoCo's muscle: MuJoCo's names and defaults (see `mujoco`)
+//! name = "extensor"
+//! model = "mujoco"        # default "linear" (kp, ks, b, rest_length)
+//! force = 20.0            # N; or force = -1 with scale and acc0
+//! range = [0.65, 0.95]    # also lmin, lmax, vmax, fpmax, fvmax, timeconst, tausmooth
+//! # lengthrange = [0.25, 0.35] # m; omit to compute it from the joint limits
+//! path = [ { body = "ground", point = [0.0, -0.1] }, { body = "base", point = [0.3, 0.0] } ]
 //! ```
 
 mod validate;
@@ -46,7 +54,8 @@ use crate::error::ParameterError;
 use crate::hill::HillParams;
 use crate::math::Real;
 use crate::math::Vector;
-use crate::muscle::{MuscleBuilder, RestLength};
+use crate::mujoco::MujocoMuscle;
+use crate::muscle::{MuscleBuilder, MuscleModel, RestLength};
 use crate::rapier::dynamics::RigidBodyHandle;
 use serde::{Deserialize, Serialize};
 use thiserror::Error;
@@ -165,12 +174,33 @@ pub struct PathPointSpec {
     pub point: [Real; 2],
 }
 
+/// Which force law a muscle of a model file follows.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum ModelKind {
+    /// The paper's linear Hill model ([`crate::hill`]): `kp`, `ks`, `b`, `rest_length`.
+    #[default]
+    Linear,
+    /// MuJoCo's muscle ([`crate::mujoco`]): `range`, `force`, `scale`, `acc0`, `lmin`, `lmax`,
+    /// `vmax`, `fpmax`, `fvmax`, `timeconst`, `tausmooth`, `lengthrange`.
+    Mujoco,
+}
+
+impl ModelKind {
+    fn is_linear(&self) -> bool {
+        *self == Self::Linear
+    }
+}
+
 /// A muscle of an arm.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct MuscleSpec {
     /// Unique muscle name.
     pub name: String,
+    /// The force law (default `linear`).
+    #[serde(default, skip_serializing_if = "ModelKind::is_linear")]
+    pub model: ModelKind,
     /// Parallel spring constant, N/m.
     #[serde(default = "default_kp")]
     pub kp: Real,
@@ -186,8 +216,93 @@ pub struct MuscleSpec {
     /// Largest accepted activation, N.
     #[serde(default = "default_max_activation")]
     pub max_activation: Real,
+    /// MuJoCo's parameters (`model = "mujoco"` only), each MuJoCo's default when omitted.
+    #[serde(flatten)]
+    pub mujoco: MujocoSpec,
     /// Attachment points, origin first (at least two).
     pub path: Vec<PathPointSpec>,
+}
+
+/// The parameters of a MuJoCo muscle in a model file, MuJoCo's names (see [`MujocoMuscle`]):
+/// each omitted one takes MuJoCo's default, an omitted `lengthrange` is computed from the joint
+/// limits.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[serde(default)]
+#[allow(missing_docs)]
+pub struct MujocoSpec {
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub range: Option<[Real; 2]>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub force: Option<Real>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub scale: Option<Real>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub acc0: Option<Real>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub lmin: Option<Real>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub lmax: Option<Real>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub vmax: Option<Real>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub fpmax: Option<Real>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub fvmax: Option<Real>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub timeconst: Option<[Real; 2]>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub tausmooth: Option<Real>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub lengthrange: Option<[Real; 2]>,
+}
+
+impl MujocoSpec {
+    /// The names of the parameters given.
+    #[must_use]
+    pub fn given(&self) -> Vec<&'static str> {
+        let scalars = [
+            ("force", self.force),
+            ("scale", self.scale),
+            ("acc0", self.acc0),
+            ("lmin", self.lmin),
+            ("lmax", self.lmax),
+            ("vmax", self.vmax),
+            ("fpmax", self.fpmax),
+            ("fvmax", self.fvmax),
+            ("tausmooth", self.tausmooth),
+        ];
+        let pairs = [
+            ("range", self.range),
+            ("timeconst", self.timeconst),
+            ("lengthrange", self.lengthrange),
+        ];
+        let scalars = scalars.into_iter().filter(|(_, v)| v.is_some());
+        let pairs = pairs.into_iter().filter(|(_, v)| v.is_some());
+        scalars
+            .map(|(n, _)| n)
+            .chain(pairs.map(|(n, _)| n))
+            .collect()
+    }
+
+    /// The muscle: MuJoCo's defaults where nothing is given.
+    #[must_use]
+    pub fn muscle(&self) -> MujocoMuscle {
+        let d = MujocoMuscle::default();
+        MujocoMuscle {
+            range: self.range.unwrap_or(d.range),
+            force: self.force.unwrap_or(d.force),
+            scale: self.scale.unwrap_or(d.scale),
+            acc0: self.acc0,
+            lmin: self.lmin.unwrap_or(d.lmin),
+            lmax: self.lmax.unwrap_or(d.lmax),
+            vmax: self.vmax.unwrap_or(d.vmax),
+            fpmax: self.fpmax.unwrap_or(d.fpmax),
+            fvmax: self.fvmax.unwrap_or(d.fvmax),
+            timeconst: self.timeconst.unwrap_or(d.timeconst),
+            tausmooth: self.tausmooth.unwrap_or(d.tausmooth),
+            lengthrange: self.lengthrange,
+        }
+    }
 }
 
 fn default_kp() -> Real {
@@ -204,6 +319,23 @@ fn default_max_activation() -> Real {
 }
 
 impl MuscleSpec {
+    /// A linear-model muscle with the paper's constants over `path`.
+    #[must_use]
+    pub fn linear(name: &str, path: Vec<PathPointSpec>) -> Self {
+        let params = HillParams::CAT_FEMUR;
+        Self {
+            name: name.to_string(),
+            model: ModelKind::Linear,
+            kp: params.kp,
+            ks: params.ks,
+            b: params.b,
+            rest_length: None,
+            max_activation: 1.0,
+            mujoco: MujocoSpec::default(),
+            path,
+        }
+    }
+
     /// The Hill constants of this muscle (not validated).
     #[must_use]
     pub fn params(&self) -> HillParams {
@@ -214,13 +346,22 @@ impl MuscleSpec {
         }
     }
 
+    /// The muscle model (not validated; a MuJoCo muscle's length range may still be unset).
+    #[must_use]
+    pub fn model(&self) -> MuscleModel {
+        match self.model {
+            ModelKind::Linear => MuscleModel::Linear(self.params()),
+            ModelKind::Mujoco => MuscleModel::Mujoco(self.mujoco.muscle()),
+        }
+    }
+
     /// A builder of this muscle, its path on the bodies `bodies` names (spec name, handle).
     pub(crate) fn builder(
         &self,
         bodies: &[(&str, RigidBodyHandle)],
     ) -> Result<MuscleBuilder, SpecError> {
         let mut builder = MuscleBuilder::new(self.name.clone())
-            .params(self.params())
+            .model(self.model())
             .max_activation(self.max_activation)
             .rest_length(match self.rest_length {
                 Some(m) => RestLength::Meters(m),
@@ -245,6 +386,49 @@ impl MuscleSpec {
     }
 }
 
+/// The arm of `joints` in `world` as a model without muscles, if a muscle of `spec` needs its
+/// length range computed from the joint limits.
+pub(crate) fn length_range_model(
+    spec: &ArmSpec,
+    world: &crate::rapier::pipeline::PhysicsWorld,
+    joints: &[crate::arm::JointHandle],
+) -> Result<Option<crate::model::ArmModel>, SpecError> {
+    let needed = spec
+        .muscles
+        .iter()
+        .any(|m| m.model == ModelKind::Mujoco && m.mujoco.lengthrange.is_none());
+    if !needed {
+        return Ok(None);
+    }
+    let muscles = crate::muscle::MuscleSet::new();
+    crate::model::ArmModel::new(world, &muscles, joints, &[])
+        .map(Some)
+        .map_err(|problem| SpecError::LengthRange {
+            muscle: String::new(),
+            problem,
+        })
+}
+
+/// `builder` with its MuJoCo muscle's length range computed over the joint limits of `model`
+/// where it has none.
+pub(crate) fn with_length_range(
+    mut builder: MuscleBuilder,
+    model: Option<&crate::model::ArmModel>,
+) -> Result<MuscleBuilder, SpecError> {
+    if let (Some(model), MuscleModel::Mujoco(muscle)) = (model, &mut builder.model) {
+        if muscle.lengthrange.is_none() {
+            let range = model
+                .length_range(&builder.attachments)
+                .map_err(|problem| SpecError::LengthRange {
+                    muscle: builder.name.clone(),
+                    problem,
+                })?;
+            muscle.lengthrange = Some(range);
+        }
+    }
+    Ok(builder)
+}
+
 /// A muscle parameter that can be overridden (`--set [MUSCLE.]PARAM=VALUE`).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
@@ -257,15 +441,51 @@ pub enum MuscleParam {
     B,
     /// `rest_length`, m.
     RestLength,
+    /// MuJoCo's `force`, N.
+    Force,
+    /// MuJoCo's `scale`.
+    Scale,
+    /// MuJoCo's `range[0]`.
+    Range0,
+    /// MuJoCo's `range[1]`.
+    Range1,
+    /// MuJoCo's `lmin`.
+    Lmin,
+    /// MuJoCo's `lmax`.
+    Lmax,
+    /// MuJoCo's `vmax`, `L0`/s.
+    Vmax,
+    /// MuJoCo's `fpmax`.
+    Fpmax,
+    /// MuJoCo's `fvmax`.
+    Fvmax,
+    /// MuJoCo's `timeconst[0]` (activation), s.
+    Timeconst0,
+    /// MuJoCo's `timeconst[1]` (deactivation), s.
+    Timeconst1,
+    /// MuJoCo's `tausmooth`.
+    Tausmooth,
 }
 
 impl MuscleParam {
-    /// All parameters, with their names.
-    pub const ALL: [(MuscleParam, &'static str); 4] = [
+    /// All parameters, with their names (a pair's ends as `range0`, `range1`, ...).
+    pub const ALL: [(MuscleParam, &'static str); 16] = [
         (MuscleParam::Kp, "kp"),
         (MuscleParam::Ks, "ks"),
         (MuscleParam::B, "b"),
         (MuscleParam::RestLength, "rest_length"),
+        (MuscleParam::Force, "force"),
+        (MuscleParam::Scale, "scale"),
+        (MuscleParam::Range0, "range0"),
+        (MuscleParam::Range1, "range1"),
+        (MuscleParam::Lmin, "lmin"),
+        (MuscleParam::Lmax, "lmax"),
+        (MuscleParam::Vmax, "vmax"),
+        (MuscleParam::Fpmax, "fpmax"),
+        (MuscleParam::Fvmax, "fvmax"),
+        (MuscleParam::Timeconst0, "timeconst0"),
+        (MuscleParam::Timeconst1, "timeconst1"),
+        (MuscleParam::Tausmooth, "tausmooth"),
     ];
 
     /// The parameter's name as written in model files.
@@ -402,10 +622,30 @@ pub enum SpecError {
         known: String,
     },
     /// An override names an unknown parameter.
-    #[error("unknown muscle parameter `{name}`: use kp, ks, b or rest_length")]
+    #[error("unknown muscle parameter `{name}`: use kp, ks, b or rest_length (linear model), or force, scale, range0, range1, lmin, lmax, vmax, fpmax, fvmax, timeconst0, timeconst1, tausmooth (MuJoCo's)")]
     UnknownParam {
         /// The unknown name.
         name: String,
+    },
+    /// A muscle sets a parameter its model does not have.
+    #[error("muscle `{muscle}` sets `{param}`, a parameter of the {owner} model, but follows the {model} model: set `model = \"{owner}\"` or remove `{param}`")]
+    ParamOfOtherModel {
+        /// The muscle.
+        muscle: String,
+        /// The parameter.
+        param: &'static str,
+        /// The model that has it.
+        owner: &'static str,
+        /// The muscle's model.
+        model: &'static str,
+    },
+    /// A MuJoCo muscle's length range could not be computed from the joint limits.
+    #[error("muscle `{muscle}`: no length range from the joint limits ({problem}): give `lengthrange`")]
+    LengthRange {
+        /// The muscle.
+        muscle: String,
+        /// Why.
+        problem: crate::model::ModelError,
     },
     /// Building the world failed for a muscle (e.g. coincident points in the start pose).
     #[error(transparent)]
@@ -459,11 +699,34 @@ impl ArmSpec {
         }
         for m in &mut self.muscles {
             if muscle.is_none_or(|name| name == m.name) {
+                let mujoco = &mut m.mujoco;
+                let defaults = MujocoMuscle::default();
+                let end = |pair: Option<[Real; 2]>, default: [Real; 2], i: usize| {
+                    let mut pair = pair.unwrap_or(default);
+                    pair[i] = value;
+                    Some(pair)
+                };
                 match param {
                     MuscleParam::Kp => m.kp = value,
                     MuscleParam::Ks => m.ks = value,
                     MuscleParam::B => m.b = value,
                     MuscleParam::RestLength => m.rest_length = Some(value),
+                    MuscleParam::Force => mujoco.force = Some(value),
+                    MuscleParam::Scale => mujoco.scale = Some(value),
+                    MuscleParam::Range0 => mujoco.range = end(mujoco.range, defaults.range, 0),
+                    MuscleParam::Range1 => mujoco.range = end(mujoco.range, defaults.range, 1),
+                    MuscleParam::Lmin => mujoco.lmin = Some(value),
+                    MuscleParam::Lmax => mujoco.lmax = Some(value),
+                    MuscleParam::Vmax => mujoco.vmax = Some(value),
+                    MuscleParam::Fpmax => mujoco.fpmax = Some(value),
+                    MuscleParam::Fvmax => mujoco.fvmax = Some(value),
+                    MuscleParam::Timeconst0 => {
+                        mujoco.timeconst = end(mujoco.timeconst, defaults.timeconst, 0);
+                    }
+                    MuscleParam::Timeconst1 => {
+                        mujoco.timeconst = end(mujoco.timeconst, defaults.timeconst, 1);
+                    }
+                    MuscleParam::Tausmooth => mujoco.tausmooth = Some(value),
                 }
             }
         }

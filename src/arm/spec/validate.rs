@@ -1,7 +1,7 @@
 //! [`ArmSpec::validate`]: every name, reference and number of a model checked before anything
 //! is built, each error saying where and what to fix.
 
-use super::{ArmSpec, SpecError, GROUND};
+use super::{ArmSpec, ModelKind, MuscleSpec, SpecError, GROUND};
 use crate::error::ParameterError;
 use crate::math::Real;
 
@@ -158,12 +158,50 @@ impl ArmSpec {
         Ok(())
     }
 
+    /// A muscle sets only its own model's parameters, within range.
+    fn validate_model_params(muscle: &MuscleSpec) -> Result<(), SpecError> {
+        let other = |param, owner, model| SpecError::ParamOfOtherModel {
+            muscle: muscle.name.clone(),
+            param,
+            owner,
+            model,
+        };
+        match muscle.model {
+            ModelKind::Linear => match muscle.mujoco.given().first() {
+                Some(param) => Err(other(param, "mujoco", "linear")),
+                None => Ok(()),
+            },
+            ModelKind::Mujoco => {
+                if muscle.rest_length.is_some() {
+                    return Err(other("rest_length", "linear", "mujoco"));
+                }
+                let place = format!("muscle `{}`", muscle.name);
+                let model = muscle.mujoco.muscle();
+                at_most(&place, "force", model.force.abs(), MAX_MAGNITUDE)?;
+                at_most(&place, "scale", model.scale.abs(), MAX_MAGNITUDE)?;
+                if muscle.max_activation > 1.0 {
+                    return Err(SpecError::Parameter {
+                        place,
+                        problem: ParameterError::Invalid {
+                            name: "max_activation",
+                            value: muscle.max_activation,
+                            rule: "a MuJoCo muscle's control is in [0, 1]: make it stronger \
+                                   with `force`",
+                        },
+                    });
+                }
+                Ok(())
+            }
+        }
+    }
+
     /// Each muscle's constants and path.
     fn validate_muscles(&self) -> Result<(), SpecError> {
         for muscle in &self.muscles {
             let place = format!("muscle `{}`", muscle.name);
+            Self::validate_model_params(muscle)?;
             muscle
-                .params()
+                .model()
                 .validate()
                 .map_err(|problem| SpecError::Parameter {
                     place: place.clone(),

@@ -1,0 +1,192 @@
+//! [`MuscleModel`]: the force law a muscle follows, and what the static model and the step ask
+//! of it. A new model is a variant here and a module of its own beside [`crate::hill`] and
+//! [`crate::mujoco`]; the analysis only sees [`SteadyMuscle`] and [`SteadyAffine`].
+
+use crate::error::ParameterError;
+use crate::hill::HillParams;
+use crate::math::Real;
+use crate::mujoco::MujocoMuscle;
+use serde::{Deserialize, Serialize};
+
+/// A muscle whose steady drive is within this of zero sits on its slack threshold, N (the linear
+/// model's one-sided stiffness; see [`crate::model::StaticState`]).
+pub const THRESHOLD_TOLERANCE_N: Real = 1e-9;
+
+/// Which force law a muscle follows, with its parameters.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "model", rename_all = "snake_case")]
+pub enum MuscleModel {
+    /// The paper's linear Hill model (eq. 1): a tension state with series and parallel springs
+    /// and a damper; the activation is a force, N.
+    Linear(HillParams),
+    /// MuJoCo's muscle: force-length-velocity curves over a length range and activation
+    /// dynamics; the activation is MuJoCo's control, in `[0, 1]`.
+    Mujoco(MujocoMuscle),
+}
+
+impl Default for MuscleModel {
+    fn default() -> Self {
+        Self::Linear(HillParams::CAT_FEMUR)
+    }
+}
+
+/// One muscle's steady state (held length, activation settled) at a path length.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct SteadyMuscle {
+    /// The quantity whose sign decides taut or slack, N: `Kp x + A` for the linear model, the
+    /// tension itself for MuJoCo's.
+    pub drive_n: Real,
+    /// Steady tension, N.
+    pub tension_n: Real,
+    /// `dT/dl` of the steady tension, N/m (0 when slack).
+    pub slope_n_per_m: Real,
+    /// The muscle pulls.
+    pub taut: bool,
+    /// On the linear model's slack threshold (the stiffness is one-sided there).
+    pub on_threshold: bool,
+}
+
+/// A muscle's steady tension and slope at a fixed length as affine functions of its activation
+/// `A`: `T = tension_n + tension_per_activation A`, `dT/dl = slope_n_per_m +
+/// slope_per_activation A` (what the goal controller solves for at a goal pose).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub(crate) struct SteadyAffine {
+    pub(crate) tension_n: Real,
+    pub(crate) tension_per_activation: Real,
+    pub(crate) slope_n_per_m: Real,
+    pub(crate) slope_per_activation: Real,
+}
+
+impl SteadyAffine {
+    /// The tension (N) at activation `a`, before the clamp at zero.
+    pub(crate) fn tension_at(&self, a: Real) -> Real {
+        self.tension_n + self.tension_per_activation * a
+    }
+}
+
+impl MuscleModel {
+    /// The model's name in model files (`linear`, `mujoco`).
+    #[must_use]
+    pub fn name(&self) -> &'static str {
+        match self {
+            Self::Linear(_) => "linear",
+            Self::Mujoco(_) => "mujoco",
+        }
+    }
+
+    /// The linear model's constants, if this is one.
+    #[must_use]
+    pub fn linear(&self) -> Option<&HillParams> {
+        match self {
+            Self::Linear(params) => Some(params),
+            Self::Mujoco(_) => None,
+        }
+    }
+
+    /// MuJoCo's parameters, if this is MuJoCo's muscle.
+    #[must_use]
+    pub fn mujoco(&self) -> Option<&MujocoMuscle> {
+        match self {
+            Self::Mujoco(muscle) => Some(muscle),
+            Self::Linear(_) => None,
+        }
+    }
+
+    /// Checks the parameters.
+    pub fn validate(&self) -> Result<(), ParameterError> {
+        match self {
+            Self::Linear(params) => params.validate(),
+            Self::Mujoco(muscle) => muscle.validate(),
+        }
+    }
+
+    /// The same model `factor` times as strong: every force scales, every time constant stays.
+    #[must_use]
+    pub fn scaled(&self, factor: Real) -> Self {
+        match self {
+            Self::Linear(params) => Self::Linear(params.scaled(factor)),
+            Self::Mujoco(muscle) => Self::Mujoco(muscle.scaled(factor)),
+        }
+    }
+
+    /// `true` if the activation is a force that [`crate::muscle::MuscleBuilder::strength`]
+    /// scales (the linear model); MuJoCo's control stays in `[0, 1]`.
+    #[must_use]
+    pub fn activation_is_force(&self) -> bool {
+        matches!(self, Self::Linear(_))
+    }
+
+    /// The steady state at path length `length_m` (m, the linear model's rest length
+    /// `rest_length_m`) and activation `activation`.
+    #[must_use]
+    pub fn steady(&self, length_m: Real, rest_length_m: Real, activation: Real) -> SteadyMuscle {
+        match self {
+            Self::Linear(params) => {
+                let drive = params.steady_drive(length_m - rest_length_m, activation);
+                let taut = drive > THRESHOLD_TOLERANCE_N;
+                SteadyMuscle {
+                    drive_n: drive,
+                    tension_n: if taut { params.gain() * drive } else { 0.0 },
+                    slope_n_per_m: if taut {
+                        params.effective_stiffness()
+                    } else {
+                        0.0
+                    },
+                    taut,
+                    on_threshold: drive.abs() <= THRESHOLD_TOLERANCE_N,
+                }
+            }
+            Self::Mujoco(_) => {
+                let affine = self.steady_affine(length_m, rest_length_m);
+                let tension = affine.tension_at(activation).max(0.0);
+                let taut = tension > 0.0;
+                SteadyMuscle {
+                    drive_n: tension,
+                    tension_n: tension,
+                    slope_n_per_m: if taut {
+                        affine.slope_n_per_m + affine.slope_per_activation * activation
+                    } else {
+                        0.0
+                    },
+                    taut,
+                    on_threshold: false,
+                }
+            }
+        }
+    }
+
+    /// The slope a muscle on its slack threshold has on its taut side, N/m.
+    #[must_use]
+    pub(crate) fn threshold_slope(&self) -> Real {
+        match self {
+            Self::Linear(params) => params.effective_stiffness(),
+            Self::Mujoco(_) => 0.0,
+        }
+    }
+
+    /// [`SteadyAffine`] at path length `length_m`.
+    #[must_use]
+    pub(crate) fn steady_affine(&self, length_m: Real, rest_length_m: Real) -> SteadyAffine {
+        match self {
+            Self::Linear(params) => {
+                let gain = params.gain();
+                SteadyAffine {
+                    tension_n: gain * params.kp * (length_m - rest_length_m),
+                    tension_per_activation: gain,
+                    slope_n_per_m: params.effective_stiffness(),
+                    slope_per_activation: 0.0,
+                }
+            }
+            Self::Mujoco(muscle) => {
+                let ((tension_n, tension_per_activation), (slope_n_per_m, slope_per_activation)) =
+                    muscle.steady_affine(length_m);
+                SteadyAffine {
+                    tension_n,
+                    tension_per_activation,
+                    slope_n_per_m,
+                    slope_per_activation,
+                }
+            }
+        }
+    }
+}
