@@ -184,7 +184,8 @@ def rest(model, activations, start):
     inside = all(lo < a < hi for a, (lo, hi) in zip(q, model.jnt_range))
     stable = bool(np.all(np.linalg.eigvals(0.5 * (jacobian + jacobian.T)) < 0))
     tensions = (-data.actuator_force).tolist()
-    return q.tolist(), float(np.max(np.abs(tau))), tensions, inside and stable
+    residual = float(np.max(np.abs(tau)))
+    return q.tolist(), residual, tensions, inside and stable and residual < 1e-12
 
 
 def rests():

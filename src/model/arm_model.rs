@@ -197,11 +197,11 @@ impl ArmModel {
             let muscle = muscles
                 .get(handle)
                 .ok_or(ModelError::MissingMuscle { index })?;
-            let points = arm
-                .model_points(muscle.attachments())
-                .map_err(|_| ModelError::AttachmentOffArm {
+            let points = arm.model_points(muscle.attachments()).map_err(|_| {
+                ModelError::AttachmentOffArm {
                     muscle: muscle.name().to_string(),
-                })?;
+                }
+            })?;
             arm.muscles.push(ModelMuscle {
                 handle,
                 points,

@@ -36,7 +36,10 @@ impl ArmModel {
     /// ```
     pub fn length_range(&self, attachments: &[Attachment]) -> Result<[Real; 2], ModelError> {
         let points = self.model_points(attachments)?;
-        let chains: Vec<u64> = points.iter().map(|&(body, _)| self.chain_of(body)).collect();
+        let chains: Vec<u64> = points
+            .iter()
+            .map(|&(body, _)| self.chain_of(body))
+            .collect();
         let all = chains.iter().fold(0, |a, c| a | c);
         let common = chains.iter().fold(u64::MAX, |a, c| a & c);
         let spanned: Vec<usize> = (0..self.joint_count())
@@ -47,8 +50,16 @@ impl ArmModel {
             .map(|&j| {
                 let [low, high] = self.limits_rad(j);
                 [
-                    if low.is_finite() { low } else { -std::f64::consts::PI as Real },
-                    if high.is_finite() { high } else { std::f64::consts::PI as Real },
+                    if low.is_finite() {
+                        low
+                    } else {
+                        -std::f64::consts::PI as Real
+                    },
+                    if high.is_finite() {
+                        high
+                    } else {
+                        std::f64::consts::PI as Real
+                    },
                 ]
             })
             .collect();
@@ -61,7 +72,8 @@ impl ArmModel {
         };
         let n = grid_points(spanned.len());
         let total = n.pow(spanned.len() as u32);
-        let (mut shortest, mut longest) = ((Real::INFINITY, Vec::new()), (-Real::INFINITY, Vec::new()));
+        let (mut shortest, mut longest) =
+            ((Real::INFINITY, Vec::new()), (-Real::INFINITY, Vec::new()));
         for index in 0..total {
             let mut rest = index;
             let at: Vec<Real> = bounds
@@ -80,7 +92,10 @@ impl ArmModel {
                 longest = (l, at);
             }
         }
-        let cell: Vec<Real> = bounds.iter().map(|[l, h]| (h - l) / (n - 1) as Real).collect();
+        let cell: Vec<Real> = bounds
+            .iter()
+            .map(|[l, h]| (h - l) / (n - 1) as Real)
+            .collect();
         let shortest = polish(&length, shortest.1, &bounds, &cell, 1.0);
         let longest = polish(&length, longest.1, &bounds, &cell, -1.0);
         if !(shortest.is_finite() && longest.is_finite() && shortest < longest) {

@@ -3,8 +3,8 @@
 mod joints;
 mod pose;
 
-use super::spec::{length_range_model, with_length_range, ArmSpec, SpecError, GROUND};
 use super::game::JointHandle;
+use super::spec::{length_range_model, with_length_range, ArmSpec, SpecError, GROUND};
 use crate::error::MuscleError;
 
 use crate::math::{Real, Vector};
@@ -573,6 +573,7 @@ impl Rig {
         for (_, muscle) in self.muscles.iter_mut() {
             muscle.set_tension(0.0)?;
             muscle.set_activation(0.0)?;
+            muscle.set_act(0.0)?;
         }
         Ok(())
     }

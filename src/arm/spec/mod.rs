@@ -640,7 +640,9 @@ pub enum SpecError {
         model: &'static str,
     },
     /// A MuJoCo muscle's length range could not be computed from the joint limits.
-    #[error("muscle `{muscle}`: no length range from the joint limits ({problem}): give `lengthrange`")]
+    #[error(
+        "muscle `{muscle}`: no length range from the joint limits ({problem}): give `lengthrange`"
+    )]
     LengthRange {
         /// The muscle.
         muscle: String,
