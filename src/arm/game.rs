@@ -21,8 +21,8 @@ pub enum JointKind {
 /// Each body gets a cuboid collider along its length whose density gives the spec's mass; the
 /// spec's ground becomes a new fixed body at [`Self::origin`] (so many arms can share a world);
 /// joints keep the spec's anchors and limits, with contacts between jointed bodies off. Muscles
-/// are the spec's with [`crate::hill::HillParams::scaled`] by [`Self::strength`] (time constants
-/// unchanged), balanced at the spec's zero pose.
+/// are the spec's made [`Self::strength`] times as strong (time constants unchanged), linear
+/// ones balanced at the spec's zero pose, MuJoCo ones with length ranges from the joint limits.
 ///
 /// # Example
 /// ```
@@ -50,7 +50,9 @@ pub struct ArmBuilder {
     pub joint_kind: JointKind,
     /// World position of the spec's ground origin, m. Default: the origin.
     pub origin: Vector,
-    /// Factor on every muscle's Kp, Ks, b and maximum activation. Default 100.
+    /// Factor on every muscle's strength ([`crate::muscle::MuscleBuilder::strength`]: a linear
+    /// muscle's Kp, Ks, b and maximum activation, a MuJoCo muscle's `force`). Default 100, the
+    /// paper's muscles at game scale: set 1 for a spec whose MuJoCo forces are already in N.
     pub strength: Real,
     /// Half the thickness of each limb's cuboid collider, m. Default 0.02.
     pub half_width_m: Real,

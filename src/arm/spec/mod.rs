@@ -670,6 +670,26 @@ impl ArmSpec {
         toml::to_string(self).unwrap_or_default()
     }
 
+    /// The same arm with every muscle MuJoCo's, of peak force `force_n` (N) and operating
+    /// `range` (normalised length over the length range, which is computed from the joint
+    /// limits), every other parameter MuJoCo's default; activations become controls in
+    /// `[0, 1]`.
+    #[must_use]
+    pub fn with_mujoco_muscles(&self, force_n: Real, range: [Real; 2]) -> Self {
+        let mut spec = self.clone();
+        for muscle in &mut spec.muscles {
+            muscle.model = ModelKind::Mujoco;
+            muscle.rest_length = None;
+            muscle.max_activation = 1.0;
+            muscle.mujoco = MujocoSpec {
+                force: Some(force_n),
+                range: Some(range),
+                ..MujocoSpec::default()
+            };
+        }
+        spec
+    }
+
     /// Names of the muscles, in order.
     #[must_use]
     pub fn muscle_names(&self) -> Vec<&str> {
