@@ -690,6 +690,35 @@ impl ArmSpec {
         spec
     }
 
+    /// The same arm with every muscle `factor` times as strong (a linear muscle's `kp`, `ks`,
+    /// `b` and `max_activation`, a MuJoCo muscle's `force`, or `scale` when `force < 0`), as
+    /// [`crate::arm::ArmBuilder::strength`] builds it.
+    #[must_use]
+    pub fn with_strength(&self, factor: Real) -> Self {
+        let mut spec = self.clone();
+        for muscle in &mut spec.muscles {
+            match muscle.model {
+                ModelKind::Linear => {
+                    muscle.kp *= factor;
+                    muscle.ks *= factor;
+                    muscle.b *= factor;
+                    muscle.max_activation *= factor;
+                }
+                ModelKind::Mujoco => {
+                    let defaults = MujocoMuscle::default();
+                    let force = muscle.mujoco.force.unwrap_or(defaults.force);
+                    if force < 0.0 {
+                        let scale = muscle.mujoco.scale.unwrap_or(defaults.scale);
+                        muscle.mujoco.scale = Some(scale * factor);
+                    } else {
+                        muscle.mujoco.force = Some(force * factor);
+                    }
+                }
+            }
+        }
+        spec
+    }
+
     /// Names of the muscles, in order.
     #[must_use]
     pub fn muscle_names(&self) -> Vec<&str> {

@@ -1,0 +1,271 @@
+//! [`ArmModel::stiffness_window`]: which joint stiffness the muscles can hold a pose with.
+//!
+//! At a fixed pose each muscle's steady tension and its slope are affine in its activation (for
+//! either muscle model), so the joint torques and the diagonal stiffness `k_jj` are too. The
+//! activations that hold the pose (every torque zero, gravity included) with every joint
+//! restoring (`k_jj < 0`) form a polytope; `k_jj`'s extremes over it are at its vertices, which
+//! are enumerated exactly (arms of a few muscles per joint: 45 small systems for the 2DOF arm).
+//!
+//! | quantity | meaning | unit |
+//! |---|---|---|
+//! | most restoring `k_min` | the stiffest the muscles hold the pose with | N m/rad |
+//! | least restoring `k_max` | the most compliant (still `< 0`) | N m/rad |
+//! | window `k_min / k_max` | how far co-contraction moves the stiffness there | 1 |
+
+use crate::math::{na, Real};
+use crate::model::{ArmModel, ModelError};
+use crate::muscle::MuscleModel;
+
+/// The stiffness the muscles can hold one pose with.
+#[derive(Clone, Debug, PartialEq)]
+pub struct StiffnessWindow {
+    /// The joint angles, rad.
+    pub angles_rad: Vec<Real>,
+    /// Some activations hold the pose (every torque zero), whatever the stiffness.
+    pub balanced: bool,
+    /// Per joint: `[most restoring, least restoring]` `k_jj` (N m/rad) over the activations
+    /// that hold the pose with every joint restoring; `None` if no activation does.
+    pub stiffness: Vec<Option<[Real; 2]>>,
+}
+
+impl StiffnessWindow {
+    /// `true` if some activations hold the pose with every joint restoring.
+    #[must_use]
+    pub fn held_stably(&self) -> bool {
+        self.stiffness.iter().all(Option::is_some)
+    }
+
+    /// The smallest window over the joints (1 where a joint cannot be held stably).
+    #[must_use]
+    pub fn smallest_ratio(&self) -> Real {
+        (0..self.stiffness.len())
+            .map(|j| self.ratio(j).unwrap_or(1.0))
+            .fold(Real::INFINITY, Real::min)
+    }
+
+    /// Joint `j`'s window, the ratio of the most to the least restoring stiffness (`None` if the
+    /// pose cannot be held; infinite if the least restoring is 0 to rounding).
+    #[must_use]
+    pub fn ratio(&self, j: usize) -> Option<Real> {
+        let [stiffest, softest] = self.stiffness.get(j).copied().flatten()?;
+        Some(if softest < 0.0 {
+            stiffest / softest
+        } else {
+            Real::INFINITY
+        })
+    }
+}
+
+impl ArmModel {
+    /// The window of joint stiffness the muscles can hold `angles_rad` with (see the module
+    /// docs): a restoring margin of `1e-9` of the torque scale keeps `k_jj < 0` strict.
+    pub fn stiffness_window(&self, angles_rad: &[Real]) -> Result<StiffnessWindow, ModelError> {
+        let n = self.joint_count();
+        if angles_rad.len() != n {
+            return Err(ModelError::WrongCount {
+                what: "angles",
+                got: angles_rad.len(),
+                expected: n,
+            });
+        }
+        if let Some(index) = angles_rad.iter().position(|a| !a.is_finite()) {
+            return Err(ModelError::NonFiniteAngle {
+                index,
+                value: angles_rad[index],
+            });
+        }
+        let programme = Programme::at(self, angles_rad);
+        let balanced = !programme.vertices(false).is_empty();
+        let mut stiffness: Vec<Option<[Real; 2]>> = vec![None; n];
+        for a in programme.vertices(true) {
+            for (j, window) in stiffness.iter_mut().enumerate() {
+                let k = programme.stiffness_at(j, &a);
+                let [low, high] = window.get_or_insert([k, k]);
+                *low = low.min(k);
+                *high = high.max(k);
+            }
+        }
+        Ok(StiffnessWindow {
+            angles_rad: angles_rad.to_vec(),
+            balanced,
+            stiffness,
+        })
+    }
+
+    /// The same model with every MuJoCo muscle's operating `range` replaced (linear muscles
+    /// unchanged), e.g. to compare ranges without building the arm again.
+    #[must_use]
+    pub fn with_mujoco_range(&self, range: [Real; 2]) -> Self {
+        let mut model = self.clone();
+        for muscle in &mut model.muscles {
+            if let MuscleModel::Mujoco(m) = &mut muscle.model {
+                m.range = range;
+            }
+        }
+        model
+    }
+
+    /// The MuJoCo operating range of width `width` (normalised length; MuJoCo's default is 0.3)
+    /// that holds the most of `poses` stably and, among those, has the widest smallest window
+    /// over `central` (indices into `poses`): a scan of the range's lower end over `[0.3, 1.2]`
+    /// in steps of 0.01. Returns the range and the windows at its poses.
+    pub fn best_mujoco_range(
+        &self,
+        width: Real,
+        poses: &[Vec<Real>],
+        central: &[usize],
+    ) -> Result<([Real; 2], Vec<StiffnessWindow>), ModelError> {
+        let mut best: Option<((usize, Real), [Real; 2], Vec<StiffnessWindow>)> = None;
+        for step in 0..=90 {
+            let low = 0.3 + 0.01 * step as Real;
+            let range = [low, low + width];
+            let model = self.with_mujoco_range(range);
+            let windows: Vec<StiffnessWindow> = poses
+                .iter()
+                .map(|q| model.stiffness_window(q))
+                .collect::<Result<_, _>>()?;
+            let held = windows.iter().filter(|w| w.held_stably()).count();
+            let smallest = central
+                .iter()
+                .filter_map(|&i| windows.get(i))
+                .map(StiffnessWindow::smallest_ratio)
+                .fold(Real::INFINITY, Real::min);
+            let score = (held, smallest);
+            if best.as_ref().is_none_or(|(b, _, _)| score > *b) {
+                best = Some((score, range, windows));
+            }
+        }
+        let (_, range, windows) = best.ok_or(ModelError::NoJoints)?;
+        Ok((range, windows))
+    }
+}
+
+/// The linear programme of one pose: `torque = t0 + T a = 0`, `k = k0 + K a <= -margin`,
+/// `low <= a <= high`.
+struct Programme {
+    t0: na::DVector<Real>,
+    t: na::DMatrix<Real>,
+    k0: na::DVector<Real>,
+    k: na::DMatrix<Real>,
+    low: Vec<Real>,
+    high: Vec<Real>,
+    /// The unit of the feasibility tolerances, N m.
+    scale: Real,
+}
+
+impl Programme {
+    fn at(model: &ArmModel, angles: &[Real]) -> Self {
+        let (n, m) = (model.joint_count(), model.muscle_count());
+        let geometry = model.geometry_with(angles, false);
+        let mut t0 = na::DVector::from_fn(n, |j, _| geometry.gravity_torque_nm(j));
+        let mut k0 = na::DVector::from_fn(n, |j, _| geometry.gravity_stiffness(j, j));
+        let (mut t, mut k) = (na::DMatrix::zeros(n, m), na::DMatrix::zeros(n, m));
+        let (mut low, high) = (vec![0.0; m], model.max_activations());
+        let mut scale: Real = t0.iter().chain(k0.iter()).map(|v| v.abs()).sum();
+        for (i, muscle) in model.muscles.iter().enumerate() {
+            let affine = muscle
+                .model
+                .steady_affine(geometry.length_m(i), muscle.rest_length_m);
+            // Below the activation where it turns taut a muscle is slack: the same as there.
+            if affine.tension_n < 0.0 && affine.tension_per_activation > 0.0 {
+                low[i] = (-affine.tension_n / affine.tension_per_activation).min(high[i]);
+            }
+            let slack = affine.tension_at(high[i]) <= 0.0;
+            let gradient = geometry.gradient(i);
+            for j in 0..n {
+                if slack {
+                    continue;
+                }
+                let (g, h) = (gradient[j], geometry.hessian(i, j, j));
+                t0[j] -= affine.tension_n * g;
+                t[(j, i)] = -affine.tension_per_activation * g;
+                k0[j] -= affine.slope_n_per_m * g * g + affine.tension_n * h;
+                k[(j, i)] =
+                    -affine.slope_per_activation * g * g - affine.tension_per_activation * h;
+                scale += affine.tension_at(high[i]).abs() * (g.abs() + h.abs());
+            }
+        }
+        Self {
+            t0,
+            t,
+            k0,
+            k,
+            low,
+            high,
+            scale: scale.max(Real::MIN_POSITIVE),
+        }
+    }
+
+    fn stiffness_at(&self, j: usize, a: &na::DVector<Real>) -> Real {
+        self.k0[j] + (self.k.row(j) * a)[0]
+    }
+
+    /// The feasible vertices: every choice of `m - n` active inequalities (bounds and, if
+    /// `restoring`, `k_jj <= -margin`) with the `n` equalities, solved and kept if feasible.
+    fn vertices(&self, restoring: bool) -> Vec<na::DVector<Real>> {
+        let (n, m) = (self.t0.len(), self.low.len());
+        let margin = 1e-9 * self.scale;
+        // Inequalities `row . a <= rhs`.
+        let mut rows: Vec<(na::RowDVector<Real>, Real)> = Vec::with_capacity(2 * m + n);
+        for i in 0..m {
+            let mut unit = na::RowDVector::zeros(m);
+            unit[i] = 1.0;
+            rows.push((unit.clone(), self.high[i]));
+            rows.push((-unit, -self.low[i]));
+        }
+        if restoring {
+            for j in 0..n {
+                rows.push((self.k.row(j).into_owned(), -margin - self.k0[j]));
+            }
+        }
+        let feasible = |a: &na::DVector<Real>| {
+            let torque_ok =
+                (0..n).all(|j| (self.t0[j] + (self.t.row(j) * a)[0]).abs() <= 1e-9 * self.scale);
+            let rows_ok = rows
+                .iter()
+                .all(|(row, rhs)| (row * a)[0] <= rhs + 1e-12 * self.scale.max(1.0));
+            torque_ok && rows_ok
+        };
+        let mut vertices = Vec::new();
+        if m < n {
+            return vertices;
+        }
+        for active in combinations(rows.len(), m - n) {
+            let mut system = na::DMatrix::<Real>::zeros(m, m);
+            let mut rhs = na::DVector::<Real>::zeros(m);
+            for j in 0..n {
+                system.row_mut(j).copy_from(&self.t.row(j));
+                rhs[j] = -self.t0[j];
+            }
+            for (r, &c) in active.iter().enumerate() {
+                system.row_mut(n + r).copy_from(&rows[c].0);
+                rhs[n + r] = rows[c].1;
+            }
+            if let Some(a) = system.lu().solve(&rhs) {
+                if a.iter().all(|v| v.is_finite()) && feasible(&a) {
+                    vertices.push(a);
+                }
+            }
+        }
+        vertices
+    }
+}
+
+/// Every `k`-subset of `0..count`, in lexicographic order.
+fn combinations(count: usize, k: usize) -> Vec<Vec<usize>> {
+    let mut all = Vec::new();
+    let mut chosen: Vec<usize> = (0..k).collect();
+    if k > count {
+        return all;
+    }
+    loop {
+        all.push(chosen.clone());
+        let Some(i) = (0..k).rev().find(|&i| chosen[i] < count - k + i) else {
+            return all;
+        };
+        chosen[i] += 1;
+        for j in i + 1..k {
+            chosen[j] = chosen[j - 1] + 1;
+        }
+    }
+}
