@@ -112,11 +112,13 @@ fn the_papers_1dof_arm_with_either_model() {
             m.smallest_ratio()
         );
     }
-    // The linear model's window at 0 rad: -0.083 to -0.050 N m/rad (a ratio of 1.7).
+    // The linear model at 0 rad: -0.0870 to -0.0503 N m/rad (a ratio of 1.7); it cannot be
+    // made compliant. MuJoCo's muscles relax to no stiffness at all (no gravity to hold).
     let [stiffest, softest] = linear[3].stiffness[0].unwrap();
     assert!(
-        (stiffest + 0.083).abs() < 5e-4 && (softest + 0.050).abs() < 5e-4,
+        (stiffest + 0.0870).abs() < 1e-4 && (softest + 0.0503).abs() < 1e-4,
         "{stiffest} {softest}"
     );
-    assert!(mujoco[3].smallest_ratio() > 3.0 * linear[3].smallest_ratio());
+    let [_, softest] = mujoco[3].stiffness[0].unwrap();
+    assert!(softest > -1e-8, "{softest}");
 }
