@@ -31,6 +31,9 @@ pub(crate) enum Command {
     Inverse(InverseArgs),
     /// Reproduce every figure and table of the paper into DIR.
     Reproduce(ReproduceArgs),
+    /// The stiffness window the muscles can hold each pose of a grid with -> DIR/window.csv and
+    /// an envelope plot per joint (several arms drawn together).
+    Window(WindowArgs),
     /// Print a built-in arm as a TOML model file (a starting point for your own).
     Arm(ArmArgs),
 }
@@ -200,6 +203,34 @@ pub(crate) struct PpsArgs {
     /// Print pps.json on stdout too.
     #[arg(long)]
     pub(crate) json: bool,
+}
+
+#[derive(Args, Debug)]
+pub(crate) struct WindowArgs {
+    /// The arms: built-in names or model files (repeatable; each is drawn in its own colour).
+    #[arg(long = "arm", required = true)]
+    pub(crate) arms: Vec<String>,
+    /// Make every muscle this many times as strong (`ArmSpec::with_strength`).
+    #[arg(long, default_value_t = 1.0)]
+    pub(crate) strength: Real,
+    /// The grid: this many angles per joint over `[-span, span]` (or the joint limits, if
+    /// narrower).
+    #[arg(long, default_value_t = 7)]
+    pub(crate) points: usize,
+    /// Half the grid's width, rad.
+    #[arg(long, default_value_t = 1.2)]
+    pub(crate) span: Real,
+    /// Print the MuJoCo `range` (width 0.3) that holds the most poses stably, with the widest
+    /// smallest window over the central poses (|angles| <= span / 3).
+    #[arg(long)]
+    pub(crate) best_range: bool,
+    /// Also draw each arm with MuJoCo muscles of 1 N peak force (times the strength) over this
+    /// `range` (`ArmSpec::with_mujoco_muscles`), e.g. `0.65,0.95`.
+    #[arg(long, value_name = "RANGE0,RANGE1")]
+    pub(crate) also_mujoco: Option<String>,
+    /// Output folder (created if missing).
+    #[arg(long)]
+    pub(crate) out: PathBuf,
 }
 
 #[derive(Args, Debug)]

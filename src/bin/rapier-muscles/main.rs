@@ -24,6 +24,7 @@ mod plot;
 mod reproduce;
 mod shards;
 mod simulate;
+mod window;
 
 use anyhow::{bail, Context, Result};
 use args::{
@@ -84,6 +85,12 @@ fn run(cli: Cli) -> Result<()> {
         Command::Simulate(args) => simulate_cmd(args),
         Command::Pps(args) => pps(args),
         Command::Inverse(args) => inverse_cmd(args),
+        Command::Window(args) => window::run(&args, |arm| {
+            load_arm(&ArmChoice {
+                arm: arm.to_string(),
+                overrides: Vec::new(),
+            })
+        }),
         Command::Reproduce(args) => reproduce::run(&reproduce::Options {
             out: args.out,
             method: args.run.method.into(),
@@ -159,7 +166,7 @@ fn load_arm(choice: &ArmChoice) -> Result<ArmSpec> {
     Ok(apply_overrides(&spec, &overrides)?)
 }
 
-fn parse_numbers(text: &str, what: &str) -> Result<Vec<Real>> {
+pub(crate) fn parse_numbers(text: &str, what: &str) -> Result<Vec<Real>> {
     text.split(',')
         .map(|s| {
             s.trim()
