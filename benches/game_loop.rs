@@ -1,12 +1,13 @@
 //! Steps the game world of `benches/game.rs` a fixed number of frames, for instruction counts
 //! (`scripts/game_instructions.sh` runs it under callgrind):
-//! `cargo bench --bench game_loop -- KIND MODE FRAMES` with `KIND` `impulse` or `multibody` and
-//! `MODE` `muscles` (the muscle step, then the physics step) or `torques` (hand-written joint
-//! torques, then the physics step). Both first run the same one-second warm-up.
+//! `cargo bench --bench game_loop -- KIND MODE FRAMES [mujoco]` with `KIND` `impulse` or
+//! `multibody` and `MODE` `muscles` (the muscle step, then the physics step) or `torques`
+//! (hand-written joint torques, then the physics step); `mujoco` builds the arms with MuJoCo
+//! muscles. Both modes first run the same one-second warm-up.
 
 mod common;
 
-use common::game_world::{drive, hand_torques, remove_muscle_drives, world_of_arms};
+use common::game_world::{drive, hand_torques, remove_muscle_drives, world_of};
 use rapier_muscles::arm::JointKind;
 use std::process::ExitCode;
 
@@ -16,10 +17,14 @@ fn main() -> ExitCode {
         .skip(1)
         .filter(|a| a != "--bench")
         .collect();
-    let usage = "usage: game_loop impulse|multibody muscles|torques FRAMES";
-    let [kind, mode, frames] = args.as_slice() else {
-        eprintln!("{usage}");
-        return ExitCode::from(2);
+    let usage = "usage: game_loop impulse|multibody muscles|torques FRAMES [mujoco]";
+    let (kind, mode, frames, mujoco) = match args.as_slice() {
+        [kind, mode, frames] => (kind, mode, frames, false),
+        [kind, mode, frames, model] if model == "mujoco" => (kind, mode, frames, true),
+        _ => {
+            eprintln!("{usage}");
+            return ExitCode::from(2);
+        }
     };
     let kind = match kind.as_str() {
         "impulse" => JointKind::Impulse,
@@ -33,7 +38,7 @@ fn main() -> ExitCode {
         eprintln!("FRAMES must be a whole number, got {frames:?}");
         return ExitCode::from(2);
     };
-    let (mut world, mut muscles, arms) = world_of_arms(kind);
+    let (mut world, mut muscles, arms) = world_of(kind, mujoco);
     match mode.as_str() {
         "muscles" => {
             for frame in 60..60 + frames {

@@ -32,16 +32,21 @@ per_iteration() {
     echo $(((b - a) / (long - short)))
 }
 
-# game_loop_binary impulse|multibody [--f32]: the arguments of the game-world scripts. Sets KIND
-# and builds benches/game_loop.rs (the f32 build in target/f32 with --f32) into $bin.
+# game_loop_binary impulse|multibody [--f32] [--mujoco]: the arguments of the game-world
+# scripts. Sets KIND and MODEL (empty, or `mujoco` for MuJoCo muscles) and builds
+# benches/game_loop.rs (the f32 build in target/f32 with --f32) into $bin.
 game_loop_binary() {
-    local usage="usage: $0 impulse|multibody [--f32]" build=()
+    local usage="usage: $0 impulse|multibody [--f32] [--mujoco]" build=()
     case "${1:-}" in impulse | multibody) ;; *) echo "$usage" >&2; exit 2 ;; esac
     KIND=$1
-    case "${2:-}" in
-    "") ;;
-    --f32) build=(--no-default-features --features f32 --target-dir target/f32) ;;
-    *) echo "$usage" >&2; exit 2 ;;
-    esac
+    MODEL=
+    shift
+    for arg in "$@"; do
+        case "$arg" in
+        --f32) build=(--no-default-features --features f32 --target-dir target/f32) ;;
+        --mujoco) MODEL=mujoco ;;
+        *) echo "$usage" >&2; exit 2 ;;
+        esac
+    done
     bin=$(bench_binary game_loop "${build[@]}")
 }

@@ -1,6 +1,7 @@
 //! The game world of `benches/game.rs` and `benches/game_loop.rs`: 100 two-link arms (0.96 kg
-//! limbs, colliders, a ground, gravity, 400 muscles at 300x) in Rapier's default loop, driven by
-//! muscles with activations that change every frame or by hand-written joint torques.
+//! limbs, colliders, a ground, gravity, 400 muscles at 300x: the paper's linear ones or MuJoCo's
+//! of 300 N) in Rapier's default loop, driven by muscles with activations that change every
+//! frame or by hand-written joint torques.
 
 use rapier_muscles::arm::{two_dof, ArmBuilder, ArmHandles, JointHandle, JointKind};
 use rapier_muscles::math::{Real, Vector};
@@ -11,11 +12,21 @@ pub const ARMS: usize = 100;
 
 /// 100 arms in a row over a ground, activated and settled for a second.
 pub fn world_of_arms(kind: JointKind) -> (PhysicsWorld, MuscleSet, Vec<ArmHandles>) {
+    world_of(kind, false)
+}
+
+/// [`world_of_arms`] with MuJoCo muscles of 1 N peak force times the strength, over the range
+/// [0.65, 0.95], if `mujoco`.
+pub fn world_of(kind: JointKind, mujoco: bool) -> (PhysicsWorld, MuscleSet, Vec<ArmHandles>) {
     let mut world = PhysicsWorld::new();
     let ground = world.insert_body(RigidBodyBuilder::fixed().translation(Vector::new(0.0, -1.5)));
     world.insert_collider(ColliderBuilder::cuboid(200.0, 0.1), Some(ground));
     let mut muscles = MuscleSet::new();
-    let mut spec = two_dof();
+    let mut spec = if mujoco {
+        two_dof().with_mujoco_muscles(1.0, [0.65, 0.95])
+    } else {
+        two_dof()
+    };
     for body in &mut spec.bodies {
         body.mass_kg = 0.96;
     }
@@ -37,15 +48,16 @@ pub fn world_of_arms(kind: JointKind) -> (PhysicsWorld, MuscleSet, Vec<ArmHandle
     (world, muscles, arms)
 }
 
-/// Activations that change every frame (a slow sway per arm).
+/// Activations that change every frame (a slow sway per arm): `(0.5 +- phase / 3)` of each
+/// muscle's maximum.
 pub fn drive(muscles: &mut MuscleSet, arms: &[ArmHandles], frame: usize) {
     for (i, arm) in arms.iter().enumerate() {
         let phase = (frame as Real * 0.05 + i as Real).sin();
         for (k, &m) in arm.muscles.iter().enumerate() {
             let sign = if k % 2 == 0 { 1.0 } else { -1.0 };
-            muscles
-                .set_activation(m, 150.0 + 100.0 * sign * phase)
-                .unwrap();
+            let max = muscles[m].max_activation();
+            let activation = max * (150.0 + 100.0 * sign * phase) / 300.0;
+            muscles.set_activation(m, activation).unwrap();
         }
     }
 }
