@@ -274,3 +274,74 @@ fn the_descending_limb_does_not_destabilise_the_step() {
         }
     }
 }
+
+#[test]
+fn the_goal_controller_holds_mujoco_arms_at_goals_inside_the_window() {
+    use rapier_muscles::control::GoalController;
+    let mut reached = 0;
+    for pose in [[0.0, 0.0], [0.4, -0.4], [-0.4, 0.4], [0.8, 0.2]] {
+        let (mut world, mut muscles, arm) =
+            game_arm(JointKind::Multibody, 1.0 / 60.0, 4, 300.0, [0.65, 0.95]);
+        let model = ArmModel::new(&world, &muscles, &arm.joints, &arm.muscles).unwrap();
+        let window = model.stiffness_window(&pose).unwrap();
+        let Some(goals) = (0..2)
+            .map(|j| window.stiffness[j].map(|[a, b]| (pose[j], 0.5 * (a + b))))
+            .collect::<Option<Vec<_>>>()
+        else {
+            continue;
+        };
+        let mut controller = GoalController::new(model.clone());
+        let output = controller.solve(&goals).unwrap();
+        if !output.reachable {
+            continue;
+        }
+        controller.apply(&output, &mut muscles).unwrap();
+        let outcome = run(&mut world, &mut muscles, &arm, &output.activations, 20.0);
+        let state = model.state(&outcome.angles, &output.activations).unwrap();
+        for j in 0..2 {
+            assert!(
+                (outcome.angles[j] - pose[j]).abs() < 1e-6,
+                "{pose:?}: {:?}",
+                outcome.angles
+            );
+            let k = state.stiffness.matrix[j][j];
+            assert!(
+                (k - goals[j].1).abs() < 1e-6 * goals[j].1.abs(),
+                "{k} vs {:?}",
+                goals[j]
+            );
+        }
+        reached += 1;
+    }
+    assert!(reached >= 3, "{reached} of 4 goals reached");
+}
+
+#[test]
+fn a_set_of_mujoco_muscles_saves_and_restores_bit_for_bit() {
+    let (mut world, mut muscles, arm) =
+        game_arm(JointKind::Impulse, 1.0 / 60.0, 4, 300.0, [0.65, 0.95]);
+    for (&h, a) in arm.muscles.iter().zip([0.7, 0.2, 0.5, 0.4]) {
+        muscles.set_activation(h, a).unwrap();
+    }
+    for _ in 0..30 {
+        muscles.step_world(&mut world).unwrap();
+        world.step();
+    }
+    let saved = (
+        serde_json::to_string(&world).unwrap(),
+        serde_json::to_string(&muscles).unwrap(),
+    );
+    let mut restored_world: PhysicsWorld = serde_json::from_str(&saved.0).unwrap();
+    let mut restored: MuscleSet = serde_json::from_str(&saved.1).unwrap();
+    for _ in 0..30 {
+        muscles.step_world(&mut world).unwrap();
+        world.step();
+        restored.step_world(&mut restored_world).unwrap();
+        restored_world.step();
+    }
+    for ((_, a), (_, b)) in muscles.iter().zip(restored.iter()) {
+        assert_eq!(a.tension().to_bits(), b.tension().to_bits());
+        assert_eq!(a.act().to_bits(), b.act().to_bits());
+        assert_eq!(a.model(), b.model());
+    }
+}

@@ -59,8 +59,18 @@ fn rapier_baseline(rig: &mut Rig) -> usize {
 
 #[test]
 fn muscle_steps_allocate_nothing_of_their_own_once_warmed_up() {
-    for arm in ["one-dof", "two-dof", "two-dof-biarticular"] {
-        let mut rig = Rig::from_spec(&preset(arm).unwrap()).unwrap();
+    let mut specs: Vec<_> = ["one-dof", "two-dof", "two-dof-biarticular"]
+        .iter()
+        .map(|arm| preset(arm).unwrap())
+        .collect();
+    let mut mujoco = preset("two-dof")
+        .unwrap()
+        .with_mujoco_muscles(1.0, [0.65, 0.95]);
+    mujoco.name = "two-dof with MuJoCo muscles".into();
+    specs.push(mujoco);
+    for spec in &specs {
+        let arm = &spec.name;
+        let mut rig = Rig::from_spec(spec).unwrap();
         let activations: Vec<_> = (0..rig.muscle_handles().len())
             .map(|i| if i % 2 == 0 { 0.8 } else { 0.1 })
             .collect();
