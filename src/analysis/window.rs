@@ -115,7 +115,9 @@ impl ArmModel {
         poses: &[Vec<Real>],
         central: &[usize],
     ) -> Result<([Real; 2], Vec<StiffnessWindow>), ModelError> {
-        let mut best: Option<((usize, Real), [Real; 2], Vec<StiffnessWindow>)> = None;
+        // (poses held stably, smallest central window), the range, its windows.
+        type Candidate = ((usize, Real), [Real; 2], Vec<StiffnessWindow>);
+        let mut best: Option<Candidate> = None;
         for step in 0..=90 {
             let low = 0.3 + 0.01 * step as Real;
             let range = [low, low + width];

@@ -127,7 +127,7 @@ fn polish(
     cell: &[Real],
     sign: Real,
 ) -> Real {
-    const INVERSE_PHI: Real = 0.618_033_988_749_894_8;
+    let inverse_phi = (5.0_f64.sqrt() - 1.0) as Real / 2.0;
     let f = |x: &[Real]| sign * length(x);
     for _sweep in 0..3 {
         for j in 0..at.len() {
@@ -141,8 +141,8 @@ fn polish(
                 f(&probe)
             };
             for _ in 0..80 {
-                let c = b - INVERSE_PHI * (b - a);
-                let d = a + INVERSE_PHI * (b - a);
+                let c = b - inverse_phi * (b - a);
+                let d = a + inverse_phi * (b - a);
                 if value_at(c) < value_at(d) {
                     b = d;
                 } else {

@@ -87,7 +87,7 @@ pub fn run(args: &WindowArgs, load: impl Fn(&str) -> Result<ArmSpec>) -> Result<
     );
     let mut panels: Vec<SeriesPanel> = Vec::new();
     for spec in &arms {
-        let model = ArmModel::of_rig(&Rig::from_spec(&spec)?)?;
+        let model = ArmModel::of_rig(&Rig::from_spec(spec)?)?;
         let axes = axes(&model, args.points, args.span);
         let count = axes
             .iter()
