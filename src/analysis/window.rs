@@ -58,7 +58,7 @@ impl StiffnessWindow {
 
 impl ArmModel {
     /// The window of joint stiffness the muscles can hold `angles_rad` with (see the module
-    /// docs): a restoring margin of `1e-9` of the torque scale keeps `k_jj < 0` strict.
+    /// docs): a restoring margin of the solves' rounding keeps `k_jj < 0` strict.
     pub fn stiffness_window(&self, angles_rad: &[Real]) -> Result<StiffnessWindow, ModelError> {
         let n = self.joint_count();
         if angles_rad.len() != n {
@@ -79,7 +79,7 @@ impl ArmModel {
         let mut stiffness: Vec<Option<[Real; 2]>> = vec![None; n];
         for a in programme.vertices(true) {
             for (j, window) in stiffness.iter_mut().enumerate() {
-                let k = programme.stiffness_at(j, &a);
+                let k = programme.stiffness_at(j, &a) as Real;
                 let [low, high] = window.get_or_insert([k, k]);
                 *low = low.min(k);
                 *high = high.max(k);
@@ -143,48 +143,56 @@ impl ArmModel {
 }
 
 /// The linear programme of one pose: `torque = t0 + T a = 0`, `k = k0 + K a <= -margin`,
-/// `low <= a <= high`.
+/// `low <= a <= high`. Solved in f64 in either build (the vertices' small systems lose the
+/// stiffest ones to f32 rounding).
 struct Programme {
-    t0: na::DVector<Real>,
-    t: na::DMatrix<Real>,
-    k0: na::DVector<Real>,
-    k: na::DMatrix<Real>,
-    low: Vec<Real>,
-    high: Vec<Real>,
+    t0: na::DVector<f64>,
+    t: na::DMatrix<f64>,
+    k0: na::DVector<f64>,
+    k: na::DMatrix<f64>,
+    low: Vec<f64>,
+    high: Vec<f64>,
     /// The unit of the feasibility tolerances, N m.
-    scale: Real,
+    scale: f64,
 }
 
 impl Programme {
     fn at(model: &ArmModel, angles: &[Real]) -> Self {
         let (n, m) = (model.joint_count(), model.muscle_count());
         let geometry = model.geometry_with(angles, false);
-        let mut t0 = na::DVector::from_fn(n, |j, _| geometry.gravity_torque_nm(j));
-        let mut k0 = na::DVector::from_fn(n, |j, _| geometry.gravity_stiffness(j, j));
+        let mut t0 = na::DVector::from_fn(n, |j, _| geometry.gravity_torque_nm(j) as f64);
+        let mut k0 = na::DVector::from_fn(n, |j, _| geometry.gravity_stiffness(j, j) as f64);
         let (mut t, mut k) = (na::DMatrix::zeros(n, m), na::DMatrix::zeros(n, m));
-        let (mut low, high) = (vec![0.0; m], model.max_activations());
-        let mut scale: Real = t0.iter().chain(k0.iter()).map(|v| v.abs()).sum();
+        let high: Vec<f64> = model.max_activations().iter().map(|&a| a as f64).collect();
+        let mut low = vec![0.0; m];
+        let mut scale: f64 = t0.iter().chain(k0.iter()).map(|v| v.abs()).sum();
         for (i, muscle) in model.muscles.iter().enumerate() {
             let affine = muscle
                 .model
                 .steady_affine(geometry.length_m(i), muscle.rest_length_m);
+            let (t_0, t_a) = (
+                affine.tension_n as f64,
+                affine.tension_per_activation as f64,
+            );
+            let (s_0, s_a) = (
+                affine.slope_n_per_m as f64,
+                affine.slope_per_activation as f64,
+            );
             // Below the activation where it turns taut a muscle is slack: the same as there.
-            if affine.tension_n < 0.0 && affine.tension_per_activation > 0.0 {
-                low[i] = (-affine.tension_n / affine.tension_per_activation).min(high[i]);
+            if t_0 < 0.0 && t_a > 0.0 {
+                low[i] = (-t_0 / t_a).min(high[i]);
             }
-            let slack = affine.tension_at(high[i]) <= 0.0;
+            if t_0 + t_a * high[i] <= 0.0 {
+                continue;
+            }
             let gradient = geometry.gradient(i);
             for j in 0..n {
-                if slack {
-                    continue;
-                }
-                let (g, h) = (gradient[j], geometry.hessian(i, j, j));
-                t0[j] -= affine.tension_n * g;
-                t[(j, i)] = -affine.tension_per_activation * g;
-                k0[j] -= affine.slope_n_per_m * g * g + affine.tension_n * h;
-                k[(j, i)] =
-                    -affine.slope_per_activation * g * g - affine.tension_per_activation * h;
-                scale += affine.tension_at(high[i]).abs() * (g.abs() + h.abs());
+                let (g, h) = (gradient[j] as f64, geometry.hessian(i, j, j) as f64);
+                t0[j] -= t_0 * g;
+                t[(j, i)] = -t_a * g;
+                k0[j] -= s_0 * g * g + t_0 * h;
+                k[(j, i)] = -s_a * g * g - t_a * h;
+                scale += (t_0 + t_a * high[i]).abs() * (g.abs() + h.abs());
             }
         }
         Self {
@@ -194,21 +202,22 @@ impl Programme {
             k,
             low,
             high,
-            scale: scale.max(Real::MIN_POSITIVE),
+            scale: scale.max(f64::MIN_POSITIVE),
         }
     }
 
-    fn stiffness_at(&self, j: usize, a: &na::DVector<Real>) -> Real {
+    fn stiffness_at(&self, j: usize, a: &na::DVector<f64>) -> f64 {
         self.k0[j] + (self.k.row(j) * a)[0]
     }
 
     /// The feasible vertices: every choice of `m - n` active inequalities (bounds and, if
     /// `restoring`, `k_jj <= -margin`) with the `n` equalities, solved and kept if feasible.
-    fn vertices(&self, restoring: bool) -> Vec<na::DVector<Real>> {
+    fn vertices(&self, restoring: bool) -> Vec<na::DVector<f64>> {
         let (n, m) = (self.t0.len(), self.low.len());
+        // A restoring joint is one below -1e-9 of the torque scale; a torque balanced to 1e-9.
         let margin = 1e-9 * self.scale;
         // Inequalities `row . a <= rhs`.
-        let mut rows: Vec<(na::RowDVector<Real>, Real)> = Vec::with_capacity(2 * m + n);
+        let mut rows: Vec<(na::RowDVector<f64>, f64)> = Vec::with_capacity(2 * m + n);
         for i in 0..m {
             let mut unit = na::RowDVector::zeros(m);
             unit[i] = 1.0;
@@ -220,7 +229,7 @@ impl Programme {
                 rows.push((self.k.row(j).into_owned(), -margin - self.k0[j]));
             }
         }
-        let feasible = |a: &na::DVector<Real>| {
+        let feasible = |a: &na::DVector<f64>| {
             let torque_ok =
                 (0..n).all(|j| (self.t0[j] + (self.t.row(j) * a)[0]).abs() <= 1e-9 * self.scale);
             let rows_ok = rows
@@ -233,8 +242,8 @@ impl Programme {
             return vertices;
         }
         for active in combinations(rows.len(), m - n) {
-            let mut system = na::DMatrix::<Real>::zeros(m, m);
-            let mut rhs = na::DVector::<Real>::zeros(m);
+            let mut system = na::DMatrix::<f64>::zeros(m, m);
+            let mut rhs = na::DVector::<f64>::zeros(m);
             for j in 0..n {
                 system.row_mut(j).copy_from(&self.t.row(j));
                 rhs[j] = -self.t0[j];

@@ -66,11 +66,11 @@ fn draw_muscles(window: &mut Window, scene: &Scene) {
 }
 
 /// Paper scenes: where the static solver says the arm comes to rest with its activations.
-/// Goal control: the goal pose. The others pose by themselves and show none.
+/// Goal control and co-contraction: the goal pose. The others pose by themselves and show none.
 fn draw_ghosts(window: &mut Window, scene: &Scene) {
     let limbs = match scene.kind {
         SceneKind::PaperOneDof | SceneKind::PaperTwoDof => scene.predicted_rest(0).0,
-        SceneKind::GoalControl => match &scene.arms[0].drive {
+        SceneKind::GoalControl | SceneKind::CoContraction => match &scene.arms[0].drive {
             Drive::Goal(goal) => {
                 let angles: Vec<_> = goal.goals.iter().map(|g| g.0).collect();
                 scene.limbs_at(0, &angles)

@@ -9,6 +9,9 @@ pub enum SceneKind {
     PaperTwoDof,
     /// A game-strength 2DOF arm under gravity held at goal angles and stiffnesses.
     GoalControl,
+    /// The same arm with MuJoCo's muscles on the ascending limb: co-contraction sets the
+    /// stiffness over a wide window.
+    CoContraction,
     /// Impulse-jointed arms on torsos falling onto a ground, then posing.
     Ragdoll,
     /// 100 arms swaying, with the frame's timings.
@@ -17,10 +20,11 @@ pub enum SceneKind {
 
 impl SceneKind {
     /// Every scene, in the example list's order.
-    pub const ALL: [SceneKind; 5] = [
+    pub const ALL: [SceneKind; 6] = [
         SceneKind::PaperOneDof,
         SceneKind::PaperTwoDof,
         SceneKind::GoalControl,
+        SceneKind::CoContraction,
         SceneKind::Ragdoll,
         SceneKind::Crowd,
     ];
@@ -32,6 +36,7 @@ impl SceneKind {
             SceneKind::PaperOneDof => "Paper arm, 1DOF",
             SceneKind::PaperTwoDof => "Paper arm, 2DOF",
             SceneKind::GoalControl => "Goal control",
+            SceneKind::CoContraction => "Co-contraction (MuJoCo muscles)",
             SceneKind::Ragdoll => "Ragdoll",
             SceneKind::Crowd => "Crowd",
         }
@@ -53,6 +58,7 @@ impl SceneKind {
             SceneKind::PaperOneDof => "paper-1dof",
             SceneKind::PaperTwoDof => "paper-2dof",
             SceneKind::GoalControl => "goal-control",
+            SceneKind::CoContraction => "co-contraction",
             SceneKind::Ragdoll => "ragdoll",
             SceneKind::Crowd => "crowd",
         }

@@ -26,7 +26,7 @@ impl Panel {
                 }
                 match scene.kind {
                     SceneKind::PaperOneDof | SceneKind::PaperTwoDof => paper(ui, scene),
-                    SceneKind::GoalControl => goal(ui, scene),
+                    SceneKind::GoalControl | SceneKind::CoContraction => goal(ui, scene),
                     SceneKind::Ragdoll => ragdoll(ui, scene),
                     SceneKind::Crowd => crowd(ui, scene, timings),
                 }

@@ -115,6 +115,29 @@ fn the_goal_arm_holds_its_goal_and_switches_to_pps() {
 }
 
 #[test]
+fn the_mujoco_arm_holds_a_stiffness_from_the_middle_of_its_window() {
+    // MuJoCo's force-velocity curve (vmax 1.5 optimal lengths per second) damps the approach
+    // heavily: it takes tens of seconds.
+    let scene = run(SceneKind::CoContraction, 10 * FRAMES);
+    let Drive::Goal(goal) = &scene.arms[0].drive else {
+        panic!("the co-contraction scene is driven by goals");
+    };
+    assert!(goal.reachable);
+    let wanted: Vec<Real> = goal.goals.iter().map(|g| g.0).collect();
+    let angles = scene.angles(0);
+    assert!(
+        largest_gap(&angles, &wanted) < 1e-3,
+        "{angles:?} vs {wanted:?}"
+    );
+    assert!(scene.largest_joint_rate() < 1e-3);
+    // Stiff or floppy on command: the window at the goal pose is wide.
+    let window = scene.arms[0].model.stiffness_window(&wanted).unwrap();
+    for j in 0..wanted.len() {
+        assert!(window.ratio(j).unwrap() > 2.0, "{window:?}");
+    }
+}
+
+#[test]
 fn the_ragdolls_land_and_hold_their_poses() {
     let scene = run(SceneKind::Ragdoll, FRAMES);
     for (i, arm) in scene.arms.iter().enumerate() {

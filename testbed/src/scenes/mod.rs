@@ -1,5 +1,6 @@
 //! The scenes, one file each, and the registry that lists them in the example list's order.
 
+mod co_contraction;
 mod common;
 mod crowd;
 mod goal_control;
@@ -17,6 +18,7 @@ impl SceneKind {
             SceneKind::PaperOneDof => paper::one_dof_arm,
             SceneKind::PaperTwoDof => paper::two_dof_arm,
             SceneKind::GoalControl => goal_control::goal_control,
+            SceneKind::CoContraction => co_contraction::co_contraction,
             SceneKind::Ragdoll => ragdoll::ragdoll,
             SceneKind::Crowd => crowd::crowd,
         };
