@@ -29,10 +29,13 @@
 //! | question | module |
 //! |---|---|
 //! | how a muscle's tension evolves (the Hill model, its exact step) | [`hill`] |
+//! | MuJoCo's muscle: its curves, activation dynamics and parameters | [`mujoco`] |
+//! | which model a muscle follows | [`muscle::MuscleModel`] |
 //! | what a muscle is, and the set the user steps each frame | [`muscle`] |
 //! | how tensions reach Rapier (joint springs, impulse-joint motors, body forces) | [`actuation`] |
 //! | what an arm does at a pose: torques, stiffness matrix, steady tensions | [`model`] |
 //! | where an arm rests for held activations, and is that rest stable | [`analysis::equilibrium`] |
+//! | which stiffness the muscles can hold a pose with | [`analysis::window`] |
 //! | which activations hold a goal angle and stiffness, every frame | [`control`] |
 //! | the paper's protocol: simulate to rest, sweeps, PPS, the inverse and its audit | [`analysis`] |
 //! | an arm described as data (TOML/JSON), the paper's presets, the paper's world | [`arm`] |
