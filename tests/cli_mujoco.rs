@@ -72,32 +72,18 @@ fn window_compares_an_arm_with_its_mujoco_version_and_finds_a_range() {
 
 #[test]
 fn mujoco_parameters_are_set_from_the_command_line_and_checked() {
-    let text = String::from_utf8(
-        succeeds(&[
-            "rest",
-            "--arm",
-            GAME_MUJOCO,
-            "--act",
-            "0.5,0.5,0.5,0.5",
-            "--set",
-            "force=300",
-            "--method",
-            "static",
-        ])
-        .stdout,
-    )
-    .unwrap();
+    // `rest` on the MuJoCo game arm, with `extra` after its activations.
+    let rest = |extra: &[&'static str]| {
+        let mut args = vec!["rest", "--arm", GAME_MUJOCO, "--act", "0.5,0.5,0.5,0.5"];
+        args.extend_from_slice(extra);
+        args
+    };
+    let text =
+        String::from_utf8(succeeds(&rest(&["--set", "force=300", "--method", "static"])).stdout)
+            .unwrap();
     assert!(text.contains("kind: rest"), "{text}");
     fails_with(
-        &[
-            "rest",
-            "--arm",
-            GAME_MUJOCO,
-            "--act",
-            "0.5,0.5,0.5,0.5",
-            "--set",
-            "range0=2",
-        ],
+        &rest(&["--set", "range0=2"]),
         "parameter `range` is [2, 0.95]",
     );
     fails_with(

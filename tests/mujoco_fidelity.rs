@@ -24,6 +24,10 @@ fn num(v: &Value) -> f64 {
     v.as_f64().unwrap()
 }
 
+fn numbers(v: &Value) -> Vec<f64> {
+    v.as_array().unwrap().iter().map(num).collect()
+}
+
 fn muscle_of(row: &Value) -> MujocoMuscle {
     let p = &row["params"];
     MujocoMuscle {
@@ -122,13 +126,8 @@ fn arms_built_in_both_rest_at_mujocos_angles_to_1e_8_rad() {
                 );
             }
         }
-        let activations: Vec<f64> = rest["activations"]
-            .as_array()
-            .unwrap()
-            .iter()
-            .map(num)
-            .collect();
-        let expected: Vec<f64> = rest["angles"].as_array().unwrap().iter().map(num).collect();
+        let activations = numbers(&rest["activations"]);
+        let expected = numbers(&rest["angles"]);
         let ours = solve_equilibrium(&mut rig, &activations, &SolverSettings::default()).unwrap();
         for (a, b) in ours.angles_rad.iter().zip(&expected) {
             worst = worst.max((a - b).abs());
@@ -157,12 +156,7 @@ fn the_protocol_and_the_static_solver_agree_to_1e_9_rad_on_mujoco_muscles() {
     let mut worst: f64 = 0.0;
     for rest in reference["rests"].as_array().unwrap() {
         let mut rig = rig_of(rest);
-        let activations: Vec<f64> = rest["activations"]
-            .as_array()
-            .unwrap()
-            .iter()
-            .map(num)
-            .collect();
+        let activations = numbers(&rest["activations"]);
         let statics =
             solve_equilibrium(&mut rig, &activations, &SolverSettings::default()).unwrap();
         let simulated =
