@@ -350,3 +350,39 @@ fn a_set_of_mujoco_muscles_saves_and_restores_bit_for_bit() {
         assert_eq!(a.model(), b.model());
     }
 }
+
+#[test]
+fn equilibria_the_inverse_and_the_audit_take_mujoco_arms() {
+    use rapier_muscles::analysis::inverse::{audit, inverse, InverseSettings};
+    use rapier_muscles::analysis::pps::{calibrate, CalibrationSettings};
+    use rapier_muscles::analysis::{scan_equilibria, solve_equilibrium, Stability};
+    let spec = model_file("examples/models/one_dof_mujoco.toml", true);
+    let mut rig = Rig::from_spec(&spec).unwrap();
+    let activations = [0.9, 0.6];
+    let rest = solve_equilibrium(&mut rig, &activations, &SolverSettings::default()).unwrap();
+    // The scan finds the solver's rest among its equilibria.
+    let all = scan_equilibria(&mut rig, &activations, 9).unwrap();
+    assert!(
+        all.iter().any(|e| e.stability == Stability::Stable
+            && (e.angles_rad[0] - rest.angles_rad[0]).abs() < 1e-9),
+        "{:?} not among {:?}",
+        rest.angles_rad,
+        all.iter().map(|e| e.angles_rad.clone()).collect::<Vec<_>>()
+    );
+    // The inverse of that rest's (angle, stiffness) reaches it.
+    let goal = [(rest.angles_rad[0], rest.stiffness.matrix[0][0])];
+    let found = inverse(&rig, &goal, &InverseSettings::default()).unwrap();
+    assert!(found.reachable, "{found:?}");
+    assert!(
+        (found.reached[0].0 - goal[0].0).abs() < 1e-8
+            && (found.reached[0].1 - goal[0].1).abs() < 1e-8 * goal[0].1.abs()
+    );
+    // PPS calibrates on it and its audit maps an envelope.
+    let settings = CalibrationSettings {
+        calibrations: 20,
+        ..CalibrationSettings::default()
+    };
+    let calibration = calibrate(&spec, &settings).unwrap();
+    let audited = audit(&spec, &calibration.controller, 6, 8, Some(1)).unwrap();
+    assert!(!audited.samples.is_empty() && audited.envelopes.len() == 1);
+}
