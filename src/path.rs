@@ -126,10 +126,33 @@ impl MovingFrame {
         }
     }
 
-    /// The world point of `local`.
+    /// This relative frame (see [`Self::relative_to`]) with its rotation and angular velocity
+    /// kept and the point `anchor2` of the body put on the parent's `anchor1`: the body on a
+    /// rigid revolute joint at the angle it has (an impulse joint's drift, the solver's give
+    /// between its anchors, left out).
     #[inline]
-    pub(crate) fn point(&self, local: Vector) -> Vector {
-        self.point_and_velocity(local).0
+    pub(crate) fn hinged(&self, anchor1: Vector, anchor2: Vector) -> MovingFrame {
+        let turned = Vector::new(
+            self.cos * anchor2.x - self.sin * anchor2.y,
+            self.sin * anchor2.x + self.cos * anchor2.y,
+        );
+        MovingFrame {
+            translation: anchor1 - turned,
+            velocity_at_origin: angular_cross(self.angular, -anchor1),
+            ..*self
+        }
+    }
+
+    /// The rotation as `(cos, sin)`.
+    #[inline(always)]
+    pub(crate) fn rotation(&self) -> (Real, Real) {
+        (self.cos, self.sin)
+    }
+
+    /// The angle this frame is turned by from a rotation `(cos, sin)`, in `(-pi, pi]` rad.
+    #[inline]
+    pub(crate) fn angle_from(&self, (cos, sin): (Real, Real)) -> Real {
+        (self.sin * cos - self.cos * sin).atan2(self.cos * cos + self.sin * sin)
     }
 
     /// This frame seen from `parent`'s: the body's pose in the parent body's frame, and the

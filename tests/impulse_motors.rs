@@ -2,7 +2,8 @@
 //! muscles do (and leave the other joints theirs) or the joint is removed, disabled or moved to
 //! other bodies, that a motor of the user's own (set before or while the muscles drive the
 //! joint) is left alone, that a saved set knows its motors when restored, and that the paths
-//! they are made from (evaluated in the joints' frames) are the world-space ones.
+//! they are made from (evaluated in the joints' frames) are the rigid joints' ones: the static
+//! model's at the world's joint angles, the world's own to within the joints' drift.
 
 mod common;
 
@@ -11,6 +12,7 @@ use common::game::game_arm_of;
 use common::{assert_close, tol};
 use rapier_muscles::arm::{preset, ArmBuilder, ArmHandles, JointHandle, JointKind};
 use rapier_muscles::math::{Real, Vector};
+use rapier_muscles::model::ArmModel;
 use rapier_muscles::muscle::{Muscle, MuscleBuilder, MuscleSet};
 use rapier_muscles::rapier::prelude::*;
 
@@ -157,13 +159,14 @@ fn a_joint_that_loses_its_muscles_leaves_the_other_joints_their_paths() {
     for &m in &arm.muscles[..2] {
         muscles.remove(m);
     }
+    let model = ArmModel::new(&world, &muscles, &arm.joints, &arm.muscles[2..]).unwrap();
     for frame in 0..30 {
         muscles.step_world(&mut world).unwrap();
-        for &m in &arm.muscles[2..] {
+        let rigid = rigid_joint_lengths(&model, &world);
+        for (&m, rigid) in arm.muscles[2..].iter().zip(rigid) {
             let muscle = &muscles[m];
-            let (length, _) = world_space_spindle(&world, muscle);
             let what = format!("{} at frame {frame}", muscle.name());
-            assert_close(&what, muscle.spindle().length_m, length, tol(1e-13, 1e-5));
+            assert_close(&what, muscle.spindle().length_m, rigid, tol(1e-13, 1e-5));
         }
         world.step();
     }
@@ -277,6 +280,29 @@ fn a_joint_moved_to_other_bodies_is_no_longer_driven_and_its_muscles_push_on_the
     assert!(motor(&world, &arm, 0).is_some_and(|m| m.damping > 0.0));
 }
 
+/// The path lengths of `model`'s muscles at the world's joint angles, m: each joint rigid.
+fn rigid_joint_lengths(model: &ArmModel, world: &PhysicsWorld) -> Vec<Real> {
+    let activations = vec![0.0; model.muscle_count()];
+    let state = model
+        .state(&model.joint_angles(world), &activations)
+        .unwrap();
+    state.muscles.iter().map(|m| m.length_m).collect()
+}
+
+/// How far apart the joints' anchors are in the world (Rapier's joint drift), summed, m.
+fn anchor_gaps(world: &PhysicsWorld) -> Real {
+    let anchor =
+        |body: RigidBodyHandle, local: Vector| world.bodies[body].position().transform_point(local);
+    world
+        .impulse_joints
+        .iter()
+        .map(|(_, j)| {
+            let (frame1, frame2) = (j.data.local_frame1, j.data.local_frame2);
+            (anchor(j.body1(), frame1.translation) - anchor(j.body2(), frame2.translation)).length()
+        })
+        .sum()
+}
+
 /// A muscle's path length (m) and lengthening velocity (m/s) in world space, from the bodies'
 /// poses and velocities: the sum over segments of `|p1 - p0|` and `u . (v(p1) - v(p0))`.
 fn world_space_spindle(world: &PhysicsWorld, muscle: &Muscle) -> (Real, Real) {
@@ -298,7 +324,7 @@ fn world_space_spindle(world: &PhysicsWorld, muscle: &Muscle) -> (Real, Real) {
 }
 
 #[test]
-fn paths_on_impulse_joints_sense_the_world_space_length_and_velocity() {
+fn paths_on_impulse_joints_sense_the_rigid_joint_length_and_its_rate() {
     // The biarticular arm: single-joint muscles and two-joint ones (a via point on the base).
     let mut world = PhysicsWorld::new();
     let mut muscles = MuscleSet::new();
@@ -319,7 +345,10 @@ fn paths_on_impulse_joints_sense_the_world_space_length_and_velocity() {
         }
         all.push(muscles.insert(reversed.build(&world.bodies).unwrap()));
     }
-    let mut largest_velocity: Real = 0.0;
+    let model = ArmModel::new(&world, &muscles, &arm.joints, &all).unwrap();
+    let dt = world.integration_parameters.dt;
+    let mut last_lengths: Option<Vec<Real>> = None;
+    let (mut largest_velocity, mut largest_gap): (Real, Real) = (0.0, 0.0);
     for frame in 0..120 {
         // Activations that swap every 20 frames keep the arm moving.
         for (k, &m) in all.iter().enumerate() {
@@ -329,19 +358,31 @@ fn paths_on_impulse_joints_sense_the_world_space_length_and_velocity() {
                 .unwrap();
         }
         muscles.step_world(&mut world).unwrap();
-        for &m in &all {
-            // Sensed at the step's start, before the physics step moves the bodies.
+        // Sensed at the step's start, before the physics step moves the bodies.
+        let rigid = rigid_joint_lengths(&model, &world);
+        let gap = anchor_gaps(&world);
+        largest_gap = largest_gap.max(gap);
+        for (k, &m) in all.iter().enumerate() {
             let muscle = &muscles[m];
-            let (length, velocity) = world_space_spindle(&world, muscle);
+            let (world_length, world_velocity) = world_space_spindle(&world, muscle);
             let sensed = muscle.spindle();
             let what = format!("{} at frame {frame}", muscle.name());
-            assert_close(&what, sensed.length_m, length, tol(1e-13, 1e-5));
-            let velocity_tol = tol(1e-12, 1e-4) * (1.0 + velocity.abs());
-            assert_close(&what, sensed.lengthening_velocity, velocity, velocity_tol);
-            largest_velocity = largest_velocity.max(velocity.abs());
+            assert_close(&what, sensed.length_m, rigid[k], tol(1e-13, 1e-5));
+            // Each segment over a joint is off the world's by at most its joint's drift.
+            assert!((sensed.length_m - world_length).abs() <= 2.0 * gap + tol(1e-13, 1e-5));
+            // The length's rate over the last step; at the first step, the bodies' velocities.
+            let rate = match &last_lengths {
+                Some(last) => (rigid[k] - last[k]) / dt,
+                None => world_velocity,
+            };
+            let velocity_tol = tol(1e-12, 1e-4) * (1.0 + rate.abs());
+            assert_close(&what, sensed.lengthening_velocity, rate, velocity_tol);
+            largest_velocity = largest_velocity.max(rate.abs());
         }
+        last_lengths = Some(rigid);
         world.step();
     }
-    // The comparison saw real motion.
+    // The comparison saw real motion, and joints that give.
     assert!(largest_velocity > 0.05, "{largest_velocity}");
+    assert!(largest_gap > 1e-6, "{largest_gap}");
 }

@@ -187,7 +187,8 @@ fn a_mujoco_arm_comes_to_rest_at_any_dt_on_both_joint_kinds() {
             (0.1, 1),
         ] {
             // At dt 0.1 and one solver iteration Rapier's impulse joints come apart under these
-            // forces with either muscle model (the linear muscles at x200 reach 4e5 N).
+            // forces with either muscle model (their anchors end centimetres apart; the arm
+            // swings at its joint limit).
             if kind == JointKind::Impulse && dt > 0.05 {
                 continue;
             }
@@ -210,17 +211,15 @@ fn a_mujoco_arm_comes_to_rest_at_any_dt_on_both_joint_kinds() {
                 .zip(&rest.angles_rad)
                 .fold(0.0f64, |a, (x, y)| a.max((x - y).abs()));
             eprintln!("{kind:?} dt {dt:.4} iterations {iterations}: {off:.2e} rad off the static rest {:?}, rate {:.1e} rad/s, tension <= {:.1} N", rest.angles_rad, outcome.rate_last_second, outcome.tension_max);
-            // Multibody joints rest where the static model says. Impulse joints come to rest off
-            // it, by Rapier's joint drift under the motors' damping (the force-velocity slope):
-            // measured here, not bounded (goals on impulse joints are issue 36's).
-            if kind == JointKind::Multibody {
-                assert!(
-                    off <= 1e-6,
-                    "dt {dt} x{iterations}: {:?} vs {:?}",
-                    outcome.angles,
-                    rest.angles_rad
-                );
-            }
+            // Both joint kinds rest where the static model says (measured: 1e-13 rad), impulse
+            // joints too: the motors carry the solver's drift rate and the paths leave out the
+            // joints' give between their anchors (see `actuation::motors`).
+            assert!(
+                off <= 1e-9,
+                "{kind:?} dt {dt} x{iterations}: {:?} vs {:?}",
+                outcome.angles,
+                rest.angles_rad
+            );
             assert!(
                 outcome.rate_last_second <= 1e-3,
                 "{kind:?} dt {dt} x{iterations}: still moving at {} rad/s",

@@ -105,6 +105,8 @@ fn a_joint_moved_to_another_parent_takes_its_paths_out_of_joint_space() {
         }
         multibody.forward_kinematics(&rig.world.bodies, false);
         multibody.update_rigid_bodies(&mut rig.world.bodies, true);
+        // The edit moved the bodies without a step: the spindles take their new velocities.
+        rig.muscles.forget_motion();
         rig
     };
     let (mut joint, mut body) = (make(ForceChannel::Joints), make(ForceChannel::BodyForces));

@@ -14,8 +14,9 @@
 //!
 //! On a multibody the child's pose in its parent comes from the link (`local_to_parent`) and the
 //! lengthening velocity is `dl/dq q_dot` (exact coordinates); over impulse joints it comes from
-//! the two bodies' relative pose and motion (joint drift included). Either is what the body
-//! Jacobians give, to rounding (`tests/channels.rs`, `tests/impulse_motors.rs`).
+//! the two bodies' relative rotation and rate, the child turned about the joint's anchor (the
+//! joint's drift between its anchors left out, see [`super::motors`]). Either is what the body
+//! Jacobians give of a rigid joint, to rounding (`tests/channels.rs`, `tests/impulse_motors.rs`).
 
 use crate::math::{cross, Real, Vector};
 use crate::path::MovingFrame;

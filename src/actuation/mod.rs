@@ -79,6 +79,7 @@ use body_load::BodyLoad;
 use hinge_path::{HingePath, JointSums};
 use joint_plan::{JointPlan, PlannedDof};
 use motors::ImpulseDrive;
+pub(crate) use motors::SolverSteps;
 use route::{MuscleRoute, Route, StepPoint};
 use serde::{Deserialize, Serialize};
 use springs::{drive_multibody, JointLoad};
@@ -396,7 +397,7 @@ impl Actuation {
     #[must_use]
     pub(crate) fn write(
         &mut self,
-        dt_secs: Real,
+        solver: SolverSteps,
         bodies: &mut RigidBodySet,
         impulse_joints: Option<&mut ImpulseJointSet>,
         multibodies: &mut MultibodyJointSet,
@@ -405,7 +406,7 @@ impl Actuation {
             let loads = &self.loads;
             let sleeps =
                 |slot: usize| Some(loads.get(slot).filter(|l| l.now.present)?.now.sleeping);
-            self.impulse.write(dt_secs, sleeps, impulse_joints);
+            self.impulse.write(solver, bodies, sleeps, impulse_joints);
             for (slot, torque) in self.impulse.remainders() {
                 if let Some(load) = self.loads.get_mut(slot) {
                     load.torque += torque;

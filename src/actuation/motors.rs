@@ -15,9 +15,21 @@
 //! measures a position target's error with an `atan2` per motor and substep) computes one.
 //!
 //! Such a path (a [`HingePath`]) is evaluated in each spanned joint's first-body frame, as a
-//! multibody's is in its links' frames: one relative pose and motion per joint
-//! and step, then per segment one point moved into that frame. Lengths and velocities are
-//! rigid-motion invariant, so they are the world-space ones to rounding, joint drift included.
+//! multibody's is in its links' frames: one relative rotation and rate per joint and step, the
+//! second body turned about the joint's anchor, then per segment one point moved into that
+//! frame. The path is the one of a rigid joint at the joint's angle: Rapier's joints give a
+//! little between their anchors under load (about a millimetre for a limb held against
+//! gravity), which the muscle, acting through the joint's angle alone, leaves out; so the arm
+//! rests where the static model ([`crate::model::ArmModel`]) says.
+//!
+//! Rapier solves a step in substeps of a few Gauss-Seidel passes, in which the joints'
+//! position correction moves the bodies with velocities of their own: at rest under gravity a
+//! joint's motor sees a steady rate while the angle stays, and its damping (large for a muscle's
+//! force-velocity curve) pushes against it. The motor's impulse, read back the next step, says
+//! what rate it saw; less the rate the angle really turned at, that is the joint's drift rate,
+//! which the next motor's target velocity carries (see [`drift_rate`]). The muscles' torque is
+//! then what the joint gets at rest, to rounding, at any `dt` and iteration count.
+//!
 //! A joint's anchor is read when the paths are planned (joints or muscles added or removed, or a
 //! driven joint disabled or moved to other bodies). A disabled joint carries no motor: its
 //! muscles push on the bodies, and take the joint back at a later plan once it is enabled.
@@ -33,7 +45,7 @@ use crate::math::{all_finite, Real, Vector};
 use crate::path::MovingFrame;
 use crate::rapier::dynamics::{
     GenericJoint, ImpulseJointHandle, ImpulseJointSet, JointAxesMask, JointAxis, JointMotor,
-    MotorModel, RigidBodyHandle,
+    MotorModel, RigidBodyHandle, RigidBodySet,
 };
 use serde::{Deserialize, Serialize};
 
@@ -48,11 +60,21 @@ struct DrivenJoint {
     /// that table is).
     #[serde(skip)]
     slots: (usize, usize),
-    /// The joint anchor on the second body, in its frame, m.
+    /// The joint anchors on the first and the second body, in their frames, m.
     #[serde(skip)]
-    anchor2: Vector,
+    anchors: (Vector, Vector),
     /// The motor the set last wrote (its warm-start impulse left at 0: Rapier's own).
     written: Option<JointMotor>,
+    /// The joint's rotation `(cos, sin)` at the last write, and the step that followed.
+    #[serde(default)]
+    last_rotation: Option<((Real, Real), SolverSteps)>,
+    /// The last estimate of the rate the motor saw the joint turn at that was not motion, rad/s
+    /// (see [`drift_rate`]).
+    #[serde(default)]
+    last_estimate: Real,
+    /// The drift rate the last motor carried, rad/s.
+    #[serde(default)]
+    drift: Real,
     /// The torque of the last write the motor does not carry, N m (on the second body; its
     /// opposite on the first).
     #[serde(skip)]
@@ -138,7 +160,10 @@ impl ImpulseDrive {
                 (slot_b, slot_a)
             };
             let (body1, body2) = (joint.body1(), joint.body2());
-            let anchor2 = joint.data.local_frame2.translation;
+            let anchors = (
+                joint.data.local_frame1.translation,
+                joint.data.local_frame2.translation,
+            );
             let known = self.joints.iter().position(|j| j.handle == handle);
             if !holds(
                 &joint.data,
@@ -150,8 +175,8 @@ impl ImpulseDrive {
             let entry = match known {
                 Some(entry) => {
                     let known = &mut self.joints[entry];
-                    (known.body1, known.body2, known.slots, known.anchor2) =
-                        (body1, body2, slots, anchor2);
+                    (known.body1, known.body2, known.slots, known.anchors) =
+                        (body1, body2, slots, anchors);
                     entry
                 }
                 None => {
@@ -160,8 +185,11 @@ impl ImpulseDrive {
                         body1,
                         body2,
                         slots,
-                        anchor2,
+                        anchors,
                         written: None,
+                        last_rotation: None,
+                        last_estimate: 0.0,
+                        drift: 0.0,
                         remainder: 0.0,
                         used: false,
                     });
@@ -207,7 +235,8 @@ impl ImpulseDrive {
             if let (Some(first), Some(second)) = (frame_of(joint.slots.0), frame_of(joint.slots.1))
             {
                 let frame = second.relative_to(first);
-                *relative = Some((frame, frame.point(joint.anchor2)));
+                let (anchor1, anchor2) = joint.anchors;
+                *relative = Some((frame.hinged(anchor1, anchor2), anchor1));
             }
         }
     }
@@ -233,10 +262,12 @@ impl ImpulseDrive {
     /// uses it any more is let go: either makes a new plan at the next step.
     pub(crate) fn write(
         &mut self,
-        dt_secs: Real,
+        solver: SolverSteps,
+        bodies: &RigidBodySet,
         sleeps: impl Fn(usize) -> Option<bool>,
         impulse_joints: &mut ImpulseJointSet,
     ) {
+        let dt_secs = solver.dt_secs;
         // A joint left to the user, or one whose motor was taken off because no muscle uses it
         // any more: the next plan leaves it out.
         let mut replan = false;
@@ -247,8 +278,13 @@ impl ImpulseDrive {
             else {
                 continue;
             };
+            let relative = self.relative.get(entry).copied().flatten();
+            let frame = relative.map(|(frame, _)| frame);
+            let current = impulse_joints.get(joint.handle).map(|j| &j.data);
+            let steps = solver.for_joint(bodies, joint.body1, joint.body2);
+            let drift = joint.drift(frame, asleep1 || asleep2, current, steps);
             let (motor, remainder) = if joint.used {
-                motor_for(tau, stiffness, dt_secs)
+                motor_for(tau, stiffness, dt_secs, drift)
             } else {
                 (None, 0.0)
             };
@@ -310,12 +346,90 @@ impl ImpulseDrive {
 }
 
 impl DrivenJoint {
+    /// This step's drift rate of the joint (rad/s, see [`drift_rate`]) from its relative `frame`
+    /// now (`None` if a body is gone) and its joint `data` as the last step left it; kept for
+    /// the next step, which has `steps`. A step after one without a motor (no restoring
+    /// stiffness: the torque went to the bodies, exactly) or asleep (no solve) keeps the
+    /// estimate it had.
+    fn drift(
+        &mut self,
+        frame: Option<MovingFrame>,
+        asleep: bool,
+        data: Option<&GenericJoint>,
+        steps: SolverSteps,
+    ) -> Real {
+        let Some(frame) = frame else {
+            (self.last_rotation, self.last_estimate, self.drift) = (None, 0.0, 0.0);
+            return 0.0;
+        };
+        if asleep {
+            self.last_rotation = None;
+            return self.drift;
+        }
+        let seen = self.written.zip(data).zip(self.last_rotation);
+        if let Some(((motor, data), (rotation, last_steps))) = seen {
+            // The motor's torque over the last substep from its impulse (the solver pushes the
+            // second body back for a positive one), the rate that torque says it saw, and the
+            // rate the joint turned at.
+            let impulse = data.motors[JointAxis::AngX as usize].impulse;
+            let torque = -impulse / last_steps.substep_secs();
+            let seen_rate = motor.target_vel - torque / motor.damping;
+            let estimate = seen_rate - frame.angle_from(rotation) / last_steps.dt_secs;
+            let estimate = if all_finite([estimate]) {
+                estimate
+            } else {
+                0.0
+            };
+            self.drift = drift_rate(estimate, self.last_estimate);
+            self.last_estimate = estimate;
+        }
+        self.last_rotation = Some((frame.rotation(), steps));
+        self.drift
+    }
+
     /// Leaves the joint to a motor the user set on it since the last write: this step's torque
     /// goes to the bodies, and the muscles' paths over it to body forces from the next plan on.
     fn give_up(&mut self, tau: Real) {
         self.written = None;
         if self.used && all_finite([tau]) {
             self.remainder = tau;
+        }
+    }
+}
+
+/// A physics step's time stepping as a joint's motor has it: Rapier solves a step in substeps.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub(crate) struct SolverSteps {
+    /// The step, s.
+    pub(crate) dt_secs: Real,
+    /// The substeps of a step (`IntegrationParameters::num_solver_iterations`, and for one
+    /// joint its bodies' additional solver iterations).
+    pub(crate) substeps: usize,
+}
+
+impl SolverSteps {
+    /// The substep length, s.
+    fn substep_secs(self) -> Real {
+        self.dt_secs / self.substeps.max(1) as Real
+    }
+
+    /// The stepping of a joint between `body1` and `body2`: the bodies' additional substeps
+    /// added (Rapier takes the largest over an island; a body of more elsewhere in the island
+    /// is not seen here, and leaves that joint's drift estimate off).
+    fn for_joint(
+        self,
+        bodies: &RigidBodySet,
+        body1: RigidBodyHandle,
+        body2: RigidBodyHandle,
+    ) -> Self {
+        let extra = |b| {
+            bodies
+                .get(b)
+                .map_or(0, |b| b.additional_solver_iterations())
+        };
+        Self {
+            substeps: self.substeps.max(1) + extra(body1).max(extra(body2)),
+            ..self
         }
     }
 }
@@ -338,17 +452,37 @@ fn holds(data: &GenericJoint, written: Option<&JointMotor>) -> bool {
     }
 }
 
+/// The rate at which Rapier's solver has a joint's motor see the joint turn that is not its
+/// motion, rad/s, from this step's and the last step's estimates (each the rate the motor saw
+/// in the last substep, from its impulse, less the rate the joint really turned at over the
+/// step). An impulse joint's position correction moves its bodies with velocities of their own
+/// within the solve: at rest under gravity the motor sees a steady rate while the angle stays.
+/// The motor's damping (large for a muscle's force-velocity curve) would push against it and
+/// leave the arm off its rest; the target velocity carries it instead. A jump in one step only
+/// (a hit or a teleport between steps) is not drift: the smaller of two estimates of one sign,
+/// else 0.
+fn drift_rate(now: Real, last: Real) -> Real {
+    if !all_finite([now, last]) || now * last <= 0.0 {
+        0.0
+    } else if now.abs() < last.abs() {
+        now
+    } else {
+        last
+    }
+}
+
 /// The motor that carries a joint's sums (torque `tau`, N m, and stiffness, N m/rad) over a
-/// step of `dt_secs`, and the constant torque it cannot carry (N m).
-fn motor_for(tau: Real, stiffness: Real, dt_secs: Real) -> (Option<JointMotor>, Real) {
+/// step of `dt_secs` on a joint whose reported rate drifts by `drift` (rad/s) from its motion,
+/// and the constant torque it cannot carry (N m).
+fn motor_for(tau: Real, stiffness: Real, dt_secs: Real, drift: Real) -> (Option<JointMotor>, Real) {
     let damping = stiffness * dt_secs;
-    let target_vel = tau / damping;
+    let target_vel = tau / damping + drift;
     if !(damping > 0.0 && all_finite([damping, target_vel])) {
         // No restoring stiffness (or nothing finite): the torque as it is, over the step.
         let explicit = if all_finite([tau]) { tau } else { 0.0 };
         return (None, explicit);
     }
-    // d (tau / d - q_dot') = tau - k dt q_dot'.
+    // d (tau / d + drift - q_dot') = tau - k dt (q_dot' - drift).
     let motor = JointMotor {
         target_pos: 0.0,
         target_vel,
@@ -369,7 +503,7 @@ mod tests {
     fn a_joint_with_restoring_stiffness_gets_a_velocity_motor_and_no_remainder() {
         // `d (tau / d - q_dot)` with `d = k dt`: tau at rest, `-k dt` per rad/s, and no angle.
         let (tau, k, dt): (Real, Real, Real) = (0.7, 9.7, 1.0 / 60.0);
-        let (motor, remainder) = motor_for(tau, k, dt);
+        let (motor, remainder) = motor_for(tau, k, dt, 0.0);
         assert_eq!(remainder, 0.0);
         let motor = motor.unwrap();
         assert_eq!((motor.stiffness, motor.damping), (0.0, k * dt));
@@ -378,8 +512,8 @@ mod tests {
         assert!((torque_at(0.0) - tau).abs() <= 4.0 * Real::EPSILON * tau);
         assert!((torque_at(1.0) - (tau - k * dt)).abs() <= 4.0 * Real::EPSILON * tau);
         // No restoring stiffness: all of it is explicit, and nothing that is not finite.
-        assert_eq!(motor_for(5.0, -1.0, dt), (None, 5.0));
-        assert_eq!(motor_for(5.0, 0.0, dt), (None, 5.0));
-        assert_eq!(motor_for(Real::NAN, 1.0, dt), (None, 0.0));
+        assert_eq!(motor_for(5.0, -1.0, dt, 0.0), (None, 5.0));
+        assert_eq!(motor_for(5.0, 0.0, dt, 0.0), (None, 5.0));
+        assert_eq!(motor_for(Real::NAN, 1.0, dt, 0.0), (None, 0.0));
     }
 }

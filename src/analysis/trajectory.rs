@@ -179,8 +179,9 @@ pub fn simulate_schedule(
     Ok(trajectory)
 }
 
-/// The state now; the spindle signals from the present pose and joint velocities
-/// (`dl/dt = -sum_j r_j dq_j/dt`), not the last step's start.
+/// The state now; the spindle signals the muscles' next step takes in the present pose (the
+/// lengths' rates over the last step; before the first, from the joint velocities,
+/// `dl/dt = -sum_j r_j dq_j/dt`), not the last step's start.
 fn sample(rig: &Rig, time_secs: Real) -> Result<TrajectorySample, RigError> {
     let joints = rig.joints().len();
     let velocities: Vec<Real> = (0..joints)
@@ -190,15 +191,16 @@ fn sample(rig: &Rig, time_secs: Real) -> Result<TrajectorySample, RigError> {
         .muscle_lengths()?
         .into_iter()
         .zip(rig.moment_arms()?)
-        .map(|(length_m, arms)| Spindle {
-            length_m,
+        .zip(rig.muscle_handles())
+        .map(|((length_m, arms), &handle)| {
             // `0 - sum`, not `-sum`: a still arm gives +0, not -0.
-            lengthening_velocity: 0.0
+            let bodies_velocity = 0.0
                 - arms
                     .iter()
                     .zip(&velocities)
                     .map(|(r, w)| r * w)
-                    .sum::<Real>(),
+                    .sum::<Real>();
+            rig.muscles[handle].spindle_at(length_m, bodies_velocity)
         })
         .collect();
     Ok(TrajectorySample {

@@ -60,7 +60,9 @@ pub enum RestLength {
 pub struct Spindle {
     /// Path length, m.
     pub length_m: Real,
-    /// Lengthening velocity `dl/dt`, m/s (positive when the muscle is stretched).
+    /// Lengthening velocity `dl/dt`, m/s (positive when the muscle is stretched): the length's
+    /// rate of change over the last step, or at a muscle's first step (or its first after a
+    /// restart or a lost body) the rate its bodies' velocities give.
     pub lengthening_velocity: Real,
 }
 
@@ -87,6 +89,10 @@ pub struct Muscle {
     /// from it with the length change the step really had.
     #[serde(default)]
     step_start: Option<StepStart>,
+    /// The time step that followed the last spindle sample, s: the next sample's velocity is
+    /// the length's change over it. `None` before the first step and after a restart.
+    #[serde(default)]
+    sampled_step_secs: Option<Real>,
 }
 
 /// A muscle's state at the start of a step (see [`Muscle::step_start`]).
@@ -157,7 +163,7 @@ impl Muscle {
     pub fn set_act(&mut self, act: Real) -> Result<(), MuscleError> {
         self.check_activation(act)?;
         self.act = act;
-        self.step_start = None;
+        self.restart();
         Ok(())
     }
 
@@ -199,8 +205,21 @@ impl Muscle {
         ParameterError::check_non_negative("tension", tension)
             .map_err(|source| self.parameter_error(source))?;
         self.tension = tension;
-        self.step_start = None;
+        self.restart();
         Ok(())
+    }
+
+    /// Forgets the motion before now: the last step is not redone, and the next spindle
+    /// velocity is the bodies' (as after a teleport or a restart).
+    pub(crate) fn restart(&mut self) {
+        self.step_start = None;
+        self.forget_length();
+    }
+
+    /// Forgets the last length (the bodies were moved, not stepped): the next spindle velocity
+    /// is the bodies'.
+    pub(crate) fn forget_length(&mut self) {
+        self.sampled_step_secs = None;
     }
 
     /// The spindle signals measured at the start of the last step.
@@ -509,6 +528,7 @@ impl MuscleBuilder {
             attachments: self.attachments,
             hill_step: None,
             step_start: None,
+            sampled_step_secs: None,
         };
         muscle.set_activation(self.activation)?;
         Ok(muscle)

@@ -2,12 +2,13 @@
 //! [`crate::muscle`]).
 
 use super::{Muscle, MuscleHandle};
-use crate::actuation::{Actuation, Coupling, ForceChannel};
+use crate::actuation::{Actuation, Coupling, ForceChannel, SolverSteps};
 use crate::error::MuscleError;
 use crate::math::Real;
 use crate::rapier::data::Arena;
 use crate::rapier::dynamics::{
-    ImpulseJointSet, MultibodyIndex, MultibodyJointSet, RigidBodyHandle, RigidBodySet,
+    ImpulseJointSet, IntegrationParameters, MultibodyIndex, MultibodyJointSet, RigidBodyHandle,
+    RigidBodySet,
 };
 use crate::rapier::pipeline::PhysicsWorld;
 use serde::{Deserialize, Serialize};
@@ -163,28 +164,38 @@ impl MuscleSet {
         bodies: &mut RigidBodySet,
         multibodies: &mut MultibodyJointSet,
     ) -> Result<(), MuscleError> {
-        self.step_sets(dt_secs, bodies, None, multibodies)
+        let solver = SolverSteps {
+            dt_secs,
+            substeps: 1,
+        };
+        self.step_sets(solver, bodies, None, multibodies)
     }
 
     /// [`Self::step`] for a world with impulse joints: a muscle whose segments each lie on one
     /// body or span one revolute impulse joint drives those joints' motors (implicitly, see
     /// [`crate::actuation`]) instead of pushing on its bodies. Use this or [`Self::step_world`]
-    /// for every step of such a world.
+    /// for every step of such a world. `params` are the physics step's: its `dt`, and its
+    /// substeps (`num_solver_iterations`), which the motors need to read what the solver did.
     pub fn step_with_impulse_joints(
         &mut self,
-        dt_secs: Real,
+        params: &IntegrationParameters,
         bodies: &mut RigidBodySet,
         impulse_joints: &mut ImpulseJointSet,
         multibodies: &mut MultibodyJointSet,
     ) -> Result<(), MuscleError> {
-        self.step_sets(dt_secs, bodies, Some(impulse_joints), multibodies)
+        self.step_sets(
+            solver_steps(params),
+            bodies,
+            Some(impulse_joints),
+            multibodies,
+        )
     }
 
-    /// [`Self::step_with_impulse_joints`] on a whole [`PhysicsWorld`], with its time step.
+    /// [`Self::step_with_impulse_joints`] on a whole [`PhysicsWorld`], with its integration
+    /// parameters.
     pub fn step_world(&mut self, world: &mut PhysicsWorld) -> Result<(), MuscleError> {
-        let dt_secs = world.integration_parameters.dt;
         self.step_sets(
-            dt_secs,
+            solver_steps(&world.integration_parameters),
             &mut world.bodies,
             Some(&mut world.impulse_joints),
             &mut world.multibody_joints,
@@ -193,11 +204,12 @@ impl MuscleSet {
 
     fn step_sets(
         &mut self,
-        dt_secs: Real,
+        solver: SolverSteps,
         bodies: &mut RigidBodySet,
         impulse_joints: Option<&mut ImpulseJointSet>,
         multibodies: &mut MultibodyJointSet,
     ) -> Result<(), MuscleError> {
+        let dt_secs = solver.dt_secs;
         // Positive and finite (NaN fails both comparisons).
         if !(dt_secs > 0.0 && dt_secs < Real::INFINITY) {
             return Err(MuscleError::InvalidTimeStep { dt_secs });
@@ -222,7 +234,7 @@ impl MuscleSet {
         }
         let dropped = self
             .actuation
-            .write(dt_secs, bodies, impulse_joints, multibodies);
+            .write(solver, bodies, impulse_joints, multibodies);
         self.finish_step(dropped)
     }
 
@@ -252,6 +264,15 @@ impl MuscleSet {
                 }
                 Ok(())
             }
+        }
+    }
+
+    /// Forgets the muscles' last lengths: the next step's spindle velocities are their bodies'
+    /// velocities instead of the lengths' change over the step. Call it after moving bodies by
+    /// hand (a teleport, a joint moved to other bodies): that jump is not a motion.
+    pub fn forget_motion(&mut self) {
+        for (_, muscle) in self.muscles.iter_mut() {
+            muscle.forget_length();
         }
     }
 
@@ -389,6 +410,14 @@ impl std::ops::Index<MuscleHandle> for MuscleSet {
 
     fn index(&self, handle: MuscleHandle) -> &Muscle {
         &self.muscles[handle.0]
+    }
+}
+
+/// The time stepping of a physics step with `params`.
+fn solver_steps(params: &IntegrationParameters) -> SolverSteps {
+    SolverSteps {
+        dt_secs: params.dt,
+        substeps: params.num_solver_iterations,
     }
 }
 

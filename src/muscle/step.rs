@@ -6,24 +6,25 @@ use crate::hill::{HillParams, HillStep};
 use crate::math::{all_finite, Real};
 
 impl Muscle {
-    /// Takes the spindle signals `(length m, lengthening velocity m/s)` just sampled and
-    /// advances the model over `dt_secs`; returns the tension the route adds for the step (N) and,
+    /// Takes the path's length (m) and lengthening velocity as its bodies' velocities give it
+    /// (m/s), just sampled, and advances the model over `dt_secs`; returns the tension the route adds for the step (N) and,
     /// if `implicit`, its slope in the length change over the step (N/m; else zero): the route's
     /// force over the step is `tension + slope dl`.
     #[inline]
     pub(super) fn advance(
         &mut self,
-        (length_m, lengthening_velocity): (Real, Real),
+        (length_m, bodies_velocity): (Real, Real),
         dt_secs: Real,
         implicit: bool,
     ) -> (Real, Real) {
-        self.spindle = Spindle {
-            length_m,
-            lengthening_velocity,
-        };
+        self.spindle = self.spindle_at(length_m, bodies_velocity);
+        let rate = self.spindle.lengthening_velocity;
+        self.sampled_step_secs = all_finite([length_m, rate]).then_some(dt_secs);
+        // An explicit step looks ahead, at the bodies' velocities.
+        let lengthening_velocity = if implicit { rate } else { bodies_velocity };
         match self.model {
             MuscleModel::Linear(params) => {
-                let slope = self.advance_linear(params, dt_secs, implicit);
+                let slope = self.advance_linear(params, dt_secs, implicit, bodies_velocity);
                 (self.tension, slope)
             }
             MuscleModel::Mujoco(ref muscle) => {
@@ -53,10 +54,34 @@ impl Muscle {
         }
     }
 
+    /// The spindle signals a step would take at path length `length_m` (m), with
+    /// `bodies_velocity` the lengthening velocity its bodies' velocities give (m/s). Rapier's
+    /// velocities are not always the motion (an impulse joint's position correction moves
+    /// bodies with velocities it then takes out of the ones it reports; a hit reports a
+    /// velocity the solver takes back): the spindle reads the length's own rate over the last
+    /// step, and the bodies' only where no last length is known.
+    #[inline]
+    pub(crate) fn spindle_at(&self, length_m: Real, bodies_velocity: Real) -> Spindle {
+        let lengthening_velocity = match self.sampled_step_secs {
+            Some(last_dt) => (length_m - self.spindle.length_m) / last_dt,
+            None => bodies_velocity,
+        };
+        Spindle {
+            length_m,
+            lengthening_velocity,
+        }
+    }
+
     /// The linear model's step (see [`Self::advance`]): the new tension is `self.tension`, the
     /// slope is returned.
     #[inline]
-    fn advance_linear(&mut self, params: HillParams, dt_secs: Real, implicit: bool) -> Real {
+    fn advance_linear(
+        &mut self,
+        params: HillParams,
+        dt_secs: Real,
+        implicit: bool,
+        velocity: Real,
+    ) -> Real {
         self.act = self.activation;
         let hill = match &self.hill_step {
             Some(step) if step.dt_secs() == dt_secs => step,
@@ -86,7 +111,6 @@ impl Muscle {
             hill.step_tension_held_with_slope(self.tension, stretch, self.activation)
         } else {
             self.step_start = None;
-            let velocity = self.spindle.lengthening_velocity;
             (
                 hill.step_tension(self.tension, stretch, velocity, self.activation),
                 0.0,
@@ -99,6 +123,6 @@ impl Muscle {
     /// A step found a body of the muscle gone: no tension, and nothing to redo.
     pub(super) fn lose_body(&mut self) {
         self.tension = 0.0;
-        self.step_start = None;
+        self.restart();
     }
 }

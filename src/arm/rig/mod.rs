@@ -563,6 +563,8 @@ impl Rig {
                 }
             }
         }
+        // A jump, not a motion: the spindles start again from the bodies' (zero) velocities.
+        self.muscles.forget_motion();
         Ok(())
     }
 
