@@ -66,17 +66,21 @@ fn the_static_model_of_a_world_arm_balances_at_its_simulated_rest() {
 #[test]
 fn the_static_rest_of_a_world_arm_is_where_it_comes_to_rest_on_both_joint_kinds() {
     // Rapier's default solver (1 internal PGS iteration per substep) leaves impulse joints under
-    // load apart (the elbow's anchors by 1.3 mm at 4 substeps) and the bodies turning at rest
-    // (0.03 and 0.17 rad/s, which the motors' damping takes for motion): their rest is off the
-    // static model by about 1e-2 rad, which is Rapier's, not the muscles'. With 32 PGS
-    // iterations the leftover rates are 2e-9 rad/s and the rest matches to the same tolerance
-    // as multibody joints (16 leave 3e-7 rad/s and 2.3e-8 rad).
-    for (kind, pgs_iterations, tolerance) in [
-        (JointKind::Multibody, 1, ANGLE_TOLERANCE),
-        (JointKind::Impulse, 1, 3e-2),
-        (JointKind::Impulse, 32, ANGLE_TOLERANCE),
+    // load apart (the elbow's anchors by 1.3 mm at 4 substeps) and has their motors see the
+    // bodies turning at rest: the motors carry that drift rate and the muscle paths leave the
+    // anchors' gap out, so the rest is the static model's at Rapier's default as with 32 PGS
+    // iterations (measured: 1.2e-15 rad; 1e-2 before either).
+    for (kind, pgs_iterations) in [
+        (JointKind::Multibody, 1),
+        (JointKind::Impulse, 1),
+        (JointKind::Impulse, 32),
     ] {
         let (mut world, mut muscles, arm) = game_arm_of(kind);
+        // Awake: Rapier puts the arm to sleep on its slow last approach (4e-4 rad short on
+        // impulse joints), which is the sleep's, not the rest's.
+        for &body in &arm.bodies {
+            *world.bodies[body].activation_mut() = RigidBodyActivation::cannot_sleep();
+        }
         world.integration_parameters.num_internal_pgs_iterations = pgs_iterations;
         let (model, simulated) = model_and_rest(&mut world, &mut muscles, &arm);
         let solved = model
@@ -95,7 +99,10 @@ fn the_static_rest_of_a_world_arm_is_where_it_comes_to_rest_on_both_joint_kinds(
             "{kind:?}, {pgs_iterations} PGS: simulated {simulated:?}, solved {:?}, error {error:.1e} rad",
             solved.angles_rad
         );
-        assert!(error < tolerance, "{kind:?}, {pgs_iterations} PGS: {error}");
+        assert!(
+            error < ANGLE_TOLERANCE,
+            "{kind:?}, {pgs_iterations} PGS: {error}"
+        );
     }
 }
 
