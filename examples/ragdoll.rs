@@ -3,12 +3,10 @@
 //! loop (dt 1/60 s, 4 solver iterations), muscles 300x the paper's. Each frame a goal controller
 //! turns the wanted angle and stiffness of each joint into activations.
 //!
-//! With Rapier's default solver (one internal PGS iteration per substep) impulse joints give a
-//! little under load (the elbow's anchors part by about a millimetre), which the controller's
-//! static model does not know; a slow integral term on each measured angle takes the remaining
-//! error out (or raise `num_internal_pgs_iterations`: at 16 the rest matches the model to 1e-9
-//! rad, `tests/controller.rs`). Prints the tracking error each second and exits with status 1
-//! if the error at rest is not below 1e-3 rad.
+//! The controller's static model is the world's: the arms rest at their goals with no loop of
+//! the example's own (impulse joints included: see `rapier_muscles::actuation` on their motors).
+//! Prints the tracking error each second and exits with status 1 if the error at rest is not
+//! below 1e-5 rad.
 //!
 //! `cargo run --release --example ragdoll`
 #![allow(clippy::unnecessary_cast)] // casts are needed in the f32 build
@@ -20,15 +18,6 @@ use rapier_muscles::model::ArmModel;
 use rapier_muscles::muscle::MuscleSet;
 use rapier_muscles::rapier::prelude::*;
 use std::process::ExitCode;
-
-/// Integral gain on the angle error, 1/s.
-const INTEGRAL_PER_SEC: Real = 2.0;
-
-/// One arm: its controller and the integral of its angle errors per joint (rad).
-struct Player {
-    controller: GoalController,
-    correction: Vec<Real>,
-}
 
 /// The wanted (angle, stiffness) per joint at time `t` for arm `i`: held, then swaying, then
 /// held again.
@@ -60,12 +49,14 @@ fn main() -> ExitCode {
             .origin(Vector::new(1.5 * i as Real, 0.0))
             .build(&mut world, &mut muscles)
             .expect("the preset arm builds");
+        // Awake: Rapier's sleep stops an arm's slow last approach to its goal (about 1e-3 rad
+        // short), as it would any motion slower than its thresholds.
+        for &body in &arm.bodies {
+            *world.bodies[body].activation_mut() = RigidBodyActivation::cannot_sleep();
+        }
         let model = ArmModel::new(&world, &muscles, &arm.joints, &arm.muscles)
             .expect("the arm is a chain from a fixed body");
-        players.push(Player {
-            controller: GoalController::new(model),
-            correction: vec![0.0; 2],
-        });
+        players.push(GoalController::new(model));
     }
     let dt = world.integration_parameters.dt;
     let frames = (30.0 / dt).round() as usize;
@@ -75,24 +66,15 @@ fn main() -> ExitCode {
         let t = frame as Real * dt;
         let mut error: Real = 0.0;
         let mut all_reachable = true;
-        for (i, player) in players.iter_mut().enumerate() {
+        for (i, controller) in players.iter_mut().enumerate() {
             let wanted = goals(t, i);
-            let angles = player.controller.model().joint_angles(&world);
+            let angles = controller.model().joint_angles(&world);
             for j in 0..2 {
-                let e = wanted[j].0 - angles[j];
-                error = error.max(e.abs());
-                player.correction[j] += INTEGRAL_PER_SEC * e * dt;
+                error = error.max((wanted[j].0 - angles[j]).abs());
             }
-            let commanded: Vec<(Real, Real)> = (0..2)
-                .map(|j| (wanted[j].0 + player.correction[j], wanted[j].1))
-                .collect();
-            let output = player
-                .controller
-                .solve(&commanded)
-                .expect("two finite goals");
+            let output = controller.solve(&wanted).expect("two finite goals");
             all_reachable &= output.reachable;
-            player
-                .controller
+            controller
                 .apply(&output, &mut muscles)
                 .expect("activations within bounds");
         }
@@ -109,10 +91,10 @@ fn main() -> ExitCode {
         }
     }
     println!("largest error over the last second, at rest: {worst_at_rest:.2e} rad");
-    if worst_at_rest < 1e-3 {
+    if worst_at_rest < 1e-5 {
         ExitCode::SUCCESS
     } else {
-        eprintln!("the arms did not hold their goals to 1e-3 rad");
+        eprintln!("the arms did not hold their goals to 1e-5 rad");
         ExitCode::FAILURE
     }
 }

@@ -149,10 +149,13 @@ impl MovingFrame {
         (self.cos, self.sin)
     }
 
-    /// The angle this frame is turned by from a rotation `(cos, sin)`, in `(-pi, pi]` rad.
+    /// The angle this frame is turned by from a rotation `(cos, sin)`, rad, for a step's small
+    /// turn: `asin` of the turn's sine to third order (`s + s^3 / 6`; 7.5e-6 relative at 0.1 rad,
+    /// exact at rest), instead of an `atan2` per joint and step.
     #[inline]
     pub(crate) fn angle_from(&self, (cos, sin): (Real, Real)) -> Real {
-        (self.sin * cos - self.cos * sin).atan2(self.cos * cos + self.sin * sin)
+        let s = self.sin * cos - self.cos * sin;
+        s + s * s * s / 6.0
     }
 
     /// This frame seen from `parent`'s: the body's pose in the parent body's frame, and the

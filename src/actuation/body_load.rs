@@ -39,6 +39,8 @@ pub(super) struct BodyNow {
     pub(super) dynamic: bool,
     /// The body sleeps.
     pub(super) sleeping: bool,
+    /// The body's additional solver iterations (Rapier's extra substeps for it).
+    pub(super) extra_substeps: usize,
     /// The body's pose and motion (read for loads a world-space path uses).
     pub(super) frame: MovingFrame,
     /// The world position of the body's centre of mass, m.
@@ -106,6 +108,7 @@ impl BodyLoad {
         self.now.present = true;
         self.now.dynamic = body.is_dynamic();
         self.now.sleeping = body.is_sleeping();
+        self.now.extra_substeps = body.additional_solver_iterations();
         let link = (!body.is_fixed())
             .then(|| multibodies.rigid_body_link(handle))
             .flatten()

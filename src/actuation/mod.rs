@@ -404,9 +404,11 @@ impl Actuation {
     ) -> bool {
         if let Some(impulse_joints) = impulse_joints {
             let loads = &self.loads;
-            let sleeps =
-                |slot: usize| Some(loads.get(slot).filter(|l| l.now.present)?.now.sleeping);
-            self.impulse.write(solver, bodies, sleeps, impulse_joints);
+            let read = |slot: usize| {
+                let now = loads.get(slot).filter(|l| l.now.present)?.now;
+                Some((now.sleeping, now.extra_substeps))
+            };
+            self.impulse.write(solver, read, impulse_joints);
             for (slot, torque) in self.impulse.remainders() {
                 if let Some(load) = self.loads.get_mut(slot) {
                     load.torque += torque;

@@ -45,7 +45,7 @@ use crate::math::{all_finite, Real, Vector};
 use crate::path::MovingFrame;
 use crate::rapier::dynamics::{
     GenericJoint, ImpulseJointHandle, ImpulseJointSet, JointAxesMask, JointAxis, JointMotor,
-    MotorModel, RigidBodyHandle, RigidBodySet,
+    MotorModel, RigidBodyHandle,
 };
 use serde::{Deserialize, Serialize};
 
@@ -255,16 +255,15 @@ impl ImpulseDrive {
         path.add(tension, slope, true, &mut self.sums);
     }
 
-    /// Writes each driven joint's motor for a step of `dt_secs`, with `sleeps(load slot)` whether
-    /// each of its bodies sleeps (`None` if gone). The torques the motors cannot carry are then
+    /// Writes each driven joint's motor for a step of `solver`, with `read(load slot)` whether
+    /// each of its bodies sleeps and its additional solver iterations (`None` if gone). The torques the motors cannot carry are then
     /// in [`Self::remainders`] (to be applied as body torques). A joint whose motor is not the
     /// one last written is left to the user, and a joint whose motor came off because no muscle
     /// uses it any more is let go: either makes a new plan at the next step.
     pub(crate) fn write(
         &mut self,
         solver: SolverSteps,
-        bodies: &RigidBodySet,
-        sleeps: impl Fn(usize) -> Option<bool>,
+        read: impl Fn(usize) -> Option<(bool, usize)>,
         impulse_joints: &mut ImpulseJointSet,
     ) {
         let dt_secs = solver.dt_secs;
@@ -274,14 +273,15 @@ impl ImpulseDrive {
         for (entry, joint) in self.joints.iter_mut().enumerate() {
             joint.remainder = 0.0;
             let JointSums { tau, stiffness } = self.sums.get(entry).copied().unwrap_or_default();
-            let (Some(asleep1), Some(asleep2)) = (sleeps(joint.slots.0), sleeps(joint.slots.1))
+            let (Some((asleep1, extra1)), Some((asleep2, extra2))) =
+                (read(joint.slots.0), read(joint.slots.1))
             else {
                 continue;
             };
             let relative = self.relative.get(entry).copied().flatten();
             let frame = relative.map(|(frame, _)| frame);
             let current = impulse_joints.get(joint.handle).map(|j| &j.data);
-            let steps = solver.for_joint(bodies, joint.body1, joint.body2);
+            let steps = solver.with_extra(extra1.max(extra2));
             let drift = joint.drift(frame, asleep1 || asleep2, current, steps);
             let (motor, remainder) = if joint.used {
                 motor_for(tau, stiffness, dt_secs, drift)
@@ -413,22 +413,12 @@ impl SolverSteps {
         self.dt_secs / self.substeps.max(1) as Real
     }
 
-    /// The stepping of a joint between `body1` and `body2`: the bodies' additional substeps
-    /// added (Rapier takes the largest over an island; a body of more elsewhere in the island
-    /// is not seen here, and leaves that joint's drift estimate off).
-    fn for_joint(
-        self,
-        bodies: &RigidBodySet,
-        body1: RigidBodyHandle,
-        body2: RigidBodyHandle,
-    ) -> Self {
-        let extra = |b| {
-            bodies
-                .get(b)
-                .map_or(0, |b| b.additional_solver_iterations())
-        };
+    /// The stepping of a joint whose bodies have `extra` additional solver iterations (Rapier
+    /// takes the largest over an island; a body of more elsewhere in the island is not seen
+    /// here, and leaves that joint's drift estimate off).
+    fn with_extra(self, extra: usize) -> Self {
         Self {
-            substeps: self.substeps.max(1) + extra(body1).max(extra(body2)),
+            substeps: self.substeps.max(1) + extra,
             ..self
         }
     }
