@@ -333,7 +333,8 @@ fn paths_on_impulse_joints_sense_the_rigid_joint_length_and_its_rate() {
         .strength(100.0)
         .build(&mut world, &mut muscles)
         .unwrap();
-    // A copy of every muscle with its points in the other order (insertion first).
+    // A copy of every muscle with its points in the other order (insertion first). The arm is
+    // hit every 30 frames.
     let mut all = arm.muscles.clone();
     for &m in &arm.muscles {
         let muscle = &muscles[m];
@@ -381,6 +382,11 @@ fn paths_on_impulse_joints_sense_the_rigid_joint_length_and_its_rate() {
         }
         last_lengths = Some(rigid);
         world.step();
+        if frame % 30 == 29 {
+            // A hit between frames: the spindles still read the lengths' rates.
+            let forearm = &mut world.bodies[arm.bodies[1]];
+            forearm.apply_impulse(Vector::new(0.0, 2.0), true);
+        }
     }
     // The comparison saw real motion, and joints that give.
     assert!(largest_velocity > 0.05, "{largest_velocity}");
