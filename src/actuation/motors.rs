@@ -28,7 +28,8 @@
 //! force-velocity curve) pushes against it. The motor's impulse, read back the next step, says
 //! what rate it saw; less the rate the angle really turned at, that is the joint's drift rate,
 //! which the next motor's target velocity carries (see [`drift_rate`]). The muscles' torque is
-//! then what the joint gets at rest, to rounding, at any `dt` and iteration count.
+//! then what the joint gets at rest, to rounding (`tests/mujoco_arms.rs`: dt 1/240 to 1/30 s,
+//! 1 to 4 substeps; at dt 0.1 s and 1 substep Rapier's impulse joints come apart).
 //!
 //! A joint's anchor is read when the paths are planned (joints or muscles added or removed, or a
 //! driven joint disabled or moved to other bodies). A disabled joint carries no motor: its
@@ -256,8 +257,9 @@ impl ImpulseDrive {
     }
 
     /// Writes each driven joint's motor for a step of `solver`, with `read(load slot)` whether
-    /// each of its bodies sleeps and its additional solver iterations (`None` if gone). The torques the motors cannot carry are then
-    /// in [`Self::remainders`] (to be applied as body torques). A joint whose motor is not the
+    /// each of its bodies sleeps and its additional solver iterations (`None` if gone). The
+    /// torques the motors cannot carry are then in [`Self::remainders`] (to be applied as body
+    /// torques). A joint whose motor is not the
     /// one last written is left to the user, and a joint whose motor came off because no muscle
     /// uses it any more is let go: either makes a new plan at the next step.
     pub(crate) fn write(
@@ -505,5 +507,21 @@ mod tests {
         assert_eq!(motor_for(5.0, -1.0, dt, 0.0), (None, 5.0));
         assert_eq!(motor_for(5.0, 0.0, dt, 0.0), (None, 5.0));
         assert_eq!(motor_for(Real::NAN, 1.0, dt, 0.0), (None, 0.0));
+        // A drift rate is carried by the target: the torque at the drift rate is tau.
+        let (drifting, _) = motor_for(tau, k, dt, 0.3);
+        let drifting = drifting.unwrap();
+        let torque = drifting.damping * (drifting.target_vel - 0.3);
+        assert!((torque - tau).abs() <= 8.0 * Real::EPSILON * tau);
+    }
+
+    #[test]
+    fn a_drift_rate_is_the_smaller_of_two_estimates_of_one_sign() {
+        assert_eq!(drift_rate(0.30, 0.31), 0.30);
+        assert_eq!(drift_rate(-0.31, -0.30), -0.30);
+        // A jump in one step (a hit, a teleport) is not drift, nor is a sign change.
+        assert_eq!(drift_rate(20.0, 0.3), 0.3);
+        assert_eq!(drift_rate(0.3, -0.3), 0.0);
+        assert_eq!(drift_rate(0.3, 0.0), 0.0);
+        assert_eq!(drift_rate(Real::NAN, 0.3), 0.0);
     }
 }

@@ -3,10 +3,10 @@
 //! # Stepping contract
 //! Call [`MuscleSet::step`] once per physics step, **before** the physics step, with the same
 //! `dt` the physics step uses:
-//! 1. each muscle's path is evaluated in the current pose: length and exact lengthening velocity
-//!    (the spindle signals);
-//! 2. each tension is advanced over `dt` with the exact Hill step, the length taken to move at the
-//!    measured lengthening velocity;
+//! 1. each muscle's path is evaluated in the current pose: its length, and the spindle signals
+//!    (the length and its rate of change over the last step; see [`Spindle`]);
+//! 2. each tension is advanced over `dt` with its model's step (the linear model's exact Hill
+//!    step; MuJoCo's dynamics), implicitly in the step's motion where the route allows it;
 //! 3. the new tensions are applied as forces at the path points, **replacing** the set's previous
 //!    contribution and keeping yours: on the joints of a multibody with a fixed root as
 //!    generalized forces (through the joint springs), on revolute impulse joints through their
