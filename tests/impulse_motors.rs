@@ -10,6 +10,7 @@ mod common;
 use common::bodies::body_twist;
 use common::game::game_arm_of;
 use common::{assert_close, tol};
+use rapier_muscles::actuation::ForceChannel;
 use rapier_muscles::arm::{preset, ArmBuilder, ArmHandles, JointHandle, JointKind};
 use rapier_muscles::math::{Real, Vector};
 use rapier_muscles::model::ArmModel;
@@ -391,4 +392,34 @@ fn paths_on_impulse_joints_sense_the_rigid_joint_length_and_its_rate() {
     // The comparison saw real motion, and joints that give.
     assert!(largest_velocity > 0.05, "{largest_velocity}");
     assert!(largest_gap > 1e-6, "{largest_gap}");
+}
+
+#[test]
+fn the_body_channel_takes_impulse_joints_muscles_off_their_motors_and_back() {
+    let (mut world, mut muscles, arm) = arm(None);
+    frames(&mut world, &mut muscles, 30);
+    assert!(motor(&world, &arm, 0).is_some());
+    muscles.set_force_channel(ForceChannel::BodyForces);
+    frames(&mut world, &mut muscles, 1);
+    for joint in 0..2 {
+        assert_eq!(
+            motor(&world, &arm, joint),
+            None,
+            "joint {joint} keeps a motor"
+        );
+    }
+    // The muscles pull on the bodies, as the body channel says.
+    for &body in &arm.bodies {
+        let pushed = &world.bodies[body];
+        assert!(pushed.user_force() != Vector::ZERO || pushed.user_torque() != 0.0);
+    }
+    muscles.set_force_channel(ForceChannel::Joints);
+    frames(&mut world, &mut muscles, 1);
+    for joint in 0..2 {
+        assert!(motor(&world, &arm, joint).is_some_and(|m| m.damping > 0.0));
+    }
+    for &body in &arm.bodies {
+        assert_eq!(world.bodies[body].user_torque(), 0.0);
+        assert_eq!(world.bodies[body].user_force(), Vector::ZERO);
+    }
 }

@@ -17,7 +17,7 @@
 //!   one link or span one revolute joint is evaluated from the joints' poses in their parents'
 //!   frames, with no world poses or Jacobians; the same physics to rounding
 //!   (`tests/channels.rs`).
-//! - **Impulse revolute joints** ([`crate::muscle::MuscleSet::step_world`]): a muscle whose
+//! - **Impulse revolute joints** ([`crate::muscle::MuscleSet::step_world`], joint channel): a muscle whose
 //!   segments each lie on one body or span one such joint is a hinge path too, evaluated in each
 //!   spanned joint's first-body frame (one relative pose per joint and step) and drives the
 //!   joint's velocity
@@ -92,8 +92,8 @@ pub enum ForceChannel {
     #[default]
     #[serde(alias = "automatic")]
     Joints,
-    /// User forces on every body (what `RigidBody::user_force` shows), e.g. to read the muscle
-    /// forces back from the bodies.
+    /// User forces on every body (what `RigidBody::user_force` shows; no joint spring or motor),
+    /// e.g. to read the muscle forces back from the bodies.
     BodyForces,
 }
 
@@ -154,8 +154,13 @@ impl Actuation {
     }
 
     /// Chooses the channel; the next step makes a new plan for it (loads' links change).
+    /// Chooses the channel; the next step plans the motor routes again (the body channel
+    /// drives no motor).
     pub(crate) fn set_channel(&mut self, channel: ForceChannel) {
-        self.channel = channel;
+        if channel != self.channel {
+            self.channel = channel;
+            self.impulse.invalidate();
+        }
     }
 
     pub(crate) fn coupling(&self) -> Coupling {
@@ -348,13 +353,13 @@ impl Actuation {
     /// Plans the motor routes if the impulse joints changed since the last plan or the joint
     /// plan was made again (`replanned`): each muscle without a joint-spring route whose every
     /// segment lies on one body or spans one revolute impulse joint the set may drive gets one,
-    /// if the coupling is implicit.
+    /// if the coupling is implicit and the channel is the joints'.
     fn route_motors(&mut self, impulse_joints: &ImpulseJointSet, replanned: bool) {
         if !(replanned || self.impulse.needs_plan(impulse_joints)) {
             return;
         }
         self.impulse.begin_plan(impulse_joints);
-        let implicit = self.coupling == Coupling::Implicit;
+        let implicit = self.coupling == Coupling::Implicit && self.channel == ForceChannel::Joints;
         let mut attachments = Vec::new();
         for muscle in &mut self.routes {
             if muscle.is_joint_spring() {
