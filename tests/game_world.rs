@@ -258,3 +258,38 @@ fn the_stability_map_has_no_blow_up() {
     }
     eprintln!("{}", rows.join("\n"));
 }
+
+#[test]
+fn the_builders_settings_are_checked_and_their_errors_name_the_setting_and_value() {
+    let build = |builder: ArmBuilder| {
+        let mut world = PhysicsWorld::new();
+        let mut muscles = MuscleSet::new();
+        let result = builder.build(&mut world, &mut muscles).map(|_| muscles);
+        (result, world.bodies.len())
+    };
+    for (builder, setting, value) in [
+        (ArmBuilder::new(two_dof()).strength(-1.0), "strength", "-1"),
+        (ArmBuilder::new(two_dof()).strength(0.0), "strength", "0"),
+        (
+            ArmBuilder::new(two_dof()).strength(Real::NAN),
+            "strength",
+            "NaN",
+        ),
+    ] {
+        let (result, bodies) = build(builder);
+        let message = result.unwrap_err().to_string();
+        assert!(
+            message.contains(&format!("ArmBuilder::{setting}"))
+                && message.contains(&format!("is {value}:")),
+            "{message}"
+        );
+        // Refused before anything is inserted.
+        assert_eq!(bodies, 0);
+    }
+    // A strength scales the spec's muscles, their maximum activation with them.
+    let (muscles, _) = build(ArmBuilder::new(two_dof()).strength(300.0));
+    for (_, muscle) in muscles.unwrap().iter() {
+        assert_eq!(muscle.max_activation(), 300.0);
+        assert_eq!(muscle.model().linear().unwrap().kp, 7.5 * 300.0);
+    }
+}

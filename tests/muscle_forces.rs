@@ -313,6 +313,48 @@ fn bad_paths_are_rejected_at_build_time() {
 }
 
 #[test]
+fn builder_calls_give_the_same_muscle_in_any_order_and_errors_name_what_was_written() {
+    let (bodies, _, ground, limb) = one_limb_world();
+    let path = |builder: MuscleBuilder| {
+        builder
+            .attach(ground, Vector::new(0.0, 0.1))
+            .attach(limb, Vector::new(0.3, 0.0))
+    };
+    let first = path(MuscleBuilder::new("m").activation(60.0).strength(100.0));
+    let second = path(MuscleBuilder::new("m").strength(100.0).activation(60.0));
+    let (first, second) = (
+        first.build(&bodies).unwrap(),
+        second.build(&bodies).unwrap(),
+    );
+    assert_eq!(first, second);
+    // The activation is the built muscle's (N); the strength sets the default maximum.
+    assert_eq!((first.activation(), first.max_activation()), (60.0, 100.0));
+    assert_eq!(first.model().linear().unwrap().ks, 1360.0);
+    // A maximum given is the built muscle's too, before or after the strength.
+    let capped = path(MuscleBuilder::new("m").max_activation(50.0).strength(100.0));
+    assert_eq!(capped.build(&bodies).unwrap().max_activation(), 50.0);
+    for bad in [-1.0, 0.0, Real::NAN] {
+        let error = path(MuscleBuilder::new("biceps").strength(bad))
+            .build(&bodies)
+            .unwrap_err();
+        let message = error.to_string();
+        assert!(
+            message.contains("`strength`") && message.contains(&format!("{bad}")),
+            "{message}"
+        );
+        assert!(message.contains("biceps"), "{message}");
+    }
+    let too_high = path(MuscleBuilder::new("m").activation(120.0).strength(100.0))
+        .build(&bodies)
+        .unwrap_err();
+    assert!(
+        matches!(too_high, MuscleError::ActivationOutOfRange { value, max, .. }
+            if value == 120.0 && max == 100.0),
+        "{too_high}"
+    );
+}
+
+#[test]
 fn a_segment_that_shrinks_to_zero_length_transmits_no_force_and_no_nan() {
     // Ground point at (0.3, 0) and limb point at (0.3, 0): built at 0.5 rad, then moved to 0.
     let (mut bodies, mut multibodies, ground, limb) = one_limb_world();

@@ -2,6 +2,7 @@
 //! revolute joints, muscles scaled to game strength, several arms per world.
 
 use super::spec::{length_range_model, with_length_range, ArmSpec, SpecError, GROUND};
+use crate::error::ParameterError;
 use crate::math::{Real, Vector};
 use crate::muscle::{MuscleHandle, MuscleSet};
 use crate::rapier::prelude::*;
@@ -110,6 +111,25 @@ impl ArmBuilder {
         self
     }
 
+    /// An error naming the builder's setting that is out of its domain.
+    fn validate(&self) -> Result<(), SpecError> {
+        let setting = |name: &str, problem| SpecError::Parameter {
+            place: format!("ArmBuilder::{name}"),
+            problem,
+        };
+        ParameterError::check_positive("strength", self.strength)
+            .map_err(|p| setting("strength", p))?;
+        ParameterError::check_positive("half_width_m", self.half_width_m)
+            .map_err(|p| setting("half_width_m", p))?;
+        if !crate::math::is_finite_vector(self.origin) {
+            return Err(SpecError::NotFinite {
+                place: "ArmBuilder::origin".to_string(),
+                what: "the origin",
+            });
+        }
+        Ok(())
+    }
+
     /// Inserts the arm at zero joint angles into `world` and its muscles into `muscles`.
     pub fn build(
         &self,
@@ -118,6 +138,7 @@ impl ArmBuilder {
     ) -> Result<ArmHandles, SpecError> {
         let spec = &self.spec;
         spec.validate()?;
+        self.validate()?;
         let base = world.insert_body(RigidBodyBuilder::fixed().translation(self.origin));
         let mut named: Vec<(&str, RigidBodyHandle, Vector)> = vec![(GROUND, base, self.origin)];
         let mut bodies = vec![base; spec.bodies.len()];
@@ -177,8 +198,8 @@ impl ArmBuilder {
         let mut handles = Vec::with_capacity(spec.muscles.len());
         let named: Vec<(&str, RigidBodyHandle)> = named.iter().map(|&(n, h, _)| (n, h)).collect();
         for muscle in &spec.muscles {
-            let builder = with_length_range(muscle.builder(&named)?, range_model.as_ref())?
-                .strength(self.strength);
+            let builder =
+                with_length_range(muscle.builder(&named, self.strength)?, range_model.as_ref())?;
             handles.push(muscles.insert(builder.build(&world.bodies)?));
         }
         Ok(ArmHandles {

@@ -346,11 +346,16 @@ pub struct MuscleBuilder {
     pub model: MuscleModel,
     /// Rest length of the linear model. Default: [`RestLength::Balanced`].
     pub rest_length: RestLength,
-    /// Initial activation (N for the linear model, MuJoCo's control for MuJoCo's). Default 0.
+    /// Initial activation in the built muscle's units (N for the linear model, MuJoCo's control
+    /// for MuJoCo's). Default 0.
     pub activation: Real,
-    /// Largest accepted activation. Default 1 (the paper's range is `[0, 1]`, and MuJoCo's
-    /// control range; a MuJoCo muscle accepts no more).
-    pub max_activation: Real,
+    /// Largest accepted activation, in the built muscle's units. Default (`None`): `strength` N
+    /// for the linear model (the paper's `[0, 1]` made as strong as the muscle), 1 for MuJoCo's
+    /// (its control range; a MuJoCo muscle accepts no more).
+    pub max_activation: Option<Real>,
+    /// Factor on the model's force constants, applied by [`Self::build`] (see
+    /// [`Self::strength`]). Default 1.
+    pub strength: Real,
     /// Attachment points, origin first. At least two.
     pub attachments: Vec<Attachment>,
 }
@@ -363,7 +368,8 @@ impl MuscleBuilder {
             model: MuscleModel::default(),
             rest_length: RestLength::Balanced,
             activation: 0.0,
-            max_activation: 1.0,
+            max_activation: None,
+            strength: 1.0,
             attachments: Vec::new(),
         }
     }
@@ -399,22 +405,24 @@ impl MuscleBuilder {
         self
     }
 
-    /// Sets the initial activation, N.
+    /// Sets the initial activation, in the built muscle's units (N for the linear model).
     pub fn activation(mut self, activation: Real) -> Self {
         self.activation = activation;
         self
     }
 
-    /// Sets the largest accepted activation, N.
+    /// Sets the largest accepted activation, in the built muscle's units (N for the linear
+    /// model): [`Self::strength`] does not scale it.
     pub fn max_activation(mut self, max_activation: Real) -> Self {
-        self.max_activation = max_activation;
+        self.max_activation = Some(max_activation);
         self
     }
 
-    /// Makes the muscle `factor` times as strong: Kp, Ks, b, the maximum and the initial
-    /// activation set so far are all multiplied by it ([`HillParams::scaled`]), so every time
-    /// constant stays and every force scales. A factor that is not finite and positive makes
-    /// [`Self::build`] fail.
+    /// Makes the muscle `factor` times as strong when built: Kp, Ks and b are multiplied by it
+    /// ([`HillParams::scaled`]) and the default maximum activation is `factor` N, so every time
+    /// constant stays and every force scales. The activations you give ([`Self::activation`],
+    /// [`Self::max_activation`]) are the built muscle's, whatever the order of the calls. A
+    /// factor that is not finite and positive makes [`Self::build`] fail.
     ///
     /// | constant | sets | scaled |
     /// |---|---|---|
@@ -450,11 +458,7 @@ impl MuscleBuilder {
     /// A MuJoCo muscle's `force` (or `scale`) is multiplied instead; its control range stays
     /// `[0, 1]`.
     pub fn strength(mut self, factor: Real) -> Self {
-        if self.model.activation_is_force() {
-            self.max_activation *= factor;
-            self.activation *= factor;
-        }
-        self.model = self.model.scaled(factor);
+        self.strength = factor;
         self
     }
 
@@ -466,9 +470,18 @@ impl MuscleBuilder {
             muscle: name.clone(),
             problem,
         };
+        ParameterError::check_positive("strength", self.strength).map_err(parameter_error)?;
         self.model.validate().map_err(parameter_error)?;
-        ParameterError::check_positive("max_activation", self.max_activation)
-            .and_then(|()| check_model_fits(&self.model, self.max_activation))
+        let model = self.model.scaled(self.strength);
+        let max_activation = self
+            .max_activation
+            .unwrap_or(if model.activation_is_force() {
+                self.strength
+            } else {
+                1.0
+            });
+        ParameterError::check_positive("max_activation", max_activation)
+            .and_then(|()| check_model_fits(&model, max_activation))
             .map_err(parameter_error)?;
         if self.attachments.len() < 2 {
             return Err(MuscleError::TooFewPoints {
@@ -515,11 +528,11 @@ impl MuscleBuilder {
         };
         let mut muscle = Muscle {
             name,
-            model: self.model,
+            model,
             rest_length_m,
             activation: 0.0,
             act: 0.0,
-            max_activation: self.max_activation,
+            max_activation,
             tension: 0.0,
             spindle: Spindle {
                 length_m,

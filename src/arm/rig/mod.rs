@@ -287,7 +287,8 @@ impl Rig {
             .collect();
         let range_model = length_range_model(spec, &world, &arm_joints)?;
         for muscle_spec in &spec.muscles {
-            let builder = with_length_range(muscle_spec.builder(&named)?, range_model.as_ref())?;
+            let builder =
+                with_length_range(muscle_spec.builder(&named, 1.0)?, range_model.as_ref())?;
             muscle_handles.push(muscles.insert(builder.build(&world.bodies)?));
         }
         Ok(Self {

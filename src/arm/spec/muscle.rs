@@ -191,14 +191,21 @@ impl MuscleSpec {
         }
     }
 
-    /// A builder of this muscle, its path on the bodies `bodies` names (spec name, handle).
+    /// A builder of this muscle, its path on the bodies `bodies` names (spec name, handle), made
+    /// `strength` times as strong (the spec's maximum activation with it, for the linear model).
     pub(crate) fn builder(
         &self,
         bodies: &[(&str, RigidBodyHandle)],
+        strength: Real,
     ) -> Result<MuscleBuilder, SpecError> {
+        let max_activation = match self.model {
+            ModelKind::Linear => self.max_activation * strength,
+            ModelKind::Mujoco => self.max_activation,
+        };
         let mut builder = MuscleBuilder::new(self.name.clone())
             .model(self.model())
-            .max_activation(self.max_activation)
+            .strength(strength)
+            .max_activation(max_activation)
             .rest_length(match self.rest_length {
                 Some(m) => RestLength::Meters(m),
                 None => RestLength::Balanced,
