@@ -68,6 +68,10 @@ fn main() -> ExitCode {
         let mut all_reachable = true;
         for (i, controller) in players.iter_mut().enumerate() {
             let wanted = goals(t, i);
+            // The world's gravity, and what is left of the arm if a limb was despawned.
+            controller
+                .sync(&world, &muscles)
+                .expect("the arm's root stays");
             let angles = controller.model().joint_angles(&world);
             for j in 0..2 {
                 error = error.max((wanted[j].0 - angles[j]).abs());

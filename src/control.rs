@@ -14,6 +14,7 @@ use crate::math::{na, Real};
 use crate::model::{steady_affine, steady_muscle};
 use crate::model::{ArmModel, ModelError, PathGeometry};
 use crate::muscle::MuscleSet;
+use crate::rapier::pipeline::PhysicsWorld;
 
 /// The controller's answer for one set of goals.
 #[derive(Clone, Debug, PartialEq)]
@@ -59,6 +60,18 @@ pub struct GoalController {
     held: Vec<Option<bool>>,
     /// Muscles the controller leaves off (at 0) whatever the goals.
     off: Vec<bool>,
+    /// Where the model's joints and muscles are in the arm as first read, once
+    /// [`Self::sync`] dropped some (`None` while the model is the whole arm).
+    parts: Option<ArmParts>,
+}
+
+/// The model's joints and muscles as indices into the arm the controller was made for.
+#[derive(Clone, Debug)]
+struct ArmParts {
+    joints: Vec<usize>,
+    muscles: Vec<usize>,
+    joint_count: usize,
+    muscle_count: usize,
 }
 
 impl GoalController {
@@ -67,7 +80,12 @@ impl GoalController {
     pub fn new(model: ArmModel) -> Self {
         let held = vec![None; model.muscle_count()];
         let off = vec![false; model.muscle_count()];
-        Self { model, held, off }
+        Self {
+            model,
+            held,
+            off,
+            parts: None,
+        }
     }
 
     /// A controller that uses only the muscles `used` marks (the model's muscle order); the
@@ -92,10 +110,71 @@ impl GoalController {
         &mut self.model
     }
 
+    /// Brings the controller up to date with the world; call it once a frame before
+    /// [`Self::solve`]. It takes the world's gravity and a moving root's pose
+    /// ([`ArmModel::refresh`]), and drops the joints and muscles of the arm that are gone (a
+    /// despawned limb, a muscle removed from the set) so that the rest of the arm keeps its
+    /// goals. Returns `true` if it dropped anything. Goals and activations keep the order of
+    /// the arm the controller was made for; a dropped joint's goal is not used, a dropped
+    /// muscle's activation is 0.
+    ///
+    /// Errors: [`ModelError::MissingRoot`] once the arm's root is gone, [`ModelError::NoJoints`]
+    /// once no joint of the arm is left.
+    pub fn sync(&mut self, world: &PhysicsWorld, muscles: &MuscleSet) -> Result<bool, ModelError> {
+        let Some(whole) = self.model.refresh(world, muscles)? else {
+            return Ok(false);
+        };
+        let model = self.model.with_parts(world, muscles, &whole)?;
+        let (n, m) = (self.model.joint_count(), self.model.muscle_count());
+        let parts = self.parts.get_or_insert_with(|| ArmParts {
+            joints: (0..n).collect(),
+            muscles: (0..m).collect(),
+            joint_count: n,
+            muscle_count: m,
+        });
+        parts.joints = whole.joints.iter().map(|&j| parts.joints[j]).collect();
+        parts.muscles = whole.muscles.iter().map(|&k| parts.muscles[k]).collect();
+        self.off = whole.muscles.iter().map(|&k| self.off[k]).collect();
+        self.held = vec![None; whole.muscles.len()];
+        self.model = model;
+        Ok(true)
+    }
+
     /// The activations that hold the arm at `goals` (per joint: angle in rad, stiffness
     /// `k_jj` in N m/rad, negative = restoring), or the nearest the bounds allow (least squares,
     /// torque in N m and stiffness in N m/rad weighed alike) with `reachable = false`.
+    ///
+    /// After [`Self::sync`] dropped parts of the arm, goals and activations stay in the order
+    /// of the whole arm: the dropped joints' goals are not used, the dropped muscles get 0.
     pub fn solve(&mut self, goals: &[(Real, Real)]) -> Result<ControlOutput, ModelError> {
+        let Some(parts) = &self.parts else {
+            return self.solve_model(goals);
+        };
+        if goals.len() != parts.joint_count {
+            return Err(ModelError::WrongCount {
+                what: "goals",
+                got: goals.len(),
+                expected: parts.joint_count,
+            });
+        }
+        let kept: Vec<(Real, Real)> = parts.joints.iter().map(|&j| goals[j]).collect();
+        let mut activations = vec![0.0; parts.muscle_count];
+        let muscles = parts.muscles.clone();
+        let mut output = self.solve_model(&kept).map_err(|error| match error {
+            ModelError::NonFiniteGoal { index } => ModelError::NonFiniteGoal {
+                index: parts_index(&self.parts, index),
+            },
+            other => other,
+        })?;
+        for (&k, &activation) in muscles.iter().zip(&output.activations) {
+            activations[k] = activation;
+        }
+        output.activations = activations;
+        Ok(output)
+    }
+
+    /// [`Self::solve`] with a goal per joint of the model.
+    fn solve_model(&mut self, goals: &[(Real, Real)]) -> Result<ControlOutput, ModelError> {
         let n = self.model.joint_count();
         if goals.len() != n {
             return Err(ModelError::WrongCount {
@@ -271,9 +350,17 @@ impl GoalController {
         output: &ControlOutput,
         muscles: &mut MuscleSet,
     ) -> Result<(), crate::error::MuscleError> {
-        for (muscle, &activation) in self.model.muscles.iter().zip(&output.activations) {
-            muscles.set_activation(muscle.handle, activation)?;
+        for (i, muscle) in self.model.muscles.iter().enumerate() {
+            let k = self.parts.as_ref().map_or(i, |parts| parts.muscles[i]);
+            if let Some(&activation) = output.activations.get(k) {
+                muscles.set_activation(muscle.handle, activation)?;
+            }
         }
         Ok(())
     }
+}
+
+/// The whole arm's index of the model's joint `index`.
+fn parts_index(parts: &Option<ArmParts>, index: usize) -> usize {
+    parts.as_ref().map_or(index, |parts| parts.joints[index])
 }

@@ -1,9 +1,15 @@
 //! Despawning a limb: the muscles on a body can be listed and removed in one call, and the user
-//! chooses what a step does with muscles whose body is gone (an error, a skip, or removal).
+//! chooses what a step does with muscles whose body is gone (an error, a skip, or removal); a
+//! synced goal controller holds what is left of the arm.
 
+mod common;
+
+use common::game::game_arm_of;
 use rapier_muscles::arm::{two_dof, ArmBuilder, ArmHandles, JointKind};
+use rapier_muscles::control::{ControlOutput, GoalController};
 use rapier_muscles::error::MuscleError;
-use rapier_muscles::math::Vector;
+use rapier_muscles::math::{Real, Vector};
+use rapier_muscles::model::{ArmModel, ModelError};
 use rapier_muscles::muscle::{MissingBodyPolicy, MuscleSet};
 use rapier_muscles::rapier::prelude::*;
 
@@ -117,4 +123,93 @@ fn indexing_with_a_stale_handle_panics_as_rapiers_sets_do() {
     muscles.remove(handle).unwrap();
     assert!(muscles.get(handle).is_none());
     let _ = &muscles[handle];
+}
+
+/// The game arm on impulse joints held by a synced goal controller for `secs`.
+fn hold(
+    world: &mut PhysicsWorld,
+    muscles: &mut MuscleSet,
+    controller: &mut GoalController,
+    goals: &[(Real, Real)],
+    secs: Real,
+) -> ControlOutput {
+    let mut output = None;
+    for _ in 0..(secs * 60.0).round() as usize {
+        controller.sync(world, muscles).unwrap();
+        let solved = controller.solve(goals).unwrap();
+        controller.apply(&solved, muscles).unwrap();
+        output = Some(solved);
+        muscles.step_world(world).unwrap();
+        world.step();
+    }
+    output.expect("at least one frame")
+}
+
+/// A goal stiffness from the middle of joint `j`'s window at `angles` (N m/rad).
+fn mid_window(model: &ArmModel, angles: &[Real], j: usize) -> Real {
+    let [stiff, soft] = model.stiffness_window(angles).unwrap().stiffness[j].unwrap();
+    0.5 * (stiff + soft)
+}
+
+#[test]
+fn a_synced_controller_holds_what_is_left_of_an_arm_whose_forearm_is_despawned() {
+    for policy in [MissingBodyPolicy::Skip, MissingBodyPolicy::Remove] {
+        let (mut world, mut muscles, arm) = game_arm_of(JointKind::Impulse);
+        muscles.set_missing_body_policy(policy);
+        for &body in &arm.bodies {
+            *world.bodies[body].activation_mut() = RigidBodyActivation::cannot_sleep();
+        }
+        let model = ArmModel::new(&world, &muscles, &arm.joints, &arm.muscles).unwrap();
+        let pose = [-0.1, 0.3];
+        let goals = [
+            (pose[0], mid_window(&model, &pose, 0)),
+            (pose[1], mid_window(&model, &pose, 1)),
+        ];
+        let mut controller = GoalController::new(model);
+        hold(&mut world, &mut muscles, &mut controller, &goals, 5.0);
+        despawn(&mut world, arm.bodies[1]);
+        // The shoulder alone: its goal stiffness from its own window now.
+        let upper = ArmModel::new(&world, &muscles, &arm.joints[..1], &arm.muscles[..2]).unwrap();
+        let goals = [(pose[0], mid_window(&upper, &pose[..1], 0)), goals[1]];
+        let output = hold(&mut world, &mut muscles, &mut controller, &goals, 10.0);
+        assert!(output.reachable, "{policy:?}: {output:?}");
+        // Activations in the whole arm's order; the forearm's muscles get none.
+        assert_eq!(output.activations.len(), 4);
+        assert_eq!(&output.activations[2..], &[0.0, 0.0]);
+        assert_eq!(controller.model().joint_count(), 1);
+        let shoulder = controller.model().joint_angles(&world)[0];
+        assert!(
+            (shoulder - pose[0]).abs() < 1e-5,
+            "{policy:?}: shoulder at {shoulder} rad against {}",
+            pose[0]
+        );
+    }
+}
+
+#[test]
+fn a_synced_controller_reads_the_worlds_gravity_and_says_when_the_root_is_gone() {
+    let (mut world, mut muscles, arm) = game_arm_of(JointKind::Impulse);
+    for &body in &arm.bodies {
+        *world.bodies[body].activation_mut() = RigidBodyActivation::cannot_sleep();
+    }
+    let model = ArmModel::new(&world, &muscles, &arm.joints, &arm.muscles).unwrap();
+    let mut controller = GoalController::new(model);
+    // The goals' stiffness from the window under the gravity the arm will have.
+    world.gravity = Vector::new(0.0, -3.0);
+    assert!(!controller.sync(&world, &muscles).unwrap());
+    assert_eq!(controller.model().gravity(), world.gravity);
+    let pose = [0.2, -0.3];
+    let model = controller.model();
+    let goals = [
+        (pose[0], mid_window(model, &pose, 0)),
+        (pose[1], mid_window(model, &pose, 1)),
+    ];
+    hold(&mut world, &mut muscles, &mut controller, &goals, 10.0);
+    for (angle, goal) in controller.model().joint_angles(&world).iter().zip(pose) {
+        assert!((angle - goal).abs() < 1e-5, "{angle} rad against {goal}");
+    }
+    despawn(&mut world, arm.base);
+    let error = controller.sync(&world, &muscles).unwrap_err();
+    assert!(matches!(error, ModelError::MissingRoot), "{error}");
+    assert!(error.to_string().contains("root"), "{error}");
 }

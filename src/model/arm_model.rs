@@ -40,6 +40,16 @@ pub(crate) struct ModelMuscle {
     pub(crate) max_activation: Real,
 }
 
+/// The joints and muscles of an [`ArmModel`] that are still whole in the world, as indices in
+/// the model's order (see [`ArmModel::refresh`]).
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct WholeParts {
+    /// The whole joints.
+    pub joints: Vec<usize>,
+    /// The whole muscles.
+    pub muscles: Vec<usize>,
+}
+
 /// The static model of an arm in a world: revolute joints (impulse or multibody) forming a tree
 /// on one fixed or kinematic root, the bodies' masses and centres of mass as Rapier has them,
 /// the world's gravity, and the muscles' paths and constants. Read once; ask it at any pose.
@@ -62,6 +72,8 @@ pub(crate) struct ModelMuscle {
 pub struct ArmModel {
     pub(super) root: RigidBodyHandle,
     root_pose: Pose,
+    /// Read by [`Self::on_moving_root`]: [`Self::follow_root`] is meaningful.
+    moving_root: bool,
     gravity: Vector,
     pub(super) joints: Vec<ModelJoint>,
     /// Joint indices, parents before children.
@@ -188,6 +200,7 @@ impl ArmModel {
         let mut arm = Self {
             root,
             root_pose: *root_body.position(),
+            moving_root,
             gravity: world.gravity,
             joints: model,
             order,
@@ -232,6 +245,79 @@ impl ArmModel {
                 Ok((Some(joint), a.local_point))
             })
             .collect()
+    }
+
+    /// Takes what the world can change between frames: its gravity and, for an arm on a moving
+    /// root, the root's pose. Returns which of the model's joints and muscles are still whole in
+    /// `world` and `muscles` (indices in the model's order), or `None` when all are.
+    ///
+    /// A joint is whole while it and its child body are in the world and its parent joint is
+    /// whole; a muscle while it is in the set and every body it attaches to is the root or a
+    /// whole joint's child.
+    pub fn refresh(
+        &mut self,
+        world: &PhysicsWorld,
+        muscles: &MuscleSet,
+    ) -> Result<Option<WholeParts>, ModelError> {
+        let root = world.bodies.get(self.root).ok_or(ModelError::MissingRoot)?;
+        if self.moving_root {
+            self.root_pose = *root.position();
+        }
+        self.gravity = world.gravity;
+        let mut whole = vec![false; self.joints.len()];
+        for &j in &self.order {
+            let joint = &self.joints[j];
+            let parent_body = joint.parent.map_or(self.root, |p| self.joints[p].child);
+            let parent_whole = joint.parent.is_none_or(|p| whole[p]);
+            whole[j] = parent_whole
+                && world.bodies.contains(joint.child)
+                && read_joint(world, joint.handle, j)
+                    .is_ok_and(|(body1, body2, _)| body1 == parent_body && body2 == joint.child);
+        }
+        let muscle_whole = |muscle: &ModelMuscle| {
+            muscles.get(muscle.handle).is_some()
+                && muscle
+                    .points
+                    .iter()
+                    .all(|(body, _)| body.is_none_or(|j| whole[j]))
+        };
+        if whole.iter().all(|&w| w) && self.muscles.iter().all(muscle_whole) {
+            return Ok(None);
+        }
+        let joints = (0..whole.len()).filter(|&j| whole[j]).collect();
+        let kept = (0..self.muscles.len()).filter(|&k| muscle_whole(&self.muscles[k]));
+        Ok(Some(WholeParts {
+            joints,
+            muscles: kept.collect(),
+        }))
+    }
+
+    /// The model read again from the world with only the joints and muscles of `parts`
+    /// (indices in this model's order), e.g. those [`Self::refresh`] found whole.
+    pub fn with_parts(
+        &self,
+        world: &PhysicsWorld,
+        muscles: &MuscleSet,
+        parts: &WholeParts,
+    ) -> Result<Self, ModelError> {
+        let joint = |j: &usize| self.joints.get(*j).map(|joint| joint.handle);
+        let joints: Option<Vec<JointHandle>> = parts.joints.iter().map(joint).collect();
+        let muscle = |k: &usize| self.muscles.get(*k).map(|muscle| muscle.handle);
+        let arm_muscles: Option<Vec<MuscleHandle>> = parts.muscles.iter().map(muscle).collect();
+        let (Some(joints), Some(arm_muscles)) = (joints, arm_muscles) else {
+            return Err(ModelError::WrongCount {
+                what: "parts (an index beyond the model's joints or muscles)",
+                got: parts.joints.len() + parts.muscles.len(),
+                expected: self.joint_count() + self.muscle_count(),
+            });
+        };
+        Self::read(world, muscles, &joints, &arm_muscles, self.moving_root)
+    }
+
+    /// The joints' handles, in the model's joint order.
+    #[must_use]
+    pub fn joint_handles(&self) -> Vec<JointHandle> {
+        self.joints.iter().map(|j| j.handle).collect()
     }
 
     /// The number of joints.

@@ -37,7 +37,7 @@ pub enum ModelError {
     #[error("an arm model needs at least one joint")]
     NoJoints,
     /// The root body is not in the world.
-    #[error("the arm's root body is not in the world")]
+    #[error("the arm's root body is not in the world (was it removed?): a model needs the body its joints hang on")]
     MissingRoot,
     /// The root body moves by itself.
     #[error("the arm's root body is dynamic; the static model needs a fixed or kinematic root (ArmModel::on_moving_root models an arm on a root at rest)")]

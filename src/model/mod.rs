@@ -20,7 +20,7 @@ mod length_range;
 mod state;
 
 pub use crate::muscle::THRESHOLD_TOLERANCE_N;
-pub use arm_model::ArmModel;
+pub use arm_model::{ArmModel, WholeParts};
 pub use error::ModelError;
 pub use geometry::PathGeometry;
 pub(crate) use state::{steady_affine, steady_muscle};

@@ -84,9 +84,8 @@ impl GoalDrive {
         arm: &ArmHandles,
         dt: Real,
     ) -> Result<(), SceneError> {
-        let model = self.controller.model_mut();
-        model.follow_root(world)?;
-        let angles = model.joint_angles(world);
+        self.controller.sync(world, muscles)?;
+        let angles = self.controller.model().joint_angles(world);
         // The integral only takes out the small static error near the goal (integrating a
         // transient winds it up), and fades while the goal is out of reach.
         for ((correction, goal), angle) in self.correction.iter_mut().zip(&self.goals).zip(angles) {
