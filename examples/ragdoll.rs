@@ -5,8 +5,9 @@
 //!
 //! The controller's static model is the world's: the arms rest at their goals with no loop of
 //! the example's own (impulse joints included: see `rapier_muscles::actuation` on their motors).
-//! Prints the tracking error each second and exits with status 1 if the error at rest is not
-//! below 1e-5 rad.
+//! The controller's `sync` keeps each arm awake until it is within 1e-5 rad of its goal
+//! (`GOAL_REST_TOLERANCE_RAD`); there it sleeps. Prints the tracking error each second and exits
+//! with status 1 if the error at rest is not below 1e-5 rad.
 //!
 //! `cargo run --release --example ragdoll`
 #![allow(clippy::unnecessary_cast)] // casts are needed in the f32 build
@@ -49,11 +50,6 @@ fn main() -> ExitCode {
             .origin(Vector::new(1.5 * i as Real, 0.0))
             .build(&mut world, &mut muscles)
             .expect("the preset arm builds");
-        // Awake: Rapier's sleep stops an arm's slow last approach to its goal (about 1e-3 rad
-        // short), as it would any motion slower than its thresholds.
-        for &body in &arm.bodies {
-            *world.bodies[body].activation_mut() = RigidBodyActivation::cannot_sleep();
-        }
         let model = ArmModel::new(&world, &muscles, &arm.joints, &arm.muscles)
             .expect("the arm is a chain from a fixed body");
         players.push(GoalController::new(model));
@@ -70,7 +66,7 @@ fn main() -> ExitCode {
             let wanted = goals(t, i);
             // The world's gravity, and what is left of the arm if a limb was despawned.
             controller
-                .sync(&world, &muscles)
+                .sync(&mut world, &mut muscles)
                 .expect("the arm's root stays");
             let angles = controller.model().joint_angles(&world);
             for j in 0..2 {

@@ -10,10 +10,11 @@
 //! slack muscles taken out. The pose is the goal, so nothing is iterated over angles: the answer
 //! is exact for the static model, and the arm rests at the goal wherever that rest is stable.
 
-use crate::math::{na, Real};
+use crate::math::{na, within, Real};
 use crate::model::{steady_affine, steady_muscle};
 use crate::model::{ArmModel, ModelError, PathGeometry};
 use crate::muscle::MuscleSet;
+use crate::rapier::dynamics::RigidBody;
 use crate::rapier::pipeline::PhysicsWorld;
 
 /// The controller's answer for one set of goals.
@@ -63,7 +64,15 @@ pub struct GoalController {
     /// Where the model's joints and muscles are in the arm as first read, once
     /// [`Self::sync`] dropped some (`None` while the model is the whole arm).
     parts: Option<ArmParts>,
+    /// The last solve's goal angles (the model's joints, rad), if it reached them.
+    reached_goal: Option<Vec<Real>>,
+    /// The arm's bodies are marked held at rest in the muscle set ([`MuscleSet::set_at_rest`]).
+    at_rest: bool,
 }
+
+/// How far from a reached goal, rad, [`GoalController::sync`] keeps an arm awake: above the
+/// rest's rounding in either precision (1e-13 rad in f64, 2e-6 in f32 on impulse joints).
+pub const GOAL_REST_TOLERANCE_RAD: Real = 1e-5;
 
 /// The model's joints and muscles as indices into the arm the controller was made for.
 #[derive(Clone, Debug)]
@@ -85,6 +94,8 @@ impl GoalController {
             held,
             off,
             parts: None,
+            reached_goal: None,
+            at_rest: false,
         }
     }
 
@@ -118,9 +129,72 @@ impl GoalController {
     /// the arm the controller was made for; a dropped joint's goal is not used, a dropped
     /// muscle's activation is 0.
     ///
+    /// It also keeps the arm awake while the last solve's goals are reachable and the arm is
+    /// more than [`GOAL_REST_TOLERANCE_RAD`] from them: Rapier puts a body to sleep once it has
+    /// moved slower than its threshold for `time_until_sleep`, and the last of an approach to a
+    /// goal is that slow. At its goal the arm sleeps (the muscles leave a sleeping arm at rest
+    /// asleep), and anything that wakes it (a hit, a new goal) gets it back to its goal.
+    ///
     /// Errors: [`ModelError::MissingRoot`] once the arm's root is gone, [`ModelError::NoJoints`]
     /// once no joint of the arm is left.
-    pub fn sync(&mut self, world: &PhysicsWorld, muscles: &MuscleSet) -> Result<bool, ModelError> {
+    pub fn sync(
+        &mut self,
+        world: &mut PhysicsWorld,
+        muscles: &mut MuscleSet,
+    ) -> Result<bool, ModelError> {
+        let dropped = self.sync_parts(world, muscles)?;
+        let at_rest = self.keep_awake_off_goal(world);
+        if at_rest != self.at_rest {
+            for body in self.model.child_bodies().chain([self.model.root]) {
+                muscles.set_at_rest(body, at_rest);
+            }
+            self.at_rest = at_rest;
+        }
+        Ok(dropped)
+    }
+
+    /// Wakes the arm's bodies that sleep, or would at the next step, while the arm is off a
+    /// reached goal (see [`Self::sync`]); returns whether the arm rests at its goal (as last
+    /// found when it was about to doze off).
+    fn keep_awake_off_goal(&self, world: &mut PhysicsWorld) -> bool {
+        let Some(goal) = &self.reached_goal else {
+            return false;
+        };
+        let dt = world.integration_parameters.dt;
+        let dozing = |body: &RigidBody| {
+            let activation = body.activation();
+            activation.sleeping
+                || activation.time_since_can_sleep + dt >= activation.time_until_sleep
+        };
+        let bodies = &world.bodies;
+        if !self
+            .model
+            .child_bodies()
+            .any(|h| bodies.get(h).is_some_and(dozing))
+        {
+            return self.at_rest;
+        }
+        let angles = self.model.joint_angles(world);
+        let off = angles
+            .iter()
+            .zip(goal)
+            .any(|(angle, goal)| !within(angle - goal, GOAL_REST_TOLERANCE_RAD));
+        if off {
+            for handle in self.model.child_bodies() {
+                if let Some(body) = world.bodies.get_mut(handle) {
+                    body.wake_up(true);
+                }
+            }
+        }
+        !off
+    }
+
+    /// The structural part of [`Self::sync`]: drops what is gone, returns `true` if it did.
+    fn sync_parts(
+        &mut self,
+        world: &PhysicsWorld,
+        muscles: &MuscleSet,
+    ) -> Result<bool, ModelError> {
         let Some(whole) = self.model.refresh(world, muscles)? else {
             return Ok(false);
         };
@@ -136,6 +210,7 @@ impl GoalController {
         parts.muscles = whole.muscles.iter().map(|&k| parts.muscles[k]).collect();
         self.off = whole.muscles.iter().map(|&k| self.off[k]).collect();
         self.held = vec![None; whole.muscles.len()];
+        self.reached_goal = None;
         self.model = model;
         Ok(true)
     }
@@ -199,11 +274,14 @@ impl GoalController {
             .iter()
             .zip(&self.off)
             .all(|(h, &off)| off || h.is_none());
-        if warm.reachable || cold {
-            return Ok(warm);
-        }
-        self.held.iter_mut().for_each(|h| *h = None);
-        Ok(self.solve_at(&geometry, goals))
+        let output = if warm.reachable || cold {
+            warm
+        } else {
+            self.held.iter_mut().for_each(|h| *h = None);
+            self.solve_at(&geometry, goals)
+        };
+        self.reached_goal = output.reachable.then_some(angles);
+        Ok(output)
     }
 
     /// [`Self::solve`] at the goal pose's geometry, from the held bounds `self.held`.

@@ -38,6 +38,12 @@ pub(crate) fn all_finite<const N: usize>(values: [Real; N]) -> bool {
     values.iter().fold(0.0, |sum, &v| sum + 0.0 * v) == 0.0
 }
 
+/// `true` if `|value| <= tolerance`; `false` for NaN (a NaN is never within a tolerance).
+#[inline]
+pub(crate) fn within(value: Real, tolerance: Real) -> bool {
+    value.abs() <= tolerance
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

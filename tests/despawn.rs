@@ -196,7 +196,7 @@ fn a_synced_controller_reads_the_worlds_gravity_and_says_when_the_root_is_gone()
     let mut controller = GoalController::new(model);
     // The goals' stiffness from the window under the gravity the arm will have.
     world.gravity = Vector::new(0.0, -3.0);
-    assert!(!controller.sync(&world, &muscles).unwrap());
+    assert!(!controller.sync(&mut world, &mut muscles).unwrap());
     assert_eq!(controller.model().gravity(), world.gravity);
     let pose = [0.2, -0.3];
     let model = controller.model();
@@ -209,7 +209,7 @@ fn a_synced_controller_reads_the_worlds_gravity_and_says_when_the_root_is_gone()
         assert!((angle - goal).abs() < 1e-5, "{angle} rad against {goal}");
     }
     despawn(&mut world, arm.base);
-    let error = controller.sync(&world, &muscles).unwrap_err();
+    let error = controller.sync(&mut world, &mut muscles).unwrap_err();
     assert!(matches!(error, ModelError::MissingRoot), "{error}");
     assert!(error.to_string().contains("root"), "{error}");
 }

@@ -1,10 +1,15 @@
 //! Sleep: a sleeping arm wakes when its muscles start to pull, through joint-space and
-//! world-space paths alike.
+//! world-space paths alike; an arm held by a synced goal controller sleeps at its goal, stays
+//! asleep, and after a hit comes back and sleeps again.
 #![allow(clippy::unnecessary_cast)] // casts are needed in the f32 build
 
 mod common;
+use common::game::game_arm_of;
 use common::joints::{explicit_set, step_muscles_in};
+use rapier_muscles::arm::JointKind;
+use rapier_muscles::control::{GoalController, GOAL_REST_TOLERANCE_RAD};
 use rapier_muscles::math::{Real, Vector};
+use rapier_muscles::model::ArmModel;
 use rapier_muscles::muscle::{MuscleBuilder, MuscleHandle, MuscleSet};
 use rapier_muscles::rapier::prelude::*;
 
@@ -182,5 +187,94 @@ fn a_sleeping_arm_wakes_for_a_joint_space_and_for_a_world_space_muscle() {
             .zip(&start)
             .any(|(&link, start)| (world.bodies[link].rotation().angle() - start).abs() > 1e-3);
         assert!(moved, "muscle {pulling}: the arm moved");
+    }
+}
+
+/// One frame of the game arm held at `goals` by a synced controller; `true` if both limbs sleep
+/// after it.
+fn held_frame(
+    world: &mut PhysicsWorld,
+    muscles: &mut MuscleSet,
+    controller: &mut GoalController,
+    goals: &[(Real, Real)],
+    limbs: &[RigidBodyHandle],
+) -> bool {
+    controller.sync(world, muscles).unwrap();
+    let output = controller.solve(goals).unwrap();
+    assert!(output.reachable, "{output:?}");
+    controller.apply(&output, muscles).unwrap();
+    muscles.step_world(world).unwrap();
+    world.step();
+    limbs.iter().all(|&b| world.bodies[b].is_sleeping())
+}
+
+#[test]
+fn a_held_ragdoll_arm_sleeps_at_its_goal_and_comes_back_to_it_after_a_hit() {
+    for kind in [JointKind::Impulse, JointKind::Multibody] {
+        let (mut world, mut muscles, arm) = game_arm_of(kind);
+        let model = ArmModel::new(&world, &muscles, &arm.joints, &arm.muscles).unwrap();
+        let pose = [0.3, -0.4];
+        let window = model.stiffness_window(&pose).unwrap();
+        let goals: Vec<(Real, Real)> = (0..2)
+            .map(|j| {
+                let [stiff, soft] = window.stiffness[j].unwrap();
+                (pose[j], 0.5 * (stiff + soft))
+            })
+            .collect();
+        let mut controller = GoalController::new(model);
+        let error = |controller: &GoalController, world: &PhysicsWorld| {
+            let angles = controller.model().joint_angles(world);
+            (0..2)
+                .map(|j| (angles[j] - pose[j]).abs())
+                .fold(0.0, Real::max)
+        };
+        let frame = |world: &mut PhysicsWorld, muscles: &mut MuscleSet, c: &mut _| {
+            held_frame(world, muscles, c, &goals, &arm.bodies)
+        };
+        // It falls asleep once, at its goal, and stays asleep.
+        let mut asleep_since = None;
+        for n in 0..60 * 30 {
+            let asleep = frame(&mut world, &mut muscles, &mut controller);
+            match (asleep, asleep_since) {
+                (true, None) => asleep_since = Some(n),
+                (false, Some(since)) => panic!("{kind:?}: asleep at frame {since}, awake at {n}"),
+                _ => {}
+            }
+        }
+        let since = asleep_since.unwrap_or_else(|| panic!("{kind:?}: never asleep"));
+        let at_rest = error(&controller, &world);
+        assert!(
+            at_rest <= GOAL_REST_TOLERANCE_RAD,
+            "{kind:?}: {at_rest} rad"
+        );
+        assert!(since < 60 * 20, "{kind:?}: asleep only at frame {since}");
+        // Woken with nothing changed, it barely moves and sleeps again at its goal.
+        for &body in &arm.bodies {
+            world.bodies[body].wake_up(true);
+        }
+        let mut moved: Real = 0.0;
+        for _ in 0..60 * 3 {
+            frame(&mut world, &mut muscles, &mut controller);
+            moved = moved.max((error(&controller, &world) - at_rest).abs());
+        }
+        assert!(
+            moved <= GOAL_REST_TOLERANCE_RAD,
+            "{kind:?}: woken, it twitched by {moved} rad"
+        );
+        assert!(frame(&mut world, &mut muscles, &mut controller), "{kind:?}");
+        // A hit wakes it; it is back within 1e-2 rad in 3 s and asleep at its goal again.
+        world.bodies[arm.bodies[1]].apply_impulse(Vector::new(0.0, 5.0), true);
+        let mut woke = false;
+        for n in 0..60 * 30 {
+            woke |= !frame(&mut world, &mut muscles, &mut controller);
+            if n == 60 * 3 {
+                let back = error(&controller, &world);
+                assert!(back < 1e-2, "{kind:?}: {back} rad 3 s after the hit");
+            }
+        }
+        assert!(woke, "{kind:?}: the hit did not wake it");
+        assert!(frame(&mut world, &mut muscles, &mut controller), "{kind:?}");
+        let again = error(&controller, &world);
+        assert!(again <= GOAL_REST_TOLERANCE_RAD, "{kind:?}: {again} rad");
     }
 }

@@ -28,6 +28,15 @@ pub(super) struct BodyLoad {
     /// A muscle evaluated in world space attaches to it: its pose and motion are read.
     #[serde(skip)]
     pub(super) world_space: bool,
+    /// Held at rest by its owner ([`crate::muscle::MuscleSet::set_at_rest`]): while it sleeps,
+    /// the muscles wake it only for a change that would move a joint's rest by more than
+    /// [`super::SLEEPING_REST_TOLERANCE_RAD`] (otherwise for any change).
+    #[serde(default)]
+    pub(super) at_rest: bool,
+    /// The body's linear (m/s) and angular (rad/s) velocity at the last step it was awake:
+    /// what Rapier zeroes when it puts the body to sleep.
+    #[serde(skip)]
+    pub(super) awake_velocity: (Vector, Real),
 }
 
 /// What a step read of a body.
@@ -39,6 +48,9 @@ pub(super) struct BodyNow {
     pub(super) dynamic: bool,
     /// The body sleeps.
     pub(super) sleeping: bool,
+    /// The body slept at the last step and is awake now: the step gives it back its
+    /// `awake_velocity` on top of what woke it.
+    pub(super) woke: bool,
     /// The body's additional solver iterations (Rapier's extra substeps for it).
     pub(super) extra_substeps: usize,
     /// The body's pose and motion (read for loads a world-space path uses).
@@ -105,14 +117,24 @@ impl BodyLoad {
         let Some(body) = bodies.get(handle) else {
             return;
         };
-        self.now.present = true;
-        self.now.dynamic = body.is_dynamic();
-        self.now.sleeping = body.is_sleeping();
-        self.now.extra_substeps = body.additional_solver_iterations();
         let link = (!body.is_fixed())
             .then(|| multibodies.rigid_body_link(handle))
             .flatten()
             .copied();
+        self.now.present = true;
+        self.now.dynamic = body.is_dynamic();
+        let slept = self.now.sleeping;
+        self.now.sleeping = body.is_sleeping();
+        self.now.woke = slept && !self.now.sleeping && link.is_none();
+        if !self.now.sleeping {
+            let (linear, angular) = self.awake_velocity;
+            self.awake_velocity = if self.now.woke {
+                (body.linvel() + linear, body.angvel() + angular)
+            } else {
+                (body.linvel(), body.angvel())
+            };
+        }
+        self.now.extra_substeps = body.additional_solver_iterations();
         if self.world_space {
             let multibody = link.and_then(|l| multibodies.get_multibody(l.multibody));
             let twist = path::body_twist_in(body, multibody.zip(link.map(|l| l.id)));
@@ -134,6 +156,15 @@ pub(super) fn write_loads(loads: &mut Vec<BodyLoad>, bodies: &mut RigidBodySet) 
     let mut any_dropped = false;
     for load in loads.iter_mut() {
         let Some(handle) = load.body else { continue };
+        if load.now.woke && load.now.dynamic {
+            // Rapier zeroed the body's velocity when it fell asleep; at rest on impulse joints
+            // the solver's velocities are not zero, so starting from zero would jolt the arm.
+            if let Some(body) = bodies.get_mut(handle) {
+                let (linear, angular) = load.awake_velocity;
+                body.set_linvel(linear, false);
+                body.set_angvel(angular, false);
+            }
+        }
         if load.now.present && !load.now.dynamic {
             // Forces on fixed or kinematic bodies do nothing: never touch them.
             continue;

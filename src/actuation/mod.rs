@@ -83,6 +83,21 @@ pub(crate) use motors::SolverSteps;
 use route::{MuscleRoute, Route, StepPoint};
 use serde::{Deserialize, Serialize};
 use springs::{drive_multibody, JointLoad};
+/// The largest change of a joint's rest angle (a motor's or a spring's), rad, that leaves a
+/// sleeping arm held at rest asleep: what the tensions still settle by once Rapier finds the
+/// bodies at rest.
+const SLEEPING_REST_TOLERANCE_RAD: Real = 1e-5;
+
+/// How a body sleeps, as the writers of its joints see it.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Sleep {
+    Awake,
+    /// Asleep: any change of its muscles' forces wakes it.
+    Asleep,
+    /// Asleep and held at rest: only a change that moves a rest wakes it.
+    AtRest,
+}
+
 /// Which Rapier input the muscle forces are written to (see the module docs).
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
@@ -410,8 +425,13 @@ impl Actuation {
         if let Some(impulse_joints) = impulse_joints {
             let loads = &self.loads;
             let read = |slot: usize| {
-                let now = loads.get(slot).filter(|l| l.now.present)?.now;
-                Some((now.sleeping, now.extra_substeps))
+                let load = loads.get(slot).filter(|l| l.now.present)?;
+                let sleep = match (load.now.sleeping, load.at_rest) {
+                    (false, _) => Sleep::Awake,
+                    (true, false) => Sleep::Asleep,
+                    (true, true) => Sleep::AtRest,
+                };
+                Some((sleep, load.now.extra_substeps))
             };
             self.impulse.write(solver, read, impulse_joints);
             for (slot, torque) in self.impulse.remainders() {
@@ -452,6 +472,15 @@ impl Actuation {
             .iter()
             .find(|j| j.body == body && j.axis == axis)
             .map(|j| j.user_spring)
+    }
+
+    /// Marks `body`'s load as held at rest (see [`BodyLoad::at_rest`]), or not.
+    pub(crate) fn set_at_rest(&mut self, body: RigidBodyHandle, at_rest: bool) {
+        for load in &mut self.loads {
+            if load.body == Some(body) {
+                load.at_rest = at_rest;
+            }
+        }
     }
 
     pub(crate) fn forget_applied_forces(&mut self, body: RigidBodyHandle) {

@@ -42,7 +42,8 @@
 //! the joint). The muscles take such a joint back at a later plan, once its motor is gone.
 
 use super::hinge_path::{Hinge, HingePath, JointSums};
-use crate::math::{all_finite, Real, Vector};
+use super::{Sleep, SLEEPING_REST_TOLERANCE_RAD};
+use crate::math::{all_finite, within, Real, Vector};
 use crate::path::MovingFrame;
 use crate::rapier::dynamics::{
     GenericJoint, ImpulseJointHandle, ImpulseJointSet, JointAxesMask, JointAxis, JointMotor,
@@ -265,7 +266,7 @@ impl ImpulseDrive {
     pub(crate) fn write(
         &mut self,
         solver: SolverSteps,
-        read: impl Fn(usize) -> Option<(bool, usize)>,
+        read: impl Fn(usize) -> Option<(Sleep, usize)>,
         impulse_joints: &mut ImpulseJointSet,
     ) {
         let dt_secs = solver.dt_secs;
@@ -275,11 +276,12 @@ impl ImpulseDrive {
         for (entry, joint) in self.joints.iter_mut().enumerate() {
             joint.remainder = 0.0;
             let JointSums { tau, stiffness } = self.sums.get(entry).copied().unwrap_or_default();
-            let (Some((asleep1, extra1)), Some((asleep2, extra2))) =
+            let (Some((sleep1, extra1)), Some((sleep2, extra2))) =
                 (read(joint.slots.0), read(joint.slots.1))
             else {
                 continue;
             };
+            let (asleep1, asleep2) = (sleep1 != Sleep::Awake, sleep2 != Sleep::Awake);
             let relative = self.relative.get(entry).copied().flatten();
             let frame = relative.map(|(frame, _)| frame);
             let current = impulse_joints.get(joint.handle).map(|j| &j.data);
@@ -306,8 +308,13 @@ impl ImpulseDrive {
                 }
                 continue;
             }
-            // Waking goes through a hash set in Rapier: only when a body sleeps.
+            // Waking goes through a hash set in Rapier: only when a body sleeps (and for an arm
+            // held at rest, only for a motor that would move the joint).
             let wake = asleep1 || asleep2;
+            let at_rest = sleep1 != Sleep::Asleep && sleep2 != Sleep::Asleep;
+            if wake && at_rest && !moves_rest(joint.written.as_ref(), motor.as_ref(), dt_secs) {
+                continue;
+            }
             let Some(target) = impulse_joints.get_mut(joint.handle, wake) else {
                 continue;
             };
@@ -466,6 +473,19 @@ fn drift_rate(now: Real, last: Real) -> Real {
 /// The motor that carries a joint's sums (torque `tau`, N m, and stiffness, N m/rad) over a
 /// step of `dt_secs` on a joint whose reported rate drifts by `drift` (rad/s) from its motion,
 /// and the constant torque it cannot carry (N m).
+/// `true` if motor `new` would hold the joint at a rest more than
+/// [`super::SLEEPING_REST_TOLERANCE_RAD`] from `old`'s (or one of them is none): the motor's rest is
+/// `tau / k` from the joint's angle, `dt target_vel` with the drift held.
+fn moves_rest(old: Option<&JointMotor>, new: Option<&JointMotor>, dt_secs: Real) -> bool {
+    match (old, new) {
+        (Some(old), Some(new)) => !within(
+            dt_secs * (new.target_vel - old.target_vel),
+            SLEEPING_REST_TOLERANCE_RAD,
+        ),
+        _ => true,
+    }
+}
+
 fn motor_for(tau: Real, stiffness: Real, dt_secs: Real, drift: Real) -> (Option<JointMotor>, Real) {
     let damping = stiffness * dt_secs;
     let target_vel = tau / damping + drift;

@@ -3,8 +3,8 @@
 
 use super::body_load::BodyLoad;
 use super::joint_plan::PlannedMultibody;
-use super::DrivenStep;
-use crate::math::{all_finite, Real, Vector};
+use super::{DrivenStep, SLEEPING_REST_TOLERANCE_RAD};
+use crate::math::{all_finite, within, Real, Vector};
 use crate::rapier::dynamics::{Multibody, MultibodyJoint, RigidBodyHandle, RigidBodySet};
 use serde::{Deserialize, Serialize};
 
@@ -43,10 +43,11 @@ pub(super) fn drive_multibody(
     joints: &mut Vec<JointLoad>,
     bodies: &mut RigidBodySet,
 ) {
-    let mut asleep = false;
+    let (mut asleep, mut at_rest) = (false, true);
     for &(slot, link_id) in &planned.loads {
         let load = &loads[slot];
         asleep |= load.now.sleeping;
+        at_rest &= load.at_rest;
         if load.force == Vector::ZERO && load.torque == 0.0 {
             continue;
         }
@@ -57,7 +58,7 @@ pub(super) fn drive_multibody(
             sum.tau += column[0] * force.x + column[1] * force.y + column[2] * torque;
         }
     }
-    let mut changed = false;
+    let (mut changed, mut moved) = (false, false);
     for (planned_dof, joint_slot) in planned.dofs.iter().zip(&mut step.joints) {
         let sum = step.sums.get(planned_dof.dof).copied().unwrap_or_default();
         let tau = sum.tau;
@@ -82,11 +83,17 @@ pub(super) fn drive_multibody(
             }
         };
         let joint = &mut joints[slot];
+        let rest_before = joint.written_spring.1;
         changed |= tau != joint.applied;
         write_spring(&mut link.joint, joint, tau, stiffness);
+        moved |= !within(
+            joint.written_spring.1 - rest_before,
+            SLEEPING_REST_TOLERANCE_RAD,
+        );
     }
-    if asleep && changed {
-        // Rapier does not wake a body for a spring change: wake the multibody's links.
+    if asleep && (moved || (changed && !at_rest)) {
+        // Rapier does not wake a body for a spring change: wake the multibody's links (not
+        // for a change that leaves a sleeping arm at rest).
         for &(slot, _) in &planned.loads {
             if let Some(body) = loads[slot].body.and_then(|h| bodies.get_mut(h)) {
                 body.wake_up(true);

@@ -70,7 +70,7 @@ pub struct WholeParts {
 /// ```
 #[derive(Clone, Debug)]
 pub struct ArmModel {
-    pub(super) root: RigidBodyHandle,
+    pub(crate) root: RigidBodyHandle,
     root_pose: Pose,
     /// Read by [`Self::on_moving_root`]: [`Self::follow_root`] is meaningful.
     moving_root: bool,
@@ -312,6 +312,11 @@ impl ArmModel {
             });
         };
         Self::read(world, muscles, &joints, &arm_muscles, self.moving_root)
+    }
+
+    /// Each joint's child body, in the model's joint order.
+    pub fn child_bodies(&self) -> impl Iterator<Item = RigidBodyHandle> + '_ {
+        self.joints.iter().map(|j| j.child)
     }
 
     /// The joints' handles, in the model's joint order.

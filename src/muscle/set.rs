@@ -374,6 +374,15 @@ impl MuscleSet {
         self.actuation.channel()
     }
 
+    /// Says whether `body` is held at rest where its owner wants it (a goal controller at its
+    /// goal does this through [`crate::control::GoalController::sync`]). While such a body
+    /// sleeps, the muscles wake it only for a change that would move a joint's rest by more
+    /// than 1e-5 rad; any other sleeping body is woken by any change of its muscles' forces, so
+    /// that Rapier's sleep does not stop an arm on its slow last approach to a rest.
+    pub fn set_at_rest(&mut self, body: RigidBodyHandle, at_rest: bool) {
+        self.actuation.set_at_rest(body, at_rest);
+    }
+
     /// Chooses where the muscle forces go from the next [`Self::step`] on; what the set wrote
     /// through the other channel is withdrawn then.
     pub fn set_force_channel(&mut self, channel: ForceChannel) {
