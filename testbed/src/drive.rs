@@ -1,5 +1,5 @@
-//! What sets an arm's activations each frame: held values, or goals through a controller with a
-//! small integral on the angle error.
+//! What sets an arm's activations each frame: held values, or goals through a controller (the
+//! library's, with no loop of the demo's own).
 
 use crate::error::SceneError;
 use rapier_muscles::analysis::pps::PpsController;
@@ -18,11 +18,6 @@ pub enum Method {
     Pps,
 }
 
-/// The largest correction of a goal angle by the integral, rad, and the angle error within
-/// which it integrates.
-const MAX_CORRECTION_RAD: Real = 0.1;
-const INTEGRATE_WITHIN_RAD: Real = 0.05;
-
 /// Goals per joint turned into activations every frame.
 #[derive(Clone, Debug)]
 pub struct GoalDrive {
@@ -30,33 +25,21 @@ pub struct GoalDrive {
     pub goals: Vec<(Real, Real)>,
     /// Which controller turns them into activations.
     pub method: Method,
-    /// Gain of the integral on each joint's angle error, 1/s (0: none). Impulse joints give a
-    /// little under load, which the static model does not know (see the `ragdoll` example).
-    pub integral_per_s: Real,
     /// The last solve: every goal met by the static model (PPS: no activation clamped).
     pub reachable: bool,
     controller: GoalController,
     pps: PpsController,
-    correction: Vec<Real>,
 }
 
 impl GoalDrive {
     /// A drive holding `goals` with the inverse, or `method`.
-    pub fn new(
-        controller: GoalController,
-        pps: PpsController,
-        goals: Vec<(Real, Real)>,
-        integral_per_s: Real,
-    ) -> Self {
-        let joints = goals.len();
+    pub fn new(controller: GoalController, pps: PpsController, goals: Vec<(Real, Real)>) -> Self {
         Self {
             goals,
             method: Method::Inverse,
-            integral_per_s,
             reachable: true,
             controller,
             pps,
-            correction: vec![0.0; joints],
         }
     }
 
@@ -66,51 +49,24 @@ impl GoalDrive {
         &self.pps
     }
 
-    /// Per joint: the angle the arm is commanded to after the integral's correction, rad.
-    #[must_use]
-    pub fn commanded_angles(&self) -> Vec<Real> {
-        self.goals
-            .iter()
-            .zip(&self.correction)
-            .map(|(g, c)| g.0 + c)
-            .collect()
-    }
-
-    /// Sets the activations of `muscles` for this frame from the goals and the arm's angles.
+    /// Sets the activations of `muscles` for this frame from the goals (the controller synced
+    /// with the world first: its gravity, root and sleep).
     pub(crate) fn drive(
         &mut self,
-        world: &PhysicsWorld,
+        world: &mut PhysicsWorld,
         muscles: &mut MuscleSet,
         arm: &ArmHandles,
-        dt: Real,
     ) -> Result<(), SceneError> {
         self.controller.sync(world, muscles)?;
-        let angles = self.controller.model().joint_angles(world);
-        // The integral only takes out the small static error near the goal (integrating a
-        // transient winds it up), and fades while the goal is out of reach.
-        for ((correction, goal), angle) in self.correction.iter_mut().zip(&self.goals).zip(angles) {
-            let error = goal.0 - angle;
-            if !self.reachable {
-                *correction *= 1.0 - (self.integral_per_s * dt).min(1.0);
-            } else if error.abs() < INTEGRATE_WITHIN_RAD {
-                *correction += self.integral_per_s * error * dt;
-                *correction = correction.clamp(-MAX_CORRECTION_RAD, MAX_CORRECTION_RAD);
-            }
-        }
-        let commanded: Vec<(Real, Real)> = self
-            .goals
-            .iter()
-            .zip(&self.correction)
-            .map(|(g, c)| (g.0 + c, g.1))
-            .collect();
+        let goals = &self.goals;
         match self.method {
             Method::Inverse => {
-                let output = self.controller.solve(&commanded)?;
+                let output = self.controller.solve(goals)?;
                 self.reachable = output.reachable;
                 self.controller.apply(&output, muscles)?;
             }
             Method::Pps => {
-                let command = self.pps.apply(&commanded, muscles, &arm.muscles)?;
+                let command = self.pps.apply(goals, muscles, &arm.muscles)?;
                 self.reachable = command.clamped_count() == 0;
             }
         }

@@ -118,7 +118,7 @@ impl Scene {
                     if let Some(script) = self.script {
                         goal.goals = script(self.time_s, index, goal.goals.len());
                     }
-                    goal.drive(&self.world, &mut self.muscles, &arm.arm, dt)?;
+                    goal.drive(&mut self.world, &mut self.muscles, &arm.arm)?;
                 }
             }
         }

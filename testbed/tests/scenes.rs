@@ -167,7 +167,7 @@ fn the_crowd_sways_after_its_goals() {
     assert_eq!(muscle_polylines(&scene).len(), 400);
     // The arms are overdamped (the muscles' dashpots) and follow the swaying goal (amplitudes
     // 0.1 and 0.4 rad, period 10 s) about 1 s behind: the error stays below 1.2 s x the
-    // goal's largest speed, plus what the integral has not yet taken out.
+    // goal's largest speed, plus a margin.
     let omega = std::f64::consts::TAU as Real / 10.0;
     let bounds = [1.2 * omega * 0.1 + 0.02, 1.2 * omega * 0.4 + 0.02];
     for (i, arm) in scene.arms.iter().enumerate() {

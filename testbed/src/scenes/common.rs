@@ -19,8 +19,6 @@ use std::cell::RefCell;
 /// Limb mass of the game scenes, kg, and the muscle strength that carries it (x the paper's).
 pub(super) const GAME_LIMB_KG: Real = 0.96;
 pub(super) const GAME_STRENGTH: Real = 300.0;
-/// Integral gain on the angle error for impulse-jointed arms, 1/s (see [`GoalDrive`]).
-pub(super) const IMPULSE_INTEGRAL_PER_S: Real = 4.0;
 
 /// Goal stiffness of the base and outer joints, N m/rad.
 pub(super) const GAME_STIFFNESS: [Real; 2] = [-20.0, -16.0];
@@ -112,17 +110,11 @@ pub(super) fn calibrated_pps(
 }
 
 /// A goal drive for the arm: the inverse of its model, and `pps`.
-pub(super) fn goal_drive(
-    model: &ArmModel,
-    pps: PpsController,
-    goals: Vec<(Real, Real)>,
-    integral_per_s: Real,
-) -> Drive {
+pub(super) fn goal_drive(model: &ArmModel, pps: PpsController, goals: Vec<(Real, Real)>) -> Drive {
     Drive::Goal(Box::new(GoalDrive::new(
         GoalController::new(model.clone()),
         pps,
         goals,
-        integral_per_s,
     )))
 }
 

@@ -2,7 +2,6 @@
 
 use super::common::{
     add_arm, calibrated_pps, empty, game_spec, goal_drive, GAME_STIFFNESS, GAME_STRENGTH,
-    IMPULSE_INTEGRAL_PER_S,
 };
 use crate::error::SceneError;
 use crate::scene::{Scene, Script, View};
@@ -45,7 +44,7 @@ pub(super) fn crowd() -> Result<Scene, SceneError> {
                 Some(pps) => pps.clone(),
                 None => pps.insert(calibrated_pps(model, spec)?).clone(),
             };
-            Ok(goal_drive(model, pps, goals, IMPULSE_INTEGRAL_PER_S))
+            Ok(goal_drive(model, pps, goals))
         })?;
     }
     Ok(scene)

@@ -24,7 +24,6 @@ pub(super) fn goal_control() -> Result<Scene, SceneError> {
             model,
             calibrated_pps(model, spec)?,
             vec![(0.2, GAME_STIFFNESS[0]), (0.0, GAME_STIFFNESS[1])],
-            0.0,
         ))
     })?;
     Ok(scene)
