@@ -47,7 +47,9 @@ pub const CONTROL_TOLERANCE: Real = if cfg!(feature = "f64") { 1e-9 } else { 1e-
 /// let arm = ArmBuilder::new(two_dof()).joint_kind(JointKind::Impulse).build(&mut world, &mut muscles).unwrap();
 /// let model = ArmModel::new(&world, &muscles, &arm.joints, &arm.muscles).unwrap();
 /// let mut controller = GoalController::new(model);
-/// // Each frame: goals in, activations out (the nearest within the bounds if unreachable).
+/// // Each frame: synced with the world, goals in, activations out (the nearest within the
+/// // bounds if unreachable).
+/// controller.sync(&mut world, &mut muscles).unwrap();
 /// let output = controller.solve(&[(-0.8, -8.0), (-0.3, -6.0)]).unwrap();
 /// controller.apply(&output, &mut muscles).unwrap();
 /// muscles.step_world(&mut world).unwrap();

@@ -18,6 +18,8 @@
 //! let model = ArmModel::new(&world, &muscles, &arm.joints, &arm.muscles).unwrap();
 //! let mut controller = GoalController::new(model);
 //! for _ in 0..60 {
+//!     // The world's gravity, a despawned limb, sleep at the goal; then goals to activations.
+//!     controller.sync(&mut world, &mut muscles).unwrap();
 //!     let output = controller.solve(&[(0.3, -3.0), (-0.2, -2.0)]).unwrap();
 //!     controller.apply(&output, &mut muscles).unwrap();
 //!     muscles.step_world(&mut world).unwrap(); // muscles first, then the physics
