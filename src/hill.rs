@@ -191,6 +191,12 @@ pub(crate) struct HillStep {
 }
 
 impl HillStep {
+    /// `true` if these are the constants of `params` over `dt_secs`.
+    #[inline]
+    pub(crate) fn fits(&self, params: HillParams, dt_secs: Real) -> bool {
+        self.dt_secs == dt_secs && self.params == params
+    }
+
     /// The step of `params` over `dt_secs`.
     #[must_use]
     pub fn new(params: HillParams, dt_secs: Real) -> Self {
@@ -206,13 +212,6 @@ impl HillStep {
             decay_m1,
             taut_slope_n_per_m: d_dv / dt_secs,
         }
-    }
-
-    /// The time step, s.
-    #[inline]
-    #[must_use]
-    pub fn dt_secs(&self) -> Real {
-        self.dt_secs
     }
 
     /// The tension at the end of the step (see [`HillParams::step_tension`]).

@@ -70,6 +70,7 @@ mod springs;
 
 pub(crate) use hinge_path::is_revolute;
 
+use crate::hill::HillStep;
 use crate::math::{cross, Real, Vector};
 use crate::path::{sample_moving_points, Attachment, MovingFrame, PathSample};
 use crate::rapier::dynamics::{
@@ -212,6 +213,7 @@ impl Actuation {
             self.routes.push(MuscleRoute {
                 points,
                 route: Route::BodyForces,
+                hill_step: None,
             });
         }
     }
@@ -537,7 +539,7 @@ impl MusclePass<'_, '_> {
     pub(crate) fn drive(
         &mut self,
         index: usize,
-        advance: impl FnOnce((Real, Real), bool) -> (Real, Real),
+        advance: impl FnOnce((Real, Real), bool, &mut Option<HillStep>) -> (Real, Real),
     ) -> bool {
         let Actuation {
             loads,
@@ -585,7 +587,7 @@ impl MusclePass<'_, '_> {
         let Some((spindle, implicit)) = sampled else {
             return false;
         };
-        let (tension, slope) = advance(spindle, implicit);
+        let (tension, slope) = advance(spindle, implicit, &mut muscle.hill_step);
         if tension == 0.0 {
             // A slack muscle adds nothing, its slope included.
             return true;

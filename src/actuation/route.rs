@@ -2,6 +2,7 @@
 //! of its path.
 
 use super::hinge_path::HingePath;
+use crate::hill::HillStep;
 use crate::math::Vector;
 use crate::path::PathSample;
 
@@ -40,6 +41,9 @@ pub(crate) struct StepPoint {
 pub(crate) struct MuscleRoute {
     pub(crate) points: Vec<StepPoint>,
     pub(crate) route: Route,
+    /// The linear model's step constants for the last `(params, dt)` (the step's one cache:
+    /// see BENCHMARKS.md), made again when either changes.
+    pub(crate) hill_step: Option<HillStep>,
 }
 
 impl MuscleRoute {

@@ -32,7 +32,7 @@ pub use model::{MuscleModel, SteadyMuscle, THRESHOLD_TOLERANCE_N};
 pub use set::{MissingBodyPolicy, MuscleSet};
 
 use crate::error::{MuscleError, ParameterError};
-use crate::hill::{HillParams, HillStep};
+use crate::hill::HillParams;
 use crate::math::{is_finite_vector, Real, Vector};
 use crate::mujoco::MujocoMuscle;
 use crate::path;
@@ -81,10 +81,6 @@ pub struct Muscle {
     tension: Real,
     spindle: Spindle,
     attachments: Vec<Attachment>,
-    /// The last step's Hill constants, reused while `dt` and `params` stay (the one cache of the
-    /// step: see BENCHMARKS.md).
-    #[serde(skip)]
-    hill_step: Option<HillStep>,
     /// The start of the last step of an implicitly coupled muscle: its tension is made again
     /// from it with the length change the step really had.
     #[serde(default)]
@@ -125,7 +121,6 @@ impl Muscle {
             .and_then(|()| check_model_fits(&model, self.max_activation))
             .map_err(|source| self.parameter_error(source))?;
         self.model = model;
-        self.hill_step = None;
         self.step_start = None;
         Ok(())
     }
@@ -539,7 +534,6 @@ impl MuscleBuilder {
                 lengthening_velocity: 0.0,
             },
             attachments: self.attachments,
-            hill_step: None,
             step_start: None,
             sampled_step_secs: None,
         };

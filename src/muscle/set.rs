@@ -224,8 +224,8 @@ impl MuscleSet {
         self.missing.clear();
         let mut pass = self.actuation.pass(multibodies, impulse_joints.is_some());
         for (route, (index, muscle)) in self.muscles.iter_mut().enumerate() {
-            let driven = pass.drive(route, |spindle, implicit| {
-                muscle.advance(spindle, dt_secs, implicit)
+            let driven = pass.drive(route, |spindle, implicit, hill_step| {
+                muscle.advance(spindle, dt_secs, implicit, hill_step)
             });
             if !driven {
                 muscle.lose_body();

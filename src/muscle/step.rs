@@ -2,7 +2,7 @@
 //! route adds for the step (see the stepping contract in [`crate::muscle`]).
 
 use super::{Muscle, MuscleModel, Spindle, StepStart};
-use crate::hill::{HillParams, HillStep};
+use crate::hill::HillStep;
 use crate::math::{all_finite, Real};
 
 impl Muscle {
@@ -16,6 +16,7 @@ impl Muscle {
         (length_m, bodies_velocity): (Real, Real),
         dt_secs: Real,
         implicit: bool,
+        hill_step: &mut Option<HillStep>,
     ) -> (Real, Real) {
         self.spindle = self.spindle_at(length_m, bodies_velocity);
         let rate = self.spindle.lengthening_velocity;
@@ -24,7 +25,11 @@ impl Muscle {
         let lengthening_velocity = if implicit { rate } else { bodies_velocity };
         match self.model {
             MuscleModel::Linear(params) => {
-                let slope = self.advance_linear(params, dt_secs, implicit, bodies_velocity);
+                let hill = match hill_step {
+                    Some(step) if step.fits(params, dt_secs) => step,
+                    _ => &*hill_step.insert(HillStep::new(params, dt_secs)),
+                };
+                let slope = self.advance_linear(hill, dt_secs, implicit, bodies_velocity);
                 (self.tension, slope)
             }
             MuscleModel::Mujoco(ref muscle) => {
@@ -72,21 +77,17 @@ impl Muscle {
         }
     }
 
-    /// The linear model's step (see [`Self::advance`]): the new tension is `self.tension`, the
-    /// slope is returned.
+    /// The linear model's step with its constants `hill` (see [`Self::advance`]): the new
+    /// tension is `self.tension`, the slope is returned.
     #[inline]
     fn advance_linear(
         &mut self,
-        params: HillParams,
+        hill: &HillStep,
         dt_secs: Real,
         implicit: bool,
         velocity: Real,
     ) -> Real {
         self.act = self.activation;
-        let hill = match &self.hill_step {
-            Some(step) if step.dt_secs() == dt_secs => step,
-            _ => &*self.hill_step.insert(HillStep::new(params, dt_secs)),
-        };
         let stretch = self.spindle.length_m - self.rest_length_m;
         let (tension, slope) = if implicit {
             // The last step's tension as the motion really went: the solver moved the joints
