@@ -1,7 +1,7 @@
 //! Criterion benchmarks of game worlds: `game/{impulse,multibody}_arms_100/{muscles,muscle_step,torques,interleaved}`
 //! (100 two-link arms with colliders under gravity on a ground, 400 muscles with activations that
-//! change every frame, in Rapier's default loop) and `controller/inverse/two_dof` (one goal
-//! solve of a warm controller).
+//! change every frame, in Rapier's default loop), `controller/inverse/two_dof` (one goal
+//! solve of a warm controller) and `controller/inverse/two_dof_held` (the same goals again).
 //!
 //! - `muscles`: the muscle step, then the physics step.
 //! - `torques`: the same world driven by hand-written joint torques (a PD pair of body torques per
@@ -127,6 +127,11 @@ fn controller(c: &mut Criterion) {
             let goals = [(0.15 + 0.05 * t.sin(), -25.0), (-0.3, -18.0)];
             black_box(controller.solve(&goals).unwrap())
         })
+    });
+    // Goals held for many frames (a game's pose changes every second or so): the last answer.
+    group.bench_function(BenchmarkId::new("inverse", "two_dof_held"), |b| {
+        let goals = [(0.15, -25.0), (-0.3, -18.0)];
+        b.iter(|| black_box(controller.solve(black_box(&goals)).unwrap()))
     });
     group.finish();
 }

@@ -70,6 +70,9 @@ pub struct GoalController {
     reached_goal: Option<Vec<Real>>,
     /// The arm's bodies are marked held at rest in the muscle set ([`MuscleSet::set_at_rest`]).
     at_rest: bool,
+    /// The last solve: the model's revision, its goals and its answer (the same goals on the
+    /// same model have the same answer).
+    last: Option<(u64, Vec<(Real, Real)>, ControlOutput)>,
 }
 
 /// How far from a reached goal, rad, [`GoalController::sync`] keeps an arm awake: above the
@@ -98,6 +101,7 @@ impl GoalController {
             parts: None,
             reached_goal: None,
             at_rest: false,
+            last: None,
         }
     }
 
@@ -120,6 +124,7 @@ impl GoalController {
 
     /// The arm's model, to move it with its root ([`ArmModel::follow_root`]).
     pub fn model_mut(&mut self) -> &mut ArmModel {
+        self.last = None;
         &mut self.model
     }
 
@@ -213,6 +218,7 @@ impl GoalController {
         self.off = whole.muscles.iter().map(|&k| self.off[k]).collect();
         self.held = vec![None; whole.muscles.len()];
         self.reached_goal = None;
+        self.last = None;
         self.model = model;
         Ok(true)
     }
@@ -250,8 +256,36 @@ impl GoalController {
         Ok(output)
     }
 
-    /// [`Self::solve`] with a goal per joint of the model.
+    /// [`Self::solve`] with a goal per joint of the model: the last answer again if the goals
+    /// and the model's revision are the last solve's (a game's goals hold for many frames).
     fn solve_model(&mut self, goals: &[(Real, Real)]) -> Result<ControlOutput, ModelError> {
+        let revision = self.model.revision();
+        if let Some((_, _, output)) = self
+            .last
+            .as_ref()
+            .filter(|(r, last, _)| *r == revision && last.as_slice() == goals)
+        {
+            return Ok(output.clone());
+        }
+        let output = self.solve_anew(goals)?;
+        match &mut self.last {
+            // In place: a game whose goals move every frame allocates nothing more.
+            Some((last_revision, last_goals, last_output)) => {
+                *last_revision = revision;
+                last_goals.clear();
+                last_goals.extend_from_slice(goals);
+                last_output.activations.clone_from(&output.activations);
+                last_output.reachable = output.reachable;
+                last_output.torque_residual_nm = output.torque_residual_nm;
+                last_output.stiffness_residual_nm_per_rad = output.stiffness_residual_nm_per_rad;
+            }
+            None => self.last = Some((revision, goals.to_vec(), output.clone())),
+        }
+        Ok(output)
+    }
+
+    /// [`Self::solve_model`] without the last answer.
+    fn solve_anew(&mut self, goals: &[(Real, Real)]) -> Result<ControlOutput, ModelError> {
         let n = self.model.joint_count();
         if goals.len() != n {
             return Err(ModelError::WrongCount {

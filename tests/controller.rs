@@ -279,3 +279,43 @@ fn a_rest_held_at_every_limit_is_stable_with_no_free_direction() {
     // Pushed into the upper limit: a positive static torque there.
     assert!(rest.torques_nm[0] > 0.0);
 }
+
+#[test]
+fn the_same_goals_on_the_same_arm_get_the_last_answer_and_a_new_gravity_a_new_one() {
+    let (mut world, mut muscles, arm) = game_arm_of(JointKind::Impulse);
+    let model = ArmModel::new(&world, &muscles, &arm.joints, &arm.muscles).unwrap();
+    let pose = [0.15, -0.3];
+    let window = model.stiffness_window(&pose).unwrap();
+    let mid = |j: usize| {
+        let [stiff, soft] = window.stiffness[j].unwrap();
+        (pose[j], 0.5 * (stiff + soft))
+    };
+    let goals = [mid(0), mid(1)];
+    let mut controller = GoalController::new(model);
+    let first = controller.solve(&goals).unwrap();
+    assert!(first.reachable, "{first:?}");
+    assert_eq!(controller.solve(&goals).unwrap(), first);
+    // The answer is the goals' own: a controller that solves them afresh agrees.
+    let mut fresh = GoalController::new(controller.model().clone());
+    assert_eq!(fresh.solve(&goals).unwrap(), first);
+    // A new gravity in the world, read by sync: a new answer, the one a model read under that
+    // gravity gives.
+    world.gravity = Vector::new(0.0, -5.0);
+    controller.sync(&mut world, &mut muscles).unwrap();
+    let lighter = controller.solve(&goals).unwrap();
+    let model = ArmModel::new(&world, &muscles, &arm.joints, &arm.muscles).unwrap();
+    let expected = GoalController::new(model).solve(&goals).unwrap();
+    for (a, b) in lighter.activations.iter().zip(&expected.activations) {
+        assert!((a - b).abs() <= 1e-9 * 300.0, "{lighter:?} vs {expected:?}");
+    }
+    let moved: Real = lighter
+        .activations
+        .iter()
+        .zip(&first.activations)
+        .map(|(a, b)| (a - b).abs())
+        .fold(0.0, Real::max);
+    assert!(
+        moved > 1.0,
+        "the answer did not follow the gravity: {moved} N"
+    );
+}

@@ -74,6 +74,8 @@ pub struct ArmModel {
     root_pose: Pose,
     /// Read by [`Self::on_moving_root`]: [`Self::follow_root`] is meaningful.
     moving_root: bool,
+    /// Changes whenever the root's pose or the gravity does (answers for one revision hold).
+    revision: u64,
     gravity: Vector,
     pub(super) joints: Vec<ModelJoint>,
     /// Joint indices, parents before children.
@@ -120,8 +122,22 @@ impl ArmModel {
     /// Takes the root body's pose from `world` (for an arm on a moving root).
     pub fn follow_root(&mut self, world: &PhysicsWorld) -> Result<(), ModelError> {
         let root = world.bodies.get(self.root).ok_or(ModelError::MissingRoot)?;
-        self.root_pose = *root.position();
+        self.set_root_pose(*root.position());
         Ok(())
+    }
+
+    fn set_root_pose(&mut self, pose: Pose) {
+        if pose != self.root_pose {
+            self.root_pose = pose;
+            self.revision += 1;
+        }
+    }
+
+    /// A number that changes whenever the root's pose or the gravity does: answers computed
+    /// for one revision (and the same inputs) hold.
+    #[must_use]
+    pub fn revision(&self) -> u64 {
+        self.revision
     }
 
     /// The gravity the model weighs the bodies with, m/s^2 (the world's when read).
@@ -132,7 +148,10 @@ impl ArmModel {
 
     /// Sets the gravity, m/s^2 (e.g. after the game changed its world's).
     pub fn set_gravity(&mut self, gravity: Vector) {
-        self.gravity = gravity;
+        if gravity != self.gravity {
+            self.gravity = gravity;
+            self.revision += 1;
+        }
     }
 
     fn read(
@@ -201,6 +220,7 @@ impl ArmModel {
             root,
             root_pose: *root_body.position(),
             moving_root,
+            revision: 0,
             gravity: world.gravity,
             joints: model,
             order,
@@ -261,9 +281,9 @@ impl ArmModel {
     ) -> Result<Option<WholeParts>, ModelError> {
         let root = world.bodies.get(self.root).ok_or(ModelError::MissingRoot)?;
         if self.moving_root {
-            self.root_pose = *root.position();
+            self.set_root_pose(*root.position());
         }
-        self.gravity = world.gravity;
+        self.set_gravity(world.gravity);
         let mut whole = vec![false; self.joints.len()];
         for &j in &self.order {
             let joint = &self.joints[j];
