@@ -70,9 +70,16 @@ pub struct GoalController {
     reached_goal: Option<Vec<Real>>,
     /// The arm's bodies are marked held at rest in the muscle set ([`MuscleSet::set_at_rest`]).
     at_rest: bool,
-    /// The last solve: the model's revision, its goals and its answer (the same goals on the
-    /// same model have the same answer).
-    last: Option<(u64, Vec<(Real, Real)>, ControlOutput)>,
+    /// The last solve (the same goals on the same model have the same answer).
+    last: Option<LastSolve>,
+}
+
+/// A solve: the model's revision, the goals (the model's joints) and the answer.
+#[derive(Clone, Debug)]
+struct LastSolve {
+    revision: u64,
+    goals: Vec<(Real, Real)>,
+    output: ControlOutput,
 }
 
 /// How far from a reached goal, rad, [`GoalController::sync`] keeps an arm awake: above the
@@ -260,26 +267,32 @@ impl GoalController {
     /// and the model's revision are the last solve's (a game's goals hold for many frames).
     fn solve_model(&mut self, goals: &[(Real, Real)]) -> Result<ControlOutput, ModelError> {
         let revision = self.model.revision();
-        if let Some((_, _, output)) = self
+        if let Some(last) = self
             .last
             .as_ref()
-            .filter(|(r, last, _)| *r == revision && last.as_slice() == goals)
+            .filter(|l| l.revision == revision && l.goals.as_slice() == goals)
         {
-            return Ok(output.clone());
+            return Ok(last.output.clone());
         }
         let output = self.solve_anew(goals)?;
         match &mut self.last {
             // In place: a game whose goals move every frame allocates nothing more.
-            Some((last_revision, last_goals, last_output)) => {
-                *last_revision = revision;
-                last_goals.clear();
-                last_goals.extend_from_slice(goals);
-                last_output.activations.clone_from(&output.activations);
-                last_output.reachable = output.reachable;
-                last_output.torque_residual_nm = output.torque_residual_nm;
-                last_output.stiffness_residual_nm_per_rad = output.stiffness_residual_nm_per_rad;
+            Some(last) => {
+                last.revision = revision;
+                last.goals.clear();
+                last.goals.extend_from_slice(goals);
+                last.output.activations.clone_from(&output.activations);
+                last.output.reachable = output.reachable;
+                last.output.torque_residual_nm = output.torque_residual_nm;
+                last.output.stiffness_residual_nm_per_rad = output.stiffness_residual_nm_per_rad;
             }
-            None => self.last = Some((revision, goals.to_vec(), output.clone())),
+            None => {
+                self.last = Some(LastSolve {
+                    revision,
+                    goals: goals.to_vec(),
+                    output: output.clone(),
+                })
+            }
         }
         Ok(output)
     }
