@@ -54,6 +54,19 @@ fn insert_muscle_on_base(world: &PhysicsWorld, muscles: &mut MuscleSet, arm: &Ar
     muscles.insert(on_base);
 }
 
+/// Neither joint holds a motor, and its motor slot is Rapier's default.
+fn assert_no_motors(world: &PhysicsWorld, arm: &ArmHandles) {
+    for joint in 0..2 {
+        assert_eq!(
+            motor(world, arm, joint),
+            None,
+            "joint {joint} keeps a motor"
+        );
+        let data = &world.impulse_joints.get(handle(arm, joint)).unwrap().data;
+        assert_eq!(data.motors[JointAxis::AngX as usize], JointMotor::default());
+    }
+}
+
 fn frames(world: &mut PhysicsWorld, muscles: &mut MuscleSet, n: usize) {
     for _ in 0..n {
         muscles.step_world(world).unwrap();
@@ -81,15 +94,7 @@ fn each_joint_holds_a_velocity_motor_that_goes_with_its_muscles() {
         muscles.remove(m);
     }
     frames(&mut world, &mut muscles, 1);
-    for joint in 0..2 {
-        assert_eq!(
-            motor(&world, &arm, joint),
-            None,
-            "joint {joint} keeps a motor"
-        );
-        let data = &world.impulse_joints.get(handle(&arm, joint)).unwrap().data;
-        assert_eq!(data.motors[JointAxis::AngX as usize], JointMotor::default());
-    }
+    assert_no_motors(&world, &arm);
 }
 
 #[test]
@@ -401,13 +406,7 @@ fn the_body_channel_takes_impulse_joints_muscles_off_their_motors_and_back() {
     assert!(motor(&world, &arm, 0).is_some());
     muscles.set_force_channel(ForceChannel::BodyForces);
     frames(&mut world, &mut muscles, 1);
-    for joint in 0..2 {
-        assert_eq!(
-            motor(&world, &arm, joint),
-            None,
-            "joint {joint} keeps a motor"
-        );
-    }
+    assert_no_motors(&world, &arm);
     // The muscles pull on the bodies, as the body channel says.
     for &body in &arm.bodies {
         let pushed = &world.bodies[body];
