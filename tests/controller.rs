@@ -9,7 +9,7 @@ use common::game::game_arm_of;
 use rapier_muscles::analysis::inverse::{inverse, InverseSettings};
 use rapier_muscles::analysis::{solve_equilibrium, SolverSettings, Stability};
 use rapier_muscles::arm::{preset, ArmBuilder, ArmHandles, JointHandle, JointKind, Rig};
-use rapier_muscles::control::GoalController;
+use rapier_muscles::control::{GoalController, GOAL_REST_TOLERANCE_RAD};
 use rapier_muscles::math::{Real, Vector};
 use rapier_muscles::model::{ArmModel, ModelError};
 use rapier_muscles::muscle::MuscleSet;
@@ -318,4 +318,52 @@ fn the_same_goals_on_the_same_arm_get_the_last_answer_and_a_new_gravity_a_new_on
         moved > 1.0,
         "the answer did not follow the gravity: {moved} N"
     );
+}
+
+#[test]
+fn a_synced_controller_holds_every_stably_held_pose_of_a_grid_on_both_joint_kinds() {
+    // The +-1.2 rad grid (7 x 7 poses), goals from the middle of each pose's stiffness window,
+    // Rapier's defaults, sleep allowed; 60 s from the zero pose (the slowest pose needs about
+    // 40). The arm sleeps within the sync's 1e-5 rad of its goal, give or take a frame of its
+    // last approach (measured: 1.1e-5 rad at worst, both joint kinds, f64 and f32).
+    for kind in [JointKind::Impulse, JointKind::Multibody] {
+        let (mut held, mut worst): (usize, Real) = (0, 0.0);
+        for i in 0..7 {
+            for k in 0..7 {
+                let pose = [-1.2 + 0.4 * i as Real, -1.2 + 0.4 * k as Real];
+                let (mut world, mut muscles, arm) = game_arm_of(kind);
+                let model = ArmModel::new(&world, &muscles, &arm.joints, &arm.muscles).unwrap();
+                let window = model.stiffness_window(&pose).unwrap();
+                if !window.held_stably() {
+                    continue;
+                }
+                let goals: Vec<(Real, Real)> = (0..2)
+                    .map(|j| {
+                        let [stiff, soft] = window.stiffness[j].unwrap();
+                        (pose[j], 0.5 * (stiff + soft))
+                    })
+                    .collect();
+                let mut controller = GoalController::new(model);
+                for _ in 0..60 * 60 {
+                    controller.sync(&mut world, &mut muscles).unwrap();
+                    let output = controller.solve(&goals).unwrap();
+                    controller.apply(&output, &mut muscles).unwrap();
+                    muscles.step_world(&mut world).unwrap();
+                    world.step();
+                }
+                let angles = controller.model().joint_angles(&world);
+                let error = (0..2)
+                    .map(|j| (angles[j] - pose[j]).abs())
+                    .fold(0.0, Real::max);
+                worst = worst.max(error);
+                held += 1;
+            }
+        }
+        eprintln!("{kind:?}: {held} poses held stably, worst error {worst:.1e} rad");
+        assert_eq!(held, 26, "{kind:?}: the window's stably held poses");
+        assert!(
+            worst <= 2.0 * GOAL_REST_TOLERANCE_RAD,
+            "{kind:?}: {worst} rad"
+        );
+    }
 }
