@@ -5,7 +5,7 @@
 
 mod common;
 
-use common::game::game_arm_of;
+use common::game::{game_arm_of, mid_window_goals};
 use rapier_muscles::analysis::inverse::{inverse, InverseSettings};
 use rapier_muscles::analysis::{solve_equilibrium, SolverSettings, Stability};
 use rapier_muscles::arm::{preset, ArmBuilder, ArmHandles, JointHandle, JointKind, Rig};
@@ -285,12 +285,7 @@ fn the_same_goals_on_the_same_arm_get_the_last_answer_and_a_new_gravity_a_new_on
     let (mut world, mut muscles, arm) = game_arm_of(JointKind::Impulse);
     let model = ArmModel::new(&world, &muscles, &arm.joints, &arm.muscles).unwrap();
     let pose = [0.15, -0.3];
-    let window = model.stiffness_window(&pose).unwrap();
-    let mid = |j: usize| {
-        let [stiff, soft] = window.stiffness[j].unwrap();
-        (pose[j], 0.5 * (stiff + soft))
-    };
-    let goals = [mid(0), mid(1)];
+    let goals = mid_window_goals(&model, &pose).unwrap();
     let mut controller = GoalController::new(model);
     let first = controller.solve(&goals).unwrap();
     assert!(first.reachable, "{first:?}");
@@ -333,16 +328,9 @@ fn a_synced_controller_holds_every_stably_held_pose_of_a_grid_on_both_joint_kind
                 let pose = [-1.2 + 0.4 * i as Real, -1.2 + 0.4 * k as Real];
                 let (mut world, mut muscles, arm) = game_arm_of(kind);
                 let model = ArmModel::new(&world, &muscles, &arm.joints, &arm.muscles).unwrap();
-                let window = model.stiffness_window(&pose).unwrap();
-                if !window.held_stably() {
+                let Some(goals) = mid_window_goals(&model, &pose) else {
                     continue;
-                }
-                let goals: Vec<(Real, Real)> = (0..2)
-                    .map(|j| {
-                        let [stiff, soft] = window.stiffness[j].unwrap();
-                        (pose[j], 0.5 * (stiff + soft))
-                    })
-                    .collect();
+                };
                 let mut controller = GoalController::new(model);
                 for _ in 0..60 * 60 {
                     controller.sync(&mut world, &mut muscles).unwrap();

@@ -4,7 +4,7 @@
 
 mod common;
 
-use common::game::game_arm_of;
+use common::game::{game_arm_of, mid_window_goals};
 use rapier_muscles::arm::{two_dof, ArmBuilder, ArmHandles, JointKind};
 use rapier_muscles::control::{ControlOutput, GoalController};
 use rapier_muscles::error::MuscleError;
@@ -145,12 +145,6 @@ fn hold(
     output.expect("at least one frame")
 }
 
-/// A goal stiffness from the middle of joint `j`'s window at `angles` (N m/rad).
-fn mid_window(model: &ArmModel, angles: &[Real], j: usize) -> Real {
-    let [stiff, soft] = model.stiffness_window(angles).unwrap().stiffness[j].unwrap();
-    0.5 * (stiff + soft)
-}
-
 #[test]
 fn a_synced_controller_holds_what_is_left_of_an_arm_whose_forearm_is_despawned() {
     for policy in [MissingBodyPolicy::Skip, MissingBodyPolicy::Remove] {
@@ -161,16 +155,13 @@ fn a_synced_controller_holds_what_is_left_of_an_arm_whose_forearm_is_despawned()
         }
         let model = ArmModel::new(&world, &muscles, &arm.joints, &arm.muscles).unwrap();
         let pose = [-0.1, 0.3];
-        let goals = [
-            (pose[0], mid_window(&model, &pose, 0)),
-            (pose[1], mid_window(&model, &pose, 1)),
-        ];
+        let goals = mid_window_goals(&model, &pose).unwrap();
         let mut controller = GoalController::new(model);
         hold(&mut world, &mut muscles, &mut controller, &goals, 5.0);
         despawn(&mut world, arm.bodies[1]);
         // The shoulder alone: its goal stiffness from its own window now.
         let upper = ArmModel::new(&world, &muscles, &arm.joints[..1], &arm.muscles[..2]).unwrap();
-        let goals = [(pose[0], mid_window(&upper, &pose[..1], 0)), goals[1]];
+        let goals = [mid_window_goals(&upper, &pose[..1]).unwrap()[0], goals[1]];
         let output = hold(&mut world, &mut muscles, &mut controller, &goals, 10.0);
         assert!(output.reachable, "{policy:?}: {output:?}");
         // Activations in the whole arm's order; the forearm's muscles get none.
@@ -199,11 +190,7 @@ fn a_synced_controller_reads_the_worlds_gravity_and_says_when_the_root_is_gone()
     assert!(!controller.sync(&mut world, &mut muscles).unwrap());
     assert_eq!(controller.model().gravity(), world.gravity);
     let pose = [0.2, -0.3];
-    let model = controller.model();
-    let goals = [
-        (pose[0], mid_window(model, &pose, 0)),
-        (pose[1], mid_window(model, &pose, 1)),
-    ];
+    let goals = mid_window_goals(controller.model(), &pose).unwrap();
     hold(&mut world, &mut muscles, &mut controller, &goals, 10.0);
     for (angle, goal) in controller.model().joint_angles(&world).iter().zip(pose) {
         assert!((angle - goal).abs() < 1e-5, "{angle} rad against {goal}");

@@ -4,7 +4,7 @@
 #![allow(clippy::unnecessary_cast)] // casts are needed in the f32 build
 
 mod common;
-use common::game::game_arm_of;
+use common::game::{game_arm_of, mid_window_goals};
 use common::joints::{explicit_set, step_muscles_in};
 use rapier_muscles::arm::JointKind;
 use rapier_muscles::control::{GoalController, GOAL_REST_TOLERANCE_RAD};
@@ -214,13 +214,7 @@ fn a_held_ragdoll_arm_sleeps_at_its_goal_and_comes_back_to_it_after_a_hit() {
         let (mut world, mut muscles, arm) = game_arm_of(kind);
         let model = ArmModel::new(&world, &muscles, &arm.joints, &arm.muscles).unwrap();
         let pose = [0.3, -0.4];
-        let window = model.stiffness_window(&pose).unwrap();
-        let goals: Vec<(Real, Real)> = (0..2)
-            .map(|j| {
-                let [stiff, soft] = window.stiffness[j].unwrap();
-                (pose[j], 0.5 * (stiff + soft))
-            })
-            .collect();
+        let goals = mid_window_goals(&model, &pose).unwrap();
         let mut controller = GoalController::new(model);
         let error = |controller: &GoalController, world: &PhysicsWorld| {
             let angles = controller.model().joint_angles(world);

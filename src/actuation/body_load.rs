@@ -8,6 +8,21 @@ use crate::rapier::dynamics::{
 };
 use serde::{Deserialize, Serialize};
 
+/// The largest change of a joint's rest angle (a motor's or a spring's), rad, that leaves a
+/// sleeping arm held at rest asleep: what the tensions still settle by once Rapier finds the
+/// bodies at rest.
+pub(super) const SLEEPING_REST_TOLERANCE_RAD: Real = 1e-5;
+
+/// How a body sleeps, as the writers of its joints see it.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub(super) enum Sleep {
+    Awake,
+    /// Asleep: any change of its muscles' forces wakes it.
+    Asleep,
+    /// Asleep and held at rest: only a change that moves a rest wakes it.
+    AtRest,
+}
+
 /// One body the muscles attach to: what the step read of it, what the muscles add to it, and
 /// what the set wrote into it.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
@@ -30,7 +45,7 @@ pub(super) struct BodyLoad {
     pub(super) world_space: bool,
     /// Held at rest by its owner ([`crate::muscle::MuscleSet::set_at_rest`]): while it sleeps,
     /// the muscles wake it only for a change that would move a joint's rest by more than
-    /// [`super::SLEEPING_REST_TOLERANCE_RAD`] (otherwise for any change).
+    /// [`SLEEPING_REST_TOLERANCE_RAD`] (otherwise for any change).
     #[serde(default)]
     pub(super) at_rest: bool,
     /// The body's linear (m/s) and angular (rad/s) velocity at the last step it was awake:

@@ -76,7 +76,7 @@ use crate::path::{sample_moving_points, Attachment, MovingFrame, PathSample};
 use crate::rapier::dynamics::{
     ImpulseJointSet, Multibody, MultibodyJointSet, MultibodyLinkId, RigidBodyHandle, RigidBodySet,
 };
-use body_load::BodyLoad;
+use body_load::{BodyLoad, Sleep};
 use hinge_path::{HingePath, JointSums};
 use joint_plan::{JointPlan, PlannedDof};
 use motors::ImpulseDrive;
@@ -84,21 +84,6 @@ pub(crate) use motors::SolverSteps;
 use route::{MuscleRoute, Route, StepPoint};
 use serde::{Deserialize, Serialize};
 use springs::{drive_multibody, JointLoad};
-/// The largest change of a joint's rest angle (a motor's or a spring's), rad, that leaves a
-/// sleeping arm held at rest asleep: what the tensions still settle by once Rapier finds the
-/// bodies at rest.
-const SLEEPING_REST_TOLERANCE_RAD: Real = 1e-5;
-
-/// How a body sleeps, as the writers of its joints see it.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-enum Sleep {
-    Awake,
-    /// Asleep: any change of its muscles' forces wakes it.
-    Asleep,
-    /// Asleep and held at rest: only a change that moves a rest wakes it.
-    AtRest,
-}
-
 /// Which Rapier input the muscle forces are written to (see the module docs).
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]

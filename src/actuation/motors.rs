@@ -41,8 +41,8 @@
 //! the set did not write; that step's torque goes to the bodies, the next step's paths avoid
 //! the joint). The muscles take such a joint back at a later plan, once its motor is gone.
 
+use super::body_load::{Sleep, SLEEPING_REST_TOLERANCE_RAD};
 use super::hinge_path::{Hinge, HingePath, JointSums};
-use super::{Sleep, SLEEPING_REST_TOLERANCE_RAD};
 use crate::math::{all_finite, within, Real, Vector};
 use crate::path::MovingFrame;
 use crate::rapier::dynamics::{

@@ -2,8 +2,9 @@
 //! generalized force and step stiffness on top of the user's own spring.
 
 use super::body_load::BodyLoad;
+use super::body_load::SLEEPING_REST_TOLERANCE_RAD;
 use super::joint_plan::PlannedMultibody;
-use super::{DrivenStep, SLEEPING_REST_TOLERANCE_RAD};
+use super::DrivenStep;
 use crate::math::{all_finite, within, Real, Vector};
 use crate::rapier::dynamics::{Multibody, MultibodyJoint, RigidBodyHandle, RigidBodySet};
 use serde::{Deserialize, Serialize};

@@ -20,3 +20,16 @@ pub fn game_arm_of(kind: JointKind) -> (PhysicsWorld, MuscleSet, ArmHandles) {
         .unwrap();
     (world, muscles, arm)
 }
+
+/// Goals at `pose` (rad) with each joint's stiffness from the middle of its stiffness window
+/// (N m/rad), or `None` if the muscles cannot hold the pose with every joint restoring.
+pub fn mid_window_goals(
+    model: &rapier_muscles::model::ArmModel,
+    pose: &[rapier_muscles::math::Real],
+) -> Option<Vec<(rapier_muscles::math::Real, rapier_muscles::math::Real)>> {
+    let window = model.stiffness_window(pose).unwrap();
+    pose.iter()
+        .zip(&window.stiffness)
+        .map(|(&angle, range)| range.map(|[stiff, soft]| (angle, 0.5 * (stiff + soft))))
+        .collect()
+}
