@@ -9,7 +9,7 @@
 pub use crate::actuation::{Coupling, ForceChannel};
 pub use crate::analysis::pps::PpsController;
 pub use crate::arm::{ArmBuilder, ArmHandles, JointHandle, JointKind};
-pub use crate::control::{ControlOutput, GoalController};
+pub use crate::control::{ControlOutput, GoalController, JointGoal, Reach, StiffnessGoal};
 pub use crate::error::MuscleError;
 pub use crate::hill::HillParams;
 pub use crate::model::{ArmModel, ModelError};

@@ -3,8 +3,11 @@
 //! At a fixed pose each muscle's steady tension and its slope are affine in its activation (for
 //! either muscle model), so the joint torques and the diagonal stiffness `k_jj` are too. The
 //! activations that hold the pose (every torque zero, gravity included) with every joint
-//! restoring (`k_jj < 0`) form a polytope; `k_jj`'s extremes over it are at its vertices, which
-//! are enumerated exactly (arms of a few muscles per joint: 45 small systems for the 2DOF arm).
+//! restoring (`k_jj < 0`) form a union of polytopes, one per set of slack muscles (a muscle
+//! shortened below its slack length adds nothing until its activation makes it pull, and its
+//! taut slope from there on); `k_jj`'s extremes over each are at its vertices, which are
+//! enumerated exactly (arms of a few muscles per joint: 45 small systems per set for the 2DOF
+//! arm).
 //!
 //! | quantity | meaning | unit |
 //! |---|---|---|
@@ -60,6 +63,16 @@ impl ArmModel {
     /// The window of joint stiffness the muscles can hold `angles_rad` with (see the module
     /// docs): a restoring margin of the solves' rounding keeps `k_jj < 0` strict.
     pub fn stiffness_window(&self, angles_rad: &[Real]) -> Result<StiffnessWindow, ModelError> {
+        self.stiffness_window_within(angles_rad, &self.max_activations())
+    }
+
+    /// [`Self::stiffness_window`] with the activations bounded by `max_activations` (N, the
+    /// model's muscle order, each within `[0, max]`) instead of the muscles' maxima.
+    pub(crate) fn stiffness_window_within(
+        &self,
+        angles_rad: &[Real],
+        max_activations: &[Real],
+    ) -> Result<StiffnessWindow, ModelError> {
         let n = self.joint_count();
         if angles_rad.len() != n {
             return Err(ModelError::WrongCount {
@@ -74,15 +87,28 @@ impl ArmModel {
                 value: angles_rad[index],
             });
         }
-        let programme = Programme::at(self, angles_rad);
-        let balanced = !programme.vertices(false).is_empty();
+        // A muscle that is slack below an activation adds nothing there, not its taut slope:
+        // the held activations are a union of polytopes, one per set of slack muscles.
+        let taut = Programme::at(self, angles_rad, max_activations, &[]);
+        let can_slack: Vec<usize> = (0..taut.low.len())
+            .filter(|&i| taut.low[i] > 0.0 && taut.low[i] < taut.high[i])
+            .collect();
+        let mut balanced = false;
         let mut stiffness: Vec<Option<[Real; 2]>> = vec![None; n];
-        for a in programme.vertices(true) {
-            for (j, window) in stiffness.iter_mut().enumerate() {
-                let k = programme.stiffness_at(j, &a) as Real;
-                let [low, high] = window.get_or_insert([k, k]);
-                *low = low.min(k);
-                *high = high.max(k);
+        for set in 0..1usize << can_slack.len() {
+            let slack: Vec<usize> = (0..can_slack.len())
+                .filter(|b| set >> b & 1 == 1)
+                .map(|b| can_slack[b])
+                .collect();
+            let programme = Programme::at(self, angles_rad, max_activations, &slack);
+            balanced = balanced || !programme.vertices(false).is_empty();
+            for a in programme.vertices(true) {
+                for (j, window) in stiffness.iter_mut().enumerate() {
+                    let k = programme.stiffness_at(j, &a) as Real;
+                    let [low, high] = window.get_or_insert([k, k]);
+                    *low = low.min(k);
+                    *high = high.max(k);
+                }
             }
         }
         Ok(StiffnessWindow {
@@ -157,13 +183,15 @@ struct Programme {
 }
 
 impl Programme {
-    fn at(model: &ArmModel, angles: &[Real]) -> Self {
+    /// The programme at `angles`, the muscles `slack` lists held slack (at 0, adding
+    /// nothing); the others taut from where they start to pull.
+    fn at(model: &ArmModel, angles: &[Real], max_activations: &[Real], slack: &[usize]) -> Self {
         let (n, m) = (model.joint_count(), model.muscle_count());
         let geometry = model.geometry_with(angles, false);
         let mut t0 = na::DVector::from_fn(n, |j, _| geometry.gravity_torque_nm(j) as f64);
         let mut k0 = na::DVector::from_fn(n, |j, _| geometry.gravity_stiffness(j, j) as f64);
         let (mut t, mut k) = (na::DMatrix::zeros(n, m), na::DMatrix::zeros(n, m));
-        let high: Vec<f64> = model.max_activations().iter().map(|&a| a as f64).collect();
+        let mut high: Vec<f64> = max_activations.iter().map(|&a| a as f64).collect();
         let mut low = vec![0.0; m];
         let mut scale: f64 = t0.iter().chain(k0.iter()).map(|v| v.abs()).sum();
         for (i, muscle) in model.muscles.iter().enumerate() {
@@ -178,7 +206,11 @@ impl Programme {
                 affine.slope_n_per_m as f64,
                 affine.slope_per_activation as f64,
             );
-            // Below the activation where it turns taut a muscle is slack: the same as there.
+            if slack.contains(&i) {
+                high[i] = 0.0;
+                continue;
+            }
+            // Taut from the activation where it starts to pull.
             if t_0 < 0.0 && t_a > 0.0 {
                 low[i] = (-t_0 / t_a).min(high[i]);
             }

@@ -96,6 +96,14 @@ pub enum ModelError {
         /// Its joint.
         index: usize,
     },
+    /// A goal that cannot be asked for (a negative weight, an empty stiffness range).
+    #[error("goal {index}: {reason}")]
+    InvalidGoal {
+        /// Its joint.
+        index: usize,
+        /// What is wrong and what to give instead.
+        reason: String,
+    },
     /// A path whose length does not change over the joint limits (or is not finite): it has
     /// no length range.
     #[error("the path's length is {shortest_m} to {longest_m} m over the joint limits: a muscle needs a path that spans a joint with room to turn (and finite points)")]

@@ -34,6 +34,12 @@ pub struct PathGeometry {
 }
 
 impl PathGeometry {
+    /// The arm's joints.
+    #[must_use]
+    pub fn joint_count(&self) -> usize {
+        self.joints
+    }
+
     /// Muscle `m`'s path length, m.
     #[must_use]
     pub fn length_m(&self, m: usize) -> Real {

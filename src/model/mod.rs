@@ -23,5 +23,5 @@ pub use crate::muscle::THRESHOLD_TOLERANCE_N;
 pub use arm_model::{ArmModel, WholeParts};
 pub use error::ModelError;
 pub use geometry::PathGeometry;
-pub(crate) use state::{steady_affine, steady_muscle};
+pub(crate) use state::steady_affine;
 pub use state::{StaticMuscle, StaticState, Stiffness};
