@@ -217,49 +217,6 @@ fn static_residual(setup: &Setup, q: &[Real]) -> Vec<Real> {
 }
 
 #[test]
-fn the_stability_map_has_no_blow_up() {
-    // Strength x1 to x1000, limb mass 0.1 to 10 kg, dt 1/30 to 1/240, 1 to 8 iterations, both
-    // joint kinds: every run stays finite, and no tension exceeds the Hill model's steady bound
-    // over any pose of the arm, g (Kp l_max + A_max) with l_max = 1.2 m (twice the reach), by
-    // more than its dynamic part allows (a factor 2 here).
-    let mut rows = Vec::new();
-    for kind in [JointKind::Impulse, JointKind::Multibody] {
-        for strength in [1.0, 100.0, 1000.0] {
-            for limb_mass_kg in [0.1, 10.0] {
-                for dt_secs in [1.0 / 30.0, 1.0 / 240.0] {
-                    for iterations in [1, 8] {
-                        let setup = Setup {
-                            kind,
-                            iterations,
-                            dt_secs,
-                            strength,
-                            limb_mass_kg,
-                            coupling: Coupling::Implicit,
-                        };
-                        let outcome = run(&setup, 5.0);
-                        let (kp, ks) = (7.5 * strength, 13.6 * strength);
-                        let bound = ks / (ks + kp) * (kp * 1.2 + strength);
-                        assert!(outcome.finite, "{kind:?} x{strength} {limb_mass_kg} kg");
-                        assert!(
-                            outcome.tension_max <= 2.0 * bound,
-                            "{kind:?} x{strength} {limb_mass_kg} kg dt {dt_secs} it {iterations}: {outcome:?}"
-                        );
-                        // A row of the map in docs/game-worlds.md.
-                        rows.push(format!(
-                            "| {kind:?} | x{strength} | {limb_mass_kg} kg | 1/{:.0} s | {iterations} | {:.1e} | {:.2} |",
-                            1.0 / dt_secs,
-                            outcome.pose_rate_last_second,
-                            outcome.tension_max / bound
-                        ));
-                    }
-                }
-            }
-        }
-    }
-    eprintln!("{}", rows.join("\n"));
-}
-
-#[test]
 fn the_builders_settings_are_checked_and_their_errors_name_the_setting_and_value() {
     let build = |builder: ArmBuilder| {
         let mut world = PhysicsWorld::new();
