@@ -4,6 +4,9 @@
 //! impulse-jointed arm does not.
 #![allow(clippy::unnecessary_cast)] // casts are needed in the f32 build
 
+mod common;
+
+use common::game::{held_arm, Loop as Setup};
 use rapier_muscles::actuation::Coupling;
 use rapier_muscles::arm::{two_dof, ArmBuilder, ArmHandles, JointKind};
 use rapier_muscles::math::Real;
@@ -20,49 +23,16 @@ struct Outcome {
     finite: bool,
 }
 
-struct Setup {
-    kind: JointKind,
-    iterations: usize,
-    dt_secs: Real,
-    strength: Real,
-    limb_mass_kg: Real,
-    coupling: Coupling,
-}
-
-impl Setup {
-    fn game(kind: JointKind, iterations: usize, coupling: Coupling) -> Self {
-        Self {
-            kind,
-            iterations,
-            dt_secs: 1.0 / 60.0,
-            strength: 100.0,
-            limb_mass_kg: 0.96,
-            coupling,
-        }
+/// Rapier's default loop (dt 1/60) on 0.96 kg limbs, muscles x100.
+fn game(kind: JointKind, iterations: usize, coupling: Coupling) -> Setup {
+    Setup {
+        kind,
+        iterations,
+        dt_secs: 1.0 / 60.0,
+        strength: 100.0,
+        limb_mass_kg: 0.96,
+        coupling,
     }
-}
-
-fn build(setup: &Setup) -> (PhysicsWorld, MuscleSet, ArmHandles) {
-    let mut spec = two_dof();
-    for body in &mut spec.bodies {
-        body.mass_kg = setup.limb_mass_kg;
-    }
-    let mut world = PhysicsWorld::new();
-    world.integration_parameters.dt = setup.dt_secs;
-    world.integration_parameters.num_solver_iterations = setup.iterations;
-    let mut muscles = MuscleSet::new();
-    muscles.set_coupling(setup.coupling);
-    let arm = ArmBuilder::new(spec)
-        .joint_kind(setup.kind)
-        .strength(setup.strength)
-        .build(&mut world, &mut muscles)
-        .unwrap();
-    for (&muscle, activation) in arm.muscles.iter().zip([0.8, 0.2, 0.3, 0.6]) {
-        muscles
-            .set_activation(muscle, activation * setup.strength)
-            .unwrap();
-    }
-    (world, muscles, arm)
 }
 
 /// The limbs' world angles, rad.
@@ -74,7 +44,7 @@ fn angles(world: &PhysicsWorld, arm: &ArmHandles) -> Vec<Real> {
 }
 
 fn run(setup: &Setup, duration_secs: Real) -> Outcome {
-    let (mut world, mut muscles, arm) = build(setup);
+    let (mut world, mut muscles, arm) = held_arm(setup);
     let steps = (duration_secs / setup.dt_secs).round() as usize;
     let last_second = (1.0 / setup.dt_secs).round() as usize;
     let mut outcome = Outcome {
@@ -115,7 +85,7 @@ fn run(setup: &Setup, duration_secs: Real) -> Outcome {
 fn a_strong_arm_rests_in_rapiers_default_loop_on_both_joint_kinds() {
     for kind in [JointKind::Impulse, JointKind::Multibody] {
         for iterations in [4, 1] {
-            let outcome = run(&Setup::game(kind, iterations, Coupling::Implicit), 30.0);
+            let outcome = run(&game(kind, iterations, Coupling::Implicit), 30.0);
             eprintln!("{kind:?}, {iterations} iterations: {outcome:?}");
             assert!(outcome.finite);
             assert!(
@@ -130,10 +100,7 @@ fn a_strong_arm_rests_in_rapiers_default_loop_on_both_joint_kinds() {
 #[test]
 fn held_over_the_step_the_same_muscles_keep_an_impulse_jointed_arm_moving() {
     // The check above can fail: the explicit coupling of the same arm does not settle.
-    let outcome = run(
-        &Setup::game(JointKind::Impulse, 4, Coupling::Explicit),
-        30.0,
-    );
+    let outcome = run(&game(JointKind::Impulse, 4, Coupling::Explicit), 30.0);
     eprintln!("explicit: {outcome:?}");
     assert!(outcome.pose_rate_last_second > 1e-2, "{outcome:?}");
 }
@@ -143,8 +110,8 @@ fn the_multibody_rest_is_the_static_equilibrium_under_gravity() {
     // Independent statics: the muscles' steady tensions, T* = g (Kp x + A) on each taut path,
     // balance gravity at the rest pose. Checked by virtual work with finite differences of the
     // potential-free torque balance: tau_muscles(q) + tau_gravity(q) = 0.
-    let setup = Setup::game(JointKind::Multibody, 4, Coupling::Implicit);
-    let (mut world, mut muscles, arm) = build(&setup);
+    let setup = game(JointKind::Multibody, 4, Coupling::Implicit);
+    let (mut world, mut muscles, arm) = held_arm(&setup);
     for _ in 0..(30.0 / setup.dt_secs) as usize {
         muscles.step_world(&mut world).unwrap();
         world.step();

@@ -5,11 +5,14 @@
 //! model's steady bound over any pose.
 #![allow(clippy::unnecessary_cast)] // casts are needed in the f32 build
 
-use rapier_muscles::arm::{two_dof, ArmBuilder, ArmHandles, JointKind};
+mod common;
+
+use common::game::{held_arm, Loop};
+use rapier_muscles::actuation::Coupling;
+use rapier_muscles::arm::JointKind;
 use rapier_muscles::control::{GoalController, JointGoal};
 use rapier_muscles::math::Real;
 use rapier_muscles::model::ArmModel;
-use rapier_muscles::muscle::MuscleSet;
 use rapier_muscles::rapier::prelude::*;
 
 const PI: Real = std::f64::consts::PI as Real;
@@ -44,30 +47,15 @@ struct Outcome {
     finite: bool,
 }
 
-fn build(setup: &Setup) -> (PhysicsWorld, MuscleSet, ArmHandles) {
-    let mut spec = two_dof();
-    for body in &mut spec.bodies {
-        body.mass_kg = setup.limb_mass_kg;
-    }
-    let mut world = PhysicsWorld::new();
-    world.integration_parameters.dt = setup.dt_secs;
-    world.integration_parameters.num_solver_iterations = setup.iterations;
-    let mut muscles = MuscleSet::new();
-    let arm = ArmBuilder::new(spec)
-        .joint_kind(setup.kind)
-        .strength(setup.strength)
-        .build(&mut world, &mut muscles)
-        .unwrap();
-    for (&muscle, activation) in arm.muscles.iter().zip([0.8, 0.2, 0.3, 0.6]) {
-        muscles
-            .set_activation(muscle, activation * setup.strength)
-            .unwrap();
-    }
-    (world, muscles, arm)
-}
-
 fn run(setup: &Setup, duration_secs: Real) -> Outcome {
-    let (mut world, mut muscles, arm) = build(setup);
+    let (mut world, mut muscles, arm) = held_arm(&Loop {
+        kind: setup.kind,
+        iterations: setup.iterations,
+        dt_secs: setup.dt_secs,
+        strength: setup.strength,
+        limb_mass_kg: setup.limb_mass_kg,
+        coupling: Coupling::Implicit,
+    });
     let mut controller = (setup.drive == Drive::Controller).then(|| {
         GoalController::new(ArmModel::new(&world, &muscles, &arm.joints, &arm.muscles).unwrap())
     });

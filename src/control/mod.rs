@@ -130,6 +130,20 @@ struct ArmParts {
     muscle_count: usize,
 }
 
+impl ArmParts {
+    /// An error unless `got` values (`what`) are one per joint of the whole arm.
+    fn check_joints(&self, what: &'static str, got: usize) -> Result<(), ModelError> {
+        if got == self.joint_count {
+            return Ok(());
+        }
+        Err(ModelError::WrongCount {
+            what,
+            got,
+            expected: self.joint_count,
+        })
+    }
+}
+
 impl GoalController {
     /// A controller for `model`.
     #[must_use]
@@ -297,13 +311,7 @@ impl GoalController {
         let Some(parts) = &self.parts else {
             return self.solve_model(goals);
         };
-        if goals.len() != parts.joint_count {
-            return Err(ModelError::WrongCount {
-                what: "goals",
-                got: goals.len(),
-                expected: parts.joint_count,
-            });
-        }
+        parts.check_joints("goals", goals.len())?;
         let kept: Vec<JointGoal> = parts.joints.iter().map(|&j| goals[j]).collect();
         let (joints, muscles) = (parts.joints.clone(), parts.muscles.clone());
         let mut activations = vec![0.0; parts.muscle_count];
@@ -345,13 +353,7 @@ impl GoalController {
         let Some(parts) = &self.parts else {
             return self.window_at(angles_rad);
         };
-        if angles_rad.len() != parts.joint_count {
-            return Err(ModelError::WrongCount {
-                what: "angles",
-                got: angles_rad.len(),
-                expected: parts.joint_count,
-            });
-        }
+        parts.check_joints("angles", angles_rad.len())?;
         let kept: Vec<Real> = parts.joints.iter().map(|&j| angles_rad[j]).collect();
         let window = self.window_at(&kept)?;
         let mut stiffness = vec![None; parts.joint_count];
@@ -427,40 +429,29 @@ impl GoalController {
         let geometry = self.model.geometry_with(&angles, false);
         let targets = self.targets(goals, &angles)?;
         let (mut activations, balance) = self.solve_warm(&geometry, &weights, &targets);
-        let held: Vec<HeldGoal> = if balance.balanced(&weights) {
-            (0..n)
-                .map(|j| HeldGoal {
-                    angle_rad: angles[j],
-                    stiffness_nm_per_rad: balance.stiffness[j],
-                    reach: if balance.meets(j, targets[j]) {
-                        Reach::Met
-                    } else {
-                        Reach::StiffnessMoved
-                    },
-                })
-                .collect()
-        } else if let Some(nearest::Hold {
-            pose,
-            activations: moved,
-            balance,
-        }) = self.nearest_held(goals, &angles, &weights, &balance)?
-        {
-            activations = moved;
+        // Per joint what is held: the pose, its stiffness, how the goal was met.
+        let held_at = |pose: &[Real], balance: &Balance, reach: &dyn Fn(usize) -> Reach| {
             (0..n)
                 .map(|j| HeldGoal {
                     angle_rad: pose[j],
                     stiffness_nm_per_rad: balance.stiffness[j],
-                    reach: Reach::AngleMoved,
+                    reach: reach(j),
                 })
-                .collect()
+                .collect::<Vec<_>>()
+        };
+        let held = if balance.balanced(&weights) {
+            held_at(&angles, &balance, &|j| {
+                if balance.meets(j, targets[j]) {
+                    Reach::Met
+                } else {
+                    Reach::StiffnessMoved
+                }
+            })
+        } else if let Some(hold) = self.nearest_held(goals, &angles, &weights, &balance)? {
+            activations = hold.activations;
+            held_at(&hold.pose, &hold.balance, &|_| Reach::AngleMoved)
         } else {
-            (0..n)
-                .map(|j| HeldGoal {
-                    angle_rad: angles[j],
-                    stiffness_nm_per_rad: balance.stiffness[j],
-                    reach: Reach::NotHeld,
-                })
-                .collect()
+            held_at(&angles, &balance, &|_| Reach::NotHeld)
         };
         let at_goal = self.balance(&geometry, &activations);
         let weighed = |j: &usize| weights[*j] > 0.0;
