@@ -1,7 +1,9 @@
 //! Criterion benchmarks of game worlds: `game/{impulse,multibody}_arms_100/{muscles,muscle_step,torques,interleaved}`
 //! (100 two-link arms with colliders under gravity on a ground, 400 muscles with activations that
 //! change every frame, in Rapier's default loop), `controller/inverse/two_dof` (one goal
-//! solve of a warm controller) and `controller/inverse/two_dof_held` (the same goals again).
+//! solve of a warm controller), `controller/inverse/two_dof_held` (the same goals again),
+//! `controller/goals/{within,stiffest,unholdable}` (the other goal kinds, moving every frame)
+//! and `controller/reachable/two_dof` (the stiffness window of a pose).
 //!
 //! - `muscles`: the muscle step, then the physics step.
 //! - `torques`: the same world driven by hand-written joint torques (a PD pair of body torques per
@@ -18,7 +20,7 @@ mod common;
 use common::game_world::{drive, hand_torques, remove_muscle_drives, world_of_arms};
 use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion};
 use rapier_muscles::arm::{two_dof, ArmBuilder, JointKind};
-use rapier_muscles::control::GoalController;
+use rapier_muscles::control::{GoalController, JointGoal};
 use rapier_muscles::math::Real;
 use rapier_muscles::model::ArmModel;
 use rapier_muscles::muscle::MuscleSet;
@@ -104,6 +106,9 @@ fn game(c: &mut Criterion) {
     group.finish();
 }
 
+/// The goals of a frame at time `t`, s.
+type GoalsAt = fn(Real) -> [JointGoal; 2];
+
 fn controller(c: &mut Criterion) {
     let mut group = c.benchmark_group("controller");
     let mut world = PhysicsWorld::new();
@@ -132,6 +137,48 @@ fn controller(c: &mut Criterion) {
     group.bench_function(BenchmarkId::new("inverse", "two_dof_held"), |b| {
         let goals = [(0.15, -25.0), (-0.3, -18.0)];
         b.iter(|| black_box(controller.solve(black_box(&goals)).unwrap()))
+    });
+    // The other goal kinds, each moving a little every frame: a stiffness range, the
+    // stiffest, a shoulder goal the muscles cannot lift (moved to a held pose), and the window.
+    let kinds: [(&str, GoalsAt); 3] = [
+        ("within", |t| {
+            [
+                JointGoal::within(0.15 + 0.05 * t.sin(), -40.0, -10.0),
+                JointGoal::within(-0.3, -40.0, -10.0),
+            ]
+        }),
+        ("stiffest", |t| {
+            [
+                JointGoal::stiffest(0.15 + 0.05 * t.sin()),
+                JointGoal::stiffest(-0.3),
+            ]
+        }),
+        ("unholdable", |t| {
+            [
+                JointGoal::exact(1.4 + 0.05 * t.sin(), -25.0),
+                JointGoal::exact(0.0, -18.0),
+            ]
+        }),
+    ];
+    for (name, goals_at) in kinds {
+        group.bench_function(BenchmarkId::new("goals", name), |b| {
+            b.iter(|| {
+                frame += 1;
+                let goals = goals_at(frame as Real * 0.01);
+                black_box(controller.solve_goals(&goals).unwrap())
+            })
+        });
+    }
+    group.bench_function(BenchmarkId::new("reachable", "two_dof"), |b| {
+        b.iter(|| {
+            frame += 1;
+            let t = frame as Real * 0.01;
+            black_box(
+                controller
+                    .reachable(&[0.15 + 0.05 * t.sin(), -0.3])
+                    .unwrap(),
+            )
+        })
     });
     group.finish();
 }
