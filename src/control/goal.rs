@@ -13,9 +13,13 @@ pub enum StiffnessGoal {
     Exact(Real),
     /// Any stiffness in `[low, high]`; among those, the least activation (least squares).
     Within([Real; 2]),
-    /// The most restoring stiffness the muscles hold the angle with.
+    /// The most restoring stiffness the muscles hold the angle with (where it needs a muscle
+    /// at the activation where it starts to pull, the stiffness of its taut side).
     Stiffest,
-    /// The least restoring stiffness (still restoring) the muscles hold the angle with.
+    /// The least restoring stiffness (still restoring) the muscles hold the angle with. Where
+    /// they can relax the joint to no stiffness at all, that is the window's restoring margin
+    /// (1e-9 of the torque scale): a hold that barely restores; ask `Within` for a softness
+    /// with a margin of your own.
     MostCompliant,
 }
 
