@@ -2,7 +2,8 @@
 //! (100 two-link arms with colliders under gravity on a ground, 400 muscles with activations that
 //! change every frame, in Rapier's default loop), `controller/inverse/two_dof` (one goal
 //! solve of a warm controller), `controller/inverse/two_dof_held` (the same goals again),
-//! `controller/goals/{within,stiffest,unholdable}` (the other goal kinds, moving every frame)
+//! `controller/goals/{out_of_reach,within,stiffest,unholdable}` (the other goal kinds, moving
+//! every frame)
 //! and `controller/reachable/two_dof` (the stiffness window of a pose).
 //!
 //! - `muscles`: the muscle step, then the physics step.
@@ -123,24 +124,33 @@ fn controller(c: &mut Criterion) {
         .unwrap();
     let model = ArmModel::new(&world, &muscles, &arm.joints, &arm.muscles).unwrap();
     let mut controller = GoalController::new(model);
-    // A goal that moves a little every frame, as a game's does.
+    // A goal that moves a little every frame, as a game's does, inside the stiffness window
+    // (about -22 to -18 N m/rad at the base, -23 to -15 at the outer joint).
     let mut frame = 0;
     group.bench_function(BenchmarkId::new("inverse", "two_dof"), |b| {
         b.iter(|| {
             frame += 1;
             let t = frame as Real * 0.01;
-            let goals = [(0.15 + 0.05 * t.sin(), -25.0), (-0.3, -18.0)];
+            let goals = [(0.15 + 0.05 * t.sin(), -20.0), (-0.3, -18.0)];
             black_box(controller.solve(&goals).unwrap())
         })
     });
     // Goals held for many frames (a game's pose changes every second or so): the last answer.
     group.bench_function(BenchmarkId::new("inverse", "two_dof_held"), |b| {
-        let goals = [(0.15, -25.0), (-0.3, -18.0)];
+        let goals = [(0.15, -20.0), (-0.3, -18.0)];
         b.iter(|| black_box(controller.solve(black_box(&goals)).unwrap()))
     });
-    // The other goal kinds, each moving a little every frame: a stiffness range, the
-    // stiffest, a shoulder goal the muscles cannot lift (moved to a held pose), and the window.
-    let kinds: [(&str, GoalsAt); 3] = [
+    // The other goal kinds, each moving a little every frame: a stiffness out of reach, a
+    // range, the stiffest, a shoulder goal the muscles cannot lift (moved to a held pose), and
+    // the window.
+    let kinds: [(&str, GoalsAt); 4] = [
+        // Stiffer than the muscles make the base: the nearest stiffness, by the exhaustive solve.
+        ("out_of_reach", |t| {
+            [
+                JointGoal::exact(0.15 + 0.05 * t.sin(), -25.0),
+                JointGoal::exact(-0.3, -18.0),
+            ]
+        }),
         ("within", |t| {
             [
                 JointGoal::within(0.15 + 0.05 * t.sin(), -40.0, -10.0),
