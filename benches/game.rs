@@ -18,7 +18,8 @@
 
 mod common;
 
-use common::game_world::{drive, hand_torques, remove_muscle_drives, world_of_arms};
+use common::controlled::{GoalMotion, MotorArms, MuscleArms};
+use common::game_world::{drive, hand_torques, remove_muscle_drives, world_of_arms, ARMS};
 use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion};
 use rapier_muscles::arm::{two_dof, ArmBuilder, JointKind};
 use rapier_muscles::control::{GoalController, JointGoal};
@@ -193,5 +194,54 @@ fn controller(c: &mut Criterion) {
     group.finish();
 }
 
-criterion_group!(benches, game, controller);
+/// 100 arms held at moving goals by their muscles and a [`GoalController`] each
+/// ([`MuscleArms`]) and by Rapier's joint motors ([`MotorArms`]), a frame of each in turn.
+/// Prints the ratio of the two totals and how many solves missed their goal.
+fn controlled(c: &mut Criterion) {
+    let mut group = c.benchmark_group("controlled");
+    group.sample_size(20);
+    for (name, motion) in [
+        ("every_second", GoalMotion::EverySecond),
+        ("every_frame", GoalMotion::EveryFrame),
+    ] {
+        let (mut muscle_arms, mut motor_arms) = (MuscleArms::new(), MotorArms::new());
+        let mut frame = 60;
+        let (mut muscled, mut motored, mut frames) = (Duration::ZERO, Duration::ZERO, 0_u64);
+        let mut errors = (0.0, 0.0);
+        group.bench_function(BenchmarkId::new("impulse_arms_100", name), |b| {
+            b.iter_custom(|iters| {
+                let mut spent = Duration::ZERO;
+                for _ in 0..iters {
+                    motor_arms.set_goals(motion, frame);
+                    let start = Instant::now();
+                    muscle_arms.frame(motion, frame);
+                    let middle = Instant::now();
+                    motor_arms.frame(motion, frame);
+                    let end = Instant::now();
+                    errors.0 += muscle_arms.error(motion, frame);
+                    errors.1 += motor_arms.error(motion, frame);
+                    frame += 1;
+                    muscled += middle - start;
+                    motored += end - middle;
+                    frames += 1;
+                    spent += end - start;
+                }
+                spent
+            })
+        });
+        if frames > 0 {
+            eprintln!(
+                "controlled/impulse_arms_100/{name}: muscles and controller / motors = {:.3} over {frames} frames each; {} of {} solves missed their goal; mean distance from the goal {:.2e} rad (muscles), {:.2e} rad (motors)",
+                muscled.as_secs_f64() / motored.as_secs_f64(),
+                muscle_arms.missed,
+                frames * ARMS as u64,
+                errors.0 / frames as Real,
+                errors.1 / frames as Real,
+            );
+        }
+    }
+    group.finish();
+}
+
+criterion_group!(benches, game, controller, controlled);
 criterion_main!(benches);

@@ -3,10 +3,14 @@
 //! `cargo bench --bench game_loop -- KIND MODE FRAMES [mujoco]` with `KIND` `impulse` or
 //! `multibody` and `MODE` `muscles` (the muscle step, then the physics step) or `torques`
 //! (hand-written joint torques, then the physics step); `mujoco` builds the arms with MuJoCo
-//! muscles. Both modes first run the same one-second warm-up.
+//! muscles. Both modes first run the same one-second warm-up. The modes
+//! `held-{second,frame}` and `motors-{second,frame}` step the arms of `benches/common/controlled.rs`
+//! (impulse joints only), held at goals that move every second or every frame by their muscles
+//! and a goal controller each, or by Rapier's motors.
 
 mod common;
 
+use common::controlled::{GoalMotion, MotorArms, MuscleArms};
 use common::game_world::{drive, hand_torques, remove_muscle_drives, world_of};
 use rapier_muscles::arm::JointKind;
 use std::process::ExitCode;
@@ -17,7 +21,7 @@ fn main() -> ExitCode {
         .skip(1)
         .filter(|a| a != "--bench")
         .collect();
-    let usage = "usage: game_loop impulse|multibody muscles|torques FRAMES [mujoco]";
+    let usage = "usage: game_loop impulse|multibody muscles|torques FRAMES [mujoco]\n   or: game_loop impulse held-second|held-frame|motors-second|motors-frame FRAMES";
     let (kind, mode, frames, mujoco) = match args.as_slice() {
         [kind, mode, frames] => (kind, mode, frames, false),
         [kind, mode, frames, model] if model == "mujoco" => (kind, mode, frames, true),
@@ -38,6 +42,36 @@ fn main() -> ExitCode {
         eprintln!("FRAMES must be a whole number, got {frames:?}");
         return ExitCode::from(2);
     };
+    let held = |motion| -> ExitCode {
+        if !matches!(kind, JointKind::Impulse) || mujoco {
+            eprintln!("{usage}");
+            return ExitCode::from(2);
+        }
+        let mut arms = MuscleArms::new();
+        for frame in 60..60 + frames {
+            arms.frame(motion, frame);
+        }
+        ExitCode::SUCCESS
+    };
+    let motors = |motion| -> ExitCode {
+        if !matches!(kind, JointKind::Impulse) || mujoco {
+            eprintln!("{usage}");
+            return ExitCode::from(2);
+        }
+        let mut arms = MotorArms::new();
+        for frame in 60..60 + frames {
+            arms.set_goals(motion, frame);
+            arms.frame(motion, frame);
+        }
+        ExitCode::SUCCESS
+    };
+    match mode.as_str() {
+        "held-second" => return held(GoalMotion::EverySecond),
+        "held-frame" => return held(GoalMotion::EveryFrame),
+        "motors-second" => return motors(GoalMotion::EverySecond),
+        "motors-frame" => return motors(GoalMotion::EveryFrame),
+        _ => {}
+    }
     let (mut world, mut muscles, arms) = world_of(kind, mujoco);
     match mode.as_str() {
         "muscles" => {

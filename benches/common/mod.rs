@@ -1,1 +1,2 @@
+pub mod controlled;
 pub mod game_world;

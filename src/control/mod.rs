@@ -439,21 +439,23 @@ impl GoalController {
                 })
                 .collect::<Vec<_>>()
         };
-        let held = if balance.balanced(&weights) {
-            held_at(&angles, &balance, &|j| {
-                if balance.meets(j, targets[j]) {
+        // The answer's balance at the goal angles.
+        let mut at_goal = balance;
+        let held = if at_goal.balanced(&weights) {
+            held_at(&angles, &at_goal, &|j| {
+                if at_goal.meets(j, targets[j]) {
                     Reach::Met
                 } else {
                     Reach::StiffnessMoved
                 }
             })
-        } else if let Some(hold) = self.nearest_held(goals, &angles, &weights, &balance)? {
+        } else if let Some(hold) = self.nearest_held(goals, &angles, &weights, &at_goal)? {
             activations = hold.activations;
+            at_goal = self.balance(&geometry, &activations);
             held_at(&hold.pose, &hold.balance, &|_| Reach::AngleMoved)
         } else {
-            held_at(&angles, &balance, &|_| Reach::NotHeld)
+            held_at(&angles, &at_goal, &|_| Reach::NotHeld)
         };
-        let at_goal = self.balance(&geometry, &activations);
         let weighed = |j: &usize| weights[*j] > 0.0;
         let torque_residual = (0..n)
             .filter(weighed)

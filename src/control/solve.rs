@@ -361,7 +361,9 @@ impl GoalController {
         let mut goal_rows = na::DMatrix::<Real>::zeros(goals.len(), free.len());
         let mut goal_rhs = na::DVector::<Real>::zeros(goals.len());
         for (r, &(j, k)) in goals.iter().enumerate() {
-            goal_rows.set_row(r, &(stiffness_rows.row(j) * weights[j]));
+            for c in 0..free.len() {
+                goal_rows[(r, c)] = stiffness_rows[(j, c)] * weights[j];
+            }
             goal_rhs[r] = (k - stiffness_fixed[j]) * weights[j];
         }
         for j in 0..n {
@@ -454,6 +456,9 @@ fn torque_first(
     if free == 0 {
         return na::DVector::zeros(0);
     }
+    if let Some(exact) = square_solve(torque, torque_rhs, goal, goal_rhs) {
+        return exact;
+    }
     let svd = torque.clone().svd(true, true);
     let cut = rank_cut(&svd.singular_values, torque.nrows().max(free));
     let balanced = svd
@@ -483,6 +488,76 @@ fn torque_first(
         .solve(&remaining, cut)
         .unwrap_or_else(|_| na::DVector::zeros(free));
     balanced + null * step
+}
+
+/// Pivots of [`square_solve`]'s elimination below this share of the largest make it give way to
+/// the SVD: the stacked system is then too near singular for its one answer to be the
+/// least-squares one to rounding.
+const SQUARE_PIVOT_RATIO: Real = if cfg!(feature = "f64") { 1e-8 } else { 1e-3 };
+
+/// [`torque_first`]'s answer where torques and goals together are as many equations as free
+/// activations and independent: the one exact solution, by Gaussian elimination with partial
+/// pivoting (the warm case of a reachable goal: no SVD); `None` where they are not.
+fn square_solve(
+    torque: &na::DMatrix<Real>,
+    torque_rhs: &na::DVector<Real>,
+    goal: &na::DMatrix<Real>,
+    goal_rhs: &na::DVector<Real>,
+) -> Option<na::DVector<Real>> {
+    let free = torque.ncols();
+    let split = torque.nrows();
+    if split + goal.nrows() != free {
+        return None;
+    }
+    // The stacked system, augmented with its right-hand side, row by row.
+    let width = free + 1;
+    let mut rows = vec![0.0; free * width];
+    for r in 0..free {
+        let row = &mut rows[r * width..(r + 1) * width];
+        for (c, value) in row[..free].iter_mut().enumerate() {
+            *value = if r < split {
+                torque[(r, c)]
+            } else {
+                goal[(r - split, c)]
+            };
+        }
+        row[free] = if r < split {
+            torque_rhs[r]
+        } else {
+            goal_rhs[r - split]
+        };
+    }
+    let (mut smallest, mut largest) = (Real::INFINITY, 0.0);
+    for c in 0..free {
+        let pivot = (c..free)
+            .max_by(|&x, &y| rows[x * width + c].abs().total_cmp(&rows[y * width + c].abs()))
+            .unwrap_or(c);
+        if pivot != c {
+            for k in 0..width {
+                rows.swap(c * width + k, pivot * width + k);
+            }
+        }
+        let p = rows[c * width + c];
+        (smallest, largest) = (smallest.min(p.abs()), Real::max(largest, p.abs()));
+        if p == 0.0 {
+            return None;
+        }
+        for r in c + 1..free {
+            let factor = rows[r * width + c] / p;
+            for k in c..width {
+                rows[r * width + k] -= factor * rows[c * width + k];
+            }
+        }
+    }
+    if !(smallest > SQUARE_PIVOT_RATIO * largest) {
+        return None;
+    }
+    let mut solution = na::DVector::<Real>::zeros(free);
+    for r in (0..free).rev() {
+        let known: Real = (r + 1..free).map(|k| rows[r * width + k] * solution[k]).sum();
+        solution[r] = (rows[r * width + free] - known) / rows[r * width + r];
+    }
+    solution.iter().all(|v| v.is_finite()).then_some(solution)
 }
 
 /// The singular values below which a matrix of `size` rows or columns counts as rank
