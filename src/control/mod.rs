@@ -31,11 +31,11 @@ pub use goal::{HeldGoal, JointGoal, Reach, StiffnessGoal};
 
 use crate::analysis::window::StiffnessWindow;
 use crate::math::{within, Real};
-use crate::model::{ArmModel, ModelError};
+use crate::model::{ArmModel, ModelError, PathGeometry};
 use crate::muscle::MuscleSet;
 use crate::rapier::dynamics::RigidBody;
 use crate::rapier::pipeline::PhysicsWorld;
-use solve::{Balance, Bound, Target};
+use solve::{Balance, Bound, FaceEquations, Target};
 
 /// The controller's answer for one set of goals.
 #[derive(Clone, Debug, PartialEq)]
@@ -96,6 +96,10 @@ pub struct GoalController {
     at_rest: bool,
     /// The last solve (the same goals on the same model have the same answer).
     last: Option<LastSolve>,
+    /// The face solves' buffers.
+    equations: FaceEquations,
+    /// The goal pose's geometry's buffers.
+    geometry: PathGeometry,
 }
 
 /// A solve: the model's revision, the goals (the model's joints) and the answer.
@@ -158,6 +162,8 @@ impl GoalController {
             reached_goal: None,
             at_rest: false,
             last: None,
+            equations: FaceEquations::default(),
+            geometry: PathGeometry::default(),
         }
     }
 
@@ -413,6 +419,18 @@ impl GoalController {
 
     /// [`Self::solve_model`] without the last answer.
     fn solve_anew(&mut self, goals: &[JointGoal]) -> Result<ControlOutput, ModelError> {
+        let mut geometry = std::mem::take(&mut self.geometry);
+        let output = self.solve_in(goals, &mut geometry);
+        self.geometry = geometry;
+        output
+    }
+
+    /// [`Self::solve_anew`] with `geometry`'s buffers for the goal pose's geometry.
+    fn solve_in(
+        &mut self,
+        goals: &[JointGoal],
+        geometry: &mut PathGeometry,
+    ) -> Result<ControlOutput, ModelError> {
         let n = self.model.joint_count();
         if goals.len() != n {
             return Err(ModelError::WrongCount {
@@ -426,9 +444,10 @@ impl GoalController {
         }
         let angles: Vec<Real> = goals.iter().map(|g| g.angle_rad).collect();
         let weights: Vec<Real> = goals.iter().map(|g| g.weight).collect();
-        let geometry = self.model.geometry_with(&angles, false);
+        self.model.geometry_into(&angles, false, geometry);
+        let geometry = &*geometry;
         let targets = self.targets(goals, &angles)?;
-        let (mut activations, balance) = self.solve_warm(&geometry, &weights, &targets);
+        let (mut activations, balance) = self.solve_warm(geometry, &weights, &targets);
         // Per joint what is held: the pose, its stiffness, how the goal was met.
         let held_at = |pose: &[Real], balance: &Balance, reach: &dyn Fn(usize) -> Reach| {
             (0..n)
@@ -451,7 +470,7 @@ impl GoalController {
             })
         } else if let Some(hold) = self.nearest_held(goals, &angles, &weights, &at_goal)? {
             activations = hold.activations;
-            at_goal = self.balance(&geometry, &activations);
+            at_goal = self.balance(geometry, &activations);
             held_at(&hold.pose, &hold.balance, &|_| Reach::AngleMoved)
         } else {
             held_at(&angles, &at_goal, &|_| Reach::NotHeld)
@@ -512,7 +531,7 @@ impl GoalController {
     /// answer's balance.
     fn solve_warm(
         &mut self,
-        geometry: &crate::model::PathGeometry,
+        geometry: &PathGeometry,
         weights: &[Real],
         targets: &[Target],
     ) -> (Vec<Real>, Balance) {

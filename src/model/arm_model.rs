@@ -396,18 +396,32 @@ impl ArmModel {
 
     /// The world pose of each joint's child body and each joint's anchor at `angles`.
     pub(super) fn forward(&self, angles: &[Real]) -> (Vec<Pose>, Vec<Vector>) {
+        let (mut poses, mut anchors) = (Vec::new(), Vec::new());
+        self.forward_into(angles, &mut poses, &mut anchors);
+        (poses, anchors)
+    }
+
+    /// [`Self::forward`] written over `poses` and `anchors` (missing angles count as 0).
+    pub(super) fn forward_into(
+        &self,
+        angles: &[Real],
+        poses: &mut Vec<Pose>,
+        anchors: &mut Vec<Vector>,
+    ) {
         let n = self.joints.len();
-        let mut poses = vec![Pose::IDENTITY; n];
-        let mut anchors = vec![Vector::ZERO; n];
+        poses.clear();
+        poses.resize(n, Pose::IDENTITY);
+        anchors.clear();
+        anchors.resize(n, Vector::ZERO);
         for &j in &self.order {
             let joint = &self.joints[j];
             let parent = joint.parent.map_or(self.root_pose, |p| poses[p]);
             let at_joint = parent * joint.frame1;
             anchors[j] = at_joint.translation;
-            let turned = at_joint * Pose::from_rotation(Rotation::new(angles[j]));
+            let angle = angles.get(j).copied().unwrap_or(0.0);
+            let turned = at_joint * Pose::from_rotation(Rotation::new(angle));
             poses[j] = turned * joint.frame2.inverse();
         }
-        (poses, anchors)
     }
 
     /// The world position of a model point (`None`: on the root) at the poses `poses`.

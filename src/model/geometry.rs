@@ -14,10 +14,10 @@
 //! The moment arm is `r = -dl/dq`; its derivative `dr/dq = -Hessian(l)` is symmetric.
 
 use super::arm_model::ArmModel;
-use crate::math::{angular_cross, cross, Real, Vector};
+use crate::math::{angular_cross, cross, Pose, Real, Vector};
 
 /// The joint-space geometry of an arm at one pose (see the module docs for the formulas).
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug, Default, PartialEq)]
 pub struct PathGeometry {
     joints: usize,
     /// Per muscle, m.
@@ -31,6 +31,11 @@ pub struct PathGeometry {
     pub(super) gravity_torques_nm: Vec<Real>,
     /// Gravity's stiffness `[i * n + j]`, N m/rad.
     pub(super) gravity_stiffness: Vec<Real>,
+    /// Each joint's child body's world pose and the joint's world anchor at the pose.
+    poses: Vec<Pose>,
+    anchors: Vec<Vector>,
+    /// Per joint `dd/dq_j` of the segment at hand (scratch).
+    segment_derivatives: Vec<Vector>,
 }
 
 impl PathGeometry {
@@ -119,11 +124,38 @@ impl ArmModel {
 
     /// [`Self::geometry`], with only the Hessians' diagonals unless `full_hessian`.
     pub(crate) fn geometry_with(&self, angles: &[Real], full_hessian: bool) -> PathGeometry {
+        let mut geometry = PathGeometry::default();
+        self.geometry_into(angles, full_hessian, &mut geometry);
+        geometry
+    }
+
+    /// [`Self::geometry_with`] written over `geometry`, reusing its buffers (a solve a frame
+    /// allocates nothing for it).
+    pub(crate) fn geometry_into(
+        &self,
+        angles: &[Real],
+        full_hessian: bool,
+        geometry: &mut PathGeometry,
+    ) {
         let n = self.joints.len();
-        let angles: Vec<Real> = (0..n)
-            .map(|j| angles.get(j).copied().unwrap_or(0.0))
-            .collect();
-        let (poses, anchors) = self.forward(&angles);
+        let count = self.muscles.len();
+        geometry.joints = n;
+        for (buffer, len) in [
+            (&mut geometry.lengths_m, count),
+            (&mut geometry.gradients, count * n),
+            (&mut geometry.hessians, count * n * n),
+            (&mut geometry.gravity_torques_nm, n),
+            (&mut geometry.gravity_stiffness, n * n),
+        ] {
+            buffer.clear();
+            buffer.resize(len, 0.0);
+        }
+        let mut poses = std::mem::take(&mut geometry.poses);
+        let mut anchors = std::mem::take(&mut geometry.anchors);
+        let mut dd = std::mem::take(&mut geometry.segment_derivatives);
+        self.forward_into(angles, &mut poses, &mut anchors);
+        dd.clear();
+        dd.resize(n, Vector::ZERO);
         let deeper = |j: usize, k: usize| {
             if self.joints[j].depth >= self.joints[k].depth {
                 j
@@ -131,16 +163,7 @@ impl ArmModel {
                 k
             }
         };
-        let count = self.muscles.len();
-        let mut geometry = PathGeometry {
-            joints: n,
-            lengths_m: vec![0.0; count],
-            gradients: vec![0.0; count * n],
-            hessians: vec![0.0; count * n * n],
-            gravity_torques_nm: vec![0.0; n],
-            gravity_stiffness: vec![0.0; n * n],
-        };
-        let mut dd = vec![Vector::ZERO; n];
+
         for (m, muscle) in self.muscles.iter().enumerate() {
             let at = |(body, local): (Option<usize>, Vector)| PointOnChain {
                 point: self.world_point(&poses, body, local),
@@ -197,6 +220,8 @@ impl ArmModel {
                 }
             }
         }
-        geometry
+        geometry.poses = poses;
+        geometry.anchors = anchors;
+        geometry.segment_derivatives = dd;
     }
 }
