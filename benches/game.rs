@@ -3,8 +3,9 @@
 //! change every frame, in Rapier's default loop), `controller/inverse/two_dof` (one goal
 //! solve of a warm controller), `controller/inverse/two_dof_held` (the same goals again),
 //! `controller/goals/{out_of_reach,within,stiffest,unholdable}` (the other goal kinds, moving
-//! every frame)
-//! and `controller/reachable/two_dof` (the stiffness window of a pose).
+//! every frame), `controller/reachable/two_dof` (the stiffness window of a pose) and
+//! `controlled/impulse_arms_100/{every_second,every_frame}` (100 arms held at goals by muscles
+//! and a controller each against Rapier's motors, `benches/common/controlled.rs`).
 //!
 //! - `muscles`: the muscle step, then the physics step.
 //! - `torques`: the same world driven by hand-written joint torques (a PD pair of body torques per
