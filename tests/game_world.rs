@@ -9,7 +9,8 @@ mod common;
 use common::game::{held_arm, Loop as Setup};
 use rapier_muscles::actuation::Coupling;
 use rapier_muscles::arm::{two_dof, ArmBuilder, ArmHandles, JointKind};
-use rapier_muscles::math::Real;
+use rapier_muscles::math::{Pose, Real, Vector};
+use rapier_muscles::model::ArmModel;
 use rapier_muscles::muscle::MuscleSet;
 use rapier_muscles::rapier::prelude::*;
 
@@ -210,10 +211,59 @@ fn the_builders_settings_are_checked_and_their_errors_name_the_setting_and_value
         // Refused before anything is inserted.
         assert_eq!(bodies, 0);
     }
+    let (result, bodies) = build(ArmBuilder::new(two_dof()).turned(Real::INFINITY));
+    let message = result.unwrap_err().to_string();
+    assert!(message.contains("ArmBuilder::turned"), "{message}");
+    assert_eq!(bodies, 0);
     // A strength scales the spec's muscles, their maximum activation with them.
     let (muscles, _) = build(ArmBuilder::new(two_dof()).strength(300.0));
     for (_, muscle) in muscles.unwrap().iter() {
         assert_eq!(muscle.max_activation(), 300.0);
         assert_eq!(muscle.model().linear().unwrap().kp, 7.5 * 300.0);
+    }
+}
+
+/// A turned arm is the unturned one rotated about its origin: each body's pose, and the static
+/// model's torques at any pose in the frame it turns with (gravity turned back).
+#[test]
+fn a_turned_arm_is_the_unturned_one_rotated_about_its_origin() {
+    let turn = 0.9;
+    let origin = Vector::new(0.3, -0.2);
+    let build = |turn_rad: Real, gravity: Vector| {
+        let mut world = PhysicsWorld::new();
+        world.gravity = gravity;
+        let mut muscles = MuscleSet::new();
+        let arm = ArmBuilder::new(two_dof())
+            .origin(origin)
+            .turned(turn_rad)
+            .build(&mut world, &mut muscles)
+            .unwrap();
+        let model = ArmModel::new(&world, &muscles, &arm.joints, &arm.muscles).unwrap();
+        (world, arm, model)
+    };
+    let (turned_world, turned_arm, turned) = build(turn, Vector::new(0.0, -9.81));
+    let back = Rotation::new(-turn) * Vector::new(0.0, -9.81);
+    let (world, arm, unturned) = build(0.0, back);
+    let about = Pose::from_parts(origin, Rotation::new(turn)) * Pose::from_translation(-origin);
+    for (&a, &b) in turned_arm.bodies.iter().zip(&arm.bodies) {
+        let expected = about * *world.bodies[b].position();
+        let actual = turned_world.bodies[a].position();
+        assert!((actual.translation - expected.translation).length() < 1e-6);
+        assert!((actual.rotation.angle() - expected.rotation.angle()).abs() < 1e-6);
+    }
+    let activations = [0.8, 0.2, 0.3, 0.6];
+    let pose = [0.4, -0.7];
+    let (a, b) = (
+        turned.state(&pose, &activations).unwrap(),
+        unturned.state(&pose, &activations).unwrap(),
+    );
+    for j in 0..2 {
+        // Sums of terms of a few N m, each rounded to the precision.
+        assert!(
+            (a.torques_nm[j] - b.torques_nm[j]).abs() < 1e3 * Real::EPSILON,
+            "{:?} against {:?}",
+            a.torques_nm,
+            b.torques_nm
+        );
     }
 }

@@ -198,6 +198,20 @@ fn max_free_residual(torques: &[Real], held: &[bool]) -> Real {
 }
 
 impl ArmModel {
+    /// Whether `angles_rad` under `activations` (the model's orders) would be a stable rest of
+    /// the static model: the verdict of the symmetric stiffness's eigenvalues with every joint
+    /// free (a limit holds nothing here), whatever the torques. A rest can meet a stiffness goal
+    /// on every joint's diagonal and still be unstable through the joints' coupling.
+    pub fn stability(
+        &self,
+        angles_rad: &[Real],
+        activations: &[Real],
+    ) -> Result<Stability, ModelError> {
+        let state = self.state(angles_rad, activations)?;
+        let every: Vec<usize> = (0..angles_rad.len()).collect();
+        Ok(verdict(&free_eigenvalues(&state.stiffness.matrix, &every)))
+    }
+
     /// The rest posture for held `activations` (N, the model's muscle order, within `[0, max]`)
     /// from `start_rad` (the protocol starts at zero angles): see the module docs.
     pub fn equilibrium(

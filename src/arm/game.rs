@@ -51,6 +51,10 @@ pub struct ArmBuilder {
     pub joint_kind: JointKind,
     /// World position of the spec's ground origin, m. Default: the origin.
     pub origin: Vector,
+    /// How far the whole arm is turned about its ground origin, rad (counter-clockwise): at
+    /// zero joint angles the first limb points along `(cos, sin)` of it. Default 0 (along +x);
+    /// `-pi/2` hangs the arm down.
+    pub turn_rad: Real,
     /// Factor on every muscle's strength ([`crate::muscle::MuscleBuilder::strength`]: a linear
     /// muscle's Kp, Ks, b and maximum activation, a MuJoCo muscle's `force`). Default 100, the
     /// paper's muscles at game scale: set 1 for a spec whose MuJoCo forces are already in N.
@@ -88,6 +92,7 @@ impl ArmBuilder {
             spec,
             joint_kind: JointKind::default(),
             origin: Vector::ZERO,
+            turn_rad: 0.0,
             strength: 100.0,
             half_width_m: 0.02,
         }
@@ -102,6 +107,12 @@ impl ArmBuilder {
     /// Sets the world position of the spec's ground origin, m.
     pub fn origin(mut self, origin: Vector) -> Self {
         self.origin = origin;
+        self
+    }
+
+    /// Sets how far the arm is turned about its ground origin, rad.
+    pub fn turned(mut self, turn_rad: Real) -> Self {
+        self.turn_rad = turn_rad;
         self
     }
 
@@ -127,6 +138,12 @@ impl ArmBuilder {
                 what: "the origin",
             });
         }
+        if !self.turn_rad.is_finite() {
+            return Err(SpecError::NotFinite {
+                place: "ArmBuilder::turned".to_string(),
+                what: "the turn",
+            });
+        }
         Ok(())
     }
 
@@ -139,8 +156,16 @@ impl ArmBuilder {
         let spec = &self.spec;
         spec.validate()?;
         self.validate()?;
-        let base = world.insert_body(RigidBodyBuilder::fixed().translation(self.origin));
-        let mut named: Vec<(&str, RigidBodyHandle, Vector)> = vec![(GROUND, base, self.origin)];
+        let turn = Rotation::new(self.turn_rad);
+        // Where a point of the unturned arm (relative to the ground origin) is in the world.
+        let placed = |local: Vector| self.origin + turn * local;
+        let base = world.insert_body(
+            RigidBodyBuilder::fixed()
+                .translation(self.origin)
+                .rotation(self.turn_rad),
+        );
+        // Each body's origin in the unturned arm, relative to the ground origin.
+        let mut named: Vec<(&str, RigidBodyHandle, Vector)> = vec![(GROUND, base, Vector::ZERO)];
         let mut bodies = vec![base; spec.bodies.len()];
         let mut joints = Vec::with_capacity(spec.joints.len());
         let not_a_tree = |name: &str| SpecError::NotATree {
@@ -161,7 +186,11 @@ impl ArmBuilder {
             let parent_anchor = Vector::from(joint.parent_anchor);
             let child_anchor = Vector::from(joint.child_anchor);
             let origin = parent_origin + parent_anchor - child_anchor;
-            let body = world.insert_body(RigidBodyBuilder::dynamic().translation(origin));
+            let body = world.insert_body(
+                RigidBodyBuilder::dynamic()
+                    .translation(placed(origin))
+                    .rotation(self.turn_rad),
+            );
             let half_length = 0.5 * body_spec.length_m;
             let area = 4.0 * half_length * self.half_width_m;
             world.insert_collider(

@@ -29,6 +29,7 @@ mod solve;
 
 pub use goal::{HeldGoal, JointGoal, Reach, StiffnessGoal};
 
+use crate::analysis::equilibrium::Stability;
 use crate::analysis::window::StiffnessWindow;
 use crate::math::{within, Real};
 use crate::model::{ArmModel, ModelError, PathGeometry};
@@ -574,6 +575,38 @@ impl GoalController {
                 (answer, balance)
             }
         }
+    }
+
+    /// Whether the static model rests stably where `output` holds the arm (its held angles and
+    /// activations, [`ArmModel::stability`]): [`Reach::Met`] says the torques balance and each
+    /// joint's stiffness is the goal's, which can leave the joints' coupling unstable (the arm
+    /// then leaves the goal for another rest). Dropped joints and muscles are left out.
+    pub fn stability(&self, output: &ControlOutput) -> Result<Stability, ModelError> {
+        let (n, m) = (self.model.joint_count(), self.model.muscle_count());
+        let (joints, muscles, whole) = match &self.parts {
+            Some(parts) => (
+                parts.joints.clone(),
+                parts.muscles.clone(),
+                (parts.joint_count, parts.muscle_count),
+            ),
+            None => ((0..n).collect(), (0..m).collect(), (n, m)),
+        };
+        let count = |what, got, expected| ModelError::WrongCount {
+            what,
+            got,
+            expected,
+        };
+        let pose: Vec<Real> = joints
+            .iter()
+            .map(|&j| output.held.get(j).map(|h| h.angle_rad))
+            .collect::<Option<_>>()
+            .ok_or_else(|| count("held goals", output.held.len(), whole.0))?;
+        let activations: Vec<Real> = muscles
+            .iter()
+            .map(|&k| output.activations.get(k).copied())
+            .collect::<Option<_>>()
+            .ok_or_else(|| count("activations", output.activations.len(), whole.1))?;
+        self.model.stability(&pose, &activations)
     }
 
     /// Sets the arm's muscles to `output`'s activations.
