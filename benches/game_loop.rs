@@ -42,35 +42,29 @@ fn main() -> ExitCode {
         eprintln!("FRAMES must be a whole number, got {frames:?}");
         return ExitCode::from(2);
     };
-    let held = |motion| -> ExitCode {
+    let held = match mode.as_str() {
+        "held-second" => Some((true, GoalMotion::EverySecond)),
+        "held-frame" => Some((true, GoalMotion::EveryFrame)),
+        "motors-second" => Some((false, GoalMotion::EverySecond)),
+        "motors-frame" => Some((false, GoalMotion::EveryFrame)),
+        _ => None,
+    };
+    if let Some((by_muscles, motion)) = held {
         if !matches!(kind, JointKind::Impulse) || mujoco {
             eprintln!("{usage}");
             return ExitCode::from(2);
         }
-        let mut arms = MuscleArms::new();
-        for frame in 60..60 + frames {
-            arms.frame(motion, frame);
+        if by_muscles {
+            let mut arms = MuscleArms::new();
+            (60..60 + frames).for_each(|frame| arms.frame(motion, frame));
+        } else {
+            let mut arms = MotorArms::new();
+            for frame in 60..60 + frames {
+                arms.set_goals(motion, frame);
+                arms.frame(motion, frame);
+            }
         }
-        ExitCode::SUCCESS
-    };
-    let motors = |motion| -> ExitCode {
-        if !matches!(kind, JointKind::Impulse) || mujoco {
-            eprintln!("{usage}");
-            return ExitCode::from(2);
-        }
-        let mut arms = MotorArms::new();
-        for frame in 60..60 + frames {
-            arms.set_goals(motion, frame);
-            arms.frame(motion, frame);
-        }
-        ExitCode::SUCCESS
-    };
-    match mode.as_str() {
-        "held-second" => return held(GoalMotion::EverySecond),
-        "held-frame" => return held(GoalMotion::EveryFrame),
-        "motors-second" => return motors(GoalMotion::EverySecond),
-        "motors-frame" => return motors(GoalMotion::EveryFrame),
-        _ => {}
+        return ExitCode::SUCCESS;
     }
     let (mut world, mut muscles, arms) = world_of(kind, mujoco);
     match mode.as_str() {

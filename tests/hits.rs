@@ -5,6 +5,9 @@
 //! at a joint limit.
 #![allow(clippy::unnecessary_cast)] // casts are needed in the f32 build
 
+mod common;
+
+use common::game::game_arm_of;
 use rapier_muscles::arm::{two_dof, ArmBuilder, ArmHandles, JointKind};
 use rapier_muscles::control::GoalController;
 use rapier_muscles::math::{Real, Vector};
@@ -196,17 +199,7 @@ fn the_return_is_the_muscles_time_constant_on_either_joint_kind() {
     let times: Vec<Real> = [JointKind::Impulse, JointKind::Multibody]
         .into_iter()
         .map(|kind| {
-            let mut world = PhysicsWorld::new();
-            let mut spec = two_dof();
-            for body in &mut spec.bodies {
-                body.mass_kg = 0.96;
-            }
-            let mut muscles = MuscleSet::new();
-            let arm = ArmBuilder::new(spec)
-                .joint_kind(kind)
-                .strength(300.0)
-                .build(&mut world, &mut muscles)
-                .unwrap();
+            let (mut world, mut muscles, arm) = game_arm_of(kind);
             let model = ArmModel::new(&world, &muscles, &arm.joints, &arm.muscles).unwrap();
             let mut controller = GoalController::new(model);
             let dt = world.integration_parameters.dt;

@@ -40,9 +40,8 @@
 //! activation and rest length is the peak force, balanced at zero angles; MuJoCo muscles get the peak force as `force`, MuJoCo's default `range`
 //! [0.75, 1.05], and length ranges from the joint limits.
 
-use super::spec::{
-    ArmSpec, BodySpec, JointSpec, ModelKind, MuscleSpec, PathPointSpec, SimulationSpec, GROUND,
-};
+use super::presets::path;
+use super::spec::{ArmSpec, BodySpec, JointSpec, ModelKind, MuscleSpec, SimulationSpec, GROUND};
 use crate::hill::HillParams;
 use crate::math::Real;
 
@@ -80,15 +79,8 @@ fn joint(name: &str, parent: &str, child: &str, at: Real, limits_rad: [Real; 2])
 }
 
 /// A muscle of peak force `force_n` over `path` in `model`.
-fn muscle(model: ModelKind, name: &str, force_n: Real, path: &[(&str, [Real; 2])]) -> MuscleSpec {
-    let path = path
-        .iter()
-        .map(|(body, point)| PathPointSpec {
-            body: body.to_string(),
-            point: *point,
-        })
-        .collect();
-    let mut spec = MuscleSpec::linear(name, path);
+fn muscle(model: ModelKind, name: &str, force_n: Real, points: &[(&str, [Real; 2])]) -> MuscleSpec {
+    let mut spec = MuscleSpec::linear(name, path(points));
     match model {
         ModelKind::Linear => {
             // The steady tension at rest length is `Ks / (Ks + Kp) A`: full activation gives

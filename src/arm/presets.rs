@@ -63,15 +63,19 @@ fn joint(name: &str, parent: &str, child: &str, parent_anchor: [Real; 2]) -> Joi
     }
 }
 
-fn muscle(name: &str, path: &[(&str, [Real; 2])]) -> MuscleSpec {
-    let path = path
+/// A path of `(body, point)` pairs, origin first.
+pub(super) fn path(points: &[(&str, [Real; 2])]) -> Vec<PathPointSpec> {
+    points
         .iter()
         .map(|(body, point)| PathPointSpec {
             body: body.to_string(),
             point: *point,
         })
-        .collect();
-    MuscleSpec::linear(name, path)
+        .collect()
+}
+
+fn muscle(name: &str, points: &[(&str, [Real; 2])]) -> MuscleSpec {
+    MuscleSpec::linear(name, path(points))
 }
 
 /// The paper's 1DOF arm (Fig. 2): muscles `flexor`, `extensor`; joint `base`.

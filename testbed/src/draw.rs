@@ -77,7 +77,7 @@ fn draw_ghosts(window: &mut Window, scene: &Scene) {
             }
             Drive::Held(_) => Vec::new(),
         },
-        SceneKind::Ragdoll | SceneKind::Crowd => Vec::new(),
+        SceneKind::Ragdoll | SceneKind::Humanoid | SceneKind::Crowd => Vec::new(),
     };
     for (from, to) in limbs {
         window.draw_line_2d(point(from), point(to), GHOST_COLOUR, GHOST_WIDTH_PX);

@@ -28,12 +28,17 @@ pub struct GoalDrive {
     /// The last solve: every goal met by the static model (PPS: no activation clamped).
     pub reachable: bool,
     controller: GoalController,
-    pps: PpsController,
+    /// The linear law, where the arm has a flexor-extensor pair per joint.
+    pps: Option<PpsController>,
 }
 
 impl GoalDrive {
-    /// A drive holding `goals` with the inverse, or `method`.
-    pub fn new(controller: GoalController, pps: PpsController, goals: Vec<(Real, Real)>) -> Self {
+    /// A drive holding `goals` with the inverse, or `method` (PPS only where `pps` is given).
+    pub fn new(
+        controller: GoalController,
+        pps: Option<PpsController>,
+        goals: Vec<(Real, Real)>,
+    ) -> Self {
         Self {
             goals,
             method: Method::Inverse,
@@ -43,10 +48,10 @@ impl GoalDrive {
         }
     }
 
-    /// The PPS controller the drive uses when [`Method::Pps`] is chosen.
+    /// The PPS controller the drive uses when [`Method::Pps`] is chosen, if the arm has one.
     #[must_use]
-    pub fn pps(&self) -> &PpsController {
-        &self.pps
+    pub fn pps(&self) -> Option<&PpsController> {
+        self.pps.as_ref()
     }
 
     /// Sets the activations of `muscles` for this frame from the goals (the controller synced
@@ -59,15 +64,15 @@ impl GoalDrive {
     ) -> Result<(), SceneError> {
         self.controller.sync(world, muscles)?;
         let goals = &self.goals;
-        match self.method {
-            Method::Inverse => {
+        match (self.method, &self.pps) {
+            (Method::Pps, Some(pps)) => {
+                let command = pps.apply(goals, muscles, &arm.muscles)?;
+                self.reachable = command.clamped_count() == 0;
+            }
+            _ => {
                 let output = self.controller.solve(goals)?;
                 self.reachable = output.reachable;
                 self.controller.apply(&output, muscles)?;
-            }
-            Method::Pps => {
-                let command = self.pps.apply(goals, muscles, &arm.muscles)?;
-                self.reachable = command.clamped_count() == 0;
             }
         }
         Ok(())

@@ -14,18 +14,21 @@ pub enum SceneKind {
     CoContraction,
     /// Impulse-jointed arms on torsos falling onto a ground, then posing.
     Ragdoll,
+    /// A hung figure's humanoid arm and leg (MuJoCo muscles) holding poses.
+    Humanoid,
     /// 100 arms swaying, with the frame's timings.
     Crowd,
 }
 
 impl SceneKind {
     /// Every scene, in the example list's order.
-    pub const ALL: [SceneKind; 6] = [
+    pub const ALL: [SceneKind; 7] = [
         SceneKind::PaperOneDof,
         SceneKind::PaperTwoDof,
         SceneKind::GoalControl,
         SceneKind::CoContraction,
         SceneKind::Ragdoll,
+        SceneKind::Humanoid,
         SceneKind::Crowd,
     ];
 
@@ -38,6 +41,7 @@ impl SceneKind {
             SceneKind::GoalControl => "Goal control",
             SceneKind::CoContraction => "Co-contraction (MuJoCo muscles)",
             SceneKind::Ragdoll => "Ragdoll",
+            SceneKind::Humanoid => "Humanoid arm and leg",
             SceneKind::Crowd => "Crowd",
         }
     }
@@ -60,6 +64,7 @@ impl SceneKind {
             SceneKind::GoalControl => "goal-control",
             SceneKind::CoContraction => "co-contraction",
             SceneKind::Ragdoll => "ragdoll",
+            SceneKind::Humanoid => "humanoid",
             SceneKind::Crowd => "crowd",
         }
     }

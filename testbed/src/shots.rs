@@ -67,7 +67,7 @@ pub async fn take(
 }
 
 /// The scripted change between the photographs: the paper arms' activations swap flexors and
-/// extensors, the goal arm gets [`SECOND_GOAL_RAD`]; the ragdolls and the crowd change their
+/// extensors, the goal arm gets [`SECOND_GOAL_RAD`]; the ragdolls, the humanoid and the crowd change their
 /// goals by their own scripts.
 fn change(scene: &mut Scene) {
     let scripted = scene.is_scripted();

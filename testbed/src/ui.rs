@@ -28,6 +28,7 @@ impl Panel {
                     SceneKind::PaperOneDof | SceneKind::PaperTwoDof => paper(ui, scene),
                     SceneKind::GoalControl | SceneKind::CoContraction => goal(ui, scene),
                     SceneKind::Ragdoll => ragdoll(ui, scene),
+                    SceneKind::Humanoid => humanoid(ui, scene),
                     SceneKind::Crowd => crowd(ui, scene, timings),
                 }
                 ui.separator();
@@ -88,7 +89,9 @@ fn goal(ui: &mut egui::Ui, scene: &mut Scene) {
         ui.horizontal(|ui| {
             ui.label("Activations from:");
             ui.radio_value(&mut goal.method, Method::Inverse, "exact inverse");
-            ui.radio_value(&mut goal.method, Method::Pps, "PPS (linear)");
+            if goal.pps().is_some() {
+                ui.radio_value(&mut goal.method, Method::Pps, "PPS (linear)");
+            }
         });
         ui.label(if goal.reachable {
             "the goal is reachable"
@@ -103,17 +106,39 @@ fn ragdoll(ui: &mut egui::Ui, scene: &Scene) {
     ui.label("Torsos with an impulse-jointed arm each, dropped onto the ground;");
     ui.label("their controllers step through three poses, 10 s each.");
     for i in 0..scene.arms.len() {
-        let angles = scene.angles(i);
-        if let Drive::Goal(goal) = &scene.arms[i].drive {
-            let gap = goal
-                .goals
-                .iter()
-                .zip(&angles)
-                .map(|(g, a)| (g.0 - a).abs())
-                .fold(0.0, Real::max);
+        if let Some(gap) = goal_gap(scene, i) {
             ui.monospace(format!("arm {i}: largest |angle - goal| {gap:.2e} rad"));
         }
     }
+}
+
+/// Arm `i`'s largest distance from its goal angles, rad (`None` without goals).
+fn goal_gap(scene: &Scene, i: usize) -> Option<Real> {
+    let Drive::Goal(goal) = &scene.arms[i].drive else {
+        return None;
+    };
+    let angles = scene.angles(i);
+    Some(
+        goal.goals
+            .iter()
+            .zip(&angles)
+            .map(|(g, a)| (g.0 - a).abs())
+            .fold(0.0, Real::max),
+    )
+}
+
+/// Each limb's distance from its pose.
+fn humanoid(ui: &mut egui::Ui, scene: &Scene) {
+    ui.label("A fixed torso's arm and leg (MuJoCo muscles): the arm holds a pose, the leg");
+    ui.label("steps through three, 12 s each;");
+    ui.label("drag a limb with the left mouse button and it comes back.");
+    for (i, limb) in ["arm", "leg"].iter().enumerate() {
+        if let Some(gap) = goal_gap(scene, i) {
+            ui.monospace(format!("{limb}: largest |angle - goal| {gap:.2e} rad"));
+        }
+    }
+    muscle_table(ui, scene, 0);
+    muscle_table(ui, scene, 1);
 }
 
 /// The crowd's timings: what the muscles cost next to Rapier.

@@ -19,7 +19,7 @@ fn an_unknown_scene_is_refused_with_the_scene_list() {
     assert_eq!(code, Some(2), "{stderr}");
     assert!(
         stderr.contains(
-            "no scene `nope`; the scenes are paper-1dof, paper-2dof, goal-control, co-contraction, ragdoll, crowd"
+            "no scene `nope`; the scenes are paper-1dof, paper-2dof, goal-control, co-contraction, ragdoll, humanoid, crowd"
         ),
         "{stderr}"
     );

@@ -161,6 +161,27 @@ fn the_ragdolls_land_and_hold_their_poses() {
 }
 
 #[test]
+fn the_hung_humanoid_holds_its_first_poses() {
+    // Each limb starts hanging straight and has 12 s to reach its first pose (the goal moves
+    // there over 8 s): within 1e-2 rad by the 12th second, as the ragdolls (the rest's
+    // precision is `tests/humanoid.rs`'s).
+    let scene = run(SceneKind::Humanoid, 700);
+    assert_eq!(scene.arms.len(), 2);
+    for (i, arm) in scene.arms.iter().enumerate() {
+        let Drive::Goal(goal) = &arm.drive else {
+            panic!("the humanoid is driven by goals");
+        };
+        assert!(goal.reachable, "limb {i}");
+        let wanted: Vec<Real> = goal.goals.iter().map(|g| g.0).collect();
+        let angles = scene.angles(i);
+        assert!(
+            largest_gap(&angles, &wanted) < 1e-2,
+            "limb {i}: {angles:?} vs {wanted:?}"
+        );
+    }
+}
+
+#[test]
 fn the_crowd_sways_after_its_goals() {
     let scene = run(SceneKind::Crowd, FRAMES);
     assert_eq!(scene.arms.len(), 100);
@@ -233,7 +254,7 @@ fn the_crowd_shares_the_first_arms_pps_calibration() {
         let Drive::Goal(goal) = &arm.drive else {
             panic!("the crowd's arms follow goals");
         };
-        assert_eq!(goal.pps(), &own.controller);
+        assert_eq!(goal.pps(), Some(&own.controller));
     }
 }
 

@@ -11,11 +11,12 @@ use serde_json::Value;
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
-const SCENES: [&str; 5] = [
+const SCENES: [&str; 6] = [
     "paper-1dof",
     "paper-2dof",
     "goal-control",
     "ragdoll",
+    "humanoid",
     "crowd",
 ];
 

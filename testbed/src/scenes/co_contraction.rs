@@ -38,7 +38,7 @@ pub(super) fn co_contraction() -> Result<Scene, SceneError> {
                 (angle, 0.5 * (stiffest + softest))
             })
             .collect();
-        Ok(goal_drive(model, calibrated_pps(model, spec)?, goals))
+        Ok(goal_drive(model, Some(calibrated_pps(model, spec)?), goals))
     })?;
     // The force-velocity curve damps the approach to the goal (a time constant of about a
     // second), slower than Rapier's sleep threshold: Rapier would put the limbs to sleep short

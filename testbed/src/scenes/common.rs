@@ -109,8 +109,12 @@ pub(super) fn calibrated_pps(
     Ok(calibrate_model(model, &pairs, &CalibrationSettings::default())?.controller)
 }
 
-/// A goal drive for the arm: the inverse of its model, and `pps`.
-pub(super) fn goal_drive(model: &ArmModel, pps: PpsController, goals: Vec<(Real, Real)>) -> Drive {
+/// A goal drive for the arm: the inverse of its model, and `pps` if the arm has the pairs.
+pub(super) fn goal_drive(
+    model: &ArmModel,
+    pps: Option<PpsController>,
+    goals: Vec<(Real, Real)>,
+) -> Drive {
     Drive::Goal(Box::new(GoalDrive::new(
         GoalController::new(model.clone()),
         pps,

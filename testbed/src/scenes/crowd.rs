@@ -44,7 +44,7 @@ pub(super) fn crowd() -> Result<Scene, SceneError> {
                 Some(pps) => pps.clone(),
                 None => pps.insert(calibrated_pps(model, spec)?).clone(),
             };
-            Ok(goal_drive(model, pps, goals))
+            Ok(goal_drive(model, Some(pps), goals))
         })?;
     }
     Ok(scene)

@@ -22,7 +22,7 @@ pub(super) fn goal_control() -> Result<Scene, SceneError> {
     add_arm(&mut scene, &builder, false, |model, spec| {
         Ok(goal_drive(
             model,
-            calibrated_pps(model, spec)?,
+            Some(calibrated_pps(model, spec)?),
             vec![(0.2, GAME_STIFFNESS[0]), (0.0, GAME_STIFFNESS[1])],
         ))
     })?;

@@ -4,6 +4,7 @@ mod co_contraction;
 mod common;
 mod crowd;
 mod goal_control;
+mod humanoid;
 mod paper;
 mod ragdoll;
 
@@ -20,6 +21,7 @@ impl SceneKind {
             SceneKind::GoalControl => goal_control::goal_control,
             SceneKind::CoContraction => co_contraction::co_contraction,
             SceneKind::Ragdoll => ragdoll::ragdoll,
+            SceneKind::Humanoid => humanoid::humanoid,
             SceneKind::Crowd => crowd::crowd,
         };
         build()

@@ -50,7 +50,7 @@ pub(super) fn ragdoll() -> Result<Scene, SceneError> {
         let goals = ragdoll_goals(0.0, i, 2);
         let arm = add_arm(&mut scene, &builder, true, |model, spec| {
             let pps = calibrated_pps(model, spec)?;
-            Ok(goal_drive(model, pps, goals))
+            Ok(goal_drive(model, Some(pps), goals))
         })?;
         // The torso hangs left of the shoulder (the arm's base origin), its top above it.
         let torso = ColliderBuilder::cuboid(half_width, half_height)

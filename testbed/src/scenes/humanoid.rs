@@ -1,0 +1,91 @@
+//! A hung figure: a fixed torso with the humanoid arm and leg (MuJoCo muscles), holding poses;
+//! drag a limb with the mouse and it comes back.
+
+use super::common::{add_arm, empty, goal_drive};
+use crate::error::SceneError;
+use crate::scene::{Scene, Script, View};
+use crate::SceneKind;
+use rapier_muscles::arm::{humanoid_arm, humanoid_leg, ArmBuilder, JointKind, ModelKind};
+use rapier_muscles::math::{Real, Vector};
+use rapier_muscles::rapier::prelude::*;
+
+/// Per limb (arm, leg) the poses it takes in turn, per joint (angle rad, stiffness N m/rad),
+/// each held for [`POSE_SECS`]: stable rests of the static model, each stiffness three
+/// quarters of the way to the most restoring end of its window (`tests/humanoid.rs`). The arm
+/// holds one pose: moved at a fixed stiffness from there to its other stable poses ((0.3, 0.5),
+/// (0, 1)), it falls back towards hanging instead (the goal's activations have another rest
+/// there), which the controller does not yet prevent.
+const POSES: [[[(Real, Real); 2]; 3]; 2] = [
+    [
+        [(-0.5, -15.4), (0.2, -7.7)],
+        [(-0.5, -15.4), (0.2, -7.7)],
+        [(-0.5, -15.4), (0.2, -7.7)],
+    ],
+    [
+        [(-0.3, -56.4), (-0.2, -9.9)],
+        [(0.3, -25.5), (-0.6, -6.4)],
+        [(0.6, -20.8), (-0.8, -6.9)],
+    ],
+];
+const POSE_SECS: Real = 12.0;
+/// How long the goal angles take to move from one pose to the next, s: a limb whose goal jumps
+/// far can fall into another rest of the new goal's activations.
+const MOVE_SECS: Real = 8.0;
+
+/// The goals at `time_s`: the pose's stiffness, its angles moved to smoothly from the last
+/// pose's (from hanging straight at first).
+fn humanoid_goals(time_s: Real, limb: usize, _joints: usize) -> Vec<(Real, Real)> {
+    let poses = &POSES[limb];
+    let step = (time_s / POSE_SECS) as usize;
+    let pose = poses[step % poses.len()];
+    let from = if step == 0 {
+        [0.0; 2]
+    } else {
+        poses[(step - 1) % poses.len()].map(|(angle, _)| angle)
+    };
+    let t = ((time_s - step as Real * POSE_SECS) / MOVE_SECS).min(1.0);
+    let along = t * t * (3.0 - 2.0 * t);
+    pose.iter()
+        .zip(from)
+        .map(|(&(angle, stiffness), start)| (start + (angle - start) * along, stiffness))
+        .collect()
+}
+
+/// The torso fixed in the air, the arm from its shoulder and the leg from its hip, hanging
+/// down (facing +x), on impulse joints.
+pub(super) fn humanoid() -> Result<Scene, SceneError> {
+    let view = View {
+        at: [0.2, 0.7],
+        zoom_px_per_m: 260.0,
+    };
+    let mut scene = empty(SceneKind::Humanoid, true, view, 1500.0);
+    scene.script = Some(humanoid_goals as Script);
+    let (shoulder, hip) = (Vector::new(0.0, 1.4), Vector::new(0.0, 0.85));
+    for (limb, (spec, at)) in [
+        (humanoid_arm(ModelKind::Mujoco), shoulder),
+        (humanoid_leg(ModelKind::Mujoco), hip),
+    ]
+    .into_iter()
+    .enumerate()
+    {
+        let builder = ArmBuilder::new(spec)
+            .joint_kind(JointKind::Impulse)
+            .strength(1.0)
+            .origin(at)
+            .turned(-std::f64::consts::FRAC_PI_2 as Real);
+        let goals = humanoid_goals(0.0, limb, 2);
+        let arm = add_arm(&mut scene, &builder, false, |model, _| {
+            Ok(goal_drive(model, None, goals))
+        })?;
+        if limb == 0 {
+            // The torso, to see the figure by: a sensor from the shoulder down to the hip (the
+            // base is turned: its +x points down).
+            let half_height = 0.5 * (shoulder.y - hip.y);
+            let torso = ColliderBuilder::cuboid(half_height + 0.05, 0.12)
+                .translation(Vector::new(half_height, 0.0))
+                .sensor(true);
+            scene.world.insert_collider(torso, Some(arm.base));
+        }
+    }
+    Ok(scene)
+}
