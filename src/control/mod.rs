@@ -23,6 +23,7 @@
 //! a pose with, and whether they hold it at all, without a trial solve; an unreachable goal gets
 //! a reachable one and says which ([`ControlOutput::held`], [`Reach`]).
 
+mod equations;
 mod goal;
 mod nearest;
 mod solve;
@@ -36,7 +37,8 @@ use crate::model::{ArmModel, ModelError, PathGeometry};
 use crate::muscle::MuscleSet;
 use crate::rapier::dynamics::RigidBody;
 use crate::rapier::pipeline::PhysicsWorld;
-use solve::{Balance, Bound, FaceEquations, Target};
+use equations::FaceEquations;
+use solve::{Balance, Bound, Target};
 
 /// The controller's answer for one set of goals.
 #[derive(Clone, Debug, PartialEq)]
