@@ -6,7 +6,8 @@ use super::{
     GoalController, JointGoal, CONTROL_TOLERANCE, NEAREST_POSE_REACH_RAD,
     NEAREST_POSE_RESOLUTION_RAD, NEAREST_POSE_STEP_RAD,
 };
-use crate::math::{na, Real};
+use crate::analysis::equilibrium::Stability;
+use crate::math::Real;
 use crate::model::ModelError;
 
 /// A pose the muscles hold, with the answer that holds it.
@@ -116,13 +117,9 @@ impl GoalController {
     }
 
     /// Every direction of the static model's whole stiffness matrix restores at `pose` under
-    /// `activations`.
+    /// `activations` ([`crate::model::ArmModel::stability`]).
     fn restores(&self, pose: &[Real], activations: &[Real]) -> Result<bool, ModelError> {
-        let matrix = self.model.state(pose, activations)?.stiffness.matrix;
-        let n = matrix.len();
-        let symmetric =
-            na::DMatrix::<Real>::from_fn(n, n, |i, j| 0.5 * (matrix[i][j] + matrix[j][i]));
-        Ok(symmetric.symmetric_eigenvalues().iter().all(|&e| e < 0.0))
+        Ok(self.model.stability(pose, activations)? == Stability::Stable)
     }
 }
 
