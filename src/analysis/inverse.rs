@@ -8,7 +8,9 @@
 //! by bounded nonlinear least squares (projected Levenberg-Marquardt, activations within their
 //! limits) on the static solver started from the protocol's start pose, which also guarantees the
 //! activations lead there. A goal outside the envelope gets `reachable = false` and the nearest
-//! reachable point the least squares found (distance in `(theta, k / k_scale)`).
+//! reachable point (distance in `(theta, k / k_scale)`): the best of polishes started from the
+//! linear solve, all muscles off and the nearest points of a scan of the activation box, so that
+//! a local minimum of the least squares is not taken for the nearest point.
 
 use super::equilibrium::SolverSettings;
 use super::pps::{joint_pairs, PpsController, PpsError};
@@ -19,6 +21,7 @@ use crate::arm::{ArmSpec, Rig};
 use crate::control::GoalController;
 use crate::math::{na, Real};
 use crate::model::{ArmModel, ModelError};
+use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
 /// Settings of the inverse.
@@ -99,123 +102,310 @@ pub fn inverse(
             expected: pairs.len(),
         });
     }
-    rig.check_intact().map_err(SweepError::from)?;
-    let model = ArmModel::of_rig(rig)?;
-    let mut used = vec![false; model.muscle_count()];
-    for pair in &pairs {
-        used[pair.flexor] = true;
-        used[pair.extensor] = true;
-    }
-    inverse_of_model(&model, &used, goals, settings)
+    Inverse::of_rig(rig, *settings)?.solve(goals)
 }
 
 /// The activations that reach `goals` on `model`, moving only the muscles `used` marks (the
-/// others at 0): the goal controller's exact linear solve at the goal pose, polished by bounded
-/// least squares on the static solver from the zero pose (see the module docs).
+/// others at 0): see [`Inverse`]. For many goals on one model, keep an [`Inverse`].
 pub fn inverse_of_model(
     model: &ArmModel,
     used: &[bool],
     goals: &[(Real, Real)],
     settings: &InverseSettings,
 ) -> Result<InverseResult, PpsError> {
-    let limits = model.max_activations();
-    let free: Vec<usize> = (0..limits.len())
-        .filter(|&m| used.get(m) == Some(&true))
-        .collect();
-    // Start from the exact linear solution at the goal pose or from all muscles off (slack
-    // goals: zero stiffness, which no taut set gives), whichever lands nearer.
-    let mut activations = GoalController::using(model.clone(), used)
-        .solve(goals)?
-        .activations;
-    let mut now = reached(model, &activations)?;
-    let mut r = residual(goals, &now, settings.k_scale);
-    let off = vec![0.0; limits.len()];
-    let off_now = reached(model, &off)?;
-    let off_r = residual(goals, &off_now, settings.k_scale);
-    if off_r.norm() < r.norm() {
-        (activations, now, r) = (off, off_now, off_r);
-    }
-    let mut lambda = 1e-6;
-    let mut iterations = 0;
-    let met = |now: &[(Real, Real)]| {
-        goals.iter().zip(now).all(|(g, n)| {
-            (g.0 - n.0).abs() <= settings.tolerance && (g.1 - n.1).abs() <= settings.tolerance
-        })
-    };
-    while iterations < settings.max_iterations && !met(&now) {
-        iterations += 1;
-        // Forward-difference Jacobian of the residual over the free activations.
-        // Above the static solver's noise: about 1e-14 in f64, 1e-6 in f32.
-        let h = if cfg!(feature = "f64") { 1e-7 } else { 1e-3 };
-        let mut jac = na::DMatrix::<Real>::zeros(r.len(), free.len());
-        for (col, &m) in free.iter().enumerate() {
-            let mut probe = activations.clone();
-            let step = if probe[m] + h <= limits[m] { h } else { -h };
-            probe[m] += step;
-            let rp = residual(goals, &reached(model, &probe)?, settings.k_scale);
-            jac.set_column(col, &((rp - &r) / step));
-        }
-        let gradient = jac.transpose() * &r;
-        // Projection: a variable at a bound whose gradient pushes it out stays there.
-        let active: Vec<bool> = free
-            .iter()
-            .enumerate()
-            .map(|(col, &m)| {
-                (activations[m] <= 0.0 && gradient[col] > 0.0)
-                    || (activations[m] >= limits[m] && gradient[col] < 0.0)
-            })
+    Inverse::new(model.clone(), used, *settings).solve(goals)
+}
+
+/// Points of the seed scan of the nearest-point search: levels per muscle are chosen so that
+/// the activation grid has at most this many points.
+const SEED_SCAN_POINTS: usize = 4096;
+
+/// The least activation, as a fraction of its limit, of a muscle lifted off zero.
+const ZERO_LIFT: Real = if cfg!(feature = "f64") { 1e-9 } else { 1e-6 };
+
+/// Scan points the nearest-point search polishes from (beside the linear solve and all off).
+const SEED_STARTS: usize = 4;
+
+/// A starting point of the least squares: activations and what they reach.
+#[derive(Clone, Debug)]
+struct Seed {
+    activations: Vec<Real>,
+    reached: Vec<(Real, Real)>,
+}
+
+/// The inverse of one model: the goal controller's exact linear solve at the goal pose,
+/// polished by bounded least squares on the static solver from the zero pose. A goal that
+/// polish does not meet is unreachable; its nearest reachable point is the best of polishes
+/// started from the linear solve, all muscles off and the [`SEED_STARTS`] nearest points of a
+/// scan of the activation box (made once, on the first unreachable goal, and kept).
+pub struct Inverse {
+    model: ArmModel,
+    used: Vec<bool>,
+    settings: InverseSettings,
+    seeds: std::sync::OnceLock<Vec<Seed>>,
+}
+
+impl Inverse {
+    /// The inverse of `model` moving only the muscles `used` marks (the others stay at 0).
+    pub fn new(model: ArmModel, used: &[bool], settings: InverseSettings) -> Self {
+        let used = (0..model.muscle_count())
+            .map(|m| used.get(m) == Some(&true))
             .collect();
-        let mut improved = false;
-        for _ in 0..12 {
-            let mut normal = jac.transpose() * &jac;
-            for col in 0..free.len() {
-                normal[(col, col)] *= 1.0 + lambda;
-                normal[(col, col)] += lambda * 1e-12;
-                if active[col] {
-                    for other in 0..free.len() {
-                        normal[(col, other)] = 0.0;
-                        normal[(other, col)] = 0.0;
-                    }
-                    normal[(col, col)] = 1.0;
-                }
-            }
-            let mut rhs = -&gradient;
-            for col in 0..free.len() {
-                if active[col] {
-                    rhs[col] = 0.0;
-                }
-            }
-            let Some(delta) = normal.lu().solve(&rhs) else {
-                lambda *= 10.0;
-                continue;
-            };
-            let mut trial = activations.clone();
-            for (col, &m) in free.iter().enumerate() {
-                trial[m] = (trial[m] + delta[col]).clamp(0.0, limits[m]);
-            }
-            let trial_now = reached(model, &trial)?;
-            let trial_r = residual(goals, &trial_now, settings.k_scale);
-            if trial_r.norm() < r.norm() {
-                activations = trial;
-                now = trial_now;
-                r = trial_r;
-                lambda = (lambda * 0.1).max(1e-12);
-                improved = true;
+        Self {
+            model,
+            used,
+            settings,
+            seeds: std::sync::OnceLock::new(),
+        }
+    }
+
+    /// The inverse of `rig`'s static model on its joints' flexor/extensor pairs.
+    pub fn of_rig(rig: &Rig, settings: InverseSettings) -> Result<Self, PpsError> {
+        let pairs = joint_pairs(rig.spec())?;
+        rig.check_intact().map_err(SweepError::from)?;
+        let model = ArmModel::of_rig(rig)?;
+        let mut used = vec![false; model.muscle_count()];
+        for pair in &pairs {
+            used[pair.flexor] = true;
+            used[pair.extensor] = true;
+        }
+        Ok(Self::new(model, &used, settings))
+    }
+
+    /// The activations that reach `goals` (one `(angle, stiffness)` per joint), or the nearest
+    /// reachable point with `reachable = false`.
+    pub fn solve(&self, goals: &[(Real, Real)]) -> Result<InverseResult, PpsError> {
+        if goals.len() != self.model.joint_count() {
+            return Err(PpsError::WrongGoalCount {
+                got: goals.len(),
+                expected: self.model.joint_count(),
+            });
+        }
+        let linear = GoalController::using(self.model.clone(), &self.used)
+            .solve(goals)?
+            .activations;
+        let mut best = self.polish(goals, self.seed(linear)?, None)?;
+        if self.met(goals, &best.0.reached) {
+            return Ok(self.result(goals, best));
+        }
+        // Slack goals (zero stiffness, which no taut set gives) are met from all off.
+        let off = self.seed(vec![0.0; self.model.muscle_count()])?;
+        for (i, start) in std::iter::once(Ok(off))
+            .chain(
+                self.nearest_seeds(goals)?
+                    .into_iter()
+                    .map(Ok::<_, PpsError>),
+            )
+            .enumerate()
+        {
+            if i == 1 && self.met(goals, &best.0.reached) {
                 break;
             }
-            lambda *= 10.0;
+            // A muscle at zero activation may be slack and stiffen by a jump when it starts to
+            // pull: polish on each side of that jump, the zeros held and the zeros lifted.
+            let start = start?;
+            let lifted = self.lifted(&start.activations);
+            for (start, floor) in [(start, None), (self.seed(lifted)?, Some(ZERO_LIFT))] {
+                let trial = self.polish(goals, start, floor)?;
+                if self.distance(goals, &trial.0.reached) < self.distance(goals, &best.0.reached) {
+                    best = (trial.0, best.1 + trial.1);
+                } else {
+                    best.1 += trial.1;
+                }
+            }
         }
-        if !improved {
-            break;
+        Ok(self.result(goals, best))
+    }
+
+    fn result(&self, goals: &[(Real, Real)], (seed, iterations): (Seed, usize)) -> InverseResult {
+        InverseResult {
+            goals: goals.to_vec(),
+            reachable: self.met(goals, &seed.reached),
+            activations: seed.activations,
+            reached: seed.reached,
+            iterations,
         }
     }
-    Ok(InverseResult {
-        goals: goals.to_vec(),
-        reachable: met(&now),
-        activations,
-        reached: now,
-        iterations,
-    })
+
+    fn seed(&self, activations: Vec<Real>) -> Result<Seed, ModelError> {
+        let reached = reached(&self.model, &activations)?;
+        Ok(Seed {
+            activations,
+            reached,
+        })
+    }
+
+    fn met(&self, goals: &[(Real, Real)], now: &[(Real, Real)]) -> bool {
+        let tolerance = self.settings.tolerance;
+        goals
+            .iter()
+            .zip(now)
+            .all(|(g, n)| (g.0 - n.0).abs() <= tolerance && (g.1 - n.1).abs() <= tolerance)
+    }
+
+    /// The distance the nearest point minimises (see [`InverseSettings::k_scale`]).
+    fn distance(&self, goals: &[(Real, Real)], now: &[(Real, Real)]) -> Real {
+        residual(goals, now, self.settings.k_scale).norm()
+    }
+
+    /// The [`SEED_STARTS`] scan points nearest to `goals`.
+    fn nearest_seeds(&self, goals: &[(Real, Real)]) -> Result<Vec<Seed>, PpsError> {
+        let seeds = match self.seeds.get() {
+            Some(seeds) => seeds,
+            None => {
+                let scan = self.scan()?;
+                self.seeds.get_or_init(|| scan)
+            }
+        };
+        let mut order: Vec<(Real, usize)> = seeds
+            .iter()
+            .enumerate()
+            .map(|(i, s)| (self.distance(goals, &s.reached), i))
+            .collect();
+        order.sort_by(|a, b| a.0.total_cmp(&b.0));
+        Ok(order
+            .iter()
+            .take(SEED_STARTS)
+            .map(|&(_, i)| seeds[i].clone())
+            .collect())
+    }
+
+    /// Rests of a grid over the used muscles' activation box (others at 0).
+    fn scan(&self) -> Result<Vec<Seed>, PpsError> {
+        let limits = self.model.max_activations();
+        let free: Vec<usize> = (0..limits.len()).filter(|&m| self.used[m]).collect();
+        let levels = (2..)
+            .take_while(|&l: &usize| {
+                l.checked_pow(free.len() as u32)
+                    .is_some_and(|n| n <= SEED_SCAN_POINTS)
+            })
+            .last()
+            .unwrap_or(2);
+        let free_max: Vec<Real> = free.iter().map(|&m| limits[m]).collect();
+        activation_grid(&free_max, levels)?
+            .into_par_iter()
+            .map(|sub| {
+                let mut full = vec![0.0; limits.len()];
+                for (&m, a) in free.iter().zip(sub) {
+                    full[m] = a;
+                }
+                self.seed(full).map_err(PpsError::from)
+            })
+            .collect()
+    }
+
+    /// `activations` with every used muscle at least [`ZERO_LIFT`] of its limit.
+    fn lifted(&self, activations: &[Real]) -> Vec<Real> {
+        let limits = self.model.max_activations();
+        activations
+            .iter()
+            .zip(&limits)
+            .zip(&self.used)
+            .map(|((&a, &max), &used)| if used { a.max(ZERO_LIFT * max) } else { a })
+            .collect()
+    }
+
+    /// Projected Levenberg-Marquardt from `start` over the used activations, within their
+    /// limits: the best point found and the iterations used. With `floor: None` the muscles at
+    /// zero in `start` stay there; with `Some(f)` every used muscle stays at `f` of its limit or
+    /// more.
+    fn polish(
+        &self,
+        goals: &[(Real, Real)],
+        start: Seed,
+        floor: Option<Real>,
+    ) -> Result<(Seed, usize), PpsError> {
+        let (model, settings) = (&self.model, &self.settings);
+        let limits = model.max_activations();
+        let free: Vec<usize> = (0..limits.len())
+            .filter(|&m| self.used[m] && (floor.is_some() || start.activations[m] > 0.0))
+            .collect();
+        let lower: Vec<Real> = limits
+            .iter()
+            .map(|&max| floor.unwrap_or(0.0) * max)
+            .collect();
+        let Seed {
+            mut activations,
+            reached: mut now,
+        } = start;
+        let mut r = residual(goals, &now, settings.k_scale);
+        let mut lambda = 1e-6;
+        let mut iterations = 0;
+        while !free.is_empty() && iterations < settings.max_iterations && !self.met(goals, &now) {
+            iterations += 1;
+            // Forward-difference Jacobian of the residual over the free activations.
+            // Above the static solver's noise: about 1e-14 in f64, 1e-6 in f32.
+            let h = if cfg!(feature = "f64") { 1e-7 } else { 1e-3 };
+            let mut jac = na::DMatrix::<Real>::zeros(r.len(), free.len());
+            for (col, &m) in free.iter().enumerate() {
+                let mut probe = activations.clone();
+                let step = if probe[m] + h <= limits[m] { h } else { -h };
+                probe[m] += step;
+                let rp = residual(goals, &reached(model, &probe)?, settings.k_scale);
+                jac.set_column(col, &((rp - &r) / step));
+            }
+            let gradient = jac.transpose() * &r;
+            // Projection: a variable at a bound whose gradient pushes it out stays there.
+            let active: Vec<bool> = free
+                .iter()
+                .enumerate()
+                .map(|(col, &m)| {
+                    (activations[m] <= lower[m] && gradient[col] > 0.0)
+                        || (activations[m] >= limits[m] && gradient[col] < 0.0)
+                })
+                .collect();
+            let mut improved = false;
+            for _ in 0..12 {
+                let mut normal = jac.transpose() * &jac;
+                for col in 0..free.len() {
+                    normal[(col, col)] *= 1.0 + lambda;
+                    normal[(col, col)] += lambda * 1e-12;
+                    if active[col] {
+                        for other in 0..free.len() {
+                            normal[(col, other)] = 0.0;
+                            normal[(other, col)] = 0.0;
+                        }
+                        normal[(col, col)] = 1.0;
+                    }
+                }
+                let mut rhs = -&gradient;
+                for col in 0..free.len() {
+                    if active[col] {
+                        rhs[col] = 0.0;
+                    }
+                }
+                let Some(delta) = normal.lu().solve(&rhs) else {
+                    lambda *= 10.0;
+                    continue;
+                };
+                let mut trial = activations.clone();
+                for (col, &m) in free.iter().enumerate() {
+                    trial[m] = (trial[m] + delta[col]).clamp(lower[m], limits[m]);
+                }
+                let trial_now = reached(model, &trial)?;
+                let trial_r = residual(goals, &trial_now, settings.k_scale);
+                if trial_r.norm() < r.norm() {
+                    activations = trial;
+                    now = trial_now;
+                    r = trial_r;
+                    lambda = (lambda * 0.1).max(1e-12);
+                    improved = true;
+                    break;
+                }
+                lambda *= 10.0;
+            }
+            if !improved {
+                break;
+            }
+        }
+        Ok((
+            Seed {
+                activations,
+                reached: now,
+            },
+            iterations,
+        ))
+    }
 }
 
 /// One point of the audit: a reachable rest state, the controller's command for it, and the
