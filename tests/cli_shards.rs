@@ -101,6 +101,39 @@ fn a_missing_or_foreign_shard_fails_the_merge_and_resume_completes_it() {
     let _ = std::fs::remove_dir_all(&dir);
 }
 
+/// A value changed in a shard's CSV (same length, same row count) is caught by the SHA-256
+/// its JSON records: `merge` refuses it and `--resume` computes the shard again.
+#[test]
+fn a_shard_changed_after_it_was_written_fails_its_hash() {
+    let dir = temp_dir("hash");
+    let parts = dir.join("parts");
+    for shard in ["1/2", "2/2"] {
+        sweep_into(&parts, &["--shard", shard]);
+    }
+    let csv = parts.join("sweep-shard-2-of-2.csv");
+    let original = std::fs::read_to_string(&csv).unwrap();
+    let at = original.rfind(|c: char| c.is_ascii_digit() && c != '9').unwrap();
+    let mut changed = original.clone().into_bytes();
+    changed[at] += 1;
+    std::fs::write(&csv, &changed).unwrap();
+    assert_eq!(changed.len(), original.len());
+    let merged = dir.join("merged");
+    let (parts_arg, merged_arg) = (parts.to_str().unwrap(), merged.to_str().unwrap());
+    fails_with(&["merge", parts_arg, "--out", merged_arg], "SHA-256");
+    assert!(!merged.exists(), "a failed merge leaves no folder");
+    let rerun = sweep_into(&parts, &["--shard", "2/2", "--resume"]);
+    assert_eq!(rerun["resumed"], false);
+    assert_eq!(std::fs::read_to_string(&csv).unwrap(), original);
+    succeeds(&["merge", parts_arg, "--out", merged_arg]);
+    let sidecar: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(merged.join("sweep.json")).unwrap())
+            .unwrap();
+    let recorded = sidecar["csv_sha256"].as_str().unwrap();
+    assert_eq!(recorded.len(), 64);
+    assert!(recorded.bytes().all(|b| b.is_ascii_hexdigit()));
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
 #[test]
 fn sweeps_too_large_to_count_or_to_run_are_refused_before_they_start() {
     let dir = temp_dir("large");

@@ -57,7 +57,7 @@ pub(crate) struct RunChoice {
     #[arg(long, value_enum, default_value_t = MethodArg::Simulate)]
     pub(crate) method: MethodArg,
     /// Worker threads (default: one per core).
-    #[arg(long)]
+    #[arg(long, value_parser = parse_threads)]
     pub(crate) threads: Option<usize>,
 }
 
@@ -141,6 +141,15 @@ fn parse_shard(text: &str) -> std::result::Result<(usize, usize), String> {
     }
 }
 
+/// `--threads N`: a whole number of at least 1.
+fn parse_threads(text: &str) -> Result<usize, String> {
+    match text.parse::<usize>() {
+        Ok(0) => Err("give at least 1 thread (or leave --threads out for one per core)".into()),
+        Ok(n) => Ok(n),
+        Err(_) => Err(format!("`{text}` is not a whole number of threads")),
+    }
+}
+
 #[derive(Args, Debug)]
 pub(crate) struct SimulateArgs {
     #[command(flatten)]
@@ -153,7 +162,7 @@ pub(crate) struct SimulateArgs {
     #[arg(long, conflicts_with = "act")]
     pub(crate) schedule: Option<PathBuf>,
     /// Simulated time, s.
-    #[arg(long, default_value_t = 5.0)]
+    #[arg(long, default_value_t = 5.0, allow_hyphen_values = true)]
     pub(crate) duration: Real,
     /// Keep every N-th step (and the last).
     #[arg(long, default_value_t = 1)]
@@ -211,14 +220,14 @@ pub(crate) struct WindowArgs {
     #[arg(long = "arm", required = true)]
     pub(crate) arms: Vec<String>,
     /// Make every muscle this many times as strong (`ArmSpec::with_strength`).
-    #[arg(long, default_value_t = 1.0)]
+    #[arg(long, default_value_t = 1.0, allow_hyphen_values = true)]
     pub(crate) strength: Real,
     /// The grid: this many angles per joint over `[-span, span]` (or the joint limits, if
     /// narrower).
     #[arg(long, default_value_t = 7)]
     pub(crate) points: usize,
     /// Half the grid's width, rad.
-    #[arg(long, default_value_t = 1.2)]
+    #[arg(long, default_value_t = 1.2, allow_hyphen_values = true)]
     pub(crate) span: Real,
     /// Print the MuJoCo `range` (width 0.3) that holds the most poses stably, with the widest
     /// smallest window over the central poses (|angles| <= span / 3).

@@ -18,7 +18,17 @@ macro_rules! out {
     }};
 }
 
+/// `eprintln!` that drops the write's error: a closed or full stderr loses the message, it
+/// does not turn the exit status into a panic's.
+macro_rules! errln {
+    ($($arg:tt)*) => {{
+        use std::io::Write as _;
+        let _ = writeln!(std::io::stderr().lock(), $($arg)*);
+    }};
+}
+
 mod args;
+mod content_hash;
 mod output;
 mod plot;
 mod reproduce;
@@ -58,11 +68,11 @@ fn main() -> ExitCode {
         Ok(()) => ExitCode::SUCCESS,
         Err(error) if is_broken_pipe(&error) => ExitCode::from(BROKEN_PIPE_STATUS),
         Err(error) if error.downcast_ref::<UnconvergedRest>().is_some() => {
-            eprintln!("error: {error:#}");
+            errln!("error: {error:#}");
             ExitCode::from(UNCONVERGED_STATUS)
         }
         Err(error) => {
-            eprintln!("error: {error:#}");
+            errln!("error: {error:#}");
             ExitCode::from(2)
         }
     }

@@ -13,8 +13,9 @@ use std::sync::Mutex;
 
 const STAGING_PREFIX: &str = ".rapier-muscles-staging-";
 
-/// The staging folders of this process not yet committed or dropped: what an interrupt removes.
-static LIVE_STAGING: Mutex<Vec<PathBuf>> = Mutex::new(Vec::new());
+/// The staging folders of this process not yet committed or dropped, each with the folders
+/// made for it (deepest first): what an interrupt removes.
+static LIVE_STAGING: Mutex<Vec<(PathBuf, Vec<PathBuf>)>> = Mutex::new(Vec::new());
 
 /// The exit status after SIGINT or SIGTERM (128 + SIGINT, as shells report an interrupt).
 const INTERRUPTED_STATUS: i32 = 130;
@@ -27,27 +28,39 @@ pub fn clean_up_on_interrupt() {
         // either left as it was or complete.
         let removed = match LIVE_STAGING.lock() {
             Ok(live) => {
-                for dir in live.iter() {
-                    let _ = std::fs::remove_dir_all(dir);
+                for (staging, made) in live.iter() {
+                    remove_staging(staging, made);
                 }
                 !live.is_empty()
             }
             Err(_) => false,
         };
         if removed {
-            eprintln!("interrupted: nothing was written");
+            errln!("interrupted: nothing was written");
         } else {
-            eprintln!("interrupted");
+            errln!("interrupted");
         }
         std::process::exit(INTERRUPTED_STATUS);
     });
 }
 
-fn set_live(staging: &Path, live: bool) {
+fn set_live(staging: &Path, made: &[PathBuf], live: bool) {
     if let Ok(mut dirs) = LIVE_STAGING.lock() {
-        dirs.retain(|d| d != staging);
+        dirs.retain(|(d, _)| d != staging);
         if live {
-            dirs.push(staging.to_path_buf());
+            dirs.push((staging.to_path_buf(), made.to_vec()));
+        }
+    }
+}
+
+/// Removes a staging folder and, while they are empty, the folders made for it: a run that
+/// fails leaves the file system as it found it.
+fn remove_staging(staging: &Path, made: &[PathBuf]) {
+    let _ = std::fs::remove_dir_all(staging);
+    for dir in made {
+        match std::fs::remove_dir(dir) {
+            Err(e) if e.kind() != std::io::ErrorKind::NotFound => break,
+            _ => {}
         }
     }
 }
@@ -60,18 +73,28 @@ fn set_live(staging: &Path, live: bool) {
 pub struct OutputDir {
     dir: PathBuf,
     staging: PathBuf,
+    /// The folders `create` made (deepest first): removed again if the run fails.
+    made: Vec<PathBuf>,
     files: Mutex<Vec<String>>,
     committed: bool,
 }
 
 impl OutputDir {
     pub fn create(dir: &Path) -> Result<Self> {
-        std::fs::create_dir_all(dir).with_context(|| {
-            format!(
-                "cannot create the output folder {}: choose a folder you can write to",
-                dir.display()
-            )
-        })?;
+        let made: Vec<PathBuf> = dir
+            .ancestors()
+            .take_while(|a| !a.as_os_str().is_empty() && !a.exists())
+            .map(Path::to_path_buf)
+            .collect();
+        if let Err(error) = std::fs::create_dir_all(dir) {
+            remove_staging(&dir.join(STAGING_PREFIX), &made);
+            return Err(error).with_context(|| {
+                format!(
+                    "cannot create the output folder {}: choose a folder you can write to",
+                    dir.display()
+                )
+            });
+        }
         let host = host_name();
         if let Ok(entries) = std::fs::read_dir(dir) {
             for entry in entries.flatten() {
@@ -86,16 +109,21 @@ impl OutputDir {
         }
         let staging = dir.join(format!("{STAGING_PREFIX}{host}-{}", std::process::id()));
         // Registered before it exists: an interrupt from here on removes it.
-        set_live(&staging, true);
-        std::fs::create_dir_all(&staging).with_context(|| {
-            format!(
-                "cannot write into the output folder {}: choose a folder you can write to",
-                dir.display()
-            )
-        })?;
+        set_live(&staging, &made, true);
+        if let Err(error) = std::fs::create_dir(&staging) {
+            remove_staging(&staging, &made);
+            set_live(&staging, &made, false);
+            return Err(error).with_context(|| {
+                format!(
+                    "cannot write into the output folder {}: choose a folder you can write to",
+                    dir.display()
+                )
+            });
+        }
         Ok(Self {
             dir: dir.to_path_buf(),
             staging,
+            made,
             files: Mutex::new(Vec::new()),
             committed: false,
         })
@@ -132,7 +160,7 @@ impl OutputDir {
                 .with_context(|| format!("cannot move {} to {}", from.display(), to.display()))?;
         }
         let _ = std::fs::remove_dir_all(&self.staging);
-        live.retain(|d| d != &self.staging);
+        live.retain(|(d, _)| d != &self.staging);
         drop(live);
         self.committed = true;
         Ok(files)
@@ -164,8 +192,8 @@ fn is_abandoned(owner: &str, host: &str) -> bool {
 impl Drop for OutputDir {
     fn drop(&mut self) {
         if !self.committed {
-            let _ = std::fs::remove_dir_all(&self.staging);
-            set_live(&self.staging, false);
+            remove_staging(&self.staging, &self.made);
+            set_live(&self.staging, &self.made, false);
         }
     }
 }

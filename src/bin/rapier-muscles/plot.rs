@@ -1,6 +1,8 @@
 //! Scatter plots in SVG and PNG (plotters, with a bundled DejaVu Sans font).
 
-use anyhow::{anyhow, Result};
+use anyhow::{anyhow, Context, Result};
+use image::codecs::png::PngEncoder;
+use image::{ColorType, ImageEncoder};
 use plotters::coord::types::RangedCoordf64;
 use plotters::coord::Shift;
 use plotters::prelude::*;
@@ -111,7 +113,7 @@ fn draw<DB: DrawingBackend>(root: DrawingArea<DB, Shift>, panels: &[Panel]) -> R
 where
     DB::ErrorType: 'static,
 {
-    let err = |e| anyhow!("plotting failed: {e:?}");
+    let err = |e| anyhow!("cannot draw the figure: {e}");
     root.fill(&WHITE).map_err(err)?;
     let areas = root.split_evenly((panels.len(), 1));
     for (area, panel) in areas.iter().zip(panels) {
@@ -228,17 +230,36 @@ fn colour_bar<DB: DrawingBackend>(
 
 /// Writes the panels stacked vertically to `svg` and `png`.
 pub fn write_figure(svg: &Path, png: &Path, panels: &[Panel]) -> Result<()> {
+    let size = (760, 420 * panels.len() as u32);
+    write_both(
+        svg,
+        png,
+        size,
+        |root| draw(root, panels),
+        |root| draw(root, panels),
+    )
+}
+
+/// Renders a figure in memory with each backend, then writes the files: I/O errors name the
+/// file and the cause (plotters' own file backends report them as a debug dump).
+fn write_both(
+    svg: &Path,
+    png: &Path,
+    (width, height): (u32, u32),
+    draw_svg: impl FnOnce(DrawingArea<SVGBackend, Shift>) -> Result<()>,
+    draw_png: impl FnOnce(DrawingArea<BitMapBackend, Shift>) -> Result<()>,
+) -> Result<()> {
     ensure_font();
-    let height = 420 * panels.len() as u32;
-    draw(
-        SVGBackend::new(svg, (760, height)).into_drawing_area(),
-        panels,
-    )?;
-    draw(
-        BitMapBackend::new(png, (760, height)).into_drawing_area(),
-        panels,
-    )?;
-    Ok(())
+    let mut text = String::new();
+    draw_svg(SVGBackend::with_string(&mut text, (width, height)).into_drawing_area())?;
+    std::fs::write(svg, text).with_context(|| format!("cannot write {}", svg.display()))?;
+    let mut rgb = vec![0u8; width as usize * height as usize * 3];
+    draw_png(BitMapBackend::with_buffer(&mut rgb, (width, height)).into_drawing_area())?;
+    let mut encoded = Vec::new();
+    PngEncoder::new(&mut encoded)
+        .write_image(&rgb, width, height, ColorType::Rgb8)
+        .context("cannot encode the PNG image")?;
+    std::fs::write(png, encoded).with_context(|| format!("cannot write {}", png.display()))
 }
 
 /// One panel of a time series figure: named lines over a shared x axis.
@@ -267,7 +288,7 @@ fn draw_series<DB: DrawingBackend>(
 where
     DB::ErrorType: 'static,
 {
-    let err = |e| anyhow!("plotting failed: {e:?}");
+    let err = |e| anyhow!("cannot draw the figure: {e}");
     root.fill(&WHITE).map_err(err)?;
     let areas = root.split_evenly((panels.len(), 1));
     for (area, panel) in areas.iter().zip(panels) {
@@ -308,15 +329,12 @@ where
 
 /// Writes the time series panels stacked vertically to `svg` and `png`.
 pub fn write_series_figure(svg: &Path, png: &Path, panels: &[SeriesPanel]) -> Result<()> {
-    ensure_font();
-    let height = 360 * panels.len() as u32;
-    draw_series(
-        SVGBackend::new(svg, (900, height)).into_drawing_area(),
-        panels,
-    )?;
-    draw_series(
-        BitMapBackend::new(png, (900, height)).into_drawing_area(),
-        panels,
-    )?;
-    Ok(())
+    let size = (900, 360 * panels.len() as u32);
+    write_both(
+        svg,
+        png,
+        size,
+        |root| draw_series(root, panels),
+        |root| draw_series(root, panels),
+    )
 }

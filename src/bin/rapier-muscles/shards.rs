@@ -4,10 +4,11 @@
 //! A sweep (or shard) streams its rows into its CSV in chunks, so memory stays bounded for any
 //! number of points, and writes a sidecar JSON next to it: the sweep's identity (format,
 //! version, arm with overrides applied, points, method and its settings) plus which shard it is
-//! and how many rows it holds. `merge` joins the shards of one sweep, in order, into a
+//! how many rows it holds and the SHA-256 of its CSV. `merge` joins the shards of one sweep, in order, into a
 //! `sweep.csv` byte-identical to the unsharded run's, and refuses shards of different sweeps,
-//! missing or doubled shards and truncated files.
+//! missing or doubled shards, and files truncated or changed since they were written.
 
+use crate::content_hash::{HashingReader, HashingWriter};
 use crate::output::{csv_header, csv_row, progress, OutputDir};
 use anyhow::{bail, Context, Result};
 use rapier_muscles::analysis::{
@@ -99,8 +100,11 @@ impl SweepJob<'_> {
         let staged = out.staged_path(&csv_name);
         let file = std::fs::File::create(&staged)
             .with_context(|| format!("cannot write {}", staged.display()))?;
-        let mut writer = csv::Writer::from_writer(BufWriter::new(file));
-        writer.write_record(csv_header(self.spec))?;
+        let cannot_write = || format!("cannot write {}", staged.display());
+        let mut writer = csv::Writer::from_writer(HashingWriter::new(BufWriter::new(file)));
+        writer
+            .write_record(csv_header(self.spec))
+            .with_context(cannot_write)?;
         let max = max_activations(self.spec);
         let bar = progress(range.len() as u64, &stem);
         let mut converged = 0;
@@ -112,7 +116,9 @@ impl SweepJob<'_> {
             let report = |done: usize| bar.set_position((done_before + done) as u64);
             let results = run_sweep(self.spec, &points, &self.settings, Some(&report))?;
             for point in &results {
-                writer.write_record(csv_row(point))?;
+                writer
+                    .write_record(csv_row(point))
+                    .with_context(cannot_write)?;
             }
             converged += results.iter().filter(|p| p.converged).count();
             for (total, (_, count)) in kinds.iter_mut().zip(count_kinds(&results)) {
@@ -120,11 +126,11 @@ impl SweepJob<'_> {
             }
         }
         bar.finish_and_clear();
-        let mut inner = writer
+        let (mut file, csv_sha256) = writer
             .into_inner()
-            .map_err(|e| anyhow::anyhow!("cannot write {}: {}", staged.display(), e.error()))?;
-        inner
-            .flush()
+            .map_err(|e| anyhow::anyhow!("cannot write {}: {}", staged.display(), e.error()))?
+            .finish();
+        file.flush()
             .with_context(|| format!("cannot write {}", staged.display()))?;
         let kinds: Map<String, Value> = RestKind::ALL
             .iter()
@@ -133,7 +139,8 @@ impl SweepJob<'_> {
             .collect();
         let sidecar = json!({
             "sweep": identity, "shard": shard, "rows": range.len(), "converged": converged,
-            "kinds": kinds, "csv": csv_name, "command": std::env::args().collect::<Vec<_>>(),
+            "kinds": kinds, "csv": csv_name, "csv_sha256": csv_sha256,
+            "command": std::env::args().collect::<Vec<_>>(),
         });
         out.write_text(&json_name, &serde_json::to_string_pretty(&sidecar)?)?;
         out.commit()?;
@@ -185,7 +192,8 @@ fn complete_output(
     }
     let csv = dir.join(sidecar["csv"].as_str().unwrap_or_default());
     let rows = sidecar["rows"].as_u64().unwrap_or(u64::MAX) as usize;
-    if count_rows(&csv).ok() != Some(rows) {
+    let recorded = sidecar["csv_sha256"].as_str().map(str::to_string);
+    if read_rows(&csv).ok() != Some((rows, recorded.unwrap_or_default())) {
         return Ok(None);
     }
     Ok(Some(Written {
@@ -197,12 +205,16 @@ fn complete_output(
     }))
 }
 
-/// The data rows of a CSV file (lines after the header).
-fn count_rows(path: &Path) -> Result<usize> {
+/// The data rows of a CSV file (lines after the header) and the SHA-256 of its bytes.
+fn read_rows(path: &Path) -> Result<(usize, String)> {
     let file =
         std::fs::File::open(path).with_context(|| format!("cannot read {}", path.display()))?;
-    let lines = BufReader::new(file).lines().count();
-    Ok(lines.saturating_sub(1))
+    let mut reader = BufReader::new(HashingReader::new(file));
+    let lines = (&mut reader)
+        .split(b'\n')
+        .try_fold(0usize, |n, line| line.map(|_| n + 1));
+    let lines = lines.with_context(|| format!("cannot read {}", path.display()))?;
+    Ok((lines.saturating_sub(1), reader.into_inner().digest()))
 }
 
 /// One shard's sidecar as `merge` reads it.
@@ -214,6 +226,8 @@ struct ShardFile {
     kinds: Map<String, Value>,
     identity: Value,
     csv: PathBuf,
+    /// The SHA-256 of the CSV as written (`None` from a version that recorded none).
+    csv_sha256: Option<String>,
 }
 
 impl ShardFile {
@@ -241,6 +255,7 @@ impl ShardFile {
             kinds: sidecar["kinds"].as_object().cloned().unwrap_or_default(),
             identity: sidecar["sweep"].clone(),
             csv: json_path.with_file_name(csv_name),
+            csv_sha256: sidecar["csv_sha256"].as_str().map(str::to_string),
         })
     }
 }
@@ -311,13 +326,13 @@ pub fn merge(inputs: &[PathBuf], dir: &Path) -> Result<Written> {
     let staged = out.staged_path("sweep.csv");
     let file = std::fs::File::create(&staged)
         .with_context(|| format!("cannot write {}", staged.display()))?;
-    let mut writer = BufWriter::new(file);
+    let mut writer = HashingWriter::new(BufWriter::new(file));
     let mut header: Option<String> = None;
     for shard in &shards {
-        append_rows(shard, &mut header, &mut writer)?;
+        append_rows(shard, &mut header, &mut writer, &staged)?;
     }
-    writer
-        .flush()
+    let (mut file, csv_sha256) = writer.finish();
+    file.flush()
         .with_context(|| format!("cannot write {}", staged.display()))?;
     let rows: usize = shards.iter().map(|s| s.rows).sum();
     let converged: usize = shards.iter().map(|s| s.converged).sum();
@@ -336,7 +351,8 @@ pub fn merge(inputs: &[PathBuf], dir: &Path) -> Result<Written> {
     }
     let sidecar = json!({
         "sweep": first.identity, "shards": count, "rows": rows, "converged": converged,
-        "kinds": kinds, "csv": "sweep.csv", "command": std::env::args().collect::<Vec<_>>(),
+        "kinds": kinds, "csv": "sweep.csv", "csv_sha256": csv_sha256,
+        "command": std::env::args().collect::<Vec<_>>(),
     });
     out.write_text("sweep.json", &serde_json::to_string_pretty(&sidecar)?)?;
     out.commit()?;
@@ -349,26 +365,38 @@ pub fn merge(inputs: &[PathBuf], dir: &Path) -> Result<Written> {
     })
 }
 
-/// Copies a shard's rows (and, for the first, its header) to `writer`, checking its header and
-/// row count.
+/// Copies a shard's rows (and, for the first, its header) to `writer` (the file `target`),
+/// checking its header, row count and content hash.
 fn append_rows(
     shard: &ShardFile,
     header: &mut Option<String>,
     writer: &mut impl Write,
+    target: &Path,
 ) -> Result<()> {
     let path = &shard.csv;
+    let (index, count) = (shard.index, shard.count);
+    let again = format!("run it again (`sweep ... --shard {index}/{count}`)");
     let file = std::fs::File::open(path).with_context(|| {
-        let (index, count) = (shard.index, shard.count);
         format!(
-            "shard {index}/{count}: cannot read {}: run it again (`sweep ... --shard \
-             {index}/{count} --resume`)",
+            "shard {index}/{count}: cannot read {}: {again}",
             path.display()
         )
     })?;
-    let mut lines = BufReader::new(file).split(b'\n');
+    let Some(recorded) = &shard.csv_sha256 else {
+        bail!(
+            "shard {index}/{count}: {} records no content hash (`csv_sha256`; written by an \
+             older version): {again}",
+            path.display()
+        );
+    };
+    let cannot_read = || format!("cannot read {}", path.display());
+    let cannot_write = || format!("cannot write {}", target.display());
+    let mut reader = BufReader::new(HashingReader::new(file));
+    let mut lines = (&mut reader).split(b'\n');
     let first = lines
         .next()
-        .transpose()?
+        .transpose()
+        .with_context(cannot_read)?
         .with_context(|| format!("{} is empty", path.display()))?;
     let first = String::from_utf8_lossy(&first).to_string();
     match header {
@@ -377,22 +405,29 @@ fn append_rows(
         }
         Some(_) => {}
         None => {
-            writer.write_all(first.as_bytes())?;
-            writer.write_all(b"\n")?;
+            writer
+                .write_all(format!("{first}\n").as_bytes())
+                .with_context(cannot_write)?;
             *header = Some(first);
         }
     }
     let mut rows = 0;
     for line in lines {
-        writer.write_all(&line?)?;
-        writer.write_all(b"\n")?;
+        let mut line = line.with_context(cannot_read)?;
+        line.push(b'\n');
+        writer.write_all(&line).with_context(cannot_write)?;
         rows += 1;
+    }
+    if reader.into_inner().digest() != *recorded {
+        bail!(
+            "shard {index}/{count}: {} is not the file its JSON describes (its SHA-256 \
+             differs: changed or damaged since it was written): {again}",
+            path.display()
+        );
     }
     if rows != shard.rows {
         bail!(
-            "shard {}/{}: {} has {rows} rows, its JSON says {}: run the shard again",
-            shard.index,
-            shard.count,
+            "shard {index}/{count}: {} has {rows} rows, its JSON says {}: {again}",
             path.display(),
             shard.rows
         );
