@@ -14,7 +14,9 @@ fn with_file_size_limit(blocks: u32, args: &[&str]) -> Output {
     let bin = bin().get_program().to_owned();
     Command::new("sh")
         .arg("-c")
-        .arg(format!("trap '' XFSZ; ulimit -f {blocks}; exec \"$0\" \"$@\""))
+        .arg(format!(
+            "trap '' XFSZ; ulimit -f {blocks}; exec \"$0\" \"$@\""
+        ))
         .arg(bin)
         .args(args)
         .output()
@@ -41,7 +43,14 @@ fn a_full_disk_names_the_file_and_leaves_no_folder() {
     // Plots (the first figure's PNG is larger than 16 KB) and a sweep's CSV.
     let reproduce = with_file_size_limit(
         32,
-        &["reproduce", "--quick", "--method", "static", "--out", out_arg],
+        &[
+            "reproduce",
+            "--quick",
+            "--method",
+            "static",
+            "--out",
+            out_arg,
+        ],
     );
     fails_in_words(&reproduce, &["cannot write", "File too large", out_arg]);
     let sweep = with_file_size_limit(
@@ -59,7 +68,9 @@ fn a_full_disk_names_the_file_and_leaves_no_folder() {
     std::fs::create_dir_all(&out).unwrap();
     let again = with_file_size_limit(
         4,
-        &["sweep", "--levels", "21", "--method", "static", "--out", out_arg],
+        &[
+            "sweep", "--levels", "21", "--method", "static", "--out", out_arg,
+        ],
     );
     fails_in_words(&again, &["sweep.csv"]);
     assert_eq!(std::fs::read_dir(&out).unwrap().count(), 0);
@@ -123,12 +134,62 @@ fn counts_and_signs_are_read_as_given() {
     );
     // `--duration -1` is a negative duration, not an unknown option.
     fails_with(
-        &["simulate", "--act", "0.5,0.5", "--duration", "-1", "--out", out_arg],
+        &[
+            "simulate",
+            "--act",
+            "0.5,0.5",
+            "--duration",
+            "-1",
+            "--out",
+            out_arg,
+        ],
         "duration -1 s",
     );
     fails_with(
-        &["window", "--arm", "one-dof", "--strength", "-2", "--out", out_arg],
+        &[
+            "window",
+            "--arm",
+            "one-dof",
+            "--strength",
+            "-2",
+            "--out",
+            out_arg,
+        ],
         "--strength -2",
+    );
+    assert!(!out.exists());
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// Counts too large for memory or a day are refused before anything is allocated, with the
+/// estimate, and leave no folder.
+#[test]
+fn runs_too_large_for_memory_or_a_day_are_refused_with_their_estimate() {
+    let dir = temp_dir("budget");
+    let out = dir.join("never");
+    let out_arg = out.to_str().unwrap();
+    fails_with(
+        &["pps", "--calibrations", "1000000000000", "--out", out_arg],
+        "needs about 588.000 TB of memory",
+    );
+    fails_with(
+        &["pps", "--targets", "100000000000", "--out", out_arg],
+        "--targets 100000000000 needs about",
+    );
+    fails_with(
+        &[
+            "simulate", "--act", "0.5,0.5", "--duration", "1e12", "--every", "1000000000", "--out",
+            out_arg,
+        ],
+        "would take about 9.506 years",
+    );
+    fails_with(
+        &["simulate", "--act", "0.5,0.5", "--duration", "1e6", "--out", out_arg],
+        "samples are too many",
+    );
+    fails_with(
+        &["sweep", "--arm", "two-dof", "--levels", "1000", "--threads", "2", "--out", out_arg],
+        "would take about 31.688 years on 2 thread(s)",
     );
     assert!(!out.exists());
     let _ = std::fs::remove_dir_all(&dir);

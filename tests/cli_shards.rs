@@ -112,7 +112,9 @@ fn a_shard_changed_after_it_was_written_fails_its_hash() {
     }
     let csv = parts.join("sweep-shard-2-of-2.csv");
     let original = std::fs::read_to_string(&csv).unwrap();
-    let at = original.rfind(|c: char| c.is_ascii_digit() && c != '9').unwrap();
+    let at = original
+        .rfind(|c: char| c.is_ascii_digit() && c != '9')
+        .unwrap();
     let mut changed = original.clone().into_bytes();
     changed[at] += 1;
     std::fs::write(&csv, &changed).unwrap();
@@ -126,8 +128,7 @@ fn a_shard_changed_after_it_was_written_fails_its_hash() {
     assert_eq!(std::fs::read_to_string(&csv).unwrap(), original);
     succeeds(&["merge", parts_arg, "--out", merged_arg]);
     let sidecar: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(merged.join("sweep.json")).unwrap())
-            .unwrap();
+        serde_json::from_str(&std::fs::read_to_string(merged.join("sweep.json")).unwrap()).unwrap();
     let recorded = sidecar["csv_sha256"].as_str().unwrap();
     assert_eq!(recorded.len(), 64);
     assert!(recorded.bytes().all(|b| b.is_ascii_hexdigit()));

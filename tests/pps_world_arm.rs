@@ -3,7 +3,9 @@
 //! its goals as well as the spec's controller does.
 #![allow(clippy::unnecessary_cast)] // casts are needed in the f32 build
 
-use rapier_muscles::analysis::pps::{calibrate, calibrate_model, CalibrationSettings, PpsError};
+use rapier_muscles::analysis::pps::{
+    calibrate, calibrate_model, evaluate, CalibrationSettings, PpsError,
+};
 use rapier_muscles::analysis::{RestMethod, SweepSettings};
 use rapier_muscles::arm::{preset, ArmBuilder, ArmSpec, JointKind};
 use rapier_muscles::math::Real;
@@ -105,6 +107,25 @@ fn bad_pairs_and_too_few_calibrations_are_errors() {
         calibrate_model(&model, &[(0, 1), (2, 3)], &few),
         Err(PpsError::TooFewCalibrations { count: 2 })
     ));
+    // A count past what one run holds is an error before anything is allocated (not an abort).
+    let many = CalibrationSettings {
+        calibrations: 1 << 40,
+        ..settings()
+    };
+    let too_many = Some(PpsError::TooMany {
+        what: "calibrations",
+        count: 1 << 40,
+    });
+    assert_eq!(calibrate_model(&model, &[(0, 1), (2, 3)], &many).err(), too_many);
+    assert_eq!(calibrate(&arm(), &many).err(), too_many);
+    let controller = calibrate(&arm(), &settings()).unwrap().controller;
+    assert_eq!(
+        evaluate(&arm(), &controller, 1 << 40, 1, &settings().sweep).err(),
+        Some(PpsError::TooMany {
+            what: "targets",
+            count: 1 << 40,
+        })
+    );
     for pairs in [&[(0, 1)][..], &[(0, 1), (2, 9)], &[(0, 1), (2, 2)]] {
         assert!(
             calibrate_model(&model, pairs, &settings()).is_err(),

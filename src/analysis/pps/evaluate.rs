@@ -78,6 +78,7 @@ pub fn evaluate(
     sweep: &SweepSettings,
 ) -> Result<Evaluation, PpsError> {
     let pairs = joint_pairs(spec)?;
+    super::check_count("targets", targets)?;
     let goal_points = run_sweep(
         spec,
         &pair_activations(spec, &pairs, targets, seed),

@@ -21,6 +21,18 @@ use crate::muscle::{MuscleHandle, MuscleSet};
 use serde::{Deserialize, Serialize};
 use thiserror::Error;
 
+/// The most calibrations (or evaluation targets) one run holds: each is a rest state in memory
+/// (about 600 bytes for a two-dof arm), so this bounds a run at a few GB.
+pub const MAX_PPS_POINTS: usize = 10_000_000;
+
+/// Refuses counts above [`MAX_PPS_POINTS`] before anything is allocated.
+pub(crate) fn check_count(what: &'static str, count: usize) -> Result<(), PpsError> {
+    if count > MAX_PPS_POINTS {
+        return Err(PpsError::TooMany { what, count });
+    }
+    Ok(())
+}
+
 /// What went wrong while fitting or using a controller.
 #[derive(Clone, Debug, PartialEq, Error)]
 #[non_exhaustive]
@@ -37,6 +49,17 @@ pub enum PpsError {
     /// Too few calibrations for a 3-parameter fit per muscle.
     #[error("{count} calibration(s): the fit needs at least 3 (the paper uses 150)")]
     TooFewCalibrations {
+        /// The rejected count.
+        count: usize,
+    },
+    /// More calibrations or targets than one run keeps in memory ([`MAX_PPS_POINTS`]).
+    #[error(
+        "{count} {what} are too many (at most {MAX_PPS_POINTS} rest states are kept in memory): \
+         give fewer"
+    )]
+    TooMany {
+        /// `calibrations` or `targets`.
+        what: &'static str,
         /// The rejected count.
         count: usize,
     },
@@ -391,6 +414,7 @@ pub fn calibrate_with_progress(
             count: settings.calibrations,
         });
     }
+    check_count("calibrations", settings.calibrations)?;
     let points = pair_activations(spec, &pairs, settings.calibrations, settings.seed);
     let samples = run_sweep(spec, &points, &settings.sweep, progress)?;
     fit(spec, samples, settings.symmetric)
@@ -445,6 +469,7 @@ pub fn calibrate_model(
             count: settings.calibrations,
         });
     }
+    check_count("calibrations", settings.calibrations)?;
     let max = model.max_activations();
     let mut masked = vec![0.0; max.len()];
     for pair in &joint_pairs {

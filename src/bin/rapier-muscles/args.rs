@@ -167,6 +167,9 @@ pub(crate) struct SimulateArgs {
     /// Keep every N-th step (and the last).
     #[arg(long, default_value_t = 1)]
     pub(crate) every: usize,
+    /// Run even if the estimate is more than a day.
+    #[arg(long)]
+    pub(crate) long: bool,
     /// Output folder (created if missing).
     #[arg(long)]
     pub(crate) out: PathBuf,
@@ -206,6 +209,9 @@ pub(crate) struct PpsArgs {
     /// Fit the symmetric form (K_theta,f = -K_theta,e, equal offsets and stiffness gains).
     #[arg(long)]
     pub(crate) symmetric: bool,
+    /// Run even if the estimate is more than a day.
+    #[arg(long)]
+    pub(crate) long: bool,
     /// Output folder (created if missing).
     #[arg(long)]
     pub(crate) out: PathBuf,

@@ -28,6 +28,7 @@ macro_rules! errln {
 }
 
 mod args;
+mod budget;
 mod content_hash;
 mod output;
 mod plot;
@@ -45,6 +46,7 @@ use clap::Parser;
 use output::{point_record, OutputDir};
 use rapier_muscles::analysis::inverse::{inverse, InverseSettings};
 use rapier_muscles::analysis::pps::{calibrate_with_progress, evaluate, CalibrationSettings};
+use rapier_muscles::analysis::trajectory::{TrajectoryError, MAX_SAMPLES};
 use rapier_muscles::analysis::{
     analyse_point, apply_overrides, simulate_schedule, ActivationSchedule, Override, RestMethod,
     SweepPlan, SweepSettings,
@@ -337,6 +339,29 @@ fn simulate_cmd(args: SimulateArgs) -> Result<()> {
         bail!("--every 0: keep at least every step (1)");
     }
     let mut rig = Rig::from_spec(&spec)?;
+    let steps = (args.duration as f64 / rig.dt_secs() as f64).ceil();
+    let samples = steps / args.every as f64 + 2.0;
+    if samples > MAX_SAMPLES as f64 {
+        return Err(TrajectoryError::TooManySamples {
+            samples: samples as u64,
+        }
+        .into());
+    }
+    let (muscles, joints) = (spec.muscles.len(), spec.joints.len());
+    // A sample's vectors, and its points in the plot's series and the SVG text.
+    let sample_bytes =
+        (8 * (1 + 4 * muscles + 2 * joints) + 300 + 60 * (joints + 2 * muscles)) as f64;
+    let cost = budget::Cost {
+        bytes: samples * sample_bytes,
+        secs: steps * budget::SECONDS_PER_STEP,
+    };
+    budget::check(
+        &format!("--duration {} --every {}", args.duration, args.every),
+        &cost,
+        1,
+        args.long,
+        "simulate a shorter time, or keep fewer steps with a larger --every",
+    )?;
     let trajectory = simulate_schedule(&mut rig, &schedule, args.duration, args.every)?;
     let out = OutputDir::create(&args.out)?;
     let run = serde_json::json!({"duration_secs": args.duration, "every_steps": args.every});
@@ -396,8 +421,29 @@ fn report_written(what: &str, written: &shards::Written, json: bool) -> Result<(
 
 fn pps(args: PpsArgs) -> Result<()> {
     let spec = load_arm(&args.arm)?;
-    let out = OutputDir::create(&args.out)?;
+    if args.targets == 0 {
+        bail!("--targets 0: give at least one evaluation goal");
+    }
     let sweep = settings(&args.run);
+    let rest_bytes = budget::rest_state_bytes(spec.muscles.len(), spec.joints.len());
+    let point_secs = budget::seconds_per_point(sweep.method);
+    // A calibration is one rest state; a target its goal, inverse and rest (about two).
+    let (calibrations, targets) = (args.calibrations as f64, args.targets as f64);
+    let cost = budget::Cost {
+        bytes: (calibrations + 3.0 * targets) * rest_bytes,
+        secs: (calibrations + 2.0 * targets) * point_secs,
+    };
+    budget::check(
+        &format!(
+            "--calibrations {} --targets {}",
+            args.calibrations, args.targets
+        ),
+        &cost,
+        budget::threads(sweep.threads),
+        args.long,
+        "give fewer calibrations or targets",
+    )?;
+    let out = OutputDir::create(&args.out)?;
     let bar = output::progress(args.calibrations as u64, "pps calibration");
     let report = |done: usize| bar.set_position(done as u64);
     let calibration = calibrate_with_progress(
@@ -411,9 +457,6 @@ fn pps(args: PpsArgs) -> Result<()> {
         Some(&report),
     )?;
     bar.finish_and_clear();
-    if args.targets == 0 {
-        bail!("--targets 0: give at least one evaluation goal");
-    }
     let evaluation = evaluate(
         &spec,
         &calibration.controller,

@@ -8,12 +8,12 @@
 //! `sweep.csv` byte-identical to the unsharded run's, and refuses shards of different sweeps,
 //! missing or doubled shards, and files truncated or changed since they were written.
 
+use crate::budget;
 use crate::content_hash::{HashingReader, HashingWriter};
 use crate::output::{csv_header, csv_row, progress, OutputDir};
 use anyhow::{bail, Context, Result};
 use rapier_muscles::analysis::{
-    count_kinds, max_activations, run_sweep, shard_range, RestKind, RestMethod, SweepPlan,
-    SweepSettings,
+    count_kinds, max_activations, run_sweep, shard_range, RestKind, SweepPlan, SweepSettings,
 };
 use rapier_muscles::arm::ArmSpec;
 use serde_json::{json, Map, Value};
@@ -22,17 +22,6 @@ use std::path::{Path, PathBuf};
 
 /// Points run and written per chunk: bounds the rows held in memory.
 const CHUNK_POINTS: usize = 1024;
-
-/// Above this estimated run time a sweep asks for `--long` (or shards), s.
-const LONG_RUN_SECS: f64 = 24.0 * 3600.0;
-
-/// Rough cost of one two-dof point on one core, s (BENCHMARKS.md: 2.1 ms simulated, 45 us static).
-fn seconds_per_point(method: RestMethod) -> f64 {
-    match method {
-        RestMethod::Simulate => 2e-3,
-        RestMethod::Static => 5e-5,
-    }
-}
 
 /// One sweep run: an arm, its points, how each comes to rest, and the shard to compute.
 pub struct SweepJob<'a> {
@@ -155,18 +144,18 @@ impl SweepJob<'_> {
 
     /// Refuses a run estimated to take longer than a day, unless `long`.
     fn check_run_time(&self, points: usize, long: bool) -> Result<()> {
-        let threads = self.settings.threads.unwrap_or_else(|| {
-            std::thread::available_parallelism().map_or(1, std::num::NonZeroUsize::get)
-        });
-        let secs = points as f64 * seconds_per_point(self.settings.method) / threads as f64;
-        if secs > LONG_RUN_SECS && !long {
-            bail!(
-                "{points} points would take about {:.0} hours on {threads} thread(s): split the \
-                 sweep with --shard I/N (and `merge`), or pass --long to run it anyway",
-                secs / 3600.0
-            );
-        }
-        Ok(())
+        let cost = budget::Cost {
+            bytes: CHUNK_POINTS as f64
+                * budget::rest_state_bytes(self.spec.muscles.len(), self.spec.joints.len()),
+            secs: points as f64 * budget::seconds_per_point(self.settings.method),
+        };
+        budget::check(
+            &format!("{points} points"),
+            &cost,
+            budget::threads(self.settings.threads),
+            long,
+            "split the sweep with --shard I/N (and `merge`)",
+        )
     }
 }
 

@@ -3,7 +3,7 @@
 
 use crate::output::OutputDir;
 use crate::plot::{write_series_figure, SeriesPanel};
-use anyhow::Result;
+use anyhow::{Context, Result};
 use rapier_muscles::analysis::{ActivationSchedule, Trajectory};
 use rapier_muscles::arm::{ArmSpec, Rig};
 use rapier_muscles::draw::arm_svg;
@@ -39,9 +39,10 @@ pub fn write(
     provenance: serde_json::Value,
 ) -> Result<()> {
     let path = out.staged_path("trajectory.csv");
-    let file = std::fs::File::create(&path)?;
+    let cannot_write = || format!("cannot write {}", path.display());
+    let file = std::fs::File::create(&path).with_context(cannot_write)?;
     let mut writer = csv::Writer::from_writer(std::io::BufWriter::new(file));
-    writer.write_record(header(spec))?;
+    writer.write_record(header(spec)).with_context(cannot_write)?;
     for s in &trajectory.samples {
         let mut row = vec![s.time_secs.to_string()];
         row.extend(s.activations.iter().map(|v| v.to_string()));
@@ -54,12 +55,13 @@ pub fn write(
                 .iter()
                 .map(|v| v.lengthening_velocity.to_string()),
         );
-        writer.write_record(row)?;
+        writer.write_record(row).with_context(cannot_write)?;
     }
     writer
         .into_inner()
         .map_err(|e| anyhow::anyhow!("cannot write {}: {}", path.display(), e.error()))?
-        .flush()?;
+        .flush()
+        .with_context(cannot_write)?;
     let sidecar = json!({
         "format": "rapier-muscles trajectory 1", "version": env!("CARGO_PKG_VERSION"),
         "arm": serde_json::to_value(spec)?, "schedule": serde_json::to_value(schedule)?,

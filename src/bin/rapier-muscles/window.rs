@@ -58,10 +58,7 @@ fn arms(args: &WindowArgs, load: impl Fn(&str) -> Result<ArmSpec>) -> Result<Vec
         None => None,
     };
     if !(args.strength.is_finite() && args.strength > 0.0) {
-        bail!(
-            "--strength {}: give a finite factor above 0",
-            args.strength
-        );
+        bail!("--strength {}: give a finite factor above 0", args.strength);
     }
     let mut arms = Vec::new();
     for name in &args.arms {
