@@ -17,14 +17,14 @@ fn read_csv(path: &Path) -> (Vec<String>, Vec<Vec<String>>) {
 }
 
 fn contract_columns(muscles: &[&str], joints: &[&str]) -> Vec<String> {
-    let mut cols: Vec<String> = muscles.iter().map(|m| format!("act_{m}")).collect();
-    cols.extend(joints.iter().map(|j| format!("theta_{j}")));
+    let mut cols: Vec<String> = muscles.iter().map(|m| format!("act_{m}_n")).collect();
+    cols.extend(joints.iter().map(|j| format!("theta_{j}_rad")));
     for r in joints {
         for c in joints {
-            cols.push(format!("stiffness_{r}_{c}"));
+            cols.push(format!("stiffness_{r}_{c}_nm_per_rad"));
         }
     }
-    cols.extend(muscles.iter().map(|m| format!("tension_{m}")));
+    cols.extend(muscles.iter().map(|m| format!("tension_{m}_n")));
     cols.extend(["stable", "at_limit", "slack", "steps", "converged"].map(String::from));
     cols
 }
@@ -67,6 +67,14 @@ fn reproduce_writes_every_file_and_they_parse() {
                     || h.starts_with("tension_")
                 {
                     assert!(v.parse::<f64>().unwrap().is_finite(), "{stem} {h} = {v}");
+                }
+                if let (false, Ok(x)) = (h == "steps", v.parse::<f64>()) {
+                    // The shortest text that reads back to the value (24 characters at most).
+                    let shortest = [x.to_string(), format!("{x:e}")]
+                        .into_iter()
+                        .min_by_key(String::len)
+                        .unwrap();
+                    assert_eq!(*v, shortest, "{stem} {h}");
                 }
             }
         }
@@ -117,7 +125,22 @@ fn reproduce_writes_every_file_and_they_parse() {
     }
     let claims: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(dir.join("claims.json")).unwrap()).unwrap();
-    assert_eq!(claims["provenance"]["version"], env!("CARGO_PKG_VERSION"));
+    let build = &claims["provenance"]["build"];
+    assert_eq!(build["version"], env!("CARGO_PKG_VERSION"));
+    let commit = build["git_commit"].as_str().unwrap();
+    let hex = commit.trim_end_matches("-modified");
+    assert!(
+        commit == "not a git checkout"
+            || (hex.len() == 40 && hex.bytes().all(|b| b.is_ascii_hexdigit())),
+        "{commit}"
+    );
+    assert!(build["profile"].as_str().unwrap().contains("opt-level"));
+    // The claims name their arms: the paper's two and each figure's variant.
+    assert_eq!(claims["provenance"]["arms"]["two-dof"]["name"], "two-dof");
+    assert_eq!(
+        claims["provenance"]["arms"]["variants"][1]["figure"],
+        "fig5_short"
+    );
     for claim in claims["claims"].as_array().unwrap() {
         for key in ["source", "text", "quantity", "ours", "test", "met"] {
             assert!(!claim[key].is_null(), "a claim lacks {key}: {claim}");
@@ -148,8 +171,8 @@ fn reproduce_writes_every_file_and_they_parse() {
     }
     let manifest: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(dir.join("manifest.json")).unwrap()).unwrap();
+    assert_eq!(manifest["build"], *build);
     for key in [
-        "version",
         "arms",
         "seeds",
         "criterion",
@@ -206,10 +229,10 @@ fn a_killed_reproduce_leaves_no_partial_files_and_a_rerun_completes() {
 fn rest_and_inverse_print_json_with_the_contract_keys() {
     let json = json_of(&["rest", "--arm", "two-dof", "--act", "0.5,0.5,1,0", "--json"]);
     for key in [
-        "act_base_flexor",
-        "theta_outer",
-        "stiffness_base_outer",
-        "tension_outer_extensor",
+        "act_base_flexor_n",
+        "theta_outer_rad",
+        "stiffness_base_outer_nm_per_rad",
+        "tension_outer_extensor_n",
         "stable",
         "at_limit",
         "slack",
@@ -218,7 +241,7 @@ fn rest_and_inverse_print_json_with_the_contract_keys() {
     ] {
         assert!(!json[key].is_null(), "rest lacks {key}");
     }
-    assert!((json["theta_outer"].as_f64().unwrap() - 0.98115604).abs() < 1e-7);
+    assert!((json["theta_outer_rad"].as_f64().unwrap() - 0.98115604).abs() < 1e-7);
     let json = json_of(&[
         "inverse",
         "--arm",
@@ -228,8 +251,8 @@ fn rest_and_inverse_print_json_with_the_contract_keys() {
         "--json",
     ]);
     assert_eq!(json["reachable"], serde_json::json!(true));
-    assert!((json["theta_base"].as_f64().unwrap() - 0.3).abs() < 1e-9);
-    assert!((json["stiffness_base_base"].as_f64().unwrap() + 0.06).abs() < 1e-9);
+    assert!((json["theta_base_rad"].as_f64().unwrap() - 0.3).abs() < 1e-9);
+    assert!((json["stiffness_base_base_nm_per_rad"].as_f64().unwrap() + 0.06).abs() < 1e-9);
 }
 
 #[test]
@@ -251,7 +274,7 @@ fn the_inverse_table_says_reached_or_nearest() {
     );
 }
 
-/// What stdout's JSON came from: version, the arm with its overrides, method, criterion and the
+/// What stdout's JSON came from: the build, the arm with its overrides, method, criterion and the
 /// command line.
 #[test]
 fn rest_and_inverse_json_carry_their_provenance() {
@@ -270,7 +293,7 @@ fn rest_and_inverse_json_carry_their_provenance() {
     ]);
     for (json, method) in [(&rest, "simulate"), (&inverse, "static")] {
         let p = &json["provenance"];
-        assert_eq!(p["version"], env!("CARGO_PKG_VERSION"));
+        assert_eq!(p["build"]["version"], env!("CARGO_PKG_VERSION"));
         assert_eq!(p["method"], method);
         assert_eq!(p["overrides"], serde_json::json!(["kp=7"]));
         assert_eq!(p["arm"]["muscles"][0]["kp"], serde_json::json!(7.0));
@@ -289,7 +312,7 @@ fn sweep_and_pps_write_their_files() {
     ]);
     let (header, rows) = read_csv(&dir.join("sweep.csv"));
     assert_eq!(rows.len(), 16);
-    assert_eq!(&header[..2], ["act_flexor", "act_extensor"]);
+    assert_eq!(&header[..2], ["act_flexor_n", "act_extensor_n"]);
     succeeds(&[
         "sweep", "--arm", "two-dof", "--random", "6", "--seed", "9", "--out", d, "--json",
     ]);
@@ -328,7 +351,7 @@ fn a_printed_preset_is_a_working_model_file() {
         "1,0,0,1",
         "--json",
     ]);
-    assert!((json["theta_base"].as_f64().unwrap() - 0.98115604).abs() < 1e-7);
+    assert!((json["theta_base_rad"].as_f64().unwrap() - 0.98115604).abs() < 1e-7);
     let _ = std::fs::remove_dir_all(&dir);
 }
 
@@ -545,15 +568,19 @@ fn simulate_writes_the_time_series_of_a_schedule_with_provenance_a_plot_and_pose
     let (header, rows) = read_csv(&out.join("trajectory.csv"));
     assert_eq!(header[0], "time_s");
     for column in [
-        "theta_outer",
-        "omega_base",
-        "tension_base_flexor",
-        "length_outer_extensor",
+        "theta_outer_rad",
+        "omega_base_rad_per_s",
+        "tension_base_flexor_n",
+        "length_outer_extensor_m",
+        "lengthening_outer_extensor_m_per_s",
     ] {
         assert!(header.iter().any(|h| h == column), "{column} in {header:?}");
     }
     assert_eq!(rows.len(), 31);
-    let act = header.iter().position(|h| h == "act_base_flexor").unwrap();
+    let act = header
+        .iter()
+        .position(|h| h == "act_base_flexor_n")
+        .unwrap();
     assert_eq!(rows[0][act], "0.8");
     assert_eq!(rows[30][act], "0.2");
     assert_eq!(rows[30][0], "3");
@@ -563,7 +590,7 @@ fn simulate_writes_the_time_series_of_a_schedule_with_provenance_a_plot_and_pose
             .unwrap();
     assert_eq!(sidecar["arm"]["name"], "two-dof");
     assert_eq!(sidecar["run"]["every_steps"], 3);
-    assert!(sidecar["version"].is_string() && sidecar["command"].is_array());
+    assert!(sidecar["build"]["git_commit"].is_string() && sidecar["command"].is_array());
     let poses = std::fs::read_to_string(out.join("poses.svg")).unwrap();
     let doc = roxmltree::Document::parse(&poses).unwrap();
     let nested = doc
@@ -667,7 +694,7 @@ fn pps_json_records_its_provenance() {
     let pps: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(dir.join("pps.json")).unwrap()).unwrap();
     let provenance = &pps["provenance"];
-    assert_eq!(provenance["version"], env!("CARGO_PKG_VERSION"));
+    assert_eq!(provenance["build"]["version"], env!("CARGO_PKG_VERSION"));
     assert_eq!(provenance["overrides"][0], "ks=20");
     assert_eq!(provenance["arm"]["muscles"][0]["ks"], 20.0);
     assert_eq!(provenance["method"], "static");

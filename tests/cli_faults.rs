@@ -178,17 +178,42 @@ fn runs_too_large_for_memory_or_a_day_are_refused_with_their_estimate() {
     );
     fails_with(
         &[
-            "simulate", "--act", "0.5,0.5", "--duration", "1e12", "--every", "1000000000", "--out",
+            "simulate",
+            "--act",
+            "0.5,0.5",
+            "--duration",
+            "1e12",
+            "--every",
+            "1000000000",
+            "--out",
             out_arg,
         ],
         "would take about 9.506 years",
     );
     fails_with(
-        &["simulate", "--act", "0.5,0.5", "--duration", "1e6", "--out", out_arg],
+        &[
+            "simulate",
+            "--act",
+            "0.5,0.5",
+            "--duration",
+            "1e6",
+            "--out",
+            out_arg,
+        ],
         "samples are too many",
     );
     fails_with(
-        &["sweep", "--arm", "two-dof", "--levels", "1000", "--threads", "2", "--out", out_arg],
+        &[
+            "sweep",
+            "--arm",
+            "two-dof",
+            "--levels",
+            "1000",
+            "--threads",
+            "2",
+            "--out",
+            out_arg,
+        ],
         "would take about 31.688 years on 2 thread(s)",
     );
     assert!(!out.exists());

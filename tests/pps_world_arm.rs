@@ -116,7 +116,10 @@ fn bad_pairs_and_too_few_calibrations_are_errors() {
         what: "calibrations",
         count: 1 << 40,
     });
-    assert_eq!(calibrate_model(&model, &[(0, 1), (2, 3)], &many).err(), too_many);
+    assert_eq!(
+        calibrate_model(&model, &[(0, 1), (2, 3)], &many).err(),
+        too_many
+    );
     assert_eq!(calibrate(&arm(), &many).err(), too_many);
     let controller = calibrate(&arm(), &settings()).unwrap().controller;
     assert_eq!(

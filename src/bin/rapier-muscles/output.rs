@@ -220,14 +220,14 @@ fn stability_name(s: Stability) -> &'static str {
 /// The CSV header of the contract, for an arm.
 pub fn csv_header(spec: &ArmSpec) -> Vec<String> {
     let mut header = Vec::new();
-    header.extend(spec.muscles.iter().map(|m| format!("act_{}", m.name)));
-    header.extend(spec.joints.iter().map(|j| format!("theta_{}", j.name)));
+    header.extend(spec.muscles.iter().map(|m| format!("act_{}_n", m.name)));
+    header.extend(spec.joints.iter().map(|j| format!("theta_{}_rad", j.name)));
     for row in &spec.joints {
         for col in &spec.joints {
-            header.push(format!("stiffness_{}_{}", row.name, col.name));
+            header.push(format!("stiffness_{}_{}_nm_per_rad", row.name, col.name));
         }
     }
-    header.extend(spec.muscles.iter().map(|m| format!("tension_{}", m.name)));
+    header.extend(spec.muscles.iter().map(|m| format!("tension_{}_n", m.name)));
     for flag in [
         "stable",
         "at_limit",
@@ -242,14 +242,26 @@ pub fn csv_header(spec: &ArmSpec) -> Vec<String> {
     header
 }
 
+/// `v` in the shortest text that reads back to the same value: Rust's shortest round-trip
+/// digits, in plain or exponent form, whichever is shorter (`1e-20`, not 22 decimals).
+pub fn number(v: Real) -> String {
+    let plain = v.to_string();
+    let exponent = format!("{v:e}");
+    if exponent.len() < plain.len() {
+        exponent
+    } else {
+        plain
+    }
+}
+
 pub fn csv_row(point: &RestState) -> Vec<String> {
     let mut row: Vec<String> = Vec::new();
-    row.extend(point.activations.iter().map(|v| v.to_string()));
-    row.extend(point.angles_rad.iter().map(|v| v.to_string()));
+    row.extend(point.activations.iter().map(|&v| number(v)));
+    row.extend(point.angles_rad.iter().map(|&v| number(v)));
     for r in &point.stiffness.matrix {
-        row.extend(r.iter().map(|v| v.to_string()));
+        row.extend(r.iter().map(|&v| number(v)));
     }
-    row.extend(point.tensions_n.iter().map(|v| v.to_string()));
+    row.extend(point.tensions_n.iter().map(|&v| number(v)));
     row.push((point.stability == Stability::Stable).to_string());
     row.push(point.at_limit.iter().any(|&b| b).to_string());
     row.push(point.slack.iter().any(|&b| b).to_string());
@@ -260,7 +272,17 @@ pub fn csv_row(point: &RestState) -> Vec<String> {
     row
 }
 
-/// Where a result came from: version, the arm with overrides applied (and the overrides as
+/// The build a result came from: version, git commit, build profile and precision.
+pub fn build_info() -> Value {
+    json!({
+        "version": env!("CARGO_PKG_VERSION"),
+        "git_commit": env!("RAPIER_MUSCLES_GIT_COMMIT"),
+        "profile": env!("RAPIER_MUSCLES_BUILD_PROFILE"),
+        "precision": if core::mem::size_of::<Real>() == 8 { "f64" } else { "f32" },
+    })
+}
+
+/// Where a result came from: the build, the arm with overrides applied (and the overrides as
 /// given), how rest states were found, the seed and the command line.
 pub fn provenance(
     spec: &ArmSpec,
@@ -269,7 +291,7 @@ pub fn provenance(
     seed: Option<u64>,
 ) -> Value {
     json!({
-        "version": env!("CARGO_PKG_VERSION"),
+        "build": build_info(),
         "arm": spec,
         "overrides": overrides,
         "method": settings.method.to_string(),
@@ -295,18 +317,21 @@ pub fn sweep_csv(spec: &ArmSpec, points: &[RestState]) -> Result<String> {
 pub fn point_record(spec: &ArmSpec, point: &RestState) -> Value {
     let mut map = Map::new();
     for (m, v) in spec.muscles.iter().zip(&point.activations) {
-        map.insert(format!("act_{}", m.name), json!(v));
+        map.insert(format!("act_{}_n", m.name), json!(v));
     }
     for (j, v) in spec.joints.iter().zip(&point.angles_rad) {
-        map.insert(format!("theta_{}", j.name), json!(v));
+        map.insert(format!("theta_{}_rad", j.name), json!(v));
     }
     for (r, row) in spec.joints.iter().zip(&point.stiffness.matrix) {
         for (c, v) in spec.joints.iter().zip(row) {
-            map.insert(format!("stiffness_{}_{}", r.name, c.name), json!(v));
+            map.insert(
+                format!("stiffness_{}_{}_nm_per_rad", r.name, c.name),
+                json!(v),
+            );
         }
     }
     for (m, v) in spec.muscles.iter().zip(&point.tensions_n) {
-        map.insert(format!("tension_{}", m.name), json!(v));
+        map.insert(format!("tension_{}_n", m.name), json!(v));
     }
     map.insert("stable".into(), json!(point.stability == Stability::Stable));
     map.insert("at_limit".into(), json!(point.at_limit.iter().any(|&b| b)));
@@ -324,15 +349,21 @@ pub fn point_record(spec: &ArmSpec, point: &RestState) -> Value {
 pub fn inverse_record(spec: &ArmSpec, result: &InverseResult) -> Value {
     let mut map = Map::new();
     for (m, v) in spec.muscles.iter().zip(&result.activations) {
-        map.insert(format!("act_{}", m.name), json!(v));
+        map.insert(format!("act_{}_n", m.name), json!(v));
     }
     for (j, (theta, k)) in spec.joints.iter().zip(&result.reached) {
-        map.insert(format!("theta_{}", j.name), json!(theta));
-        map.insert(format!("stiffness_{}_{}", j.name, j.name), json!(k));
+        map.insert(format!("theta_{}_rad", j.name), json!(theta));
+        map.insert(
+            format!("stiffness_{}_{}_nm_per_rad", j.name, j.name),
+            json!(k),
+        );
     }
     for (j, (theta, k)) in spec.joints.iter().zip(&result.goals) {
-        map.insert(format!("goal_theta_{}", j.name), json!(theta));
-        map.insert(format!("goal_stiffness_{}_{}", j.name, j.name), json!(k));
+        map.insert(format!("goal_theta_{}_rad", j.name), json!(theta));
+        map.insert(
+            format!("goal_stiffness_{}_{}_nm_per_rad", j.name, j.name),
+            json!(k),
+        );
     }
     map.insert("reachable".into(), json!(result.reachable));
     Value::Object(map)

@@ -50,7 +50,7 @@ impl SweepJob<'_> {
     fn identity(&self, total: usize) -> Result<Value> {
         Ok(json!({
             "format": "rapier-muscles sweep 1",
-            "version": env!("CARGO_PKG_VERSION"),
+            "build": crate::output::build_info(),
             "arm": serde_json::to_value(self.spec)?,
             "overrides": self.overrides,
             "plan": serde_json::to_value(self.plan)?,
@@ -174,7 +174,7 @@ fn complete_output(
     };
     if sidecar["sweep"] != *identity || sidecar["shard"] != *shard {
         bail!(
-            "{} holds a different sweep (arm, points, method or version): choose another \
+            "{} holds a different sweep (arm, points, method or build): choose another \
              folder, or remove it to start again",
             dir.join(json_name).display()
         );
@@ -289,7 +289,7 @@ pub fn merge(inputs: &[PathBuf], dir: &Path) -> Result<Written> {
     for shard in &shards {
         if shard.identity != first.identity || shard.count != count {
             bail!(
-                "{} is a shard of another sweep (arm, points, method, version or shard count \
+                "{} is a shard of another sweep (arm, points, method, build or shard count \
                  differ from {})",
                 shard.csv.display(),
                 first.csv.display()

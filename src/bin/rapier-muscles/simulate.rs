@@ -1,7 +1,7 @@
 //! `simulate`: an activation schedule run as a time series -> trajectory.csv (and its .json),
 //! a plot of angles and tensions over time, and an SVG strip of arm poses.
 
-use crate::output::OutputDir;
+use crate::output::{number, OutputDir};
 use crate::plot::{write_series_figure, SeriesPanel};
 use anyhow::{Context, Result};
 use rapier_muscles::analysis::{ActivationSchedule, Trajectory};
@@ -17,15 +17,19 @@ const POSES: usize = 6;
 /// The CSV header: time, then per joint angle and velocity, per muscle tension and spindle.
 fn header(spec: &ArmSpec) -> Vec<String> {
     let mut header = vec!["time_s".to_string()];
-    header.extend(spec.muscles.iter().map(|m| format!("act_{}", m.name)));
-    header.extend(spec.joints.iter().map(|j| format!("theta_{}", j.name)));
-    header.extend(spec.joints.iter().map(|j| format!("omega_{}", j.name)));
-    header.extend(spec.muscles.iter().map(|m| format!("tension_{}", m.name)));
-    header.extend(spec.muscles.iter().map(|m| format!("length_{}", m.name)));
+    header.extend(spec.muscles.iter().map(|m| format!("act_{}_n", m.name)));
+    header.extend(spec.joints.iter().map(|j| format!("theta_{}_rad", j.name)));
+    header.extend(
+        spec.joints
+            .iter()
+            .map(|j| format!("omega_{}_rad_per_s", j.name)),
+    );
+    header.extend(spec.muscles.iter().map(|m| format!("tension_{}_n", m.name)));
+    header.extend(spec.muscles.iter().map(|m| format!("length_{}_m", m.name)));
     header.extend(
         spec.muscles
             .iter()
-            .map(|m| format!("lengthening_{}", m.name)),
+            .map(|m| format!("lengthening_{}_m_per_s", m.name)),
     );
     header
 }
@@ -42,19 +46,17 @@ pub fn write(
     let cannot_write = || format!("cannot write {}", path.display());
     let file = std::fs::File::create(&path).with_context(cannot_write)?;
     let mut writer = csv::Writer::from_writer(std::io::BufWriter::new(file));
-    writer.write_record(header(spec)).with_context(cannot_write)?;
+    writer
+        .write_record(header(spec))
+        .with_context(cannot_write)?;
     for s in &trajectory.samples {
-        let mut row = vec![s.time_secs.to_string()];
-        row.extend(s.activations.iter().map(|v| v.to_string()));
-        row.extend(s.angles_rad.iter().map(|v| v.to_string()));
-        row.extend(s.velocities_rad_per_sec.iter().map(|v| v.to_string()));
-        row.extend(s.tensions_n.iter().map(|v| v.to_string()));
-        row.extend(s.spindles.iter().map(|v| v.length_m.to_string()));
-        row.extend(
-            s.spindles
-                .iter()
-                .map(|v| v.lengthening_velocity.to_string()),
-        );
+        let mut row = vec![number(s.time_secs)];
+        row.extend(s.activations.iter().map(|&v| number(v)));
+        row.extend(s.angles_rad.iter().map(|&v| number(v)));
+        row.extend(s.velocities_rad_per_sec.iter().map(|&v| number(v)));
+        row.extend(s.tensions_n.iter().map(|&v| number(v)));
+        row.extend(s.spindles.iter().map(|v| number(v.length_m)));
+        row.extend(s.spindles.iter().map(|v| number(v.lengthening_velocity)));
         writer.write_record(row).with_context(cannot_write)?;
     }
     writer
@@ -63,7 +65,7 @@ pub fn write(
         .flush()
         .with_context(cannot_write)?;
     let sidecar = json!({
-        "format": "rapier-muscles trajectory 1", "version": env!("CARGO_PKG_VERSION"),
+        "format": "rapier-muscles trajectory 1", "build": crate::output::build_info(),
         "arm": serde_json::to_value(spec)?, "schedule": serde_json::to_value(schedule)?,
         "dt_secs": trajectory.dt_secs, "samples": trajectory.samples.len(), "run": provenance,
         "command": std::env::args().collect::<Vec<_>>(),

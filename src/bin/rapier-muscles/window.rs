@@ -3,7 +3,7 @@
 //! joint's angle, the most and the least restoring stiffness held (over the other joints' grid).
 
 use crate::args::WindowArgs;
-use crate::output::OutputDir;
+use crate::output::{number, OutputDir};
 use crate::plot::{write_series_figure, SeriesPanel};
 use anyhow::{bail, Result};
 use rapier_muscles::analysis::StiffnessWindow;
@@ -85,9 +85,18 @@ pub fn run(args: &WindowArgs, load: impl Fn(&str) -> Result<ArmSpec>) -> Result<
     }
     let arms = arms(args, load)?;
     let out = OutputDir::create(&args.out)?;
-    let mut csv = String::from(
-        "arm,pose,joint,angle_rad,balanced,held_stably,k_most_restoring,k_least_restoring,window\n",
-    );
+    let mut csv = csv::Writer::from_writer(Vec::new());
+    csv.write_record([
+        "arm",
+        "pose",
+        "joint",
+        "angle_rad",
+        "balanced",
+        "held_stably",
+        "k_most_restoring_nm_per_rad",
+        "k_least_restoring_nm_per_rad",
+        "window_ratio",
+    ])?;
     let mut panels: Vec<SeriesPanel> = Vec::new();
     for spec in &arms {
         let model = ArmModel::of_rig(&Rig::from_spec(spec)?)?;
@@ -115,14 +124,17 @@ pub fn run(args: &WindowArgs, load: impl Fn(&str) -> Result<ArmSpec>) -> Result<
             for (j, joint) in spec.joints.iter().enumerate() {
                 let (low, high) = w.stiffness[j].map_or((Real::NAN, Real::NAN), |[a, b]| (a, b));
                 let ratio = w.ratio(j).unwrap_or(Real::NAN);
-                csv += &format!(
-                    "{},{i},{},{},{},{},{low},{high},{ratio}\n",
-                    spec.name,
-                    joint.name,
-                    w.angles_rad[j],
-                    w.balanced,
-                    w.held_stably()
-                );
+                csv.write_record([
+                    spec.name.clone(),
+                    i.to_string(),
+                    joint.name.clone(),
+                    number(w.angles_rad[j]),
+                    w.balanced.to_string(),
+                    w.held_stably().to_string(),
+                    number(low),
+                    number(high),
+                    number(ratio),
+                ])?;
             }
         }
         let held = windows.iter().filter(|w| w.balanced).count();
@@ -181,6 +193,10 @@ pub fn run(args: &WindowArgs, load: impl Fn(&str) -> Result<ArmSpec>) -> Result<
                 .push((format!("{} least restoring", spec.name), softest));
         }
     }
+    let csv = String::from_utf8(
+        csv.into_inner()
+            .map_err(|e| anyhow::anyhow!("{}", e.error()))?,
+    )?;
     out.write_csv("window.csv", &csv)?;
     for (j, panel) in panels.iter().enumerate() {
         let name = format!("envelope_joint{j}");

@@ -20,7 +20,6 @@ use rapier_muscles::analysis::{
     RestCriterion, RestMethod, RestState, SolverSettings, SweepSettings,
 };
 use rapier_muscles::arm::{preset, ArmSpec};
-use rapier_muscles::math::Real;
 use serde_json::json;
 use std::path::PathBuf;
 use std::time::Instant;
@@ -110,7 +109,7 @@ pub fn run(options: &Options) -> Result<()> {
         })?;
         write_pps(&out, &spec, &runs, options)?;
         let table = pps::tables(&spec, tables, &runs);
-        write_tables(&out, &table, &provenance(options, Some(&spec)))?;
+        write_tables(&out, &table, &provenance(options, json!({ "arm": spec })))?;
         write_audit_plot(&out, &stem, &spec, &audited)?;
         pps_tables.push(table);
         audits.push((spec, audited));
@@ -139,7 +138,8 @@ pub fn run(options: &Options) -> Result<()> {
         beyond: &beyond,
         levels_2dof: sizes.levels_2dof,
     });
-    let claims_json = json!({"provenance": provenance(options, None), "claims": claims});
+    let arms = json!({ "arms": run_arms(&base, &two, &figures) });
+    let claims_json = json!({"provenance": provenance(options, arms), "claims": claims});
     out.write_text("claims.json", &serde_json::to_string_pretty(&claims_json)?)?;
     let mut states: Vec<(&str, &[RestState])> = figures
         .iter()
@@ -296,7 +296,7 @@ fn write_pps(out: &OutputDir, spec: &ArmSpec, runs: &[PpsRun], options: &Options
         })
         .collect();
     let json = json!({
-        "provenance": provenance(options, Some(spec)),
+        "provenance": provenance(options, json!({ "arm": spec })),
         "arm": spec.name,
         "method": options.method.to_string(),
         "seeds": runs.iter().map(|r| r.seed).collect::<Vec<_>>(),
@@ -326,20 +326,33 @@ fn write_tables(out: &OutputDir, t: &PpsTables, provenance: &serde_json::Value) 
     )
 }
 
-/// What a reproduced JSON file came from: version, method, rest criterion, seeds, command line
-/// and the arm it is about (the whole run's arms are in `manifest.json`).
-fn provenance(options: &Options, arm: Option<&ArmSpec>) -> serde_json::Value {
+/// What a reproduced JSON file came from: the build, method, rest criterion, seeds, command
+/// line and the arms it is about;
+/// `arms` is `{"arm": spec}` or `{"arms": run_arms(..)}`.
+fn provenance(options: &Options, arms: serde_json::Value) -> serde_json::Value {
     let seeds: Vec<u64> = (options.seed..options.seed + pps::SEEDS).collect();
-    json!({
-        "version": env!("CARGO_PKG_VERSION"),
+    let mut provenance = json!({
+        "build": crate::output::build_info(),
         "method": options.method.to_string(),
         "criterion": RestCriterion::default(),
         "solver": SolverSettings::default(),
         "calibration_seeds": seeds,
         "evaluation_seeds": seeds.iter().map(|s| s + 1).collect::<Vec<_>>(),
         "quick": options.quick,
-        "arm": arm,
         "command": std::env::args().collect::<Vec<_>>(),
+    });
+    if let (Some(p), Some(a)) = (provenance.as_object_mut(), arms.as_object()) {
+        p.extend(a.clone());
+    }
+    provenance
+}
+
+/// The run's arms: the paper's two and each figure's variant.
+fn run_arms(base: &ArmSpec, two: &ArmSpec, figures: &[Figure]) -> serde_json::Value {
+    json!({
+        "one-dof": base,
+        "two-dof": two,
+        "variants": figures.iter().map(|f| json!({"figure": f.stem, "spec": f.spec})).collect::<Vec<_>>(),
     })
 }
 
@@ -362,8 +375,7 @@ fn manifest(
     let seeds: Vec<u64> = (options.seed..options.seed + pps::SEEDS).collect();
     json!({
         "crate": env!("CARGO_PKG_NAME"),
-        "version": env!("CARGO_PKG_VERSION"),
-        "precision": if core::mem::size_of::<Real>() == 8 { "f64" } else { "f32" },
+        "build": crate::output::build_info(),
         "method": options.method.to_string(),
         "quick": options.quick,
         "threads": options.threads,
@@ -374,11 +386,7 @@ fn manifest(
         "criterion": RestCriterion::default(),
         "solver": SolverSettings::default(),
         "grids": {"one_dof_levels": sizes.levels_1dof, "two_dof_levels": sizes.levels_2dof, "calibrations": sizes.calibrations, "targets": sizes.targets},
-        "arms": {
-            "one-dof": base,
-            "two-dof": two,
-            "variants": figures.iter().map(|f| json!({"figure": f.stem, "spec": f.spec})).collect::<Vec<_>>(),
-        },
+        "arms": run_arms(base, two, figures),
         "wall_time_secs": timings.0.iter().map(|(k, v)| (k.clone(), json!(v))).collect::<serde_json::Map<_, _>>(),
         "wall_time_total_secs": wall_total,
         "command": std::env::args().collect::<Vec<_>>(),

@@ -75,8 +75,10 @@ pub fn report_markdown(inputs: &ReportInputs<'_>) -> String {
     );
     let _ = writeln!(
         md,
-        "Every number below comes from Rapier multibody worlds driven by Hill-type muscles (`rapier-muscles {}`), rest states by `--method {}`{}. {met} of {} claims met. Wall time {wall_total:.2} s.\n",
+        "Every number below comes from Rapier multibody worlds driven by Hill-type muscles (`rapier-muscles {}`, commit {}, {} build), rest states by `--method {}`{}. {met} of {} claims met. Wall time {wall_total:.2} s.\n",
         env!("CARGO_PKG_VERSION"),
+        env!("RAPIER_MUSCLES_GIT_COMMIT"),
+        env!("RAPIER_MUSCLES_BUILD_PROFILE"),
         method,
         if quick { ", reduced (`--quick`) grids" } else { "" },
         claims.len()
