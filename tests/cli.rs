@@ -60,6 +60,22 @@ fn reproduce_writes_every_file_and_they_parse() {
             assert!(header.contains(col), "{stem}.csv lacks {col}: {header:?}");
         }
         assert_eq!(rows.len(), if stem == "fig8" { 81 } else { 25 });
+        // `neutral` only where muscles are slack: a joint none pulls on, or zero tensions.
+        let column = |name: &str| header.iter().position(|h| h == name).unwrap();
+        let (kind, slack) = (column("kind"), column("slack"));
+        for row in rows.iter().filter(|r| r[kind] == "neutral") {
+            let tensions = header
+                .iter()
+                .zip(row)
+                .filter(|(h, _)| h.starts_with("tension_"));
+            let some_zero = tensions
+                .clone()
+                .any(|(_, t)| t.parse::<f64>().unwrap() == 0.0);
+            assert!(
+                row[slack] == "true" || some_zero,
+                "{stem}: taut neutral {row:?}"
+            );
+        }
         for row in &rows {
             for (h, v) in header.iter().zip(row) {
                 if h.starts_with("theta_")
@@ -182,7 +198,13 @@ fn reproduce_writes_every_file_and_they_parse() {
     ] {
         assert!(!manifest[key].is_null(), "manifest lacks {key}");
     }
+    // The quick grid holds four of the short muscles' marginal rests, which the simulation
+    // (the default method) does not reach: the report lists them and says why.
+    assert_eq!(manifest["kinds"]["fig5_short"]["marginal"], 0);
+    assert_eq!(manifest["kinds_differing_by_method"]["fig5_short"], 4);
+    assert_eq!(manifest["kinds_differing_by_method"]["fig4"], 0);
     let report = std::fs::read_to_string(dir.join("report.md")).unwrap();
+    assert_eq!(report.matches("a marginal rest: taut muscles").count(), 4);
     assert!(report.contains("![") && report.contains("fig8.png") && report.contains("| met |"));
     // Nothing is left behind in the staging folder.
     let leftovers: Vec<_> = std::fs::read_dir(&dir)
@@ -657,7 +679,14 @@ fn every_row_says_its_kind_and_rest_exits_3_on_an_unconverged_state() {
         serde_json::from_str(&std::fs::read_to_string(out_dir.join("sweep.json")).unwrap())
             .unwrap();
     let mut total = 0;
-    for name in ["rest", "at_limit", "neutral", "unstable", "unconverged"] {
+    for name in [
+        "rest",
+        "at_limit",
+        "neutral",
+        "marginal",
+        "unstable",
+        "unconverged",
+    ] {
         let count = rows.iter().filter(|r| r[kind] == name).count();
         assert_eq!(summary["kinds"][name], count, "{name}");
         assert_eq!(sidecar["kinds"][name], count, "{name}");

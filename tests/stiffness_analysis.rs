@@ -342,3 +342,52 @@ fn a_scan_finds_every_equilibrium_with_its_verdict() {
         }
     }
 }
+
+/// Short muscles at (0.1, 0.8): both taut, the rest sits at -pi/2, where both paths are at
+/// their longest (every moment arm zero) and the linear stiffness vanishes. The kind is
+/// `marginal`, not `neutral` (nothing is slack); the torque near it is cubic and restoring.
+#[test]
+fn a_rest_with_taut_muscles_and_zero_stiffness_is_marginal_not_neutral() {
+    let spec = with("one-dof", MuscleParam::RestLength, 0.2);
+    let mut rig = Rig::from_spec(&spec).unwrap();
+    let rest = solve_equilibrium(&mut rig, &[0.1, 0.8], &SolverSettings::default()).unwrap();
+    assert!(rest.converged);
+    assert!(
+        (rest.angles_rad[0] + FRAC_PI_2).abs() < 1e-6,
+        "{:?}",
+        rest.angles_rad
+    );
+    assert!(
+        rest.tensions_n.iter().all(|&t| t > 0.5),
+        "{:?}",
+        rest.tensions_n
+    );
+    assert!(!rest.slack[0] && !rest.stiffness.one_sided);
+    assert!(
+        rest.eigenvalues[0].abs()
+            < rapier_muscles::analysis::equilibrium::NEUTRAL_TOLERANCE_NM_PER_RAD
+    );
+    assert_eq!(rest.stability, Stability::Marginal);
+    assert_eq!(rest.kind(), RestKind::Marginal);
+    assert!(!rest.is_strict());
+    // Cubic: doubling the distance from -pi/2 multiplies the torque by 8, and it restores.
+    let model = rapier_muscles::model::ArmModel::of_rig(&rig).unwrap();
+    let torque = |d: f64| {
+        model
+            .state(&[-FRAC_PI_2 + d], &[0.1, 0.8])
+            .unwrap()
+            .torques_nm[0]
+    };
+    for d in [1e-3, 1e-2] {
+        assert!(torque(d) < 0.0, "restoring at +{d}");
+        let ratio = torque(2.0 * d) / torque(d);
+        assert!(
+            (ratio - 8.0).abs() < 8.0 * 0.01 * (d / 1e-3),
+            "{ratio} at {d}"
+        );
+    }
+    // Slack muscles at zero stiffness stay `neutral`: the balanced arm, all off.
+    let mut balanced = Rig::from_spec(&preset("one-dof").unwrap()).unwrap();
+    let slack = solve_equilibrium(&mut balanced, &[0.0, 0.0], &SolverSettings::default()).unwrap();
+    assert_eq!(slack.kind(), RestKind::Neutral);
+}

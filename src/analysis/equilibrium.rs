@@ -9,9 +9,11 @@
 //! steps. A joint pushed against a limit is held there (the active set).
 //!
 //! The verdict uses the eigenvalues of the symmetric stiffness over the free joints: all
-//! negative = [`Stability::Stable`], any positive = [`Stability::Unstable`], otherwise
-//! [`Stability::Neutral`] (a slack direction, e.g. both muscles of a joint slack: the arm can rest
-//! anywhere in that interval, and a simulation coasts to a dynamics-dependent angle there).
+//! negative = [`Stability::Stable`], any positive = [`Stability::Unstable`], otherwise a zero
+//! direction: [`Stability::Neutral`] where it comes from slack muscles (a joint none pulls on, or
+//! muscles on their slack threshold: the arm can rest anywhere in that interval, and a simulation
+//! coasts to a dynamics-dependent angle there), [`Stability::Marginal`] where every muscle is
+//! taut (a degenerate pose: the torque there is of higher order in the angle).
 
 use super::rest::SimulatedRest;
 use crate::arm::{Rig, RigError};
@@ -30,9 +32,14 @@ pub enum Stability {
     Stable,
     /// Some direction drives the arm away: a disturbance grows.
     Unstable,
-    /// Some direction has zero stiffness (slack muscles, or every joint at a limit with none free
-    /// is not this: that is stable): the arm can sit anywhere along it.
+    /// Some direction has zero stiffness because muscles are slack (every joint at a limit with
+    /// none free is not this: that is stable): the arm can sit anywhere along it.
     Neutral,
+    /// Some direction has zero linear stiffness although the muscles are taut: a degenerate
+    /// equilibrium whose torque is of higher order in the angle (e.g. every moment arm zero at
+    /// a path-length extremum). A simulation approaches it ever more slowly, so it stops at its
+    /// cap before it settles there.
+    Marginal,
 }
 
 /// Settings of the static solver.
@@ -98,6 +105,9 @@ pub enum RestKind {
     /// Converged, but some direction has zero stiffness (slack muscles): the arm can sit anywhere
     /// along it, and where it stopped depends on how it got there.
     Neutral,
+    /// Converged, zero linear stiffness along some direction with taut muscles
+    /// ([`Stability::Marginal`]): the state is held by higher-order torques, if at all.
+    Marginal,
     /// Converged on an equilibrium a disturbance moves away from.
     Unstable,
     /// The run or the solver stopped at its cap before the state settled: not a rest.
@@ -106,10 +116,11 @@ pub enum RestKind {
 
 impl RestKind {
     /// Every kind, in the order reports list them.
-    pub const ALL: [Self; 5] = [
+    pub const ALL: [Self; 6] = [
         Self::Rest,
         Self::AtLimit,
         Self::Neutral,
+        Self::Marginal,
         Self::Unstable,
         Self::Unconverged,
     ];
@@ -121,6 +132,7 @@ impl RestKind {
             Self::Rest => "rest",
             Self::AtLimit => "at_limit",
             Self::Neutral => "neutral",
+            Self::Marginal => "marginal",
             Self::Unstable => "unstable",
             Self::Unconverged => "unconverged",
         }
@@ -134,19 +146,23 @@ impl std::fmt::Display for RestKind {
 }
 
 impl RestState {
-    /// `true` for a strict equilibrium: stable or unstable, not neutral, and converged.
+    /// `true` for a strict equilibrium: stable or unstable, not neutral or marginal, and
+    /// converged.
     #[must_use]
     pub fn is_strict(&self) -> bool {
-        self.converged && self.stability != Stability::Neutral
+        self.converged && matches!(self.stability, Stability::Stable | Stability::Unstable)
     }
 
-    /// The state's kind, by precedence: unconverged, neutral, unstable, at a limit, rest.
+    /// The state's kind, by precedence: unconverged, neutral, marginal, unstable, at a limit,
+    /// rest.
     #[must_use]
     pub fn kind(&self) -> RestKind {
         if !self.converged {
             RestKind::Unconverged
         } else if self.stability == Stability::Neutral {
             RestKind::Neutral
+        } else if self.stability == Stability::Marginal {
+            RestKind::Marginal
         } else if self.stability == Stability::Unstable {
             RestKind::Unstable
         } else if self.at_limit.iter().any(|&held| held) {
@@ -209,7 +225,8 @@ impl ArmModel {
     ) -> Result<Stability, ModelError> {
         let state = self.state(angles_rad, activations)?;
         let every: Vec<usize> = (0..angles_rad.len()).collect();
-        Ok(verdict(&free_eigenvalues(&state.stiffness.matrix, &every)))
+        let eigenvalues = free_eigenvalues(&state.stiffness.matrix, &every);
+        Ok(verdict(&eigenvalues, slack_among(&state, &every)))
     }
 
     /// The rest posture for held `activations` (N, the model's muscle order, within `[0, max]`)
@@ -336,13 +353,14 @@ impl ArmModel {
         let at_limit = held_at_limit(self, &angles_rad, &state.torques_nm);
         let free: Vec<usize> = (0..angles_rad.len()).filter(|&j| !at_limit[j]).collect();
         let eigenvalues = free_eigenvalues(&state.stiffness.matrix, &free);
+        let stability = verdict(&eigenvalues, slack_among(&state, &free));
         RestState {
             activations,
             angles_rad,
             tensions_n: state.stiffness.tensions_n.clone(),
             torques_nm: state.torques_nm,
             stiffness: state.stiffness,
-            stability: verdict(&eigenvalues),
+            stability,
             eigenvalues,
             at_limit,
             slack: state.slack,
@@ -482,7 +500,14 @@ fn free_eigenvalues(matrix: &[Vec<Real>], free: &[usize]) -> Vec<Real> {
     values
 }
 
-fn verdict(eigenvalues: &[Real]) -> Stability {
+/// `true` if slack muscles can explain a zero stiffness over the `free` joints: one of them has
+/// no taut muscle, or a muscle sits on its slack threshold (the stiffness is one-sided).
+fn slack_among(state: &StaticState, free: &[usize]) -> bool {
+    state.stiffness.one_sided || free.iter().any(|&j| state.slack[j])
+}
+
+/// Stable, unstable, or a zero direction: neutral where `slack` explains it, else marginal.
+fn verdict(eigenvalues: &[Real], slack: bool) -> Stability {
     if eigenvalues
         .iter()
         .any(|&l| l > NEUTRAL_TOLERANCE_NM_PER_RAD)
@@ -493,8 +518,10 @@ fn verdict(eigenvalues: &[Real]) -> Stability {
         .all(|&l| l < -NEUTRAL_TOLERANCE_NM_PER_RAD)
     {
         Stability::Stable
-    } else {
+    } else if slack {
         Stability::Neutral
+    } else {
+        Stability::Marginal
     }
 }
 

@@ -214,6 +214,7 @@ fn stability_name(s: Stability) -> &'static str {
         Stability::Stable => "stable",
         Stability::Unstable => "unstable",
         Stability::Neutral => "neutral",
+        Stability::Marginal => "marginal",
     }
 }
 

@@ -157,6 +157,7 @@ where
                     RestKind::Rest => Circle::new((x, y), 3, colour.filled()).into_dyn(),
                     RestKind::AtLimit => TriangleMarker::new((x, y), 5, colour.filled()).into_dyn(),
                     RestKind::Neutral => Circle::new((x, y), 4, colour.stroke_width(1)).into_dyn(),
+                    RestKind::Marginal => Circle::new((x, y), 6, colour.stroke_width(2)).into_dyn(),
                     RestKind::Unstable => {
                         TriangleMarker::new((x, y), 5, colour.stroke_width(1)).into_dyn()
                     }
@@ -173,6 +174,7 @@ where
                 RestKind::Rest => Circle::new((x + 6, y), 3, grey.filled()).into_dyn(),
                 RestKind::AtLimit => TriangleMarker::new((x + 6, y), 5, grey.filled()).into_dyn(),
                 RestKind::Neutral => Circle::new((x + 6, y), 4, grey.stroke_width(1)).into_dyn(),
+                RestKind::Marginal => Circle::new((x + 6, y), 6, grey.stroke_width(2)).into_dyn(),
                 RestKind::Unstable => {
                     TriangleMarker::new((x + 6, y), 5, grey.stroke_width(1)).into_dyn()
                 }

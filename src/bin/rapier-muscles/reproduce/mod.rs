@@ -5,6 +5,7 @@
 
 mod claims;
 mod figures;
+mod methods;
 pub mod pps;
 pub mod report;
 
@@ -115,6 +116,16 @@ pub fn run(options: &Options) -> Result<()> {
         audits.push((spec, audited));
     }
 
+    // The other method on every figure grid: do the two agree on each state's kind?
+    let methods = timings.time("other_method", || {
+        let mut grids: Vec<(&'static str, &ArmSpec, &[RestState])> = figures
+            .iter()
+            .map(|f| (f.stem, &f.spec, f.points.as_slice()))
+            .collect();
+        grids.push(("fig8", &two, &fig8));
+        methods::cross_check(&grids, &settings)
+    })?;
+
     // Beyond the paper: unstable equilibria the paper's friction caught, and the stiffness terms.
     let beyond = timings.time("beyond", || beyond_the_paper(&figures))?;
 
@@ -147,9 +158,14 @@ pub fn run(options: &Options) -> Result<()> {
         .collect();
     states.push(("fig8", &fig8));
     let wall_total = started.elapsed().as_secs_f64();
-    let manifest = manifest(
+    let mut manifest = manifest(
         options, &sizes, &base, &two, &figures, &states, &claims, &timings, wall_total,
     );
+    manifest["kinds_differing_by_method"] = methods
+        .iter()
+        .map(|m| (m.stem.to_string(), json!(m.differing.len())))
+        .collect::<serde_json::Map<_, _>>()
+        .into();
     out.write_text("manifest.json", &serde_json::to_string_pretty(&manifest)?)?;
     out.write_text(
         "report.md",
@@ -158,6 +174,7 @@ pub fn run(options: &Options) -> Result<()> {
             quick: options.quick,
             claims: &claims,
             states: &states,
+            methods: &methods,
             pps: &pps_tables,
             audits: &audits,
             beyond: &beyond,

@@ -2,20 +2,72 @@
 
 use super::claims::{Claim, Test};
 use super::figures::Beyond;
+use super::methods::MethodCheck;
 use super::pps::{PpsTables, Spread};
 use rapier_muscles::analysis::inverse::Audit;
 use rapier_muscles::analysis::{count_kinds, RestMethod, RestState};
 use rapier_muscles::arm::ArmSpec;
 use std::fmt::Write as _;
 
+/// The report's section on the two methods: per figure, how many rows differ in kind, and each
+/// such row with its reason.
+pub fn methods_markdown(checks: &[MethodCheck], method: RestMethod) -> String {
+    let other = match method {
+        RestMethod::Simulate => RestMethod::Static,
+        RestMethod::Static => RestMethod::Simulate,
+    };
+    let mut md = String::new();
+    let _ = writeln!(
+        md,
+        "## Simulation and static solver
+
+Every figure grid was also run with `--method {other}`; the kinds of its states against this run's:
+
+| figure | rows | same kind | differing |
+|---|---|---|---|"
+    );
+    for c in checks {
+        let differing = c.differing.len();
+        let _ = writeln!(
+            md,
+            "| {} | {} | {} | {differing} |",
+            c.stem,
+            c.rows,
+            c.rows - differing
+        );
+    }
+    for c in checks.iter().filter(|c| !c.differing.is_empty()) {
+        let _ = writeln!(
+            md,
+            "
+Differing in `{}` (activations; simulated kind and angles; solved kind and angles, rad; why):
+",
+            c.stem
+        );
+        for (simulated, solved, why) in &c.differing {
+            let _ = writeln!(
+                md,
+                "- {:?}: {} at {:?}; {} at {:?}: {why}",
+                simulated.activations,
+                simulated.kind(),
+                simulated.angles_rad,
+                solved.kind(),
+                solved.angles_rad
+            );
+        }
+    }
+    md.push('\n');
+    md
+}
+
 /// The report's section on what each figure's states are, listing the unconverged ones.
 pub fn states_markdown(states: &[(&str, &[RestState])]) -> String {
     let mut md = String::new();
     let _ = writeln!(md, "## What each state is
 
-Every row of every CSV has a `kind`. In the figures: filled circle rest, filled triangle held at (or past) a joint limit, hollow circle neutral (slack muscles: zero stiffness along some direction, so where it stopped depends on how it got there), hollow triangle unstable, cross unconverged (the 600 s cap came first: not a rest). Unconverged rows are drawn but left out of every claim; every other kind enters them.
+Every row of every CSV has a `kind`. In the figures: filled circle rest, filled triangle held at (or past) a joint limit, hollow circle neutral (slack muscles: zero stiffness along some direction, so where it stopped depends on how it got there), bold hollow circle marginal (taut muscles but zero linear stiffness along some direction: held by higher-order torques, if at all), hollow triangle unstable, cross unconverged (the 600 s cap came first: not a rest). Unconverged rows are drawn but left out of every claim; every other kind enters them.
 ");
-    let _ = writeln!(md, "| figure | rest | at_limit | neutral | unstable | unconverged |\n|---|---|---|---|---|---|");
+    let _ = writeln!(md, "| figure | rest | at_limit | neutral | marginal | unstable | unconverged |\n|---|---|---|---|---|---|---|");
     for (stem, points) in states {
         let counts: Vec<String> = count_kinds(points)
             .iter()
@@ -46,6 +98,7 @@ pub struct ReportInputs<'a> {
     pub quick: bool,
     pub claims: &'a [Claim],
     pub states: &'a [(&'a str, &'a [RestState])],
+    pub methods: &'a [MethodCheck],
     pub pps: &'a [PpsTables],
     pub audits: &'a [(ArmSpec, Audit)],
     pub beyond: &'a Beyond,
@@ -61,6 +114,7 @@ pub fn report_markdown(inputs: &ReportInputs<'_>) -> String {
         quick,
         claims,
         states,
+        methods,
         pps,
         audits,
         beyond,
@@ -103,6 +157,7 @@ pub fn report_markdown(inputs: &ReportInputs<'_>) -> String {
         let _ = writeln!(md, "### {title}\n\n![{title}]({stem}.png)\n\nData: [`{stem}.csv`]({stem}.csv), vector: [`{stem}.svg`]({stem}.svg)\n");
     }
     md.push_str(&states_markdown(states));
+    md.push_str(&methods_markdown(methods, method));
     let _ = writeln!(md, "## Tables I-IV: the PPS controller\n");
     if let Some(first) = pps.first() {
         let _ = writeln!(md, "Each number is the median over {} calibration seeds ({:?}, listed in `manifest.json`), with the range over the seeds in brackets; the verdicts above use the medians.\n", first.seeds.len(), first.seeds);
