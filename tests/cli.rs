@@ -203,6 +203,13 @@ fn reproduce_writes_every_file_and_they_parse() {
     assert_eq!(manifest["kinds"]["fig5_short"]["marginal"], 0);
     assert_eq!(manifest["kinds_differing_by_method"]["fig5_short"], 4);
     assert_eq!(manifest["kinds_differing_by_method"]["fig4"], 0);
+    // Plots: legends beside the data with counts, overlaps counted, colour bars on the
+    // quantity's scale (the audit's in rad from 0, not -1 to +1).
+    let svg = |name: &str| std::fs::read_to_string(dir.join(name)).unwrap();
+    let fig8 = svg("fig8.svg");
+    assert!(fig8.contains("rest (") && fig8.contains("lie on top of others"));
+    let audit = svg("audit_one_dof.svg");
+    assert!(audit.contains("|angle error|") && !audit.contains(">+1<"));
     let report = std::fs::read_to_string(dir.join("report.md")).unwrap();
     assert_eq!(report.matches("a marginal rest: taut muscles").count(), 4);
     assert!(report.contains("![") && report.contains("fig8.png") && report.contains("| met |"));

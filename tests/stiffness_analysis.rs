@@ -391,3 +391,15 @@ fn a_rest_with_taut_muscles_and_zero_stiffness_is_marginal_not_neutral() {
     let slack = solve_equilibrium(&mut balanced, &[0.0, 0.0], &SolverSettings::default()).unwrap();
     assert_eq!(slack.kind(), RestKind::Neutral);
 }
+
+/// A two-dof rest with the outer muscles off: the outer joint is slack (the state is
+/// `neutral`), the base joint an ordinary rest, and a per-joint plot must say so.
+#[test]
+fn each_joint_has_its_own_kind() {
+    let mut rig = Rig::from_spec(&preset("two-dof").unwrap()).unwrap();
+    let rest =
+        solve_equilibrium(&mut rig, &[0.6, 0.3, 0.0, 0.0], &SolverSettings::default()).unwrap();
+    assert_eq!(rest.kind(), RestKind::Neutral);
+    assert_eq!(rest.joint_kind(0), RestKind::Rest);
+    assert_eq!(rest.joint_kind(1), RestKind::Neutral);
+}

@@ -173,6 +173,31 @@ impl RestState {
     }
 }
 
+impl RestState {
+    /// The kind as seen from joint `joint` (what a per-joint plot draws): the state's own kind,
+    /// except that `neutral` needs this joint slack or on a slack threshold and `at_limit`
+    /// needs this joint held, so a joint at an ordinary rest beside a slack or held one is a
+    /// `rest`. Unconverged, marginal and unstable are the whole state's.
+    #[must_use]
+    pub fn joint_kind(&self, joint: usize) -> RestKind {
+        let slack_here = self.slack.get(joint).copied().unwrap_or(false)
+            || self.stiffness.diagonal_left.get(joint) != self.stiffness.diagonal_right.get(joint);
+        match self.kind() {
+            RestKind::Neutral if !slack_here => self.joint_held_kind(joint),
+            RestKind::AtLimit | RestKind::Rest => self.joint_held_kind(joint),
+            kind => kind,
+        }
+    }
+
+    fn joint_held_kind(&self, joint: usize) -> RestKind {
+        if self.at_limit.get(joint).copied().unwrap_or(false) {
+            RestKind::AtLimit
+        } else {
+            RestKind::Rest
+        }
+    }
+}
+
 /// How many of `states` are of each kind, in [`RestKind::ALL`]'s order (kinds with none
 /// included).
 #[must_use]

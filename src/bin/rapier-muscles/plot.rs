@@ -33,6 +33,8 @@ pub struct Panel {
     pub lines: Vec<Vec<(f64, f64)>>,
     /// What the colour means.
     pub colour_label: String,
+    /// The real values the colour's -1 and +1 stand for (the bar's tick labels).
+    pub colour_scale: (f64, f64),
 }
 
 /// Blue (-1) through grey (0) to red (+1).
@@ -109,6 +111,85 @@ fn bounds(values: impl Iterator<Item = f64>) -> (f64, f64) {
     (lo - pad, hi + pad)
 }
 
+/// A marker's shape and size for each kind: filled circle rest, filled triangle at a limit,
+/// hollow circle neutral, bold hollow circle marginal, hollow triangle unstable, cross
+/// unconverged.
+enum Shape {
+    Circle(u32, Option<u32>),
+    Triangle(u32, Option<u32>),
+    Cross(u32),
+}
+
+fn shape(kind: RestKind) -> Shape {
+    match kind {
+        RestKind::Rest => Shape::Circle(3, None),
+        RestKind::AtLimit => Shape::Triangle(5, None),
+        RestKind::Neutral => Shape::Circle(4, Some(1)),
+        RestKind::Marginal => Shape::Circle(6, Some(2)),
+        RestKind::Unstable => Shape::Triangle(5, Some(1)),
+        RestKind::Unconverged => Shape::Cross(4),
+    }
+}
+
+/// `Some(width)`: hollow with that stroke; `None`: filled.
+fn style(colour: RGBColor, stroke: Option<u32>) -> ShapeStyle {
+    stroke.map_or(colour.filled(), |w| colour.stroke_width(w))
+}
+
+/// Draws `points` (x, y, colour value) of one kind onto `chart`.
+fn draw_kind<DB: DrawingBackend>(
+    chart: &mut Chart<'_, DB>,
+    kind: RestKind,
+    points: &[(f64, f64, f64)],
+) -> Result<(), DrawingAreaErrorKind<DB::ErrorType>> {
+    let at = |p: &(f64, f64, f64)| ((p.0, p.1), colour(p.2));
+    match shape(kind) {
+        Shape::Circle(size, stroke) => chart
+            .draw_series(
+                points
+                    .iter()
+                    .map(at)
+                    .map(|(xy, c)| Circle::new(xy, size, style(c, stroke))),
+            )
+            .map(|_| ()),
+        Shape::Triangle(size, stroke) => chart
+            .draw_series(
+                points
+                    .iter()
+                    .map(at)
+                    .map(|(xy, c)| TriangleMarker::new(xy, size, style(c, stroke))),
+            )
+            .map(|_| ()),
+        Shape::Cross(size) => chart
+            .draw_series(
+                points
+                    .iter()
+                    .map(at)
+                    .map(|(xy, c)| Cross::new(xy, size, c.stroke_width(2))),
+            )
+            .map(|_| ()),
+    }
+}
+
+/// Draws one kind's marker at a pixel of `area` (the legend).
+fn draw_legend_marker<DB: DrawingBackend>(
+    area: &DrawingArea<DB, Shift>,
+    kind: RestKind,
+    xy: (i32, i32),
+) -> Result<(), DrawingAreaErrorKind<DB::ErrorType>> {
+    let grey = RGBColor(90, 90, 90);
+    match shape(kind) {
+        Shape::Circle(size, stroke) => area.draw(&Circle::new(xy, size, style(grey, stroke))),
+        Shape::Triangle(size, stroke) => {
+            area.draw(&TriangleMarker::new(xy, size, style(grey, stroke)))
+        }
+        Shape::Cross(size) => area.draw(&Cross::new(xy, size, grey.stroke_width(2))),
+    }
+}
+
+/// Width of the strip right of each chart that holds the legend and the colour bar, pixels.
+const SIDE_STRIP_PX: u32 = 190;
+
 fn draw<DB: DrawingBackend>(root: DrawingArea<DB, Shift>, panels: &[Panel]) -> Result<()>
 where
     DB::ErrorType: 'static,
@@ -117,6 +198,8 @@ where
     root.fill(&WHITE).map_err(err)?;
     let areas = root.split_evenly((panels.len(), 1));
     for (area, panel) in areas.iter().zip(panels) {
+        let (width, _) = area.dim_in_pixel();
+        let (plot_area, side) = area.split_horizontally(width - SIDE_STRIP_PX);
         let xs = panel
             .points
             .iter()
@@ -130,7 +213,7 @@ where
         let (x0, x1) = bounds(xs);
         let (y0, y1) = bounds(ys);
         let mut chart = frame(
-            area,
+            &plot_area,
             [&panel.title, &panel.x_label, &panel.y_label],
             (x0, x1),
             (y0, y1),
@@ -142,97 +225,135 @@ where
                 .map_err(err)?;
         }
         let kind_of = |i: usize| panel.kinds.get(i).copied().unwrap_or(RestKind::Rest);
+        let mut counts = Vec::new();
         for kind in RestKind::ALL {
             let of_kind: Vec<(f64, f64, f64)> = (0..panel.points.len())
                 .filter(|&i| kind_of(i) == kind)
                 .map(|i| panel.points[i])
                 .collect();
-            if of_kind.is_empty() {
-                continue;
+            if !of_kind.is_empty() {
+                draw_kind(&mut chart, kind, &of_kind).map_err(err)?;
+                counts.push((kind, of_kind.len()));
             }
-            let grey = RGBColor(90, 90, 90);
-            let series = of_kind.iter().map(|&(x, y, c)| {
-                let colour = colour(c);
-                match kind {
-                    RestKind::Rest => Circle::new((x, y), 3, colour.filled()).into_dyn(),
-                    RestKind::AtLimit => TriangleMarker::new((x, y), 5, colour.filled()).into_dyn(),
-                    RestKind::Neutral => Circle::new((x, y), 4, colour.stroke_width(1)).into_dyn(),
-                    RestKind::Marginal => Circle::new((x, y), 6, colour.stroke_width(2)).into_dyn(),
-                    RestKind::Unstable => {
-                        TriangleMarker::new((x, y), 5, colour.stroke_width(1)).into_dyn()
-                    }
-                    RestKind::Unconverged => {
-                        Cross::new((x, y), 4, colour.stroke_width(2)).into_dyn()
-                    }
-                }
-            });
-            let drawn = chart.draw_series(series).map_err(err)?;
-            if panel.kinds.is_empty() {
-                continue;
-            }
-            drawn.label(kind.name()).legend(move |(x, y)| match kind {
-                RestKind::Rest => Circle::new((x + 6, y), 3, grey.filled()).into_dyn(),
-                RestKind::AtLimit => TriangleMarker::new((x + 6, y), 5, grey.filled()).into_dyn(),
-                RestKind::Neutral => Circle::new((x + 6, y), 4, grey.stroke_width(1)).into_dyn(),
-                RestKind::Marginal => Circle::new((x + 6, y), 6, grey.stroke_width(2)).into_dyn(),
-                RestKind::Unstable => {
-                    TriangleMarker::new((x + 6, y), 5, grey.stroke_width(1)).into_dyn()
-                }
-                RestKind::Unconverged => Cross::new((x + 6, y), 4, grey.stroke_width(2)).into_dyn(),
-            });
         }
-        if panel.kinds.is_empty() {
-            colour_bar(area, &panel.colour_label).map_err(err)?;
-            continue;
-        }
-        chart
-            .configure_series_labels()
-            .position(SeriesLabelPosition::UpperRight)
-            .background_style(WHITE.mix(0.85))
-            .border_style(RGBColor(160, 160, 160))
-            .label_font(("sans-serif", 12))
-            .draw()
-            .map_err(err)?;
-        colour_bar(area, &panel.colour_label).map_err(err)?;
+        let hidden = hidden_points(&panel.points, (x0, x1), (y0, y1));
+        side_strip(&side, panel, &counts, hidden).map_err(err)?;
     }
     root.present().map_err(err)?;
     Ok(())
 }
 
-/// A horizontal colour bar for the points' value, -1 (blue) to +1 (red), with ticks and
-/// `label`, at the bottom left of `area`.
-fn colour_bar<DB: DrawingBackend>(
-    area: &DrawingArea<DB, Shift>,
-    label: &str,
+/// Points drawn on top of another (within a millionth of the axis spans): hidden under it.
+fn hidden_points(points: &[(f64, f64, f64)], x: (f64, f64), y: (f64, f64)) -> usize {
+    let cell = |v: f64, (lo, hi): (f64, f64)| ((v - lo) / (hi - lo) * 1e6).round() as i64;
+    let mut positions: Vec<(i64, i64)> = points
+        .iter()
+        .map(|p| (cell(p.0, x), cell(p.1, y)))
+        .collect();
+    positions.sort_unstable();
+    positions.dedup();
+    points.len() - positions.len()
+}
+
+/// Right of the chart: each kind drawn with its count, the points hidden under others, and a
+/// vertical colour bar ticked on the quantity's own scale.
+fn side_strip<DB: DrawingBackend>(
+    side: &DrawingArea<DB, Shift>,
+    panel: &Panel,
+    counts: &[(RestKind, usize)],
+    hidden: usize,
 ) -> Result<(), DrawingAreaErrorKind<DB::ErrorType>> {
-    // Bottom left, under the tick labels (the axis title is centred).
-    let (_, area_height) = area.dim_in_pixel();
-    let (x0, y0, width, height) = (14, area_height as i32 - 26, 120, 8);
-    let steps = 40;
+    let text = ("sans-serif", 13).into_font().color(&BLACK);
+    let small = ("sans-serif", 12).into_font().color(&RGBColor(70, 70, 70));
+    let mut y = 48;
+    if !panel.kinds.is_empty() {
+        for &(kind, count) in counts {
+            draw_legend_marker(side, kind, (14, y))?;
+            side.draw(&Text::new(
+                format!("{} ({count})", kind.name()),
+                (28, y - 7),
+                text.clone(),
+            ))?;
+            y += 20;
+        }
+    }
+    if hidden > 0 {
+        let places = panel.points.len() - hidden;
+        for line in [
+            format!("{} points at {places} places:", panel.points.len()),
+            format!("{hidden} lie on top of others"),
+        ] {
+            side.draw(&Text::new(line, (6, y), small.clone()))?;
+            y += 15;
+        }
+    }
+    colour_bar(side, panel, y + 14)
+}
+
+/// A vertical colour bar from `top` (pixels) down, blue (-1) to red (+1), ticked with the
+/// real values `panel.colour_scale` maps there, under `panel.colour_label`.
+fn colour_bar<DB: DrawingBackend>(
+    side: &DrawingArea<DB, Shift>,
+    panel: &Panel,
+    top: i32,
+) -> Result<(), DrawingAreaErrorKind<DB::ErrorType>> {
+    let label = ("sans-serif", 12).into_font().color(&RGBColor(70, 70, 70));
+    let mut y = top;
+    for line in wrap(&format!("colour: {}", panel.colour_label), 26) {
+        side.draw(&Text::new(line, (6, y), label.clone()))?;
+        y += 15;
+    }
+    let (_, height) = side.dim_in_pixel();
+    let (x0, width) = (12, 18);
+    let (bar_top, bar_height) = (y + 8, (height as i32 - y - 60).clamp(60, 200));
+    let steps = 50;
     for i in 0..steps {
-        let value = -1.0 + 2.0 * (i as f64 + 0.5) / steps as f64;
-        let left = x0 + i * width / steps;
-        let right = x0 + (i + 1) * width / steps;
-        area.draw(&Rectangle::new(
-            [(left, y0), (right, y0 + height)],
+        // Red (+1) at the top.
+        let value = 1.0 - 2.0 * (i as f64 + 0.5) / steps as f64;
+        let upper = bar_top + i * bar_height / steps;
+        let lower = bar_top + (i + 1) * bar_height / steps;
+        side.draw(&Rectangle::new(
+            [(x0, upper), (x0 + width, lower)],
             colour(value).filled(),
         ))?;
     }
-    let text = ("sans-serif", 11).into_font().color(&RGBColor(90, 90, 90));
-    for (value, x) in [("-1", x0), ("0", x0 + width / 2), ("+1", x0 + width)] {
-        area.draw(&Text::new(value, (x - 4, y0 + height + 3), text.clone()))?;
+    let (low, high) = panel.colour_scale;
+    let ticks = ("sans-serif", 12).into_font().color(&BLACK);
+    for t in 0..=4 {
+        let fraction = t as f64 / 4.0;
+        let value = high + (low - high) * fraction;
+        let at = bar_top + (fraction * bar_height as f64).round() as i32;
+        side.draw(&PathElement::new(
+            [(x0 + width, at), (x0 + width + 4, at)],
+            BLACK,
+        ))?;
+        side.draw(&Text::new(
+            tick(&value),
+            (x0 + width + 8, at - 6),
+            ticks.clone(),
+        ))?;
     }
-    area.draw(&Text::new(
-        format!("colour: {label}"),
-        (x0 + width + 12, y0 - 2),
-        text,
-    ))?;
     Ok(())
+}
+
+/// `text` broken at spaces into lines of at most `width` characters.
+fn wrap(text: &str, width: usize) -> Vec<String> {
+    let mut lines: Vec<String> = Vec::new();
+    for word in text.split(' ') {
+        match lines.last_mut() {
+            Some(line) if line.len() + 1 + word.len() <= width => {
+                line.push(' ');
+                line.push_str(word);
+            }
+            _ => lines.push(word.to_string()),
+        }
+    }
+    lines
 }
 
 /// Writes the panels stacked vertically to `svg` and `png`.
 pub fn write_figure(svg: &Path, png: &Path, panels: &[Panel]) -> Result<()> {
-    let size = (760, 420 * panels.len() as u32);
+    let size = (760 + SIDE_STRIP_PX, 420 * panels.len() as u32);
     write_both(
         svg,
         png,

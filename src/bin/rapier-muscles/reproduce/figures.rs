@@ -87,9 +87,10 @@ pub fn scatter_panel(
                 )
             })
             .collect(),
-        kinds: points.iter().map(RestState::kind).collect(),
+        kinds: points.iter().map(|p| p.joint_kind(joint)).collect(),
         lines: Vec::new(),
         colour_label: "flexor - extensor activation (N)".into(),
+        colour_scale: (-1.0, 1.0),
     }
 }
 
@@ -152,7 +153,8 @@ pub fn write_audit_plot(out: &OutputDir, stem: &str, spec: &ArmSpec, audit: &Aud
                     .collect(),
                 kinds: Vec::new(),
                 lines: vec![lower, upper],
-                colour_label: format!("|angle error|, blue 0 to red {max_err:.3} rad"),
+                colour_label: "|angle error| (rad)".into(),
+                colour_scale: (0.0, max_err),
             }
         })
         .collect();

@@ -65,7 +65,7 @@ pub fn states_markdown(states: &[(&str, &[RestState])]) -> String {
     let mut md = String::new();
     let _ = writeln!(md, "## What each state is
 
-Every row of every CSV has a `kind`. In the figures: filled circle rest, filled triangle held at (or past) a joint limit, hollow circle neutral (slack muscles: zero stiffness along some direction, so where it stopped depends on how it got there), bold hollow circle marginal (taut muscles but zero linear stiffness along some direction: held by higher-order torques, if at all), hollow triangle unstable, cross unconverged (the 600 s cap came first: not a rest). Unconverged rows are drawn but left out of every claim; every other kind enters them.
+Every row of every CSV has a `kind`. In the figures: filled circle rest, filled triangle held at (or past) a joint limit, hollow circle neutral (slack muscles: zero stiffness along some direction, so where it stopped depends on how it got there), bold hollow circle marginal (taut muscles but zero linear stiffness along some direction: held by higher-order torques, if at all), hollow triangle unstable, cross unconverged (the 600 s cap came first: not a rest). Each panel of Fig. 8 draws its own joint's kind (a state neutral through its slack outer joint is an ordinary rest on the base panel); the legend beside each chart counts the points of each kind and those drawn on top of others, and the colour bar is ticked in the colour's own unit. Unconverged rows are drawn but left out of every claim; every other kind enters them.
 ");
     let _ = writeln!(md, "| figure | rest | at_limit | neutral | marginal | unstable | unconverged |\n|---|---|---|---|---|---|---|");
     for (stem, points) in states {
