@@ -157,11 +157,44 @@ fn reproduce_writes_every_file_and_they_parse() {
         claims["provenance"]["arms"]["variants"][1]["figure"],
         "fig5_short"
     );
-    for claim in claims["claims"].as_array().unwrap() {
+    let all = claims["claims"].as_array().unwrap();
+    for claim in all {
         for key in ["source", "text", "quantity", "ours", "test", "met"] {
             assert!(!claim[key].is_null(), "a claim lacks {key}: {claim}");
         }
     }
+    // Every number of Tables I-IV is a claim: K_off, K_theta, K_k of the 6 muscles, the mean
+    // and standard deviation of both errors of the 3 joints, each held to every seed.
+    let count = |start: &str| {
+        all.iter()
+            .filter(|c| c["quantity"].as_str().unwrap().starts_with(start))
+            .count()
+    };
+    assert_eq!(
+        [
+            count("K_off"),
+            count("standard deviation of"),
+            count("mean of")
+        ],
+        [6, 6, 6]
+    );
+    assert!(all
+        .iter()
+        .filter(|c| c["quantity"].as_str().unwrap().starts_with("K_off"))
+        .all(|c| c["test"]["test"] == "same_order_every_seed"));
+    let goal_range = all
+        .iter()
+        .find(|c| {
+            c["quantity"]
+                .as_str()
+                .unwrap()
+                .starts_with("ends of the paper's goal range")
+        })
+        .unwrap();
+    assert_eq!(
+        goal_range["met"], false,
+        "-0.0908 N m/rad is beyond our arm"
+    );
     for name in ["pps_one_dof.json", "pps_two_dof.json"] {
         let json: serde_json::Value =
             serde_json::from_str(&std::fs::read_to_string(dir.join(name)).unwrap()).unwrap();
@@ -212,6 +245,10 @@ fn reproduce_writes_every_file_and_they_parse() {
     assert!(audit.contains("|angle error|") && !audit.contains(">+1<"));
     let report = std::fs::read_to_string(dir.join("report.md")).unwrap();
     assert_eq!(report.matches("a marginal rest: taut muscles").count(), 4);
+    let unmet = all.iter().filter(|c| c["met"] == false).count();
+    assert!(report.contains(&format!("Not met ({unmet} of {}):", all.len())));
+    assert!(report.contains("## Where and why we differ from the paper"));
+    assert!(report.contains("Verdicts that depend on which rows are counted"));
     assert!(report.contains("![") && report.contains("fig8.png") && report.contains("| met |"));
     // Nothing is left behind in the staging folder.
     let leftovers: Vec<_> = std::fs::read_dir(&dir)

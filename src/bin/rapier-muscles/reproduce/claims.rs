@@ -16,8 +16,13 @@ pub const SAME_ORDER_FACTOR: f64 = 2.0;
 #[derive(Clone, Copy, Debug, PartialEq, Serialize)]
 #[serde(tag = "test", rename_all = "snake_case")]
 pub enum Test {
-    /// Same sign as `paper` and within [`SAME_ORDER_FACTOR`] of it.
-    SameOrder { paper: f64 },
+    /// A median over seeds of the paper's order, and so is every seed (`lowest` to `highest`):
+    /// the verdict holds for each calibration, not only for the middle one.
+    SameOrderEverySeed {
+        paper: f64,
+        lowest: f64,
+        highest: f64,
+    },
     /// Strictly below `bound`.
     Below { bound: f64 },
     /// Strictly above `bound`.
@@ -31,10 +36,13 @@ impl Test {
     #[must_use]
     pub fn passes(self, ours: f64) -> bool {
         match self {
-            Test::SameOrder { paper } => {
-                let ratio = ours / paper;
-                (1.0 / SAME_ORDER_FACTOR..=SAME_ORDER_FACTOR).contains(&ratio)
-            }
+            Test::SameOrderEverySeed {
+                paper,
+                lowest,
+                highest,
+            } => [ours, lowest, highest]
+                .iter()
+                .all(|&v| same_order(v, paper)),
             Test::Below { bound } => ours < bound,
             Test::Above { bound } => ours > bound,
             Test::Equals { value } => ours == value,
@@ -45,10 +53,24 @@ impl Test {
     #[must_use]
     pub fn paper(self) -> Option<f64> {
         match self {
-            Test::SameOrder { paper } => Some(paper),
+            Test::SameOrderEverySeed { paper, .. } => Some(paper),
             _ => None,
         }
     }
+}
+
+fn same_order(ours: f64, paper: f64) -> bool {
+    (1.0 / SAME_ORDER_FACTOR..=SAME_ORDER_FACTOR).contains(&(ours / paper))
+}
+
+/// The same claim over fewer rows (without the neutral or at-limit ones), where that could
+/// change the verdict.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Alternative {
+    /// Which rows are left out, and why.
+    pub rows: String,
+    pub ours: f64,
+    pub met: bool,
 }
 
 /// One claim of the paper, checked.
@@ -70,6 +92,8 @@ pub struct Claim {
     pub ratio_to_paper: Option<f64>,
     /// Numbers that put the quantity in context.
     pub context: String,
+    /// The verdict over fewer rows, where some rows could decide it.
+    pub alternative: Option<Alternative>,
 }
 
 impl Claim {
@@ -91,7 +115,24 @@ impl Claim {
             met: test.passes(ours),
             ratio_to_paper: test.paper().map(|p| ours / p),
             context,
+            alternative: None,
         }
+    }
+
+    /// The claim computed again over fewer rows (`rows` says which are left out).
+    fn or_without(mut self, rows: &str, ours: f64) -> Self {
+        self.alternative = Some(Alternative {
+            rows: rows.into(),
+            ours,
+            met: self.test.passes(ours),
+        });
+        self
+    }
+
+    /// `true` if the rows left out change the verdict.
+    #[must_use]
+    pub fn verdict_depends_on_rows(&self) -> bool {
+        self.alternative.as_ref().is_some_and(|a| a.met != self.met)
     }
 }
 
@@ -102,6 +143,24 @@ pub struct Results<'a> {
     pub pps: &'a [PpsTables],
     pub beyond: &'a Beyond,
     pub levels_2dof: usize,
+    /// The ends of the paper's Table II stiffness range at 0 rad, each with the nearest point
+    /// our 1DOF arm reaches.
+    pub paper_goals: &'a [PaperGoal],
+    /// Our 1DOF arm's reachable angles and stiffnesses (the audit's envelope), rad and N m/rad.
+    pub envelope: [[f64; 2]; 2],
+}
+
+/// Table II's goal range: angles and stiffnesses the paper's 30 goals were drawn from.
+pub const PAPER_GOAL_RANGE: [[f64; 2]; 2] = [[-0.662, 0.625], [-9.08e-2, -4.23e-2]];
+
+/// A goal of the paper's range checked against our arm by the exact inverse.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct PaperGoal {
+    /// `(angle rad, stiffness N m/rad)`.
+    pub goal: (f64, f64),
+    /// The nearest point our arm reaches, in the inverse's metric.
+    pub nearest: (f64, f64),
+    pub reachable: bool,
 }
 
 impl Results<'_> {
@@ -126,7 +185,46 @@ pub fn check(results: &Results<'_>) -> Vec<Claim> {
         claims.extend(pps_tables(tables));
     }
     claims.extend(conclusion(results.pps));
+    claims.push(goal_range(results.paper_goals, results.envelope));
     claims
+}
+
+/// Whether the paper's goal range lies within what our 1DOF arm reaches: each of its four ends
+/// (lowest and highest angle, lowest and highest stiffness) against our envelope's.
+fn goal_range(goals: &[PaperGoal], envelope: [[f64; 2]; 2]) -> Claim {
+    let [[theta_lo, theta_hi], [k_lo, k_hi]] = PAPER_GOAL_RANGE;
+    let [[ours_theta_lo, ours_theta_hi], [ours_k_lo, ours_k_hi]] = envelope;
+    let beyond = [
+        ours_theta_lo - theta_lo,
+        theta_hi - ours_theta_hi,
+        ours_k_lo - k_lo,
+        k_hi - ours_k_hi,
+    ];
+    let at_zero: Vec<String> = goals
+        .iter()
+        .map(|g| {
+            let verdict = if g.reachable {
+                "reachable".to_string()
+            } else {
+                format!(
+                    "unreachable, nearest ({:.3}, {:.4})",
+                    g.nearest.0, g.nearest.1
+                )
+            };
+            format!("({:.3}, {:.4}) {verdict}", g.goal.0, g.goal.1)
+        })
+        .collect();
+    Claim::new(
+        "Table II",
+        "the tests were kept within [-0.662, 0.625] rad and [-9.08e-2, -4.23e-2] N m/rad (a range the 1DOF arm reaches)",
+        "ends of the paper's goal range beyond our 1DOF arm's (of lowest/highest angle and stiffness)",
+        beyond.iter().filter(|&&b| b > 0.0).count() as f64,
+        Test::Equals { value: 0.0 },
+        format!(
+            "ours: [{ours_theta_lo:.3}, {ours_theta_hi:.3}] rad, [{ours_k_lo:.4}, {ours_k_hi:.4}] N m/rad; at 0 rad by the exact inverse: {}",
+            at_zero.join("; ")
+        ),
+    )
 }
 
 /// A result in the claims' `f64` (the CLI may be built with either precision).
@@ -140,16 +238,25 @@ fn fig4(r: &Results<'_>) -> Vec<Claim> {
         .iter()
         .find(|p| p.activations.iter().all(|&a| a == 0.0));
     let at_zero = zero.map_or(f64::NAN, |p| f(p.angles_rad[0].abs().max(k_of(p, 0).abs())));
-    let near_zero: Vec<Real> = base
+    // The stiffness spread at about one angle, over the figure's whole stiffness range.
+    let spread_near_zero = |keep: &dyn Fn(&RestState) -> bool| {
+        let ks: Vec<f64> = base
+            .iter()
+            .filter(|p| p.angles_rad[0].abs() < 0.05 && keep(p))
+            .map(|p| f(k_of(p, 0)))
+            .collect();
+        let lo = ks.iter().copied().fold(f64::INFINITY, f64::min);
+        let hi = ks.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+        (hi - lo, ks.len())
+    };
+    let (whole_lo, whole_hi) = base
         .iter()
-        .filter(|p| p.angles_rad[0].abs() < 0.05 && k_of(p, 0) != 0.0)
-        .map(|p| k_of(p, 0))
-        .collect();
-    let (klo, khi) = near_zero
-        .iter()
-        .fold((Real::MAX, Real::MIN), |(lo, hi), &k| {
-            (lo.min(k), hi.max(k))
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), p| {
+            (lo.min(f(k_of(p, 0))), hi.max(f(k_of(p, 0))))
         });
+    let whole = whole_hi - whole_lo;
+    let (with_all, n_all) = spread_near_zero(&|_| true);
+    let (without_neutral, n_taut) = spread_near_zero(&|p| p.kind() != RestKind::Neutral);
     let (blo, bhi) = range(base, 0);
     vec![
         Claim::new(
@@ -163,18 +270,16 @@ fn fig4(r: &Results<'_>) -> Vec<Claim> {
         Claim::new(
             "Fig. 4",
             "for a given angle only a small range of stiffnesses is obtainable",
-            "spread of k over the rests with |theta| < 0.05 rad (N m/rad)",
-            if near_zero.is_empty() {
-                f64::NAN
-            } else {
-                f(khi - klo)
-            },
-            Test::Below { bound: 0.05 },
+            "spread of k over the rests with |theta| < 0.05 rad, over the figure's whole k range",
+            with_all / whole,
+            Test::Below { bound: 0.5 },
             format!(
-                "k in [{klo:.4}, {khi:.4}] N m/rad over {} rests; angles [{blo:.4}, {bhi:.4}] rad",
-                near_zero.len()
+                "{with_all:.4} N m/rad over {n_all} rests against the whole range {whole:.4} N m/rad \
+                 ({n_taut} rests and {without_neutral:.4} N m/rad without the neutral ones); \
+                 small: under half of it; angles [{blo:.4}, {bhi:.4}] rad"
             ),
-        ),
+        )
+        .or_without("without the neutral (slack) rows", without_neutral / whole),
     ]
 }
 
@@ -333,8 +438,27 @@ fn fig7(r: &Results<'_>) -> Vec<Claim> {
             "angle range width, Kp = 3.25 over the baseline",
             widths(s),
             Test::Above { bound: 1.0 },
-            format!("[{:.4}, {:.4}] vs [{:.4}, {:.4}] rad", s.0, s.1, b.0, b.1),
-        ),
+            format!(
+                "[{:.4}, {:.4}] vs [{:.4}, {:.4}] rad; {} of {} rests held at a joint limit",
+                s.0,
+                s.1,
+                b.0,
+                b.1,
+                small
+                    .iter()
+                    .filter(|p| p.kind() == RestKind::AtLimit)
+                    .count(),
+                small.len()
+            ),
+        )
+        .or_without("without the rows held at a joint limit", {
+            let free: Vec<RestState> = small
+                .iter()
+                .filter(|p| p.kind() != RestKind::AtLimit)
+                .cloned()
+                .collect();
+            widths(range(&free, 0))
+        }),
         Claim::new(
             "Fig. 7",
             "with Kp = 3.25 the extreme angles are unstable equilibria with positive stiffness",
@@ -344,7 +468,7 @@ fn fig7(r: &Results<'_>) -> Vec<Claim> {
             format!(
                 "of {} rests; {}",
                 small.len(),
-                r.beyond.unstable_text("fig7_kp_small")
+                r.beyond.unstable_scan_text("fig7_kp_small")
             ),
         ),
         Claim::new(
@@ -354,7 +478,15 @@ fn fig7(r: &Results<'_>) -> Vec<Claim> {
             spread_ratio,
             Test::Above { bound: 1.0 },
             format!("{outer:.4} vs {inner:.4} N m/rad"),
-        ),
+        )
+        .or_without("without the rows held at a joint limit", {
+            let free: Vec<RestState> = small
+                .iter()
+                .filter(|p| p.kind() != RestKind::AtLimit)
+                .cloned()
+                .collect();
+            k_spread_outer_over_inner(&free).0
+        }),
     ]
 }
 
@@ -428,22 +560,18 @@ fn pps_tables(t: &PpsTables) -> Vec<Claim> {
             over_seeds(1),
         ));
         if let Some(paper) = row.paper {
-            claims.push(Claim::new(
-                params,
-                &format!("`{}`: K_theta as in the paper", row.muscle),
-                "K_theta (N/rad)",
-                theta,
-                Test::SameOrder { paper: paper[1] },
-                over_seeds(1),
-            ));
-            claims.push(Claim::new(
-                params,
-                &format!("`{}`: K_k as in the paper", row.muscle),
-                "K_k (N per N m/rad)",
-                kk,
-                Test::SameOrder { paper: paper[2] },
-                over_seeds(2),
-            ));
+            let names = ["K_off", "K_theta", "K_k"];
+            let units = ["N", "N/rad", "N per N m/rad"];
+            for c in 0..3 {
+                claims.push(Claim::new(
+                    params,
+                    &format!("`{}`: {} as in the paper", row.muscle, names[c]),
+                    &format!("{} ({})", names[c], units[c]),
+                    row.ours[c].median,
+                    every_seed(paper[c], &row.ours[c]),
+                    over_seeds(c),
+                ));
+            }
         }
         claims.push(Claim::new(
             params,
@@ -467,24 +595,61 @@ fn pps_tables(t: &PpsTables) -> Vec<Claim> {
                 s.max
             )
         };
-        claims.push(Claim::new(
-            perf,
-            &format!("joint `{}`: the mean angle error", row.joint),
-            "mean |theta - theta_goal| (rad)",
-            row.theta_err.median,
-            Test::SameOrder { paper: paper[0] },
-            seeds(&row.theta_err),
-        ));
-        claims.push(Claim::new(
-            perf,
-            &format!("joint `{}`: the mean stiffness error", row.joint),
-            "mean |k - k_goal| (N m/rad)",
-            row.k_err.median,
-            Test::SameOrder { paper: paper[2] },
-            seeds(&row.k_err),
-        ));
+        let measured = [
+            (
+                "mean",
+                "angle",
+                "|theta - theta_goal|",
+                "rad",
+                &row.theta_err,
+                paper[0],
+            ),
+            (
+                "standard deviation",
+                "angle",
+                "|theta - theta_goal|",
+                "rad",
+                &row.theta_std,
+                paper[1],
+            ),
+            (
+                "mean",
+                "stiffness",
+                "|k - k_goal|",
+                "N m/rad",
+                &row.k_err,
+                paper[2],
+            ),
+            (
+                "standard deviation",
+                "stiffness",
+                "|k - k_goal|",
+                "N m/rad",
+                &row.k_std,
+                paper[3],
+            ),
+        ];
+        for (statistic, what, error, unit, ours, paper) in measured {
+            claims.push(Claim::new(
+                perf,
+                &format!("joint `{}`: the {statistic} of the {what} error", row.joint),
+                &format!("{statistic} of {error} ({unit})"),
+                ours.median,
+                every_seed(paper, ours),
+                seeds(ours),
+            ));
+        }
     }
     claims
+}
+
+/// The paper's value against our median, with every seed held to it too.
+fn every_seed(paper: f64, ours: &super::pps::Spread) -> Test {
+    Test::SameOrderEverySeed {
+        paper,
+        lowest: ours.min,
+        highest: ours.max,
+    }
 }
 
 fn conclusion(pps: &[PpsTables]) -> Vec<Claim> {
@@ -531,12 +696,21 @@ mod tests {
 
     #[test]
     fn same_order_is_within_twice_either_way_with_the_same_sign() {
-        let t = Test::SameOrder { paper: 1.18e-2 };
+        let seeds = |paper, lowest, highest| Test::SameOrderEverySeed {
+            paper,
+            lowest,
+            highest,
+        };
+        let t = seeds(1.18e-2, 1.18e-2, 1.18e-2);
         assert!(t.passes(1.18e-2) && t.passes(2.36e-2) && t.passes(0.59e-2));
         // Table II's 3.83e-2 against 1.18e-2 (3.2x) is not the paper's order.
         assert!(!t.passes(3.83e-2) && !t.passes(0.5e-2));
-        assert!(!Test::SameOrder { paper: -2.893 }.passes(2.893));
+        assert!(!seeds(-2.893, -2.893, -2.893).passes(2.893));
         assert!(!t.passes(f64::NAN));
+        // A median at 1.92x passes only if every seed does: Table IV's base angle error
+        // (seeds 0.015 to 0.030 against the paper's 0.0109) does not.
+        assert!(seeds(1.09e-2, 1.09e-2, 1.09e-2).passes(2.09e-2));
+        assert!(!seeds(1.09e-2, 1.5e-2, 3.0e-2).passes(2.09e-2));
     }
 
     #[test]
@@ -555,7 +729,11 @@ mod tests {
             "x",
             "q",
             0.02,
-            Test::SameOrder { paper: 0.01 },
+            Test::SameOrderEverySeed {
+                paper: 0.01,
+                lowest: 0.015,
+                highest: 0.02,
+            },
             String::new(),
         );
         assert!(c.met && c.ratio_to_paper == Some(2.0));

@@ -228,6 +228,20 @@ pub fn beyond_the_paper(figures: &[Figure]) -> Result<Beyond> {
 
 impl Beyond {
     /// What the scan of the joint range found for figure `stem`, and what friction does.
+    /// What the scan of the whole joint range found for `stem`: unstable equilibria at the
+    /// limits and between them.
+    pub fn unstable_scan_text(&self, stem: &str) -> String {
+        let (interior, at_limits, n) = self
+            .unstable_equilibria
+            .iter()
+            .find(|u| u.0 == stem)
+            .map_or((0, 0, 0), |u| (u.1, u.2, u.3));
+        format!(
+            "a scan of the whole joint range finds unstable equilibria for {at_limits} of {n} activation pairs at exactly +-pi/2 and for {interior} between the limits; from the 0 rad start the arm rests at a stable equilibrium or against a limit"
+        )
+    }
+
+    /// [`Self::unstable_scan_text`] and what joint friction does to the short muscles' rests.
     pub fn unstable_text(&self, stem: &str) -> String {
         let (interior, at_limits, n) = self
             .unstable_equilibria

@@ -14,13 +14,14 @@ use crate::plot::write_figure;
 use anyhow::Result;
 use figures::{beyond_the_paper, one_dof_figures, scatter_panel, write_audit_plot, Figure};
 use pps::{PpsRun, PpsTables};
-use rapier_muscles::analysis::inverse::audit;
+use rapier_muscles::analysis::inverse::{audit, Inverse, InverseSettings};
 use rapier_muscles::analysis::pps::{calibrate, evaluate, CalibrationSettings};
 use rapier_muscles::analysis::{
     activation_grid, apply_overrides, count_kinds, max_activations, run_sweep, Override,
     RestCriterion, RestMethod, RestState, SolverSettings, SweepSettings,
 };
 use rapier_muscles::arm::{preset, ArmSpec};
+use rapier_muscles::math::Real;
 use serde_json::json;
 use std::path::PathBuf;
 use std::time::Instant;
@@ -142,12 +143,32 @@ pub fn run(options: &Options) -> Result<()> {
         })
         .collect();
     let settled_fig8 = settled(&fig8);
+    let paper_goals = timings.time("paper_goals", || paper_goals(&base))?;
+    let envelope = audits.first().map_or([[f64::NAN; 2]; 2], |(_, a)| {
+        let bins = a.envelopes.first().map_or(&[][..], |e| e.bins.as_slice());
+        let lowest = |v: &dyn Fn(&rapier_muscles::analysis::inverse::EnvelopeBin) -> Real| {
+            bins.iter()
+                .map(|b| v(b) as f64)
+                .fold(f64::INFINITY, f64::min)
+        };
+        let highest = |v: &dyn Fn(&rapier_muscles::analysis::inverse::EnvelopeBin) -> Real| {
+            bins.iter()
+                .map(|b| v(b) as f64)
+                .fold(f64::NEG_INFINITY, f64::max)
+        };
+        [
+            [lowest(&|b| b.theta_lo), highest(&|b| b.theta_hi)],
+            [lowest(&|b| b.k_min), highest(&|b| b.k_max)],
+        ]
+    });
     let claims = claims::check(&claims::Results {
         figures: &settled_figures,
         fig8: &settled_fig8,
         pps: &pps_tables,
         beyond: &beyond,
         levels_2dof: sizes.levels_2dof,
+        paper_goals: &paper_goals,
+        envelope,
     });
     let arms = json!({ "arms": run_arms(&base, &two, &figures) });
     let claims_json = json!({"provenance": provenance(options, arms), "claims": claims});
@@ -196,6 +217,27 @@ pub fn run(options: &Options) -> Result<()> {
         )?;
     }
     Ok(())
+}
+
+/// The ends of Table II's stiffness range at 0 rad, each solved by the exact inverse on the
+/// 1DOF arm: reachable, or the nearest point it reaches.
+fn paper_goals(base: &ArmSpec) -> Result<Vec<claims::PaperGoal>> {
+    let rig = rapier_muscles::arm::Rig::from_spec(base)?;
+    let inverse = Inverse::of_rig(&rig, InverseSettings::default())?;
+    let [_, [k_lo, k_hi]] = claims::PAPER_GOAL_RANGE;
+    let goals = [(0.0, k_lo), (0.0, k_hi)];
+    goals
+        .iter()
+        .map(|&(theta, k)| {
+            let found = inverse.solve(&[(theta as Real, k as Real)])?;
+            let (t, kk) = found.reached[0];
+            Ok(claims::PaperGoal {
+                goal: (theta, k),
+                nearest: (t as f64, kk as f64),
+                reachable: found.reachable,
+            })
+        })
+        .collect()
 }
 
 /// Figures 4-7: the parameter variants of the 1DOF arm, swept, written as CSV and plots.

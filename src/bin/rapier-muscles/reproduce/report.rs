@@ -9,6 +9,126 @@ use rapier_muscles::analysis::{count_kinds, RestMethod, RestState};
 use rapier_muscles::arm::ArmSpec;
 use std::fmt::Write as _;
 
+/// The lines under the title: the claims not met, and those whose verdict depends on which
+/// rows are counted.
+pub fn summary_markdown(claims: &[Claim]) -> String {
+    let mut md = String::new();
+    let unmet: Vec<&Claim> = claims.iter().filter(|c| !c.met).collect();
+    let _ = writeln!(md, "Not met ({} of {}):\n", unmet.len(), claims.len());
+    for c in &unmet {
+        let _ = writeln!(
+            md,
+            "- {}: {} ({} = {})",
+            c.source,
+            c.text,
+            c.quantity,
+            number(c.ours)
+        );
+    }
+    let depends: Vec<&Claim> = claims
+        .iter()
+        .filter(|c| c.verdict_depends_on_rows())
+        .collect();
+    if !depends.is_empty() {
+        let _ = writeln!(
+            md,
+            "\nVerdicts that depend on which rows are counted (computed both ways):\n"
+        );
+        for c in depends {
+            if let Some(a) = &c.alternative {
+                let _ = writeln!(
+                    md,
+                    "- {}: {}: {} with every row, {} {} ({})",
+                    c.source,
+                    c.text,
+                    number(c.ours),
+                    number(a.ours),
+                    a.rows,
+                    if a.met { "met" } else { "not met" }
+                );
+            }
+        }
+    }
+    md.push('\n');
+    md
+}
+
+/// "Where and why we differ from the paper", from the claims not met and the stiffness terms.
+pub fn differences_markdown(claims: &[Claim], beyond: &Beyond) -> String {
+    let mut md = String::from("## Where and why we differ from the paper\n\n");
+    let unmet = |keep: &dyn Fn(&Claim) -> bool| -> Vec<&Claim> {
+        claims.iter().filter(|c| !c.met && keep(c)).collect()
+    };
+    let is_gain = |c: &Claim| c.quantity.starts_with("K_");
+    let is_error = |c: &Claim| {
+        c.quantity.starts_with("mean of") || c.quantity.starts_with("standard deviation of")
+    };
+    let is_goal_range = |c: &Claim| c.quantity.starts_with("ends of the paper's goal range");
+    for c in unmet(&is_goal_range) {
+        let _ = writeln!(md, "**The paper's goal range lies partly outside our arm.** {:.0} of its ends lie beyond what our 1DOF arm reaches ({}). Its errors were measured on goals our arm does not have, so Tables II and IV compare different goal sets.\n", c.ours, c.context);
+    }
+    let gains = unmet(&is_gain);
+    if !gains.is_empty() {
+        let _ = writeln!(
+            md,
+            "**PPS gains.** {} of the gains are not of the paper's order in every seed:\n",
+            gains.len()
+        );
+        for c in &gains {
+            let _ = writeln!(
+                md,
+                "- {} {}: ours {} ({}), {:.2}x the paper's",
+                c.source,
+                c.text,
+                number(c.ours),
+                c.context,
+                c.ratio_to_paper.unwrap_or(f64::NAN)
+            );
+        }
+        if let (Some(first), Some(last)) =
+            (beyond.co_contraction.first(), beyond.co_contraction.last())
+        {
+            let slope = (last.3 - first.3) / (last.0 - first.0);
+            let _ = writeln!(md, "\nWhy K_k: at 0 rad, raising both activations by 1 N changes this arm's stiffness by {slope:.4} N m/rad (elastic term {:.4} to {:.4}, geometric {:.4} to {:.4} N m/rad over activations {} to {}), so activation per unit stiffness, what K_k fits, is of order 1/{:.4} = {:.1} N per N m/rad.", first.1, last.1, first.2, last.2, first.0, last.0, slope.abs(), 1.0 / slope.abs().max(1e-12));
+        }
+        md.push('\n');
+    }
+    let errors = unmet(&is_error);
+    if !errors.is_empty() {
+        let _ = writeln!(md, "**Errors and their spread (Tables II and IV).** Not of the paper's order in every seed:\n");
+        for c in &errors {
+            let _ = writeln!(
+                md,
+                "- {} {}: ours {} ({}), {:.2}x the paper's",
+                c.source,
+                c.text,
+                number(c.ours),
+                c.context,
+                c.ratio_to_paper.unwrap_or(f64::NAN)
+            );
+        }
+        md.push('\n');
+    }
+    let others = unmet(&|c| !is_gain(c) && !is_error(c) && !is_goal_range(c));
+    if !others.is_empty() {
+        let _ = writeln!(md, "**Statements about the figures and the conclusion.**\n");
+        for c in &others {
+            let _ = writeln!(
+                md,
+                "- {} {}: {} = {} against {} ({})",
+                c.source,
+                c.text,
+                c.quantity,
+                number(c.ours),
+                test_text(c.test),
+                c.context
+            );
+        }
+        md.push('\n');
+    }
+    md
+}
+
 /// The report's section on the two methods: per figure, how many rows differ in kind, and each
 /// such row with its reason.
 pub fn methods_markdown(checks: &[MethodCheck], method: RestMethod) -> String {
@@ -137,8 +257,10 @@ pub fn report_markdown(inputs: &ReportInputs<'_>) -> String {
         if quick { ", reduced (`--quick`) grids" } else { "" },
         claims.len()
     );
+    md.push_str(&summary_markdown(claims));
     md.push_str(&claims_markdown(claims));
     md.push('\n');
+    md.push_str(&differences_markdown(claims, beyond));
     let figures = [
         ("fig4", "Fig. 4 — balanced muscles"),
         ("fig5_short", "Fig. 5 — short muscles (0.2 m)"),
@@ -243,18 +365,22 @@ pub fn report_markdown(inputs: &ReportInputs<'_>) -> String {
 pub fn claims_markdown(claims: &[Claim]) -> String {
     let mut md = String::from("## The paper's claims, checked\n\n");
     let _ = writeln!(md, "A claim is met when its quantity passes its test; \"same order\" means the same sign and within {}x of the paper's value, either way.\n", super::claims::SAME_ORDER_FACTOR);
-    md.push_str("| source | claim | quantity | ours | test | ours / paper | verdict | context |\n|---|---|---|---|---|---|---|---|\n");
+    md.push_str("| source | claim | quantity | ours | test | ours / paper | verdict | over fewer rows | context |\n|---|---|---|---|---|---|---|---|---|\n");
+    let verdict = |met: bool| if met { "met" } else { "**not met**" };
     for c in claims {
+        let fewer = c.alternative.as_ref().map_or("—".to_string(), |a| {
+            format!("{}: {} ({})", a.rows, number(a.ours), verdict(a.met))
+        });
         let _ = writeln!(
             md,
-            "| {} | {} | {} | {} | {} | {} | {} | {} |",
+            "| {} | {} | {} | {} | {} | {} | {} | {fewer} | {} |",
             c.source,
             c.text,
             c.quantity,
             number(c.ours),
             test_text(c.test),
             c.ratio_to_paper.map_or("—".into(), |r| format!("{r:.2}")),
-            if c.met { "met" } else { "**not met**" },
+            verdict(c.met),
             c.context.replace('|', "/")
         );
     }
@@ -264,7 +390,9 @@ pub fn claims_markdown(claims: &[Claim]) -> String {
 
 fn test_text(test: Test) -> String {
     match test {
-        Test::SameOrder { paper } => format!("same order as {}", number(paper)),
+        Test::SameOrderEverySeed { paper, .. } => {
+            format!("same order as {}, every seed", number(paper))
+        }
         Test::Below { bound } => format!("< {}", number(bound)),
         Test::Above { bound } => format!("> {}", number(bound)),
         Test::Equals { value } => format!("= {}", number(value)),
