@@ -184,6 +184,7 @@ pub fn check(results: &Results<'_>) -> Vec<Claim> {
     for tables in results.pps {
         claims.extend(pps_tables(tables));
     }
+    claims.extend(symmetry_and_joints(results.pps));
     claims.extend(conclusion(results.pps));
     claims.push(goal_range(results.paper_goals, results.envelope));
     claims
@@ -280,7 +281,42 @@ fn fig4(r: &Results<'_>) -> Vec<Claim> {
             ),
         )
         .or_without("without the neutral (slack) rows", without_neutral / whole),
+        vice_versa(base),
     ]
+}
+
+/// Fig. 4's "and vice versa": for a given stiffness only a small range of angles, measured at
+/// the median stiffness (a band of a tenth of the stiffness range) over the whole angle range.
+fn vice_versa(base: &[RestState]) -> Claim {
+    let taut: Vec<&RestState> = base
+        .iter()
+        .filter(|p| p.kind() != RestKind::Neutral)
+        .collect();
+    let mut ks: Vec<f64> = taut.iter().map(|p| f(k_of(p, 0))).collect();
+    ks.sort_by(f64::total_cmp);
+    let (k_lo, k_hi) = (
+        ks.first().copied().unwrap_or(f64::NAN),
+        ks.last().copied().unwrap_or(f64::NAN),
+    );
+    let median = ks.get(ks.len() / 2).copied().unwrap_or(f64::NAN);
+    let band = 0.05 * (k_hi - k_lo);
+    let angles: Vec<f64> = taut
+        .iter()
+        .filter(|p| (f(k_of(p, 0)) - median).abs() <= band)
+        .map(|p| f(p.angles_rad[0]))
+        .collect();
+    let spread = angles.iter().copied().fold(f64::NEG_INFINITY, f64::max)
+        - angles.iter().copied().fold(f64::INFINITY, f64::min);
+    let (lo, hi) = range(base, 0);
+    let whole = f(hi - lo);
+    Claim::new(
+        "Fig. 4",
+        "and vice versa: for a given stiffness only a small range of angles is obtainable",
+        "spread of theta over the taut rests within 5 % of the stiffness range of the median stiffness, over the whole angle range",
+        spread / whole,
+        Test::Below { bound: 0.5 },
+        format!("{spread:.4} rad over {} rests at k = {median:.4} +- {band:.4} N m/rad, whole range {whole:.4} rad; small: under half of it", angles.len()),
+    )
 }
 
 /// How far `inner`'s angle range lies inside `outer`'s at its nearer end, rad (negative: it
@@ -317,6 +353,12 @@ fn fig5(r: &Results<'_>) -> Vec<Claim> {
     };
     vec![
         Claim::new("Fig. 5", "short muscles (0.2 m) increase the range of obtainable angles", "how far the short muscles' angle range reaches past the baseline's, at its nearer end (rad)", -inside_by(s, b), Test::Above { bound: 0.0 }, ranges(s)),
+        Claim::new("Fig. 5", "short muscles increase the range of obtainable angles only slightly", "angle range width, short over baseline, minus 1", f(s.1 - s.0) / f(b.1 - b.0) - 1.0, Test::Below { bound: 0.25 }, format!("{}; slightly: by under a quarter", ranges(s)))
+            .or_without("without the rows held at a joint limit", {
+                let free: Vec<RestState> = short.iter().filter(|p| p.kind() != RestKind::AtLimit).cloned().collect();
+                let w = range(&free, 0);
+                f(w.1 - w.0) / f(b.1 - b.0) - 1.0
+            }),
         Claim::new("Fig. 5", "with short muscles the most extreme angles have positive stiffness (unstable equilibria)", "rests with k > 0", positive_k(short) as f64, Test::Above { bound: 0.0 }, format!("of {} rests; {}", short.len(), r.beyond.unstable_text("fig5_short"))),
         Claim::new("Fig. 5", "short muscles use a greater amount of effort than balanced ones", "mean summed tension at rest, short over balanced", mean_effort(short) / mean_effort(base), Test::Above { bound: 1.0 }, format!("{:.4} N vs {:.4} N", mean_effort(short), mean_effort(base))),
         Claim::new("Fig. 5", "long muscles (0.4 m) decrease the range of obtainable angles", "how far the long muscles' angle range lies inside the baseline's, at its nearer end (rad)", inside_by(l, b), Test::Above { bound: 0.0 }, ranges(l)),
@@ -365,6 +407,12 @@ fn fig6(r: &Results<'_>) -> Vec<Claim> {
         claims.push(Claim::new("Fig. 6", &format!("Ks = {ks} makes the stiffness numerically {direction}"), "mean stiffness ratio to the baseline", mean_ratio, test, format!("g(Ks)/g(13.6) = {expected:.6} with g = Ks/(Ks+Kp); every ratio within {worst:.1e} of it")));
     }
     claims
+}
+
+/// Highest minus lowest stiffness of `points`, N m/rad.
+fn k_width(points: &[RestState]) -> f64 {
+    let ks = points.iter().map(|p| f(k_of(p, 0)));
+    ks.clone().fold(f64::NEG_INFINITY, f64::max) - ks.fold(f64::INFINITY, f64::min)
 }
 
 fn mean_abs_k(points: &[RestState]) -> f64 {
@@ -486,6 +534,22 @@ fn fig7(r: &Results<'_>) -> Vec<Claim> {
                 .cloned()
                 .collect();
             k_spread_outer_over_inner(&free).0
+        }),
+        Claim::new(
+            "Fig. 7",
+            "with Kp = 3.25 the available range of stiffnesses is increased",
+            "width of the stiffness range, Kp = 3.25 over the baseline",
+            k_width(small) / k_width(base),
+            Test::Above { bound: 1.0 },
+            format!("{:.4} vs {:.4} N m/rad", k_width(small), k_width(base)),
+        )
+        .or_without("without the rows held at a joint limit", {
+            let free: Vec<RestState> = small
+                .iter()
+                .filter(|p| p.kind() != RestKind::AtLimit)
+                .cloned()
+                .collect();
+            k_width(&free) / k_width(base)
         }),
     ]
 }
@@ -639,6 +703,117 @@ fn pps_tables(t: &PpsTables) -> Vec<Claim> {
                 seeds(ours),
             ));
         }
+    }
+    claims
+}
+
+/// Sec. IV's statements on Tables I-IV: flexor and extensor gains mirror each other, base and
+/// outer gains differ, and how the 2DOF errors compare with the 1DOF ones and each other.
+fn symmetry_and_joints(pps: &[PpsTables]) -> Vec<Claim> {
+    let mut claims = Vec::new();
+    let names = ["K_off", "K_theta", "K_k"];
+    for t in pps {
+        let (params, _) = t.table_names();
+        // Mirror: K_off and K_k equal, K_theta opposite, within the seeds' own spread.
+        let mut worst: f64 = 0.0;
+        let mut spread: f64 = 0.0;
+        for pair in t.params.chunks(2) {
+            if let [flexor, extensor] = pair {
+                for c in 0..3 {
+                    let sign = if c == 1 { -1.0 } else { 1.0 };
+                    worst =
+                        worst.max((flexor.ours[c].median - sign * extensor.ours[c].median).abs());
+                    spread = spread.max(flexor.ours[c].max - flexor.ours[c].min);
+                }
+            }
+        }
+        claims.push(Claim::new(
+            params,
+            "the parameters are symmetric: flexor and extensor share K_off and K_k, and their K_theta are opposite",
+            "largest flexor-extensor asymmetry of a gain's median, over the largest spread of a gain over the seeds",
+            worst / spread,
+            Test::Below { bound: 1.0 },
+            format!("asymmetry {worst:.4} against seed spread {spread:.4} (gain units)"),
+        ));
+    }
+    let Some(two) = pps.iter().find(|t| t.perf.len() == 2) else {
+        return claims;
+    };
+    let one = pps.iter().find(|t| t.perf.len() == 1);
+    let (params, perf) = two.table_names();
+    if let [base_flexor, _, outer_flexor, _] = two.params.as_slice() {
+        let differences: Vec<f64> = (0..3)
+            .map(|c| {
+                let (b, o) = (base_flexor.ours[c].median, outer_flexor.ours[c].median);
+                (b - o).abs() / b.abs().max(o.abs())
+            })
+            .collect();
+        let largest = differences.iter().copied().fold(0.0, f64::max);
+        claims.push(Claim::new(
+            params,
+            "the parameters of the base and the outer joint differ a lot",
+            "largest relative difference of a base and an outer flexor gain",
+            largest,
+            Test::Above { bound: 0.5 },
+            format!(
+                "{}; the paper's: K_off 0.622 vs 0.271, K_theta 0.591 vs 0.610, K_k 1.597 vs -2.893",
+                names
+                    .iter()
+                    .zip(&differences)
+                    .map(|(n, d)| format!("{n} {d:.3}"))
+                    .collect::<Vec<_>>()
+                    .join(", ")
+            ),
+        ));
+    }
+    let ratio = |a: &super::pps::Spread, b: &super::pps::Spread| a.median / b.median;
+    let mut compare = |text: &str, quantity: &str, value: f64, test: Test| {
+        claims.push(Claim::new(
+            perf,
+            text,
+            quantity,
+            value,
+            test,
+            "medians over the seeds".into(),
+        ));
+    };
+    if let ([base, outer], Some(one)) = (two.perf.as_slice(), one.and_then(|o| o.perf.first())) {
+        compare(
+            "the 2DOF base joint's errors are a little smaller than the 1DOF arm's",
+            "mean angle error, 2DOF base over 1DOF",
+            ratio(&base.theta_err, &one.theta_err),
+            Test::Below { bound: 1.0 },
+        );
+        compare(
+            "the 2DOF base joint's errors have lower standard deviations than the 1DOF arm's",
+            "standard deviation of the angle error, 2DOF base over 1DOF",
+            ratio(&base.theta_std, &one.theta_std),
+            Test::Below { bound: 1.0 },
+        );
+        compare(
+            "the outer joint's mean angle error is smaller than the base joint's",
+            "mean angle error, outer over base",
+            ratio(&outer.theta_err, &base.theta_err),
+            Test::Below { bound: 1.0 },
+        );
+        compare(
+            "the outer joint's angle error has a significantly larger standard deviation",
+            "standard deviation of the angle error, outer over base",
+            ratio(&outer.theta_std, &base.theta_std),
+            Test::Above { bound: 1.0 },
+        );
+        compare(
+            "the outer joint's mean stiffness error is worse than the base joint's",
+            "mean stiffness error, outer over base",
+            ratio(&outer.k_err, &base.k_err),
+            Test::Above { bound: 1.0 },
+        );
+        compare(
+            "the outer joint's stiffness error has a higher standard deviation",
+            "standard deviation of the stiffness error, outer over base",
+            ratio(&outer.k_std, &base.k_std),
+            Test::Above { bound: 1.0 },
+        );
     }
     claims
 }
