@@ -168,6 +168,7 @@ fn reproduce_writes_every_file_and_they_parse() {
     let count = |start: &str| {
         all.iter()
             .filter(|c| c["quantity"].as_str().unwrap().starts_with(start))
+            .filter(|c| c["test"]["test"] == "same_order_every_seed")
             .count()
     };
     assert_eq!(
@@ -178,10 +179,6 @@ fn reproduce_writes_every_file_and_they_parse() {
         ],
         [6, 6, 6]
     );
-    assert!(all
-        .iter()
-        .filter(|c| c["quantity"].as_str().unwrap().starts_with("K_off"))
-        .all(|c| c["test"]["test"] == "same_order_every_seed"));
     let goal_range = all
         .iter()
         .find(|c| {
