@@ -136,7 +136,7 @@ struct Seed {
 /// The inverse of one model: the goal controller's exact linear solve at the goal pose,
 /// polished by bounded least squares on the static solver from the zero pose. A goal that
 /// polish does not meet is unreachable; its nearest reachable point is the best of polishes
-/// started from the linear solve, all muscles off and the [`SEED_STARTS`] nearest points of a
+/// started from the linear solve, all muscles off and the 4 nearest points of a
 /// scan of the activation box (made once, on the first unreachable goal, and kept).
 pub struct Inverse {
     model: ArmModel,
