@@ -8,6 +8,7 @@ mod figures;
 mod methods;
 pub mod pps;
 pub mod report;
+mod table_claims;
 
 use crate::output::{self, OutputDir};
 use crate::plot::write_figure;

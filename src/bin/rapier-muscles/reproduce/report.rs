@@ -75,15 +75,7 @@ pub fn differences_markdown(claims: &[Claim], beyond: &Beyond) -> String {
             gains.len()
         );
         for c in &gains {
-            let _ = writeln!(
-                md,
-                "- {} {}: ours {} ({}), {:.2}x the paper's",
-                c.source,
-                c.text,
-                number(c.ours),
-                c.context,
-                c.ratio_to_paper.unwrap_or(f64::NAN)
-            );
+            md.push_str(&against_paper(c));
         }
         if let (Some(first), Some(last)) =
             (beyond.co_contraction.first(), beyond.co_contraction.last())
@@ -97,15 +89,7 @@ pub fn differences_markdown(claims: &[Claim], beyond: &Beyond) -> String {
     if !errors.is_empty() {
         let _ = writeln!(md, "**Errors and their spread (Tables II and IV).** Not of the paper's order in every seed:\n");
         for c in &errors {
-            let _ = writeln!(
-                md,
-                "- {} {}: ours {} ({}), {:.2}x the paper's",
-                c.source,
-                c.text,
-                number(c.ours),
-                c.context,
-                c.ratio_to_paper.unwrap_or(f64::NAN)
-            );
+            md.push_str(&against_paper(c));
         }
         md.push('\n');
     }
@@ -127,6 +111,18 @@ pub fn differences_markdown(claims: &[Claim], beyond: &Beyond) -> String {
         md.push('\n');
     }
     md
+}
+
+/// A claim not met as a list item: ours, its context, and how many times the paper's it is.
+fn against_paper(c: &Claim) -> String {
+    format!(
+        "- {} {}: ours {} ({}), {:.2}x the paper's\n",
+        c.source,
+        c.text,
+        number(c.ours),
+        c.context,
+        c.ratio_to_paper.unwrap_or(f64::NAN)
+    )
 }
 
 /// The report's section on the two methods: per figure, how many rows differ in kind, and each
