@@ -12,7 +12,13 @@ fn git(args: &[&str]) -> Option<String> {
 }
 
 fn main() {
-    let commit = match git(&["rev-parse", "HEAD"]) {
+    // Only this package's own checkout: not a repository that happens to hold it (a vendored
+    // or registry copy inside someone else's tree).
+    let manifest_dir = std::env::var("CARGO_MANIFEST_DIR").unwrap_or_default();
+    let own_checkout = git(&["rev-parse", "--show-toplevel"]).is_some_and(|top| {
+        std::fs::canonicalize(top).ok() == std::fs::canonicalize(&manifest_dir).ok()
+    });
+    let commit = match git(&["rev-parse", "HEAD"]).filter(|_| own_checkout) {
         Some(commit) => {
             let modified = git(&[
                 "--no-optional-locks",

@@ -71,12 +71,25 @@ pub fn check(what: &str, cost: &Cost, threads: usize, long: bool, smaller: &str)
     Ok(())
 }
 
-/// `MemAvailable` of /proc/meminfo, bytes (`None` where the system does not say).
+/// The memory this process can still use, bytes: `MemAvailable` of /proc/meminfo, or less
+/// where a cgroup (a container, a Slurm job) limits it; `None` where the system does not say.
 fn free_memory_bytes() -> Option<f64> {
     let info = std::fs::read_to_string("/proc/meminfo").ok()?;
     let line = info.lines().find(|l| l.starts_with("MemAvailable:"))?;
     let kib: f64 = line.split_whitespace().nth(1)?.parse().ok()?;
-    Some(kib * 1024.0)
+    let available = kib * 1024.0;
+    let read = |name: &str| -> Option<f64> {
+        std::fs::read_to_string(format!("/sys/fs/cgroup/{name}"))
+            .ok()?
+            .trim()
+            .parse()
+            .ok()
+    };
+    // cgroup v2; `memory.max` is "max" (no limit) or a byte count.
+    match (read("memory.max"), read("memory.current")) {
+        (Some(max), Some(current)) => Some(available.min((max - current).max(0.0))),
+        _ => Some(available),
+    }
 }
 
 /// A byte count in the largest unit that keeps it at least 1 (decimal units).
