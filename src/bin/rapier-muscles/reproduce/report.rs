@@ -293,12 +293,35 @@ pub fn report_markdown(inputs: &ReportInputs<'_>) -> String {
     if let (Some(first), Some(last)) = (beyond.co_contraction.first(), beyond.co_contraction.last())
     {
         let slope = (last.3 - first.3) / (last.0 - first.0);
+        // Fig. 4's whole stiffness range and the paper's first K_k, for the comparison.
+        let fig4 = states
+            .iter()
+            .find(|(stem, _)| *stem == "fig4")
+            .map_or(&[][..], |s| s.1);
+        let ks = fig4.iter().map(|p| p.stiffness.matrix[0][0] as f64);
+        let (k_lo, k_hi) = (
+            ks.clone().fold(f64::INFINITY, f64::min),
+            ks.fold(f64::NEG_INFINITY, f64::max),
+        );
+        let paper_kk = pps
+            .first()
+            .and_then(|t| t.params.first())
+            .and_then(|r| r.paper)
+            .map(|p| p[2]);
         let _ = writeln!(
             md,
-            "\nThe elastic term does not depend on activation (same moment arms, both muscles taut); the geometric term grows with tension and is *destabilizing* here, because each path length is concave in the angle (d2l/dtheta2 = -0.03^2/l^3 at 0 rad). So raising both activations by 1 changes the stiffness by only {slope:.4} N m/rad at 0 rad (less restoring), and a least-squares fit of activation on stiffness needs a large positive gain there, about 1/{:.4} = {:.1} per muscle (our fitted K_k, over all angles, is in Table I), with offsets near 1.5 to compensate (K_off + K_k k with k near -0.06). Conversely, the paper's K_k = 0.36 would mean that raising both activations by 1 moves the stiffness by 1/0.36 = 2.8 N m/rad: about 30 times the whole stiffness range of Fig. 4 ([-0.085, 0] N m/rad). With this model's equations the paper's K_k cannot describe the same stiffness; its K_theta, set by the activation *difference* through the geometry, does, and ours matches it in sign and size.\n",
+            "\nThe elastic term does not depend on activation (same moment arms, both muscles taut); the geometric term grows with tension and is *destabilizing* here, because each path length is concave in the angle. So raising both activations by 1 changes the stiffness by only {slope:.4} N m/rad at 0 rad (less restoring), and a least-squares fit of activation on stiffness needs a large positive gain there, about 1/{:.4} = {:.1} per muscle (our fitted K_k, over all angles, is in Table I).",
             slope.abs(),
             1.0 / slope.abs().max(1e-12)
         );
+        if let Some(paper_kk) = paper_kk {
+            let _ = writeln!(
+                md,
+                "Conversely, the paper's K_k = {paper_kk} would mean that raising both activations by 1 moves the stiffness by 1/{paper_kk} = {:.2} N m/rad: {:.0} times the whole stiffness range of Fig. 4 ([{k_lo:.4}, {k_hi:.4}] N m/rad). With this model's equations the paper's K_k cannot describe the same stiffness; its K_theta, set by the activation *difference* through the geometry, does (its claims above say how closely).\n",
+                1.0 / paper_kk,
+                1.0 / paper_kk / (k_hi - k_lo)
+            );
+        }
     }
     let _ = writeln!(md, "## PPS audit: where the linear controller is good\n\nThe reachable (angle, stiffness) envelope of each joint over the activation box (black: lowest and highest stiffness per angle bin) and the controller's angle error at every reachable point (static model).\n");
     for (spec, audit) in audits {
