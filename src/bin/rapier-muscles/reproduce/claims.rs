@@ -4,7 +4,7 @@
 
 use super::figures::{k_of, range, Beyond, Figure};
 use super::pps::PpsTables;
-use super::table_claims;
+use super::table_claims::{self, PaperGoal};
 use rapier_muscles::analysis::{RestKind, RestState};
 use rapier_muscles::math::Real;
 use serde::Serialize;
@@ -149,19 +149,6 @@ pub struct Results<'a> {
     pub paper_goals: &'a [PaperGoal],
     /// Our 1DOF arm's reachable angles and stiffnesses (the audit's envelope), rad and N m/rad.
     pub envelope: [[f64; 2]; 2],
-}
-
-/// Table II's goal range: angles and stiffnesses the paper's 30 goals were drawn from.
-pub const PAPER_GOAL_RANGE: [[f64; 2]; 2] = [[-0.662, 0.625], [-9.08e-2, -4.23e-2]];
-
-/// A goal of the paper's range checked against our arm by the exact inverse.
-#[derive(Clone, Debug, PartialEq, Serialize)]
-pub struct PaperGoal {
-    /// `(angle rad, stiffness N m/rad)`.
-    pub goal: (f64, f64),
-    /// The nearest point our arm reaches, in the inverse's metric.
-    pub nearest: (f64, f64),
-    pub reachable: bool,
 }
 
 impl Results<'_> {

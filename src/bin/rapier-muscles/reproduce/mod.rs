@@ -1,7 +1,9 @@
 //! `reproduce`: every figure and table of the paper from the physics world, plus the audit and
-//! the checks of the paper's claims, into one folder. `figures` makes the figures, `pps` the
-//! tables over several seeds, `claims` judges the paper's claims on those results, and `report`
-//! writes them out (the `pps` command uses the same tables and writer for its one seed).
+//! the checks of the paper's claims, into one folder. `figures` makes the figures, `methods`
+//! runs each figure grid by the other method and compares kinds, `pps` the tables over several
+//! seeds, `claims` (figures) and `table_claims` (Tables I-IV) judge the paper's claims on those
+//! results, and `report` and `verdicts` write them out (the `pps` command uses the same tables
+//! and writer for its one seed).
 
 mod claims;
 mod figures;
@@ -9,6 +11,7 @@ mod methods;
 pub mod pps;
 pub mod report;
 mod table_claims;
+mod verdicts;
 
 use crate::output::{self, OutputDir};
 use crate::plot::write_figure;
@@ -222,17 +225,17 @@ pub fn run(options: &Options) -> Result<()> {
 
 /// The ends of Table II's stiffness range at 0 rad, each solved by the exact inverse on the
 /// 1DOF arm: reachable, or the nearest point it reaches.
-fn paper_goals(base: &ArmSpec) -> Result<Vec<claims::PaperGoal>> {
+fn paper_goals(base: &ArmSpec) -> Result<Vec<table_claims::PaperGoal>> {
     let rig = rapier_muscles::arm::Rig::from_spec(base)?;
     let inverse = Inverse::of_rig(&rig, InverseSettings::default())?;
-    let [_, [k_lo, k_hi]] = claims::PAPER_GOAL_RANGE;
+    let [_, [k_lo, k_hi]] = table_claims::PAPER_GOAL_RANGE;
     let goals = [(0.0, k_lo), (0.0, k_hi)];
     goals
         .iter()
         .map(|&(theta, k)| {
             let found = inverse.solve(&[(theta as Real, k as Real)])?;
             let (t, kk) = found.reached[0];
-            Ok(claims::PaperGoal {
+            Ok(table_claims::PaperGoal {
                 goal: (theta, k),
                 nearest: (t as f64, kk as f64),
                 reachable: found.reachable,

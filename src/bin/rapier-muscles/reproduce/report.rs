@@ -4,126 +4,11 @@ use super::claims::{Claim, Test};
 use super::figures::Beyond;
 use super::methods::MethodCheck;
 use super::pps::{PpsTables, Spread};
+use super::verdicts;
 use rapier_muscles::analysis::inverse::Audit;
 use rapier_muscles::analysis::{count_kinds, RestMethod, RestState};
 use rapier_muscles::arm::ArmSpec;
 use std::fmt::Write as _;
-
-/// The lines under the title: the claims not met, and those whose verdict depends on which
-/// rows are counted.
-pub fn summary_markdown(claims: &[Claim]) -> String {
-    let mut md = String::new();
-    let unmet: Vec<&Claim> = claims.iter().filter(|c| !c.met).collect();
-    let _ = writeln!(md, "Not met ({} of {}):\n", unmet.len(), claims.len());
-    for c in &unmet {
-        let _ = writeln!(
-            md,
-            "- {}: {} ({} = {})",
-            c.source,
-            c.text,
-            c.quantity,
-            number(c.ours)
-        );
-    }
-    let depends: Vec<&Claim> = claims
-        .iter()
-        .filter(|c| c.verdict_depends_on_rows())
-        .collect();
-    if !depends.is_empty() {
-        let _ = writeln!(
-            md,
-            "\nVerdicts that depend on which rows are counted (computed both ways):\n"
-        );
-        for c in depends {
-            if let Some(a) = &c.alternative {
-                let _ = writeln!(
-                    md,
-                    "- {}: {}: {} with every row, {} {} ({})",
-                    c.source,
-                    c.text,
-                    number(c.ours),
-                    number(a.ours),
-                    a.rows,
-                    if a.met { "met" } else { "not met" }
-                );
-            }
-        }
-    }
-    md.push('\n');
-    md
-}
-
-/// "Where and why we differ from the paper", from the claims not met and the stiffness terms.
-pub fn differences_markdown(claims: &[Claim], beyond: &Beyond) -> String {
-    let mut md = String::from("## Where and why we differ from the paper\n\n");
-    let unmet = |keep: &dyn Fn(&Claim) -> bool| -> Vec<&Claim> {
-        claims.iter().filter(|c| !c.met && keep(c)).collect()
-    };
-    let is_gain = |c: &Claim| c.quantity.starts_with("K_");
-    let is_error = |c: &Claim| {
-        c.quantity.starts_with("mean of") || c.quantity.starts_with("standard deviation of")
-    };
-    let is_goal_range = |c: &Claim| c.quantity.starts_with("ends of the paper's goal range");
-    for c in unmet(&is_goal_range) {
-        let _ = writeln!(md, "**The paper's goal range lies partly outside our arm.** {:.0} of its ends lie beyond what our 1DOF arm reaches ({}). Its errors were measured on goals our arm does not have, so Tables II and IV compare different goal sets.\n", c.ours, c.context);
-    }
-    let gains = unmet(&is_gain);
-    if !gains.is_empty() {
-        let _ = writeln!(
-            md,
-            "**PPS gains.** {} of the gains are not of the paper's order in every seed:\n",
-            gains.len()
-        );
-        for c in &gains {
-            md.push_str(&against_paper(c));
-        }
-        if let (Some(first), Some(last)) =
-            (beyond.co_contraction.first(), beyond.co_contraction.last())
-        {
-            let slope = (last.3 - first.3) / (last.0 - first.0);
-            let _ = writeln!(md, "\nWhy K_k: at 0 rad, raising both activations by 1 N changes this arm's stiffness by {slope:.4} N m/rad (elastic term {:.4} to {:.4}, geometric {:.4} to {:.4} N m/rad over activations {} to {}), so activation per unit stiffness, what K_k fits, is of order 1/{:.4} = {:.1} N per N m/rad.", first.1, last.1, first.2, last.2, first.0, last.0, slope.abs(), 1.0 / slope.abs().max(1e-12));
-        }
-        md.push('\n');
-    }
-    let errors = unmet(&is_error);
-    if !errors.is_empty() {
-        let _ = writeln!(md, "**Errors and their spread (Tables II and IV).** Not of the paper's order in every seed:\n");
-        for c in &errors {
-            md.push_str(&against_paper(c));
-        }
-        md.push('\n');
-    }
-    let others = unmet(&|c| !is_gain(c) && !is_error(c) && !is_goal_range(c));
-    if !others.is_empty() {
-        let _ = writeln!(md, "**Statements about the figures and the conclusion.**\n");
-        for c in &others {
-            let _ = writeln!(
-                md,
-                "- {} {}: {} = {} against {} ({})",
-                c.source,
-                c.text,
-                c.quantity,
-                number(c.ours),
-                test_text(c.test),
-                c.context
-            );
-        }
-        md.push('\n');
-    }
-    md
-}
-
-/// A claim not met as a list item: ours, its context, and how many times the paper's it is.
-fn against_paper(c: &Claim) -> String {
-    format!(
-        "- {} {}: ours {} ({}), {:.2}x the paper's\n",
-        c.source,
-        c.text,
-        number(c.ours),
-        c.context,
-        c.ratio_to_paper.unwrap_or(f64::NAN)
-    )
-}
 
 /// The report's section on the two methods: per figure, how many rows differ in kind, and each
 /// such row with its reason.
@@ -253,10 +138,10 @@ pub fn report_markdown(inputs: &ReportInputs<'_>) -> String {
         if quick { ", reduced (`--quick`) grids" } else { "" },
         claims.len()
     );
-    md.push_str(&summary_markdown(claims));
+    md.push_str(&verdicts::summary_markdown(claims));
     md.push_str(&claims_markdown(claims));
     md.push('\n');
-    md.push_str(&differences_markdown(claims, beyond));
+    md.push_str(&verdicts::differences_markdown(claims, beyond));
     let figures = [
         ("fig4", "Fig. 4 — balanced muscles"),
         ("fig5_short", "Fig. 5 — short muscles (0.2 m)"),
@@ -407,7 +292,7 @@ pub fn claims_markdown(claims: &[Claim]) -> String {
     md
 }
 
-fn test_text(test: Test) -> String {
+pub(super) fn test_text(test: Test) -> String {
     match test {
         Test::SameOrderEverySeed { paper, .. } => {
             format!("same order as {}, every seed", number(paper))
@@ -419,7 +304,7 @@ fn test_text(test: Test) -> String {
 }
 
 /// A number in the tables: 3 decimals in [0.01, 1000), else 2-digit scientific; never "-0".
-fn number(v: f64) -> String {
+pub(super) fn number(v: f64) -> String {
     if v == 0.0 {
         "0".into()
     } else if v.is_nan() {

@@ -1,8 +1,22 @@
 //! The claims on Tables I-IV: every gain, mean and standard deviation against the paper's in
 //! every seed, Sec. IV's statements comparing them, the goal range, and the conclusion.
 
-use super::claims::{Claim, PaperGoal, Test, PAPER_GOAL_RANGE};
+use super::claims::{Claim, Test};
 use super::pps::{PpsTables, Spread};
+use serde::Serialize;
+
+/// Table II's goal range: angles and stiffnesses the paper's 30 goals were drawn from.
+pub const PAPER_GOAL_RANGE: [[f64; 2]; 2] = [[-0.662, 0.625], [-9.08e-2, -4.23e-2]];
+
+/// A goal of the paper's range checked against our arm by the exact inverse.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct PaperGoal {
+    /// `(angle rad, stiffness N m/rad)`.
+    pub goal: (f64, f64),
+    /// The nearest point our arm reaches, in the inverse's metric.
+    pub nearest: (f64, f64),
+    pub reachable: bool,
+}
 
 /// Whether the paper's goal range lies within what our 1DOF arm reaches: each of its four ends
 /// (lowest and highest angle, lowest and highest stiffness) against our envelope's.
