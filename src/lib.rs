@@ -55,14 +55,25 @@
 #[doc = include_str!("../README.md")]
 struct ReadmeDoctests;
 
-#[cfg(all(feature = "f32", feature = "f64"))]
-compile_error!("enable exactly one of the features `f32` and `f64` (use `default-features = false` to drop `f64`)");
-#[cfg(not(any(feature = "f32", feature = "f64")))]
-compile_error!("enable one of the features `f32` (rapier2d) or `f64` (rapier2d-f64)");
+// Exactly one of the precision/release features.
+#[cfg(any(
+    all(feature = "f32", feature = "f64"),
+    all(feature = "f32", feature = "f32-rapier-0-35"),
+    all(feature = "f64", feature = "f32-rapier-0-35"),
+))]
+compile_error!("enable exactly one of the features `f64`, `f32` and `f32-rapier-0-35` (use `default-features = false` to drop `f64`)");
+#[cfg(not(any(feature = "f32", feature = "f64", feature = "f32-rapier-0-35")))]
+compile_error!("enable one of the features `f64` (rapier2d-f64), `f32` (rapier2d 0.36) or `f32-rapier-0-35` (rapier2d 0.35.0-glamx0.2, for bevy_rapier2d 0.36)");
 
 /// The selected Rapier build (`rapier2d-f64` with `f64`, `rapier2d` with `f32`).
 #[cfg(all(feature = "f32", not(feature = "f64")))]
 pub use rapier2d as rapier;
+/// The selected Rapier build (`rapier2d` 0.35.0-glamx0.2 with `f32-rapier-0-35`).
+#[cfg(all(
+    feature = "f32-rapier-0-35",
+    not(any(feature = "f32", feature = "f64"))
+))]
+pub use rapier2d_0_35 as rapier;
 /// The selected Rapier build (`rapier2d-f64` with `f64`, `rapier2d` with `f32`).
 #[cfg(feature = "f64")]
 pub use rapier2d_f64 as rapier;

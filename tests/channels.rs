@@ -212,11 +212,14 @@ fn a_branching_tree_is_driven_alike_by_both_channels() {
             largest = largest.max((a - b).abs());
         }
     }
-    // Measured: 3.3e-16 rad (f64), 1.2e-7 rad (f32).
-    assert!(
-        largest <= tol(1e-14, 2e-6),
-        "angles differ by {largest} rad"
-    );
+    // Measured: 3.3e-16 rad (f64), 1.2e-7 rad (f32); 4.1e-5 rad on Rapier 0.35.0-glamx0.2
+    // (f32), whose multibody solve differs from 0.36's.
+    let bound = if cfg!(feature = "f32-rapier-0-35") {
+        1e-4
+    } else {
+        tol(1e-14, 2e-6)
+    };
+    assert!(largest <= bound, "angles differ by {largest} rad");
     let angles = link_angles(&joint_world, &links);
     assert!(
         angles.iter().all(|a| a.abs() > 0.05),

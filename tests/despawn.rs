@@ -38,7 +38,7 @@ fn two_arms() -> (PhysicsWorld, MuscleSet, [ArmHandles; 2]) {
 }
 
 fn despawn(world: &mut PhysicsWorld, body: RigidBodyHandle) {
-    world.remove_body_with_colliders(body, true);
+    world.remove_body(body);
 }
 
 #[test]

@@ -471,14 +471,24 @@ fn a_removed_body_skips_its_muscle_by_name_and_the_others_keep_working() {
     let mut colliders = ColliderSet::new();
     let mut impulse_joints = ImpulseJointSet::new();
 
-    let mut soft_bodies = SoftBodySet::new();
+    // Rapier 0.36 adds soft bodies to the sets a body's removal touches.
+    #[cfg(not(feature = "f32-rapier-0-35"))]
     bodies.remove(
         free,
         &mut islands,
         &mut colliders,
         &mut impulse_joints,
         &mut multibodies,
-        &mut soft_bodies,
+        &mut SoftBodySet::new(),
+        true,
+    );
+    #[cfg(feature = "f32-rapier-0-35")]
+    bodies.remove(
+        free,
+        &mut islands,
+        &mut colliders,
+        &mut impulse_joints,
+        &mut multibodies,
         true,
     );
     let err = muscles

@@ -165,6 +165,12 @@ impl Rig {
                 .iter()
                 .any(|j| j.friction.is_some_and(|f| f > 0.0));
         if any_friction {
+            if cfg!(feature = "f32-rapier-0-35") {
+                return Err(SpecError::NeedsRapier036 {
+                    what: "joint friction",
+                    fix: "set simulation.joint_friction and every joint's friction to 0",
+                });
+            }
             world.integration_parameters.num_internal_pgs_iterations = FRICTION_PGS_ITERATIONS;
         }
 
@@ -272,7 +278,12 @@ impl Rig {
         if let Some(mb) = world.multibody_joints.get_multibody_mut(multibody) {
             for (joint, joint_spec) in joints.iter().zip(&spec.joints) {
                 mb.damping_mut()[joint.dof] = joint_spec.damping.unwrap_or(sim.joint_damping);
-                mb.frictions_mut()[joint.dof] = joint_spec.friction.unwrap_or(sim.joint_friction);
+                // Rapier 0.35 has no joint friction; the spec was refused above if it asks for any.
+                #[cfg(not(feature = "f32-rapier-0-35"))]
+                {
+                    mb.frictions_mut()[joint.dof] =
+                        joint_spec.friction.unwrap_or(sim.joint_friction);
+                }
             }
         }
 

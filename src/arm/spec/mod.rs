@@ -302,6 +302,14 @@ pub enum SpecError {
         /// A joint on the loop.
         joint: String,
     },
+    /// The spec asks for what the selected Rapier release lacks (joint friction on 0.35).
+    #[error("{what} needs Rapier 0.36, which the feature `f32-rapier-0-35` replaces: build with `f32` or `f64`, or {fix}")]
+    NeedsRapier036 {
+        /// What the spec asks for.
+        what: &'static str,
+        /// How to do without it.
+        fix: &'static str,
+    },
     /// A numeric value is out of its domain.
     #[error("{place}: {problem}")]
     Parameter {
