@@ -1,0 +1,96 @@
+//! Hill-type muscles for Bevy games on bevy_rapier2d: [`MusclePlugin`] keeps a
+//! [`rapier_muscles`] muscle set in step with the ECS.
+//!
+//! A muscle is an entity with a [`Muscle`] component that names the body entities its path runs
+//! through and the local points on them; set its [`MuscleActivation`], read its
+//! [`MuscleTension`] and [`MuscleSpindle`]. The muscles drive revolute impulse joints through
+//! their motors, multibody joints through their springs, and other bodies through user forces,
+//! as the core does (`rapier_muscles::actuation`).
+//!
+//! # System order
+//! In Rapier's schedule (`PostUpdate` unless [`MusclePlugin::in_schedule`] says otherwise):
+//! `PhysicsSet::SyncBackend` (bevy_rapier writes the components into Rapier) ->
+//! [`MuscleSystems`] (sync, step, write back) -> `PhysicsSet::StepSimulation`. The muscles step
+//! over the `dt` Rapier's next pipeline step takes in every [`TimestepMode`]; a frame of several
+//! pipeline steps (substeps, or the interpolated mode catching up) holds the muscles' motors,
+//! springs and forces over all of them.
+//!
+//! # Living with bevy_rapier's sync
+//! The muscles write into Rapier's sets after bevy_rapier's sync, so that sync never undoes
+//! them. A changed `ExternalForce` makes bevy_rapier reset the body's force before adding its
+//! own: the plugin tells the set, which keeps your force and adds the muscles'. A changed
+//! `ImpulseJoint` component rewrites the joint, motor included: that frame's muscle torque goes
+//! to the bodies, and the joint is driven again at the next plan.
+//!
+//! One Rapier context (the default one) is supported.
+//!
+//! [`TimestepMode`]: bevy_rapier2d::plugin::TimestepMode
+
+mod components;
+mod systems;
+pub mod timestep;
+mod world;
+
+pub use components::{Muscle, MuscleActivation, MuscleFault, MuscleSpindle, MuscleTension};
+pub use rapier_muscles;
+pub use systems::{step_muscles, sync_muscles, write_back};
+pub use world::MuscleWorld;
+
+use bevy::app::{App, Plugin, PostUpdate};
+use bevy::ecs::intern::Interned;
+use bevy::ecs::schedule::{IntoScheduleConfigs, ScheduleLabel, SystemSet};
+use bevy_rapier2d::plugin::PhysicsSet;
+use rapier_muscles::muscle::MissingBodyPolicy;
+
+/// The plugin's systems, between bevy_rapier's `SyncBackend` and `StepSimulation`.
+#[derive(SystemSet, Debug, Clone, PartialEq, Eq, Hash)]
+pub struct MuscleSystems;
+
+/// Adds [`MuscleWorld`] and the muscle systems. Add it beside `RapierPhysicsPlugin`, in the
+/// same schedule.
+pub struct MusclePlugin {
+    schedule: Interned<dyn ScheduleLabel>,
+    policy: MissingBodyPolicy,
+}
+
+impl Default for MusclePlugin {
+    fn default() -> Self {
+        Self {
+            schedule: PostUpdate.intern(),
+            policy: MissingBodyPolicy::Remove,
+        }
+    }
+}
+
+impl MusclePlugin {
+    /// Runs the muscles in `schedule`: the one `RapierPhysicsPlugin` runs in.
+    pub fn in_schedule(mut self, schedule: impl ScheduleLabel) -> Self {
+        self.schedule = schedule.intern();
+        self
+    }
+
+    /// What happens to a muscle whose body is despawned: `Remove` (the default) despawns the
+    /// muscle entity; `Skip` and `Error` keep it, with tension 0 and a [`MuscleFault`].
+    pub fn missing_body_policy(mut self, policy: MissingBodyPolicy) -> Self {
+        self.policy = policy;
+        self
+    }
+}
+
+impl Plugin for MusclePlugin {
+    fn build(&self, app: &mut App) {
+        app.insert_resource(MuscleWorld::new(self.policy));
+        app.configure_sets(
+            self.schedule,
+            MuscleSystems
+                .after(PhysicsSet::SyncBackend)
+                .before(PhysicsSet::StepSimulation),
+        );
+        app.add_systems(
+            self.schedule,
+            (sync_muscles, step_muscles, write_back)
+                .chain()
+                .in_set(MuscleSystems),
+        );
+    }
+}

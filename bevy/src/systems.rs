@@ -1,0 +1,198 @@
+//! The plugin's systems, in order: [`sync_muscles`] (the ECS into the core set), [`step_muscles`]
+//! (the core step on bevy_rapier's sets) and [`write_back`] (tensions and spindles into the
+//! components). They run after `PhysicsSet::SyncBackend` and before `PhysicsSet::StepSimulation`.
+
+use crate::components::{Muscle, MuscleActivation, MuscleFault, MuscleSpindle, MuscleTension};
+use crate::timestep::frame_steps;
+use crate::world::MuscleWorld;
+use bevy::prelude::*;
+use bevy_rapier2d::prelude::*;
+use rapier_muscles::error::MuscleError;
+use rapier_muscles::math::Vector;
+use rapier_muscles::muscle::{MissingBodyPolicy, MuscleBuilder};
+use rapier_muscles::rapier::dynamics::{RigidBodyHandle, RigidBodySet};
+use rapier_muscles::rapier::geometry::ColliderSet;
+
+/// The default context's body set, joints, colliders and configuration.
+type Context<'a> = (
+    &'a RapierContextSimulation,
+    &'a mut RapierRigidBodySet,
+    &'a mut RapierContextJoints,
+    &'a RapierContextColliders,
+    &'a RapierConfiguration,
+    &'a SimulationToRenderTime,
+);
+
+/// Removes the muscles whose components or entities are gone, builds the new and changed ones,
+/// passes on changed activations, and tells the set which bodies bevy_rapier reset the forces
+/// of (a changed `ExternalForce` clears a body's user force before it adds its own).
+pub fn sync_muscles(
+    mut commands: Commands,
+    mut world: ResMut<MuscleWorld>,
+    mut removed: RemovedComponents<Muscle>,
+    muscles: Query<(Entity, Ref<Muscle>, Ref<MuscleActivation>)>,
+    handles: Query<&RapierRigidBodyHandle>,
+    forces: Query<&RapierRigidBodyHandle, Changed<ExternalForce>>,
+    mut context: Query<Context, With<DefaultRapierContext>>,
+) {
+    let world = &mut *world;
+    for entity in removed.read() {
+        world.remove(entity);
+        world.rejected.remove(&entity);
+    }
+    let Ok((_, mut bodies, _, colliders, _, _)) = context.single_mut() else {
+        return;
+    };
+    for (entity, muscle, activation) in &muscles {
+        if muscle.is_changed() && !muscle.is_added() {
+            world.remove(entity);
+            world.rejected.remove(&entity);
+        }
+        if world.rejected.contains(&entity) {
+            continue;
+        }
+        match world.handle(entity) {
+            Some(handle) if activation.is_changed() => {
+                if let Err(error) = world.set.set_activation(handle, activation.0) {
+                    commands
+                        .entity(entity)
+                        .insert(MuscleFault(error.to_string()));
+                }
+            }
+            Some(_) => {}
+            None => match build(
+                &muscle,
+                activation.0,
+                &handles,
+                &mut bodies.bodies,
+                &colliders.colliders,
+            ) {
+                Ok(core) => {
+                    let handle = world.set.insert(core);
+                    world.insert(entity, handle);
+                    commands.entity(entity).remove::<MuscleFault>();
+                }
+                Err(Unbuilt::NoBodyYet(message)) => {
+                    commands.entity(entity).insert(MuscleFault(message));
+                }
+                Err(Unbuilt::Invalid(message)) => {
+                    world.rejected.insert(entity);
+                    commands.entity(entity).insert(MuscleFault(message));
+                }
+            },
+        }
+    }
+    for handle in &forces {
+        world.set.forget_applied_forces(handle.0);
+    }
+}
+
+/// Why a muscle entity has no core muscle yet.
+enum Unbuilt {
+    /// A point's entity has no rigid body in the context (yet): tried again each frame.
+    NoBodyYet(String),
+    /// The muscle's own data is wrong: tried again once it changes.
+    Invalid(String),
+}
+
+fn build(
+    muscle: &Muscle,
+    activation: f32,
+    handles: &Query<&RapierRigidBodyHandle>,
+    bodies: &mut RigidBodySet,
+    colliders: &ColliderSet,
+) -> Result<rapier_muscles::muscle::Muscle, Unbuilt> {
+    let mut builder = MuscleBuilder {
+        model: muscle.model,
+        rest_length: muscle.rest_length,
+        activation,
+        max_activation: muscle.max_activation,
+        strength: muscle.strength,
+        ..MuscleBuilder::new(muscle.name.clone())
+    };
+    let mut attached: Vec<RigidBodyHandle> = Vec::with_capacity(muscle.points.len());
+    for (index, &(entity, point)) in muscle.points.iter().enumerate() {
+        let handle = handles
+            .get(entity)
+            .ok()
+            .filter(|h| bodies.contains(h.0))
+            .ok_or_else(|| {
+                Unbuilt::NoBodyYet(format!(
+                    "muscle `{}`: point {index} is on entity {entity}, which has no rigid body: give it a `RigidBody`",
+                    muscle.name
+                ))
+            })?;
+        builder = builder.attach(handle.0, Vector::new(point.x, point.y));
+        attached.push(handle.0);
+    }
+    // Rapier computes a new body's mass properties at its first step; the muscles' torques are
+    // taken about the centre of mass before that.
+    for handle in attached {
+        if let Some(body) = bodies.get_mut(handle) {
+            body.recompute_mass_properties_from_colliders(colliders);
+        }
+    }
+    builder
+        .build(bodies)
+        .map_err(|error| Unbuilt::Invalid(format!("muscle `{}`: {error}", muscle.name)))
+}
+
+/// Steps the muscles over the `dt` of this frame's Rapier step (see [`crate::timestep`]) and
+/// deals with the muscles whose bodies are gone as the set's [`MissingBodyPolicy`] says.
+pub fn step_muscles(
+    mut commands: Commands,
+    mut world: ResMut<MuscleWorld>,
+    mut context: Query<Context, With<DefaultRapierContext>>,
+    mode: Res<TimestepMode>,
+    time: Res<Time>,
+) {
+    let Ok((simulation, mut bodies, mut joints, _, config, lag)) = context.single_mut() else {
+        return;
+    };
+    let frame = frame_steps(*mode, time.delta_secs(), lag.diff);
+    if !config.physics_pipeline_active || frame.pipeline_steps == 0 || frame.dt_secs <= 0.0 {
+        return;
+    }
+    let mut params = simulation.integration_parameters;
+    params.dt = frame.dt_secs;
+    let joints = &mut *joints;
+    let result = world.set.step_with_impulse_joints(
+        &params,
+        &mut bodies.bodies,
+        &mut joints.impulse_joints,
+        &mut joints.multibody_joints,
+    );
+    world.last_error = match result {
+        Ok(()) | Err(MuscleError::MissingBodies { .. }) => None,
+        Err(error) => Some(error),
+    };
+    let policy = world.set.missing_body_policy();
+    let missing: Vec<_> = world.set.last_missing().to_vec();
+    for handle in missing {
+        let Some(entity) = world.entity(handle) else {
+            continue;
+        };
+        if policy == MissingBodyPolicy::Remove {
+            world.remove(entity);
+            commands.entity(entity).despawn();
+        } else {
+            commands.entity(entity).insert(MuscleFault(
+                "a body this muscle is attached to is gone".to_string(),
+            ));
+        }
+    }
+}
+
+/// Copies each built muscle's tension and spindle into its components.
+pub fn write_back(
+    world: Res<MuscleWorld>,
+    mut muscles: Query<(Entity, &mut MuscleTension, &mut MuscleSpindle), With<Muscle>>,
+) {
+    for (entity, mut tension, mut spindle) in &mut muscles {
+        let Some(muscle) = world.handle(entity).and_then(|h| world.set.get(h)) else {
+            continue;
+        };
+        tension.set_if_neq(MuscleTension(muscle.tension()));
+        spindle.set_if_neq(MuscleSpindle(muscle.spindle()));
+    }
+}
