@@ -43,8 +43,9 @@
 //! | an arm described as data (TOML/JSON), the paper's presets, the paper's world | [`arm`] |
 //! | drawing arms and muscles as SVG | [`draw`] |
 //!
-//! Precision: feature `f64` (default, `rapier2d-f64`) or `f32` (`rapier2d`); [`math`] has the
-//! types of the selected build. The game layer's names are in [`prelude`].
+//! Precision: feature `f64` (default, `rapier2d-f64`), `f32` (`rapier2d` 0.36) or
+//! `f32-rapier-0-35` (`rapier2d` 0.35.0-glamx0.2, the release bevy_rapier2d 0.36 pins; it has no
+//! joint friction); [`math`] has the types of the selected build. The game layer's names are in [`prelude`].
 
 #![warn(missing_docs)]
 // Index loops read best in the matrix code; casts to `Real` are no-ops in one precision only.

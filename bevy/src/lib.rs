@@ -26,6 +26,11 @@
 //!
 //! [`TimestepMode`]: bevy_rapier2d::plugin::TimestepMode
 
+// The README's example compiles and runs as a doctest.
+#[cfg(doctest)]
+#[doc = include_str!("../README.md")]
+struct ReadmeDoctests;
+
 mod components;
 mod systems;
 pub mod timestep;
