@@ -5,7 +5,7 @@
 use bevy::prelude::*;
 use rapier_muscles::hill::HillParams;
 use rapier_muscles::mujoco::MujocoMuscle;
-use rapier_muscles::muscle::{MuscleModel, RestLength, Spindle};
+use rapier_muscles::muscle::{MuscleHandle, MuscleModel, RestLength, Spindle};
 
 /// A muscle on the rigid bodies of other entities, as bevy_rapier's `ImpulseJoint` names its
 /// parent: the path runs through `points` in order, each a body entity and a point in that
@@ -95,3 +95,13 @@ pub struct MuscleSpindle(pub Spindle);
 /// has no rigid body, or its body is gone. Removed once the muscle is built.
 #[derive(Component, Clone, Debug, PartialEq, Eq)]
 pub struct MuscleFault(pub String);
+
+/// The core handle of a built muscle (as bevy_rapier's `RapierRigidBodyHandle` is a body's):
+/// inserted by the plugin when the muscle is built, for calls on the core set.
+#[derive(Component, Clone, Copy, Debug, PartialEq, Eq)]
+pub struct RapierMuscleHandle(pub MuscleHandle);
+
+/// Marks a muscle whose own data the core refused (see its [`MuscleFault`]); changing its
+/// [`Muscle`] tries again.
+#[derive(Component, Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct RejectedMuscle;

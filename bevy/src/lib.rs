@@ -7,6 +7,12 @@
 //! their motors, multibody joints through their springs, and other bodies through user forces,
 //! as the core does (`rapier_muscles::actuation`).
 //!
+//! - [`spawn_arm`] spawns the arm a core `ArmBuilder` makes (bodies, colliders, joints,
+//!   muscles) as entities; [`ArmGoals`] holds it at goals with the core's `GoalController`.
+//! - [`RapierMuscles`] lends bevy_rapier's sets to the core's calls that take a `PhysicsWorld`
+//!   (the arm model, the controller, the analysis), for systems of your own.
+//! - The feature `gizmos` draws the muscles, coloured by tension ([`draw_muscles`] when enabled).
+//!
 //! # System order
 //! In Rapier's schedule (`PostUpdate` unless [`MusclePlugin::in_schedule`] says otherwise):
 //! `PhysicsSet::SyncBackend` (bevy_rapier writes the components into Rapier) ->
@@ -31,13 +37,26 @@
 #[doc = include_str!("../README.md")]
 struct ReadmeDoctests;
 
+mod arm;
 mod components;
+#[cfg(feature = "gizmos")]
+mod gizmos;
+mod goals;
+mod rapier_world;
 mod systems;
 pub mod timestep;
 mod world;
 
-pub use components::{Muscle, MuscleActivation, MuscleFault, MuscleSpindle, MuscleTension};
+pub use arm::{spawn_arm, EntityArm};
+pub use components::{
+    Muscle, MuscleActivation, MuscleFault, MuscleSpindle, MuscleTension, RapierMuscleHandle,
+    RejectedMuscle,
+};
+#[cfg(feature = "gizmos")]
+pub use gizmos::draw_muscles;
+pub use goals::{drive_goals, ArmGoals, GoalError};
 pub use rapier_muscles;
+pub use rapier_world::RapierMuscles;
 pub use systems::{step_muscles, sync_muscles, write_back};
 pub use world::MuscleWorld;
 
@@ -47,9 +66,21 @@ use bevy::ecs::schedule::{IntoScheduleConfigs, ScheduleLabel, SystemSet};
 use bevy_rapier2d::plugin::PhysicsSet;
 use rapier_muscles::muscle::MissingBodyPolicy;
 
-/// The plugin's systems, between bevy_rapier's `SyncBackend` and `StepSimulation`.
-#[derive(SystemSet, Debug, Clone, PartialEq, Eq, Hash)]
-pub struct MuscleSystems;
+/// The plugin's systems, in this order, between bevy_rapier's `SyncBackend` and
+/// `StepSimulation`.
+#[derive(SystemSet, Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum MuscleSystems {
+    /// The muscle entities into the core set ([`sync_muscles`]).
+    Sync,
+    /// Controllers that set activations: [`drive_goals`], and yours (through
+    /// [`RapierMuscles`] or the [`MuscleActivation`] components, which are read at the next
+    /// frame's sync).
+    Control,
+    /// The core's muscle step ([`step_muscles`]).
+    Step,
+    /// Tensions, spindles and activations into the components ([`write_back`]).
+    WriteBack,
+}
 
 /// Adds [`MuscleWorld`] and the muscle systems. Add it beside `RapierPhysicsPlugin`, in the
 /// same schedule.
@@ -87,15 +118,26 @@ impl Plugin for MusclePlugin {
         app.insert_resource(MuscleWorld::new(self.policy));
         app.configure_sets(
             self.schedule,
-            MuscleSystems
+            (
+                MuscleSystems::Sync,
+                MuscleSystems::Control,
+                MuscleSystems::Step,
+                MuscleSystems::WriteBack,
+            )
+                .chain()
                 .after(PhysicsSet::SyncBackend)
                 .before(PhysicsSet::StepSimulation),
         );
         app.add_systems(
             self.schedule,
-            (sync_muscles, step_muscles, write_back)
-                .chain()
-                .in_set(MuscleSystems),
+            (
+                sync_muscles.in_set(MuscleSystems::Sync),
+                drive_goals.in_set(MuscleSystems::Control),
+                step_muscles.in_set(MuscleSystems::Step),
+                write_back.in_set(MuscleSystems::WriteBack),
+            ),
         );
+        #[cfg(feature = "gizmos")]
+        app.add_systems(bevy::app::Update, draw_muscles);
     }
 }

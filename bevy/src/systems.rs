@@ -2,7 +2,10 @@
 //! (the core step on bevy_rapier's sets) and [`write_back`] (tensions and spindles into the
 //! components). They run after `PhysicsSet::SyncBackend` and before `PhysicsSet::StepSimulation`.
 
-use crate::components::{Muscle, MuscleActivation, MuscleFault, MuscleSpindle, MuscleTension};
+use crate::components::{
+    Muscle, MuscleActivation, MuscleFault, MuscleSpindle, MuscleTension, RapierMuscleHandle,
+    RejectedMuscle,
+};
 use crate::timestep::frame_steps;
 use crate::world::MuscleWorld;
 use bevy::prelude::*;
@@ -25,12 +28,22 @@ type Context<'a> = (
 
 /// Removes the muscles whose components or entities are gone, builds the new and changed ones,
 /// passes on changed activations, and tells the set which bodies bevy_rapier reset the forces
-/// of (a changed `ExternalForce` clears a body's user force before it adds its own).
+/// of (a changed `ExternalForce` clears a body's user force before it adds its own). Built
+/// muscles whose components did not change are not visited.
+#[allow(clippy::too_many_arguments, clippy::type_complexity)]
 pub fn sync_muscles(
     mut commands: Commands,
     mut world: ResMut<MuscleWorld>,
     mut removed: RemovedComponents<Muscle>,
-    muscles: Query<(Entity, Ref<Muscle>, Ref<MuscleActivation>)>,
+    changed: Query<
+        (Entity, Ref<Muscle>, &MuscleActivation, &RapierMuscleHandle),
+        Or<(Changed<Muscle>, Changed<MuscleActivation>)>,
+    >,
+    pending: Query<
+        (Entity, &Muscle, &MuscleActivation),
+        (Without<RapierMuscleHandle>, Without<RejectedMuscle>),
+    >,
+    retried: Query<Entity, (With<RejectedMuscle>, Changed<Muscle>)>,
     handles: Query<&RapierRigidBodyHandle>,
     forces: Query<&RapierRigidBodyHandle, Changed<ExternalForce>>,
     mut context: Query<Context, With<DefaultRapierContext>>,
@@ -38,49 +51,60 @@ pub fn sync_muscles(
     let world = &mut *world;
     for entity in removed.read() {
         world.remove(entity);
-        world.rejected.remove(&entity);
+        if let Ok(mut entity) = commands.get_entity(entity) {
+            entity.remove::<(RapierMuscleHandle, RejectedMuscle)>();
+        }
+    }
+    for entity in &retried {
+        commands.entity(entity).remove::<RejectedMuscle>();
     }
     let Ok((_, mut bodies, _, colliders, _, _)) = context.single_mut() else {
         return;
     };
-    for (entity, muscle, activation) in &muscles {
+    let mut build_into = |commands: &mut Commands,
+                          entity: Entity,
+                          muscle: &Muscle,
+                          activation: f32,
+                          world: &mut MuscleWorld| {
+        let mut commands = commands.entity(entity);
+        match build(
+            muscle,
+            activation,
+            &handles,
+            &mut bodies.bodies,
+            &colliders.colliders,
+        ) {
+            Ok(core) => {
+                let handle = world.set.insert(core);
+                world.insert(entity, handle);
+                commands
+                    .insert(RapierMuscleHandle(handle))
+                    .remove::<MuscleFault>();
+            }
+            Err(Unbuilt::NoBodyYet(message)) => {
+                commands
+                    .insert(MuscleFault(message))
+                    .remove::<RapierMuscleHandle>();
+            }
+            Err(Unbuilt::Invalid(message)) => {
+                commands
+                    .insert((MuscleFault(message), RejectedMuscle))
+                    .remove::<RapierMuscleHandle>();
+            }
+        }
+    };
+    for (entity, muscle, activation, handle) in &changed {
         if muscle.is_changed() && !muscle.is_added() {
             world.remove(entity);
-            world.rejected.remove(&entity);
+            build_into(&mut commands, entity, &muscle, activation.0, world);
+        } else if let Err(error) = world.set.set_activation(handle.0, activation.0) {
+            commands
+                .entity(entity)
+                .insert(MuscleFault(error.to_string()));
         }
-        if world.rejected.contains(&entity) {
-            continue;
-        }
-        match world.handle(entity) {
-            Some(handle) if activation.is_changed() => {
-                if let Err(error) = world.set.set_activation(handle, activation.0) {
-                    commands
-                        .entity(entity)
-                        .insert(MuscleFault(error.to_string()));
-                }
-            }
-            Some(_) => {}
-            None => match build(
-                &muscle,
-                activation.0,
-                &handles,
-                &mut bodies.bodies,
-                &colliders.colliders,
-            ) {
-                Ok(core) => {
-                    let handle = world.set.insert(core);
-                    world.insert(entity, handle);
-                    commands.entity(entity).remove::<MuscleFault>();
-                }
-                Err(Unbuilt::NoBodyYet(message)) => {
-                    commands.entity(entity).insert(MuscleFault(message));
-                }
-                Err(Unbuilt::Invalid(message)) => {
-                    world.rejected.insert(entity);
-                    commands.entity(entity).insert(MuscleFault(message));
-                }
-            },
-        }
+    }
+    for (entity, muscle, activation) in &pending {
+        build_into(&mut commands, entity, muscle, activation.0, world);
     }
     for handle in &forces {
         world.set.forget_applied_forces(handle.0);
@@ -183,16 +207,26 @@ pub fn step_muscles(
     }
 }
 
-/// Copies each built muscle's tension and spindle into its components.
+/// Copies each built muscle's tension and spindle into its components, and its activation too
+/// if the set was lent out since the last write-back (a controller may have set it).
 pub fn write_back(
-    world: Res<MuscleWorld>,
-    mut muscles: Query<(Entity, &mut MuscleTension, &mut MuscleSpindle), With<Muscle>>,
+    mut world: ResMut<MuscleWorld>,
+    mut muscles: Query<(
+        &RapierMuscleHandle,
+        &mut MuscleTension,
+        &mut MuscleSpindle,
+        &mut MuscleActivation,
+    )>,
 ) {
-    for (entity, mut tension, mut spindle) in &mut muscles {
-        let Some(muscle) = world.handle(entity).and_then(|h| world.set.get(h)) else {
+    let lent = std::mem::take(&mut world.lent);
+    for (handle, mut tension, mut spindle, mut activation) in &mut muscles {
+        let Some(muscle) = world.set.get(handle.0) else {
             continue;
         };
         tension.set_if_neq(MuscleTension(muscle.tension()));
         spindle.set_if_neq(MuscleSpindle(muscle.spindle()));
+        if lent {
+            activation.set_if_neq(MuscleActivation(muscle.activation()));
+        }
     }
 }

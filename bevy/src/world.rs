@@ -1,9 +1,10 @@
 //! [`MuscleWorld`]: the core's muscle set behind the muscle entities, and the map between them.
 
-use bevy::platform::collections::{HashMap, HashSet};
+use bevy::platform::collections::HashMap;
 use bevy::prelude::*;
 use rapier_muscles::error::MuscleError;
 use rapier_muscles::muscle::{MissingBodyPolicy, MuscleHandle, MuscleSet};
+use rapier_muscles::rapier::pipeline::PhysicsWorld;
 
 /// The muscles of the default Rapier context: one core [`MuscleSet`], stepped by the plugin,
 /// and which entity each of its muscles is.
@@ -12,9 +13,12 @@ pub struct MuscleWorld {
     pub(crate) set: MuscleSet,
     pub(crate) handles: HashMap<Entity, MuscleHandle>,
     pub(crate) entities: HashMap<MuscleHandle, Entity>,
-    /// Muscles whose build failed on their own data: tried again only once they change.
-    pub(crate) rejected: HashSet<Entity>,
     pub(crate) last_error: Option<MuscleError>,
+    /// The set was lent out mutably since the last write-back (a controller may have changed
+    /// activations): the activation components are brought up to date then.
+    pub(crate) lent: bool,
+    /// An empty world that bevy_rapier's sets are lent to for the core's world calls.
+    pub(crate) scratch: PhysicsWorld,
 }
 
 impl MuscleWorld {
@@ -25,8 +29,9 @@ impl MuscleWorld {
             set,
             handles: HashMap::default(),
             entities: HashMap::default(),
-            rejected: HashSet::default(),
             last_error: None,
+            lent: false,
+            scratch: PhysicsWorld::new(),
         }
     }
 
@@ -38,6 +43,7 @@ impl MuscleWorld {
     /// The core muscle set, to change its coupling or force channel. Add and remove muscles
     /// through their entities: the plugin owns the set's membership.
     pub fn muscles_mut(&mut self) -> &mut MuscleSet {
+        self.lent = true;
         &mut self.set
     }
 

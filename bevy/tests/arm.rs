@@ -3,6 +3,7 @@
 //! with its forearm as the policy says.
 
 use bevy::prelude::*;
+use bevy::time::TimeUpdateStrategy;
 use bevy_rapier2d::prelude::*;
 use rapier_muscles::analysis::SolverSettings;
 use rapier_muscles::arm::JointHandle;
@@ -11,6 +12,7 @@ use rapier_muscles::model::ArmModel;
 use rapier_muscles::muscle::{MissingBodyPolicy, MuscleBuilder, MuscleHandle, MuscleSet};
 use rapier_muscles::rapier::prelude as rp;
 use rapier_muscles_bevy::{Muscle, MuscleActivation, MuscleFault, MusclePlugin, MuscleTension};
+use std::time::Duration;
 
 const DT: f32 = 1.0 / 60.0;
 const HALF_LENGTH: f32 = 0.15;
@@ -31,11 +33,14 @@ struct EntityArm {
 struct Setup {
     multibody: bool,
     gravity: f32,
+    /// Variable time steps, each frame 1/60 s long, instead of fixed ones of 1/60 s.
+    variable: bool,
 }
 
 const IMPULSE_UNDER_GRAVITY: Setup = Setup {
     multibody: false,
     gravity: -9.81,
+    variable: false,
 };
 
 fn entity_arm(policy: MissingBodyPolicy, setup: Setup) -> EntityArm {
@@ -46,10 +51,22 @@ fn entity_arm(policy: MissingBodyPolicy, setup: Setup) -> EntityArm {
         RapierPhysicsPlugin::<NoUserData>::default(),
         MusclePlugin::default().missing_body_policy(policy),
     ));
-    app.insert_resource(TimestepMode::Fixed {
-        dt: DT,
-        substeps: 1,
-    });
+    if setup.variable {
+        let max_dt = 1.0;
+        app.insert_resource(TimestepMode::Variable {
+            max_dt,
+            time_scale: 1.0,
+            substeps: 1,
+        });
+        app.insert_resource(TimeUpdateStrategy::ManualDuration(Duration::from_secs_f32(
+            DT,
+        )));
+    } else {
+        app.insert_resource(TimestepMode::Fixed {
+            dt: DT,
+            substeps: 1,
+        });
+    }
     // A first frame makes the default context, with no bodies yet; then its gravity is set.
     app.update();
     let world = app.world_mut();
@@ -178,10 +195,11 @@ fn model_rest(plain: &PlainArm) -> f32 {
 
 #[test]
 fn the_entity_arm_moves_as_the_plain_rapier_arm() {
-    for multibody in [false, true] {
+    for (multibody, variable) in [(false, false), (true, false), (false, true)] {
         let setup = Setup {
             multibody,
             gravity: -9.81,
+            variable,
         };
         let mut entities = entity_arm(MissingBodyPolicy::Remove, setup);
         let mut plain = plain_arm(setup);
@@ -206,10 +224,12 @@ fn the_entity_arm_rests_where_the_static_model_says() {
         Setup {
             multibody: true,
             gravity: -9.81,
+            variable: false,
         },
         Setup {
             multibody: false,
             gravity: 0.0,
+            variable: false,
         },
     ];
     for setup in setups {
