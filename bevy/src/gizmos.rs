@@ -4,6 +4,8 @@
 use crate::world::MuscleWorld;
 use bevy::prelude::*;
 use bevy_rapier2d::prelude::*;
+use rapier_muscles::muscle::MuscleSet;
+use rapier_muscles::rapier::dynamics::RigidBodySet;
 
 /// Draws every muscle of the default context's set along its path; runs in `Update` once the
 /// plugin is built with the feature `gizmos` (add Bevy's `GizmoPlugin`, part of
@@ -17,12 +19,29 @@ pub fn draw_muscles(
     let Ok(bodies) = context.single() else {
         return;
     };
-    let muscles = world.muscles();
+    muscle_strips(
+        world.muscles(),
+        &bodies.bodies,
+        &mut points,
+        |strip, colour| {
+            gizmos.linestrip_2d(strip.iter().copied(), colour);
+        },
+    );
+}
+
+/// Calls `draw` with each muscle's path in world points (m) and its colour: the share of the
+/// strongest tension, from blue (slack) to red. Muscles on a body that is gone are left out.
+pub fn muscle_strips(
+    muscles: &MuscleSet,
+    bodies: &RigidBodySet,
+    points: &mut Vec<Vec2>,
+    mut draw: impl FnMut(&[Vec2], Color),
+) {
     let peak = muscles.iter().map(|(_, m)| m.tension()).fold(0.0, f32::max);
     for (_, muscle) in muscles.iter() {
         points.clear();
         for attachment in muscle.attachments() {
-            let Some(body) = bodies.bodies.get(attachment.body) else {
+            let Some(body) = bodies.get(attachment.body) else {
                 break;
             };
             let point = body.position().transform_point(attachment.local_point);
@@ -36,6 +55,6 @@ pub fn draw_muscles(
         } else {
             0.0
         };
-        gizmos.linestrip_2d(points.iter().copied(), Color::srgb(share, 0.2, 1.0 - share));
+        draw(points, Color::srgb(share, 0.2, 1.0 - share));
     }
 }

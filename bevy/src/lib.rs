@@ -53,7 +53,7 @@ pub use components::{
     RejectedMuscle,
 };
 #[cfg(feature = "gizmos")]
-pub use gizmos::draw_muscles;
+pub use gizmos::{draw_muscles, muscle_strips};
 pub use goals::{drive_goals, ArmGoals, GoalError};
 pub use rapier_muscles;
 pub use rapier_world::RapierMuscles;
