@@ -3,7 +3,7 @@
 
 mod common;
 
-use bevy::ecs::schedule::Schedule;
+use bevy::ecs::schedule::{IntoScheduleConfigs, Schedule};
 use criterion::{criterion_group, criterion_main, Criterion};
 use rapier_muscles_bevy::{step_muscles, sync_muscles, write_back};
 

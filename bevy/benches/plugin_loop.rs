@@ -4,7 +4,7 @@
 
 mod common;
 
-use bevy::ecs::schedule::Schedule;
+use bevy::ecs::schedule::{IntoScheduleConfigs, Schedule};
 use rapier_muscles_bevy::{step_muscles, sync_muscles, write_back};
 
 fn main() {
