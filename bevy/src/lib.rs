@@ -137,7 +137,15 @@ impl Plugin for MusclePlugin {
                 write_back.in_set(MuscleSystems::WriteBack),
             ),
         );
+        // Drawn where Bevy's GizmoPlugin is (not in a headless app).
         #[cfg(feature = "gizmos")]
-        app.add_systems(bevy::app::Update, draw_muscles);
+        app.add_systems(
+            bevy::app::Update,
+            draw_muscles.run_if(
+                bevy::ecs::schedule::common_conditions::resource_exists::<
+                    bevy::gizmos::config::GizmoConfigStore,
+                >,
+            ),
+        );
     }
 }

@@ -211,22 +211,21 @@ pub fn step_muscles(
 /// if the set was lent out since the last write-back (a controller may have set it).
 pub fn write_back(
     mut world: ResMut<MuscleWorld>,
-    mut muscles: Query<(
-        &RapierMuscleHandle,
-        &mut MuscleTension,
-        &mut MuscleSpindle,
-        &mut MuscleActivation,
-    )>,
+    mut muscles: Query<(&RapierMuscleHandle, &mut MuscleTension, &mut MuscleSpindle)>,
+    mut activations: Query<(&RapierMuscleHandle, &mut MuscleActivation)>,
 ) {
-    let lent = std::mem::take(&mut world.lent);
-    for (handle, mut tension, mut spindle, mut activation) in &mut muscles {
-        let Some(muscle) = world.set.get(handle.0) else {
-            continue;
-        };
-        tension.set_if_neq(MuscleTension(muscle.tension()));
-        spindle.set_if_neq(MuscleSpindle(muscle.spindle()));
-        if lent {
-            activation.set_if_neq(MuscleActivation(muscle.activation()));
+    let world = &mut *world;
+    for (handle, mut tension, mut spindle) in &mut muscles {
+        if let Some(muscle) = world.set.get(handle.0) {
+            tension.set_if_neq(MuscleTension(muscle.tension()));
+            spindle.set_if_neq(MuscleSpindle(muscle.spindle()));
+        }
+    }
+    if std::mem::take(&mut world.lent) {
+        for (handle, mut activation) in &mut activations {
+            if let Some(muscle) = world.set.get(handle.0) {
+                activation.set_if_neq(MuscleActivation(muscle.activation()));
+            }
         }
     }
 }

@@ -99,6 +99,7 @@ impl MuscleSet {
 
     /// The muscle with this handle, if any.
     #[must_use]
+    #[inline]
     pub fn get(&self, handle: MuscleHandle) -> Option<&Muscle> {
         self.muscles.get(handle.0)
     }
@@ -106,6 +107,7 @@ impl MuscleSet {
     /// The muscle with this handle, if any, mutably. Changing its path is not possible; change
     /// activation, parameters, rest length or tension through its setters.
     #[must_use]
+    #[inline]
     pub fn get_mut(&mut self, handle: MuscleHandle) -> Option<&mut Muscle> {
         self.muscles.get_mut(handle.0)
     }
