@@ -238,6 +238,15 @@ fn fig4(r: &Results<'_>) -> Vec<Claim> {
     ]
 }
 
+/// The rows not held at a joint limit, for the claims computed both ways.
+fn off_limits(points: &[RestState]) -> Vec<RestState> {
+    points
+        .iter()
+        .filter(|p| p.kind() != RestKind::AtLimit)
+        .cloned()
+        .collect()
+}
+
 /// Fig. 4's "and vice versa": for a given stiffness only a small range of angles, measured at
 /// the median stiffness (a band of a tenth of the stiffness range) over the whole angle range.
 fn vice_versa(base: &[RestState]) -> Claim {
@@ -308,7 +317,7 @@ fn fig5(r: &Results<'_>) -> Vec<Claim> {
         Claim::new("Fig. 5", "short muscles (0.2 m) increase the range of obtainable angles", "how far the short muscles' angle range reaches past the baseline's, at its nearer end (rad)", -inside_by(s, b), Test::Above { bound: 0.0 }, ranges(s)),
         Claim::new("Fig. 5", "short muscles increase the range of obtainable angles only slightly", "angle range width, short over baseline, minus 1", f(s.1 - s.0) / f(b.1 - b.0) - 1.0, Test::Below { bound: 0.25 }, format!("{}; slightly: by under a quarter", ranges(s)))
             .or_without("without the rows held at a joint limit", {
-                let free: Vec<RestState> = short.iter().filter(|p| p.kind() != RestKind::AtLimit).cloned().collect();
+                let free = off_limits(short);
                 let w = range(&free, 0);
                 f(w.1 - w.0) / f(b.1 - b.0) - 1.0
             }),
@@ -453,11 +462,7 @@ fn fig7(r: &Results<'_>) -> Vec<Claim> {
             ),
         )
         .or_without("without the rows held at a joint limit", {
-            let free: Vec<RestState> = small
-                .iter()
-                .filter(|p| p.kind() != RestKind::AtLimit)
-                .cloned()
-                .collect();
+            let free = off_limits(small);
             widths(range(&free, 0))
         }),
         Claim::new(
@@ -481,11 +486,7 @@ fn fig7(r: &Results<'_>) -> Vec<Claim> {
             format!("{outer:.4} vs {inner:.4} N m/rad"),
         )
         .or_without("without the rows held at a joint limit", {
-            let free: Vec<RestState> = small
-                .iter()
-                .filter(|p| p.kind() != RestKind::AtLimit)
-                .cloned()
-                .collect();
+            let free = off_limits(small);
             k_spread_outer_over_inner(&free).0
         }),
         Claim::new(
@@ -497,11 +498,7 @@ fn fig7(r: &Results<'_>) -> Vec<Claim> {
             format!("{:.4} vs {:.4} N m/rad", k_width(small), k_width(base)),
         )
         .or_without("without the rows held at a joint limit", {
-            let free: Vec<RestState> = small
-                .iter()
-                .filter(|p| p.kind() != RestKind::AtLimit)
-                .cloned()
-                .collect();
+            let free = off_limits(small);
             k_width(&free) / k_width(base)
         }),
     ]
