@@ -16,7 +16,7 @@
 //! # System order
 //! In Rapier's schedule (`PostUpdate` unless [`MusclePlugin::in_schedule`] says otherwise):
 //! `PhysicsSet::SyncBackend` (bevy_rapier writes the components into Rapier) ->
-//! [`MuscleSystems`] (sync, step, write back) -> `PhysicsSet::StepSimulation`. The muscles step
+//! [`MuscleSystems`] (sync, control, step, write back) -> `PhysicsSet::StepSimulation`. The muscles step
 //! over the `dt` Rapier's next pipeline step takes in every [`TimestepMode`]; a frame of several
 //! pipeline steps (substeps, or the interpolated mode catching up) holds the muscles' motors,
 //! springs and forces over all of them.
