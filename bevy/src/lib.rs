@@ -11,15 +11,15 @@
 //!   muscles) as entities; [`ArmGoals`] holds it at goals with the core's `GoalController`.
 //! - [`RapierMuscles`] lends bevy_rapier's sets to the core's calls that take a `PhysicsWorld`
 //!   (the arm model, the controller, the analysis), for systems of your own.
-//! - The feature `gizmos` draws the muscles, coloured by tension ([`draw_muscles`] when enabled).
+//! - The feature `gizmos` draws the muscles, coloured by tension (the system `draw_muscles`).
 //!
 //! # System order
 //! In Rapier's schedule (`PostUpdate` unless [`MusclePlugin::in_schedule`] says otherwise):
 //! `PhysicsSet::SyncBackend` (bevy_rapier writes the components into Rapier) ->
 //! [`MuscleSystems`] (sync, control, step, write back) -> `PhysicsSet::StepSimulation`. The muscles step
-//! over the `dt` Rapier's next pipeline step takes in every [`TimestepMode`]; a frame of several
-//! pipeline steps (substeps, or the interpolated mode catching up) holds the muscles' motors,
-//! springs and forces over all of them.
+//! once a frame in every [`TimestepMode`]; their motors, springs and forces hold over all of the
+//! frame's pipeline steps (substeps, or the interpolated mode catching up), so they step over the
+//! frame's whole time ([`timestep::FrameSteps::muscle_step`]).
 //!
 //! # Living with bevy_rapier's sync
 //! The muscles write into Rapier's sets after bevy_rapier's sync, so that sync never undoes

@@ -161,7 +161,7 @@ fn build(
         .map_err(|error| Unbuilt::Invalid(format!("muscle `{}`: {error}", muscle.name)))
 }
 
-/// Steps the muscles over the `dt` of this frame's Rapier step (see [`crate::timestep`]) and
+/// Steps the muscles over this frame's Rapier steps (see [`crate::timestep`]) and
 /// deals with the muscles whose bodies are gone as the set's [`MissingBodyPolicy`] says.
 pub fn step_muscles(
     mut commands: Commands,
@@ -177,8 +177,7 @@ pub fn step_muscles(
     if !config.physics_pipeline_active || frame.pipeline_steps == 0 || frame.dt_secs <= 0.0 {
         return;
     }
-    let mut params = simulation.integration_parameters;
-    params.dt = frame.dt_secs;
+    let params = frame.muscle_step(&simulation.integration_parameters);
     let joints = &mut *joints;
     let result = world.set.step_with_impulse_joints(
         &params,

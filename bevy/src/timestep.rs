@@ -2,6 +2,7 @@
 //! computes it, so that the muscles advance by the same `dt` as the bodies they pull.
 
 use bevy_rapier2d::plugin::TimestepMode;
+use rapier_muscles::rapier::dynamics::IntegrationParameters;
 
 /// What this frame's physics step will do: `pipeline_steps` calls of Rapier's pipeline, each
 /// over `dt_secs`.
@@ -11,6 +12,22 @@ pub struct FrameSteps {
     pub dt_secs: f32,
     /// How many pipeline steps the frame takes (0: Rapier does not step this frame).
     pub pipeline_steps: usize,
+}
+
+impl FrameSteps {
+    /// The parameters the muscles step with once before this frame's `pipeline_steps` steps of
+    /// `pipeline`: one step of their whole time in all of their solver substeps. The motors and
+    /// forces the muscles write hold over the whole frame, so their implicit spring and their
+    /// tension's time step must span it (planned for one pipeline step of four, an impulse arm
+    /// falls to its joint limit; `tests/arm.rs`).
+    pub fn muscle_step(self, pipeline: &IntegrationParameters) -> IntegrationParameters {
+        let steps = self.pipeline_steps.max(1);
+        IntegrationParameters {
+            dt: self.dt_secs * steps as f32,
+            num_solver_iterations: pipeline.num_solver_iterations * steps,
+            ..*pipeline
+        }
+    }
 }
 
 /// The steps bevy_rapier takes this frame for `mode`, given the frame's `delta_secs` and the
@@ -91,5 +108,22 @@ mod tests {
         assert_eq!(frame_steps(mode, 0.015, 0.01).pipeline_steps, 6);
         // Ahead of the render time by more than this frame: no step.
         assert_eq!(frame_steps(mode, 0.004, -0.005).pipeline_steps, 0);
+    }
+
+    #[test]
+    fn the_muscles_step_over_the_whole_frame_in_all_its_substeps() {
+        let pipeline = IntegrationParameters {
+            num_solver_iterations: 4,
+            length_unit: 0.5,
+            ..IntegrationParameters::default()
+        };
+        let frame = FrameSteps {
+            dt_secs: 0.005,
+            pipeline_steps: 3,
+        };
+        let muscles = frame.muscle_step(&pipeline);
+        assert_eq!((muscles.dt, muscles.num_solver_iterations), (0.015, 12));
+        // The rest is the pipeline's own.
+        assert_eq!(muscles.length_unit, 0.5);
     }
 }

@@ -1,6 +1,6 @@
 //! A one-joint arm of entities held by two muscles, headless: it moves as the same world stepped
-//! through plain Rapier does, rests where the core's static model says, and loses its muscles
-//! with its forearm as the policy says.
+//! through plain Rapier does (in every timestep mode, substeps included), rests where the core's
+//! static model says, and loses its muscles with its forearm as the policy says.
 
 use bevy::prelude::*;
 use bevy::time::TimeUpdateStrategy;
@@ -28,19 +28,57 @@ struct EntityArm {
     muscles: [Entity; 2],
 }
 
-/// How the forearm hangs on the ground, and whether it feels gravity.
+/// How the forearm hangs on the ground, whether it feels gravity, and how bevy_rapier steps.
 #[derive(Clone, Copy, Debug)]
 struct Setup {
     multibody: bool,
     gravity: f32,
-    /// Variable time steps, each frame 1/60 s long, instead of fixed ones of 1/60 s.
-    variable: bool,
+    mode: Mode,
 }
+
+/// bevy_rapier's timestep mode, each frame 1/60 s long unless said otherwise.
+#[derive(Clone, Copy, Debug)]
+enum Mode {
+    /// Fixed steps of 1/60 s, each in `substeps` pipeline steps.
+    Fixed { substeps: usize },
+    /// Variable steps, the frame's time.
+    Variable,
+    /// Interpolated steps of 1/60 s under frames of 1/50 s: one pipeline step in most frames,
+    /// two in every fifth or so.
+    Interpolated,
+}
+
+impl Mode {
+    /// bevy_rapier's mode, and the frame time.
+    fn timestep(self) -> (TimestepMode, f32) {
+        match self {
+            Mode::Fixed { substeps } => (TimestepMode::Fixed { dt: DT, substeps }, DT),
+            Mode::Variable => (
+                TimestepMode::Variable {
+                    max_dt: 1.0,
+                    time_scale: 1.0,
+                    substeps: 1,
+                },
+                DT,
+            ),
+            Mode::Interpolated => (
+                TimestepMode::Interpolated {
+                    dt: DT,
+                    time_scale: 1.0,
+                    substeps: 1,
+                },
+                1.0 / 50.0,
+            ),
+        }
+    }
+}
+
+const ONE_STEP: Mode = Mode::Fixed { substeps: 1 };
 
 const IMPULSE_UNDER_GRAVITY: Setup = Setup {
     multibody: false,
     gravity: -9.81,
-    variable: false,
+    mode: ONE_STEP,
 };
 
 fn entity_arm(policy: MissingBodyPolicy, setup: Setup) -> EntityArm {
@@ -51,22 +89,11 @@ fn entity_arm(policy: MissingBodyPolicy, setup: Setup) -> EntityArm {
         RapierPhysicsPlugin::<NoUserData>::default(),
         MusclePlugin::default().missing_body_policy(policy),
     ));
-    if setup.variable {
-        let max_dt = 1.0;
-        app.insert_resource(TimestepMode::Variable {
-            max_dt,
-            time_scale: 1.0,
-            substeps: 1,
-        });
-        app.insert_resource(TimeUpdateStrategy::ManualDuration(Duration::from_secs_f32(
-            DT,
-        )));
-    } else {
-        app.insert_resource(TimestepMode::Fixed {
-            dt: DT,
-            substeps: 1,
-        });
-    }
+    let (mode, frame_secs) = setup.mode.timestep();
+    app.insert_resource(mode);
+    app.insert_resource(TimeUpdateStrategy::ManualDuration(Duration::from_secs_f32(
+        frame_secs,
+    )));
     // A first frame makes the default context, with no bodies yet; then its gravity is set.
     app.update();
     let world = app.world_mut();
@@ -170,17 +197,85 @@ fn plain_arm(setup: Setup) -> PlainArm {
     }
 }
 
-/// Steps the entity arm and the plain arm side by side for 10 s; the largest angle gap, rad.
-fn side_by_side(entities: &mut EntityArm, plain: &mut PlainArm) -> f32 {
-    let mut largest_gap: f32 = 0.0;
-    for _ in 0..600 {
-        entities.app.update();
-        plain.muscles.step_world(&mut plain.world).unwrap();
-        plain.world.step();
-        let plain_angle = plain.world.bodies[plain.forearm].rotation().angle();
-        largest_gap = largest_gap.max((entity_angle(entities) - plain_angle).abs());
+/// Steps the plain arm over a frame of `steps` pipeline steps of `dt_secs` each, its muscles
+/// once before them over the frame's time and substeps (the plugin's way), or before every one
+/// (`every_step`).
+fn step_plain(plain: &mut PlainArm, steps: usize, dt_secs: f32, every_step: bool) {
+    let world = &mut plain.world;
+    world.integration_parameters.dt = dt_secs;
+    if !every_step && steps > 0 {
+        let mut frame = world.integration_parameters;
+        frame.dt = dt_secs * steps as f32;
+        frame.num_solver_iterations *= steps;
+        let sets = (&mut world.bodies, &mut world.impulse_joints);
+        plain
+            .muscles
+            .step_with_impulse_joints(&frame, sets.0, sets.1, &mut world.multibody_joints)
+            .unwrap();
     }
-    largest_gap
+    for _ in 0..steps {
+        if every_step {
+            plain.muscles.step_world(world).unwrap();
+        }
+        world.step();
+    }
+}
+
+/// One frame of the entity arm; the pipeline steps bevy_rapier took in it and their `dt`, by
+/// its loop (`RapierContext::step_simulation`) on the frame's time and the lag before it.
+fn entity_frame(arm: &mut EntityArm, mode: Mode) -> (usize, f32) {
+    let lag = |app: &mut App| {
+        let world = app.world_mut();
+        let mut lags =
+            world.query_filtered::<&SimulationToRenderTime, With<DefaultRapierContext>>();
+        lags.single(world).unwrap().diff
+    };
+    let lag_before = lag(&mut arm.app);
+    arm.app.update();
+    let frame_secs = arm.app.world().resource::<Time>().delta_secs();
+    match mode {
+        Mode::Fixed { substeps } => (substeps, DT / substeps as f32),
+        Mode::Variable => (1, frame_secs),
+        Mode::Interpolated => {
+            let (mut diff, mut steps) = (lag_before + frame_secs, 0);
+            while diff > 0.0 {
+                diff -= DT;
+                steps += 1;
+            }
+            (steps, DT)
+        }
+    }
+}
+
+/// 10 s of the entity arm beside the plain arm stepped the plugin's way and the plain arm with
+/// its muscles stepped before every pipeline step.
+struct Run {
+    /// The largest angle gap between the entity arm and the plain arm, rad.
+    gap_rad: f32,
+    /// The entity arm's last angle, rad.
+    entity_rad: f32,
+    /// The last angle of the arm with its muscles stepped before every pipeline step, rad.
+    every_step_rad: f32,
+}
+
+fn side_by_side(entities: &mut EntityArm, setup: Setup) -> (Run, PlainArm) {
+    let (mut plain, mut every_step) = (plain_arm(setup), plain_arm(setup));
+    let mut gap_rad: f32 = 0.0;
+    for _ in 0..600 {
+        let (steps, dt_secs) = entity_frame(entities, setup.mode);
+        step_plain(&mut plain, steps, dt_secs, false);
+        step_plain(&mut every_step, steps, dt_secs, true);
+        let plain_angle = plain.world.bodies[plain.forearm].rotation().angle();
+        gap_rad = gap_rad.max((entity_angle(entities) - plain_angle).abs());
+    }
+    let run = Run {
+        gap_rad,
+        entity_rad: entity_angle(entities),
+        every_step_rad: every_step.world.bodies[every_step.forearm]
+            .rotation()
+            .angle(),
+    };
+    (run, plain)
 }
 
 /// The static model's rest of the plain arm, rad.
@@ -193,25 +288,49 @@ fn model_rest(plain: &PlainArm) -> f32 {
     rest.angles_rad[0]
 }
 
+const MODES: [Mode; 4] = [
+    ONE_STEP,
+    Mode::Fixed { substeps: 4 },
+    Mode::Variable,
+    Mode::Interpolated,
+];
+
 #[test]
-fn the_entity_arm_moves_as_the_plain_rapier_arm() {
-    for (multibody, variable) in [(false, false), (true, false), (false, true)] {
-        let setup = Setup {
-            multibody,
-            gravity: -9.81,
-            variable,
-        };
-        let mut entities = entity_arm(MissingBodyPolicy::Remove, setup);
-        let mut plain = plain_arm(setup);
-        let gap = side_by_side(&mut entities, &mut plain);
-        // The same operations in the same order on the same f32 values: equal to rounding.
-        assert!(
-            gap < 1e-6,
-            "{setup:?}: the entity arm is {gap} rad off the plain arm"
-        );
-        for muscle in entities.muscles {
-            let tension = entities.app.world().get::<MuscleTension>(muscle).unwrap().0;
-            assert!(tension > 0.0, "a taut muscle reads tension {tension}");
+fn the_entity_arm_moves_as_the_plain_rapier_arm_in_every_timestep_mode() {
+    for multibody in [false, true] {
+        for mode in MODES {
+            let setup = Setup {
+                multibody,
+                gravity: -9.81,
+                mode,
+            };
+            let mut entities = entity_arm(MissingBodyPolicy::Remove, setup);
+            let (run, _) = side_by_side(&mut entities, setup);
+            // The same operations in the same order on the same f32 values: equal to rounding.
+            assert!(
+                run.gap_rad < 1e-6,
+                "{setup:?}: the entity arm is {} rad off the plain arm",
+                run.gap_rad
+            );
+            // Held over a frame's pipeline steps, the muscles end where they end when stepped
+            // before each one (measured: equal with one step a frame; 1.1e-5 rad on impulse
+            // and 6e-7 on multibody joints with 4 substeps, 4e-7 interpolated on multibody). On
+            // an impulse joint under frames of one and two steps they cycle 1e-3 rad about a
+            // rest 5e-3 rad off (measured 4.6e-3 at the end): the motor's damping is the
+            // frame's, its implicit spring a velocity's.
+            let bound = match (multibody, mode) {
+                (false, Mode::Interpolated) => 8e-3,
+                _ => 3e-5,
+            };
+            let off = (run.entity_rad - run.every_step_rad).abs();
+            assert!(
+                off < bound,
+                "{setup:?}: {off} rad off the arm stepped per pipeline step"
+            );
+            for muscle in entities.muscles {
+                let tension = entities.app.world().get::<MuscleTension>(muscle).unwrap().0;
+                assert!(tension > 0.0, "a taut muscle reads tension {tension}");
+            }
         }
     }
 }
@@ -220,29 +339,24 @@ fn the_entity_arm_moves_as_the_plain_rapier_arm() {
 fn the_entity_arm_rests_where_the_static_model_says() {
     // Measured under gravity on an impulse joint: 4.4e-4 rad off the model, in plain Rapier as
     // here (the joint gives under the load; the core's tracking issue), so not among these.
-    let setups = [
-        Setup {
-            multibody: true,
-            gravity: -9.81,
-            variable: false,
-        },
-        Setup {
-            multibody: false,
-            gravity: 0.0,
-            variable: false,
-        },
-    ];
-    for setup in setups {
-        let mut entities = entity_arm(MissingBodyPolicy::Remove, setup);
-        let mut plain = plain_arm(setup);
-        side_by_side(&mut entities, &mut plain);
-        let (angle, rest) = (entity_angle(&mut entities), model_rest(&plain));
-        assert!(
-            (angle - rest).abs() < 1e-4,
-            "{setup:?}: rests at {angle} rad, the model says {rest} rad"
-        );
-        // It moved: the flexor's pull is not balanced at the start.
-        assert!(rest.abs() > 0.1, "{rest}");
+    for (multibody, gravity) in [(true, -9.81), (false, 0.0)] {
+        for mode in MODES {
+            let setup = Setup {
+                multibody,
+                gravity,
+                mode,
+            };
+            let mut entities = entity_arm(MissingBodyPolicy::Remove, setup);
+            let (run, plain) = side_by_side(&mut entities, setup);
+            let rest = model_rest(&plain);
+            assert!(
+                (run.entity_rad - rest).abs() < 1e-4,
+                "{setup:?}: rests at {} rad, the model says {rest} rad",
+                run.entity_rad
+            );
+            // It moved: the flexor's pull is not balanced at the start.
+            assert!(rest.abs() > 0.1, "{rest}");
+        }
     }
 }
 
