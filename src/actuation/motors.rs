@@ -470,9 +470,6 @@ fn drift_rate(now: Real, last: Real) -> Real {
     }
 }
 
-/// The motor that carries a joint's sums (torque `tau`, N m, and stiffness, N m/rad) over a
-/// step of `dt_secs` on a joint whose reported rate drifts by `drift` (rad/s) from its motion,
-/// and the constant torque it cannot carry (N m).
 /// `true` if motor `new` would hold the joint at a rest more than
 /// [`super::SLEEPING_REST_TOLERANCE_RAD`] from `old`'s (or one of them is none): the motor's rest is
 /// `tau / k` from the joint's angle, `dt target_vel` with the drift held.
@@ -486,6 +483,9 @@ fn moves_rest(old: Option<&JointMotor>, new: Option<&JointMotor>, dt_secs: Real)
     }
 }
 
+/// The motor that carries a joint's sums (torque `tau`, N m, and stiffness, N m/rad) over a
+/// step of `dt_secs` on a joint whose reported rate drifts by `drift` (rad/s) from its motion,
+/// and the constant torque it cannot carry (N m).
 fn motor_for(tau: Real, stiffness: Real, dt_secs: Real, drift: Real) -> (Option<JointMotor>, Real) {
     let damping = stiffness * dt_secs;
     let target_vel = tau / damping + drift;
