@@ -155,6 +155,77 @@ fn a_motor_the_user_sets_on_a_driven_joint_is_left_alone_from_then_on() {
     assert!(motor(&world, &arm, 1).is_some_and(|m| m.damping > 0.0));
 }
 
+/// Replaces joint 0's data with what it was built with (no motor), as bevy_rapier does for a
+/// changed `ImpulseJoint` component, and tells the set if `told`.
+fn replace_base_joint(
+    world: &mut PhysicsWorld,
+    muscles: &mut MuscleSet,
+    arm: &ArmHandles,
+    told: bool,
+    data: GenericJoint,
+) {
+    world
+        .impulse_joints
+        .get_mut(handle(arm, 0), true)
+        .unwrap()
+        .data = data;
+    if told {
+        muscles.impulse_joint_replaced(handle(arm, 0), &world.impulse_joints);
+    }
+}
+
+#[test]
+fn a_replaced_joint_the_set_is_told_of_is_driven_again_at_once() {
+    for told in [true, false] {
+        let (mut world, mut muscles, arm) = arm(None);
+        let built = world.impulse_joints.get(handle(&arm, 0)).unwrap().data;
+        frames(&mut world, &mut muscles, 30);
+        replace_base_joint(&mut world, &mut muscles, &arm, told, built);
+        muscles.step_world(&mut world).unwrap();
+        let base = &world.bodies[arm.bodies[0]];
+        let pushed = base.user_force() != Vector::ZERO || base.user_torque() != 0.0;
+        // Told: the motor again in the same step, nothing on the bodies. Untold: the set takes
+        // the bare joint for a user's change, that step's torque goes to the bodies.
+        assert_eq!(motor(&world, &arm, 0).is_some(), told, "told {told}");
+        assert_eq!(pushed, !told, "told {told}");
+        world.step();
+        frames(&mut world, &mut muscles, 2);
+        assert!(motor(&world, &arm, 0).is_some_and(|m| m.damping > 0.0));
+    }
+    // Told of a joint that still holds the set's motor: it stays the set's.
+    {
+        let (mut world, mut muscles, arm) = arm(None);
+        frames(&mut world, &mut muscles, 30);
+        muscles.impulse_joint_replaced(handle(&arm, 0), &world.impulse_joints);
+        frames(&mut world, &mut muscles, 5);
+        let base = &world.bodies[arm.bodies[0]];
+        assert_eq!((base.user_force(), base.user_torque()), (Vector::ZERO, 0.0));
+        assert!(motor(&world, &arm, 0).is_some_and(|m| m.damping > 0.0));
+    }
+    // New data with a motor of the user's own: theirs, even when the set is told.
+    let mine = JointMotor {
+        target_vel: 0.25,
+        damping: 3.0,
+        max_force: 7.0,
+        ..JointMotor::default()
+    };
+    let (mut world, mut muscles, arm) = arm(None);
+    let mut with_motor = world.impulse_joints.get(handle(&arm, 0)).unwrap().data;
+    with_motor.motor_axes |= JointAxesMask::ANG_X;
+    with_motor.motors[JointAxis::AngX as usize] = mine;
+    frames(&mut world, &mut muscles, 30);
+    replace_base_joint(&mut world, &mut muscles, &arm, true, with_motor);
+    frames(&mut world, &mut muscles, 5);
+    let held = motor(&world, &arm, 0).unwrap();
+    assert_eq!(
+        JointMotor {
+            impulse: 0.0,
+            ..held
+        },
+        mine
+    );
+}
+
 #[test]
 fn a_joint_that_loses_its_muscles_leaves_the_other_joints_their_paths() {
     let (mut world, mut muscles, arm) = arm(None);

@@ -25,8 +25,8 @@
 //! The muscles write into Rapier's sets after bevy_rapier's sync, so that sync never undoes
 //! them. A changed `ExternalForce` makes bevy_rapier reset the body's force before adding its
 //! own: the plugin tells the set, which keeps your force and adds the muscles'. A changed
-//! `ImpulseJoint` component rewrites the joint, motor included: that frame's muscle torque goes
-//! to the bodies, and the joint is driven again at the next plan.
+//! `ImpulseJoint` component rewrites the joint, motor included: the plugin tells the set, which
+//! drives it again in the same frame (unless the component holds a motor of its own).
 //!
 //! One Rapier context (the default one) is supported.
 //!

@@ -28,8 +28,9 @@ type Context<'a> = (
 
 /// Removes the muscles whose components or entities are gone, builds the new and changed ones,
 /// passes on changed activations, and tells the set which bodies bevy_rapier reset the forces
-/// of (a changed `ExternalForce` clears a body's user force before it adds its own). Built
-/// muscles whose components did not change are not visited.
+/// of (a changed `ExternalForce` clears a body's user force before it adds its own) and which
+/// impulse joints it rewrote (a changed `ImpulseJoint`, motor included). Built muscles whose
+/// components did not change are not visited.
 #[allow(clippy::too_many_arguments, clippy::type_complexity)]
 pub fn sync_muscles(
     mut commands: Commands,
@@ -46,6 +47,7 @@ pub fn sync_muscles(
     retried: Query<Entity, (With<RejectedMuscle>, Changed<Muscle>)>,
     handles: Query<&RapierRigidBodyHandle>,
     forces: Query<&RapierRigidBodyHandle, Changed<ExternalForce>>,
+    joints: Query<&RapierImpulseJointHandle, Changed<ImpulseJoint>>,
     mut context: Query<Context, With<DefaultRapierContext>>,
 ) {
     let world = &mut *world;
@@ -58,7 +60,7 @@ pub fn sync_muscles(
     for entity in &retried {
         commands.entity(entity).remove::<RejectedMuscle>();
     }
-    let Ok((_, mut bodies, _, colliders, _, _)) = context.single_mut() else {
+    let Ok((_, mut bodies, rapier_joints, colliders, _, _)) = context.single_mut() else {
         return;
     };
     let mut build_into = |commands: &mut Commands,
@@ -108,6 +110,11 @@ pub fn sync_muscles(
     }
     for handle in &forces {
         world.set.forget_applied_forces(handle.0);
+    }
+    for handle in &joints {
+        world
+            .set
+            .impulse_joint_replaced(handle.0, &rapier_joints.impulse_joints);
     }
 }
 

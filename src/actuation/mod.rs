@@ -74,7 +74,8 @@ use crate::hill::HillStep;
 use crate::math::{cross, Real, Vector};
 use crate::path::{sample_moving_points, Attachment, MovingFrame, PathSample};
 use crate::rapier::dynamics::{
-    ImpulseJointSet, Multibody, MultibodyJointSet, MultibodyLinkId, RigidBodyHandle, RigidBodySet,
+    ImpulseJointHandle, ImpulseJointSet, Multibody, MultibodyJointSet, MultibodyLinkId,
+    RigidBodyHandle, RigidBodySet,
 };
 use body_load::{BodyLoad, Sleep};
 use hinge_path::{HingePath, JointSums};
@@ -468,6 +469,10 @@ impl Actuation {
                 load.at_rest = at_rest;
             }
         }
+    }
+
+    pub(crate) fn joint_replaced(&mut self, joint: ImpulseJointHandle, joints: &ImpulseJointSet) {
+        self.impulse.joint_replaced(joint, joints);
     }
 
     pub(crate) fn forget_applied_forces(&mut self, body: RigidBodyHandle) {

@@ -39,7 +39,9 @@
 //! which the joint takes up; so the motion is the muscle's. A joint with a motor of the user's
 //! own is left to body forces: one there when the paths are planned, or one set later (a motor
 //! the set did not write; that step's torque goes to the bodies, the next step's paths avoid
-//! the joint). The muscles take such a joint back at a later plan, once its motor is gone.
+//! the joint). The muscles take such a joint back at a later plan, once its motor is gone. Data
+//! assigned over a driven joint (bevy_rapier does it for a changed component) looks like such a
+//! change, unless the set is told ([`crate::muscle::MuscleSet::impulse_joint_replaced`]).
 
 use super::body_load::{Sleep, SLEEPING_REST_TOLERANCE_RAD};
 use super::hinge_path::{Hinge, HingePath, JointSums};
@@ -127,6 +129,26 @@ impl ImpulseDrive {
             .retain(|j| j.written.is_some() && impulse_joints.contains(j.handle));
         for joint in &mut self.joints {
             joint.used = false;
+        }
+    }
+
+    /// `handle`'s data may have been replaced by its owner. If the set's motor there is gone, it
+    /// is forgotten (a motor there now is the owner's), so is the impulse the next drift
+    /// estimate would read, and the anchors are read again; a joint that still holds the set's
+    /// motor is left as it is.
+    pub(crate) fn joint_replaced(&mut self, handle: ImpulseJointHandle, joints: &ImpulseJointSet) {
+        let Some(joint) = joints.get(handle) else {
+            return;
+        };
+        let replaced =
+            |j: &&mut DrivenJoint| j.handle == handle && !holds(&joint.data, j.written.as_ref());
+        for driven in self.joints.iter_mut().filter(replaced) {
+            driven.written = None;
+            driven.last_rotation = None;
+            driven.anchors = (
+                joint.data.local_frame1.translation,
+                joint.data.local_frame2.translation,
+            );
         }
     }
 

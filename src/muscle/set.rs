@@ -7,8 +7,8 @@ use crate::error::MuscleError;
 use crate::math::Real;
 use crate::rapier::data::Arena;
 use crate::rapier::dynamics::{
-    ImpulseJointSet, IntegrationParameters, MultibodyIndex, MultibodyJointSet, RigidBodyHandle,
-    RigidBodySet,
+    ImpulseJointHandle, ImpulseJointSet, IntegrationParameters, MultibodyIndex, MultibodyJointSet,
+    RigidBodyHandle, RigidBodySet,
 };
 use crate::rapier::pipeline::PhysicsWorld;
 use serde::{Deserialize, Serialize};
@@ -368,6 +368,19 @@ impl MuscleSet {
     /// reset, or forces added on top of the muscles', are recognised without this).
     pub fn forget_applied_forces(&mut self, body: RigidBodyHandle) {
         self.actuation.forget_applied_forces(body);
+    }
+
+    /// Tell the set that `joint`'s data was replaced since its last step (a new `GenericJoint`
+    /// assigned over it, as bevy_rapier does for a changed `ImpulseJoint` component): the motor
+    /// the set wrote there is gone, and it drives the joint again at the next step (unless the
+    /// new data has a motor of its own). Without this, that step's torque goes to the bodies. A
+    /// joint that still holds the set's motor is left as it is.
+    pub fn impulse_joint_replaced(
+        &mut self,
+        joint: ImpulseJointHandle,
+        impulse_joints: &ImpulseJointSet,
+    ) {
+        self.actuation.joint_replaced(joint, impulse_joints);
     }
 
     /// Where the muscle forces go: joint springs or body forces (see [`crate::actuation`]).
