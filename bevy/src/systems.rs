@@ -37,9 +37,10 @@ pub fn sync_muscles(
     mut world: ResMut<MuscleWorld>,
     mut removed: RemovedComponents<Muscle>,
     changed: Query<
-        (Entity, Ref<Muscle>, &MuscleActivation, &RapierMuscleHandle),
-        Or<(Changed<Muscle>, Changed<MuscleActivation>)>,
+        (Entity, &Muscle, &MuscleActivation),
+        (Changed<Muscle>, With<RapierMuscleHandle>),
     >,
+    activations: Query<(Entity, &MuscleActivation, &RapierMuscleHandle), Changed<MuscleActivation>>,
     pending: Query<
         (Entity, &Muscle, &MuscleActivation),
         (Without<RapierMuscleHandle>, Without<RejectedMuscle>),
@@ -95,11 +96,19 @@ pub fn sync_muscles(
             }
         }
     };
-    for (entity, muscle, activation, handle) in &changed {
-        if muscle.is_changed() && !muscle.is_added() {
-            world.remove(entity);
-            build_into(&mut commands, entity, &muscle, activation.0, world);
-        } else if let Err(error) = world.set.set_activation(handle.0, activation.0) {
+    // A built muscle's components changed: a new path or parameters build it again, a new
+    // activation is passed on (a component added with the muscle was used to build it).
+    let mut rebuilt = Vec::new();
+    for (entity, muscle, activation) in &changed {
+        world.remove(entity);
+        build_into(&mut commands, entity, muscle, activation.0, world);
+        rebuilt.push(entity);
+    }
+    for (entity, activation, handle) in &activations {
+        if rebuilt.contains(&entity) {
+            continue;
+        }
+        if let Err(error) = world.set.set_activation(handle.0, activation.0) {
             commands
                 .entity(entity)
                 .insert(MuscleFault(error.to_string()));
@@ -221,12 +230,15 @@ pub fn write_back(
     mut activations: Query<(&RapierMuscleHandle, &mut MuscleActivation)>,
 ) {
     let world = &mut *world;
-    for (handle, mut tension, mut spindle) in &mut muscles {
-        if let Some(muscle) = world.set.get(handle.0) {
-            tension.set_if_neq(MuscleTension(muscle.tension()));
-            spindle.set_if_neq(MuscleSpindle(muscle.spindle()));
-        }
-    }
+    // `for_each` takes Bevy's dense fold, cheaper per muscle than a `for` loop's cursor.
+    muscles
+        .iter_mut()
+        .for_each(|(handle, mut tension, mut spindle)| {
+            if let Some(muscle) = world.set.get(handle.0) {
+                tension.set_if_neq(MuscleTension(muscle.tension()));
+                spindle.set_if_neq(MuscleSpindle(muscle.spindle()));
+            }
+        });
     if std::mem::take(&mut world.lent) {
         for (handle, mut activation) in &mut activations {
             if let Some(muscle) = world.set.get(handle.0) {

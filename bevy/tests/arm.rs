@@ -11,7 +11,10 @@ use rapier_muscles::math::Vector;
 use rapier_muscles::model::ArmModel;
 use rapier_muscles::muscle::{MissingBodyPolicy, MuscleBuilder, MuscleHandle, MuscleSet};
 use rapier_muscles::rapier::prelude as rp;
-use rapier_muscles_bevy::{Muscle, MuscleActivation, MuscleFault, MusclePlugin, MuscleTension};
+use rapier_muscles_bevy::{
+    Muscle, MuscleActivation, MuscleFault, MusclePlugin, MuscleTension, MuscleWorld,
+    RapierMuscleHandle,
+};
 use std::time::Duration;
 
 const DT: f32 = 1.0 / 60.0;
@@ -437,4 +440,63 @@ fn a_rewritten_impulse_joint_is_driven_again_in_the_same_frame() {
         end_gap < 1e-3,
         "{end_gap} rad off the untouched arm at rest"
     );
+}
+
+/// The flexor's core muscle: its handle and its point on the forearm (local, m).
+fn core_flexor(arm: &EntityArm) -> (RapierMuscleHandle, Vec2) {
+    let world = arm.app.world();
+    let handle = *world.get::<RapierMuscleHandle>(arm.muscles[0]).unwrap();
+    let muscle = world
+        .resource::<MuscleWorld>()
+        .muscles()
+        .get(handle.0)
+        .unwrap();
+    let point = muscle.attachments()[1].local_point;
+    (handle, Vec2::new(point.x, point.y))
+}
+
+#[test]
+fn a_changed_or_inserted_muscle_is_built_again_and_a_changed_activation_is_passed_on() {
+    let mut arm = entity_arm(MissingBodyPolicy::Remove, IMPULSE_UNDER_GRAVITY);
+    for _ in 0..30 {
+        arm.app.update();
+    }
+    let (built, _) = core_flexor(&arm);
+    // A new activation: the same core muscle, with it.
+    arm.app
+        .world_mut()
+        .get_mut::<MuscleActivation>(arm.muscles[0])
+        .unwrap()
+        .0 = 2.5;
+    arm.app.update();
+    let (handle, _) = core_flexor(&arm);
+    assert_eq!(handle, built);
+    let world = arm.app.world();
+    let set = world.resource::<MuscleWorld>().muscles();
+    assert_eq!(set.get(handle.0).unwrap().activation(), 2.5);
+    // A changed path, then a muscle inserted over the old one: built again, with the new point.
+    let moved = Vec2::new(-0.08, 0.0);
+    arm.app
+        .world_mut()
+        .get_mut::<Muscle>(arm.muscles[0])
+        .unwrap()
+        .points[1]
+        .1 = moved;
+    arm.app.update();
+    assert_eq!(core_flexor(&arm).1, moved);
+    let mut flexor = arm
+        .app
+        .world()
+        .get::<Muscle>(arm.muscles[0])
+        .unwrap()
+        .clone();
+    flexor.points[1].1 = Vec2::new(-0.03, 0.0);
+    arm.app
+        .world_mut()
+        .entity_mut(arm.muscles[0])
+        .insert(flexor);
+    arm.app.update();
+    assert_eq!(core_flexor(&arm).1, Vec2::new(-0.03, 0.0));
+    let set = arm.app.world().resource::<MuscleWorld>().muscles();
+    assert_eq!(set.len(), 2, "the old flexor is gone from the set");
 }
