@@ -1,25 +1,17 @@
 //! [`Rig`]: an [`ArmSpec`] built into a Rapier world with its muscles and named joints.
 
+mod build;
 mod joints;
 mod pose;
 
-use super::game::JointHandle;
-use super::spec::{length_range_model, with_length_range, ArmSpec, SpecError, GROUND};
+use super::spec::ArmSpec;
 use crate::error::MuscleError;
 
 use crate::math::{Real, Vector};
 use crate::muscle::{MuscleHandle, MuscleSet, MIN_SEGMENT_LENGTH_M};
-use crate::rapier::dynamics::{
-    Multibody, MultibodyIndex, MultibodyJointHandle, RevoluteJointBuilder, RigidBodyBuilder,
-    RigidBodyHandle,
-};
+use crate::rapier::dynamics::{Multibody, MultibodyIndex, MultibodyJointHandle, RigidBodyHandle};
 use crate::rapier::pipeline::PhysicsWorld;
-use crate::rapier::prelude::MassProperties;
 use thiserror::Error;
-
-/// Internal PGS iterations used when Coulomb joint friction is on (friction creeps at fewer when
-/// load reaches two coupled joints).
-const FRICTION_PGS_ITERATIONS: usize = 16;
 
 /// What went wrong while driving a rig.
 #[derive(Clone, Debug, PartialEq, Error)]
@@ -151,169 +143,6 @@ pub struct Rig {
 }
 
 impl Rig {
-    /// Builds the world described by `spec` (validated first), at zero joint angles.
-    pub fn from_spec(spec: &ArmSpec) -> Result<Self, SpecError> {
-        spec.validate()?;
-        let sim = &spec.simulation;
-        let mut world = PhysicsWorld::new();
-        world.gravity = sim.gravity.map_or(Vector::ZERO, Vector::from);
-        world.integration_parameters.dt = sim.dt_secs;
-        world.integration_parameters.num_solver_iterations = sim.substeps;
-        let any_friction = sim.joint_friction > 0.0
-            || spec
-                .joints
-                .iter()
-                .any(|j| j.friction.is_some_and(|f| f > 0.0));
-        if any_friction {
-            if cfg!(feature = "f32-rapier-0-35") {
-                return Err(SpecError::NeedsRapier036 {
-                    what: "joint friction",
-                    fix: "set simulation.joint_friction and every joint's friction to 0",
-                });
-            }
-            world.integration_parameters.num_internal_pgs_iterations = FRICTION_PGS_ITERATIONS;
-        }
-
-        let ground = world.bodies.insert(RigidBodyBuilder::fixed());
-        let mut bodies: Vec<(String, RigidBodyHandle)> = vec![(GROUND.to_string(), ground)];
-        // Body origins in world at zero angles (every frame is aligned with the world's).
-        let mut origins: Vec<Vector> = vec![Vector::ZERO];
-        let mut joint_handles = Vec::with_capacity(spec.joints.len());
-        for index in spec.joint_order()? {
-            let joint = &spec.joints[index];
-            let parent_slot = bodies
-                .iter()
-                .position(|(n, _)| *n == joint.parent)
-                .ok_or_else(|| SpecError::NotATree {
-                    joint: joint.name.clone(),
-                })?;
-            let body_spec = spec
-                .bodies
-                .iter()
-                .find(|b| b.name == joint.child)
-                .ok_or_else(|| SpecError::NotATree {
-                    joint: joint.name.clone(),
-                })?;
-            let parent_anchor = Vector::from(joint.parent_anchor);
-            let child_anchor = Vector::from(joint.child_anchor);
-            let origin = origins[parent_slot] + parent_anchor - child_anchor;
-            let com = Vector::from(body_spec.center_of_mass());
-            let body = world.bodies.insert(
-                RigidBodyBuilder::dynamic()
-                    .translation(origin)
-                    .additional_mass_properties(MassProperties::new(
-                        com,
-                        body_spec.mass_kg,
-                        body_spec.inertia(),
-                    ))
-                    .can_sleep(false),
-            );
-            let revolute = RevoluteJointBuilder::new()
-                .local_anchor1(parent_anchor)
-                .local_anchor2(child_anchor)
-                .limits(joint.limits_rad);
-            let handle = world
-                .multibody_joints
-                .insert(bodies[parent_slot].1, body, revolute, true)
-                .ok_or_else(|| SpecError::NotATree {
-                    joint: joint.name.clone(),
-                })?;
-            // Rapier derives a body's mass properties from `additional_mass_properties` only at
-            // its first step: do it now, so centres of mass and Jacobians are right from the start.
-            world.bodies[body].recompute_mass_properties_from_colliders(&world.colliders);
-            bodies.push((joint.child.clone(), body));
-            origins.push(origin);
-            joint_handles.push((index, handle, body));
-        }
-
-        // Forward kinematics fixes the root (the ground) and the degrees of freedom.
-        let first_child = joint_handles[0].2;
-        let multibody = world
-            .multibody_joints
-            .rigid_body_link(first_child)
-            .map(|l| l.multibody)
-            .ok_or_else(|| SpecError::NotATree {
-                joint: spec.joints[0].name.clone(),
-            })?;
-        let mb = world
-            .multibody_joints
-            .get_multibody_mut(multibody)
-            .ok_or_else(|| SpecError::NotATree {
-                joint: spec.joints[0].name.clone(),
-            })?;
-        mb.forward_kinematics(&world.bodies, true);
-        mb.update_rigid_bodies(&mut world.bodies, true);
-
-        let mut joints: Vec<RigJoint> = Vec::with_capacity(spec.joints.len());
-        for (index, joint_spec) in spec.joints.iter().enumerate() {
-            let &(_, handle, child) = joint_handles
-                .iter()
-                .find(|(i, _, _)| *i == index)
-                .ok_or_else(|| SpecError::NotATree {
-                    joint: joint_spec.name.clone(),
-                })?;
-            let (link_id, parent_link, dof) = world
-                .multibody_joints
-                .rigid_body_link(child)
-                .and_then(|l| Some((l.id, mb_ref(&world, multibody)?.link(l.id)?)))
-                .and_then(|(id, l)| Some((id, l.parent_id()?, l.assembly_id())))
-                .ok_or_else(|| SpecError::NotATree {
-                    joint: joint_spec.name.clone(),
-                })?;
-            let parent_joint = spec
-                .joints
-                .iter()
-                .position(|j| j.child == joint_spec.parent);
-            joints.push(RigJoint {
-                name: joint_spec.name.clone(),
-                handle,
-                child,
-                link_id,
-                parent_link,
-                dof,
-                parent_joint,
-                limits_rad: joint_spec.limits_rad,
-            });
-        }
-        if let Some(mb) = world.multibody_joints.get_multibody_mut(multibody) {
-            for (joint, joint_spec) in joints.iter().zip(&spec.joints) {
-                mb.damping_mut()[joint.dof] = joint_spec.damping.unwrap_or(sim.joint_damping);
-                // Rapier 0.35 has no joint friction; the spec was refused above if it asks for any.
-                #[cfg(not(feature = "f32-rapier-0-35"))]
-                {
-                    mb.frictions_mut()[joint.dof] =
-                        joint_spec.friction.unwrap_or(sim.joint_friction);
-                }
-            }
-        }
-
-        let mut muscles = MuscleSet::new();
-        muscles.set_coupling(sim.coupling);
-        let mut muscle_handles = Vec::with_capacity(spec.muscles.len());
-        let named: Vec<(&str, RigidBodyHandle)> =
-            bodies.iter().map(|(n, h)| (n.as_str(), *h)).collect();
-        let arm_joints: Vec<JointHandle> = joints
-            .iter()
-            .map(|j| JointHandle::Multibody(j.handle))
-            .collect();
-        let range_model = length_range_model(spec, &world, &arm_joints)?;
-        for muscle_spec in &spec.muscles {
-            let builder =
-                with_length_range(muscle_spec.builder(&named, 1.0)?, range_model.as_ref())?;
-            muscle_handles.push(muscles.insert(builder.build(&world.bodies)?));
-        }
-        Ok(Self {
-            world,
-            muscles,
-            spec: spec.clone(),
-            joints,
-            muscle_handles,
-            bodies,
-            multibody,
-            intact_at_epoch: None,
-        })
-    }
-
     /// The whole state (world, muscles and their tensions, joints by name) as JSON. Restored with
     /// [`Rig::from_json`], a run continues bit-identically (floats are written so that they read
     /// back exactly).
