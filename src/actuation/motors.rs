@@ -493,7 +493,7 @@ fn drift_rate(now: Real, last: Real) -> Real {
 }
 
 /// `true` if motor `new` would hold the joint at a rest more than
-/// [`super::SLEEPING_REST_TOLERANCE_RAD`] from `old`'s (or one of them is none): the motor's rest is
+/// [`SLEEPING_REST_TOLERANCE_RAD`] from `old`'s (or one of them is none): the motor's rest is
 /// `tau / k` from the joint's angle, `dt target_vel` with the drift held.
 fn moves_rest(old: Option<&JointMotor>, new: Option<&JointMotor>, dt_secs: Real) -> bool {
     match (old, new) {

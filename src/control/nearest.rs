@@ -22,7 +22,7 @@ impl GoalController {
     /// along the torque `balance` (the answer at the goal) leaves unbalanced, the way it turns
     /// the arm and against it, then along every axis and diagonal of the joints ([`rays`]),
     /// are walked together in steps of [`NEAREST_POSE_STEP_RAD`] within the joint limits; the
-    /// first pose held stably ([`StiffnessWindow::held_stably`]) is bisected to the edge of
+    /// first pose held stably ([`crate::analysis::window::StiffnessWindow::held_stably`]) is bisected to the edge of
     /// what is held ([`NEAREST_POSE_RESOLUTION_RAD`]), and stepped on along its ray until the
     /// answer's whole stiffness matrix restores. `None` if no ray finds one within the joint
     /// limits and [`NEAREST_POSE_REACH_RAD`].
