@@ -36,9 +36,9 @@ use crate::analysis::equilibrium::Stability;
 use crate::analysis::window::StiffnessWindow;
 use crate::math::Real;
 use crate::model::{ArmModel, ModelError, PathGeometry};
-use crate::muscle::MuscleSet;
+use crate::muscle::{MuscleSet, SteadyAffine};
 use equations::FaceEquations;
-use solve::{Balance, Bound, Target};
+use solve::{Balance, Bound, Face, Target};
 use sync::ArmParts;
 
 /// The controller's answer for one set of goals.
@@ -104,6 +104,9 @@ pub struct GoalController {
     equations: FaceEquations,
     /// The goal pose's geometry's buffers.
     geometry: PathGeometry,
+    /// The solves' buffers: the muscles' steady tensions at the goal pose, a face.
+    affine: Vec<SteadyAffine>,
+    face: Face,
 }
 
 /// A solve: the model's revision, the goals (the model's joints) and the answer.
@@ -141,6 +144,8 @@ impl GoalController {
             last: None,
             equations: FaceEquations::default(),
             geometry: PathGeometry::default(),
+            affine: Vec::new(),
+            face: Face::default(),
         }
     }
 

@@ -5,6 +5,7 @@ use super::equations::torque_first;
 use super::{GoalController, CONTROL_TOLERANCE};
 use crate::math::Real;
 use crate::model::{steady_affine, PathGeometry};
+use crate::muscle::SteadyAffine;
 
 /// Where a solve holds a muscle's activation.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -74,12 +75,16 @@ pub const EXHAUSTIVE_MAX_MUSCLES: usize = 6;
 const TAUT_ROUNDING: Real = 64.0 * Real::EPSILON;
 
 /// One face's solve: the activations (the held at their bounds) and the stiffness per joint.
-struct Face {
+/// The controller keeps one, so that a solve allocates no face.
+#[derive(Clone, Debug, Default)]
+pub(super) struct Face {
     activations: Vec<Real>,
     /// `k_jj` of the affine model, N m/rad.
     stiffness: Vec<Real>,
     /// Free activations, in the muscles' order.
     free: Vec<usize>,
+    /// The free activations' least-squares solution.
+    solution: Vec<Real>,
 }
 
 /// How good an answer is: the weighted torque left first, then the weighted stiffness
@@ -119,12 +124,12 @@ impl GoalController {
         weights: &[Real],
         targets: &[Target],
     ) -> Vec<Real> {
-        let affine = self.affine(geometry);
+        let (affine, mut face) = self.take_buffers(geometry);
         let (n, m) = (targets.len(), affine.len());
         self.hold_off();
         // The end of each `Within` range its stiffness is held at, once outside it.
         let mut pinned: Vec<Option<Real>> = vec![None; n];
-        let mut face = self.face(geometry, &affine, weights, targets, &pinned);
+        self.face(geometry, &affine, weights, targets, &pinned, &mut face);
         for _ in 0..=m + n {
             // The worst bound violation is held at its bound, and the rest solved again.
             let muscles = &self.model.muscles;
@@ -148,9 +153,11 @@ impl GoalController {
             } else if !pin_outside(targets, &mut pinned, &face.stiffness) {
                 break;
             }
-            face = self.face(geometry, &affine, weights, targets, &pinned);
+            self.face(geometry, &affine, weights, targets, &pinned, &mut face);
         }
-        self.clamped(face.activations)
+        let answer = self.clamped(face.activations.clone());
+        (self.affine, self.face) = (affine, face);
+        answer
     }
 
     /// The best answer over every face of the activation box (each muscle free and taut, at
@@ -164,11 +171,11 @@ impl GoalController {
         weights: &[Real],
         targets: &[Target],
     ) -> Option<Vec<Real>> {
-        let affine = self.affine(geometry);
-        let m = affine.len();
+        let m = self.model.muscles.len();
         if m > EXHAUSTIVE_MAX_MUSCLES {
             return None;
         }
+        let (affine, mut face) = self.take_buffers(geometry);
         let thresholds: Vec<Option<Real>> = (0..m)
             .map(|k| threshold(&affine[k], self.model.muscles[k].max_activation))
             .collect();
@@ -197,9 +204,9 @@ impl GoalController {
                 digits /= states[k];
             }
             let mut pinned: Vec<Option<Real>> = vec![None; targets.len()];
-            let mut face = self.face(geometry, &affine, weights, targets, &pinned);
+            self.face(geometry, &affine, weights, targets, &pinned, &mut face);
             while pin_outside(targets, &mut pinned, &face.stiffness) {
-                face = self.face(geometry, &affine, weights, targets, &pinned);
+                self.face(geometry, &affine, weights, targets, &pinned, &mut face);
             }
             let muscles = &self.model.muscles;
             let slack = 1e-9
@@ -216,12 +223,13 @@ impl GoalController {
             if !inside {
                 continue;
             }
-            let activations = self.clamped(face.activations);
+            let activations = self.clamped(face.activations.clone());
             let score = self.score(geometry, &activations, weights, targets);
             if best.as_ref().is_none_or(|(b, _, _)| score.better_than(b)) {
                 best = Some((score, self.held.clone(), activations));
             }
         }
+        (self.affine, self.face) = (affine, face);
         let (_, held, activations) = best?;
         self.held = held;
         Some(activations)
@@ -262,13 +270,14 @@ impl GoalController {
         }
     }
 
-    fn affine(&self, geometry: &PathGeometry) -> Vec<crate::muscle::SteadyAffine> {
-        self.model
-            .muscles
-            .iter()
-            .enumerate()
-            .map(|(k, muscle)| steady_affine(muscle, geometry.length_m(k)))
-            .collect()
+    /// The controller's buffers, taken out for a solve (put them back after it): each
+    /// muscle's steady tension, affine in its activation, at `geometry`'s pose, and a face.
+    fn take_buffers(&mut self, geometry: &PathGeometry) -> (Vec<SteadyAffine>, Face) {
+        let mut affine = std::mem::take(&mut self.affine);
+        affine.clear();
+        let muscles = self.model.muscles.iter().enumerate();
+        affine.extend(muscles.map(|(k, muscle)| steady_affine(muscle, geometry.length_m(k))));
+        (affine, std::mem::take(&mut self.face))
     }
 
     /// Holds the muscles left off at 0.
@@ -293,15 +302,18 @@ impl GoalController {
     fn face(
         &mut self,
         geometry: &PathGeometry,
-        affine: &[crate::muscle::SteadyAffine],
+        affine: &[SteadyAffine],
         weights: &[Real],
         targets: &[Target],
         pinned: &[Option<Real>],
-    ) -> Face {
+        face: &mut Face,
+    ) {
         let n = targets.len();
         let muscles = &self.model.muscles;
         let m = muscles.len();
-        let mut activations = vec![0.0; m];
+        let activations = &mut face.activations;
+        activations.clear();
+        activations.resize(m, 0.0);
         for (k, held) in self.held.iter().enumerate() {
             activations[k] = match held {
                 None | Some(Bound::Off) => 0.0,
@@ -311,8 +323,9 @@ impl GoalController {
                 }
             };
         }
-        let free: Vec<usize> = (0..m).filter(|&k| self.held[k].is_none()).collect();
-        let f = free.len();
+        face.free.clear();
+        face.free.extend((0..m).filter(|&k| self.held[k].is_none()));
+        let f = face.free.len();
         let eq = &mut self.equations;
         eq.reset(n, f);
         for j in 0..n {
@@ -366,23 +379,19 @@ impl GoalController {
                 .for_each(|v| *v *= weights[j]);
             eq.torque_rhs[j] *= weights[j];
         }
-        let mut solution = vec![0.0; f];
-        torque_first(eq, &mut solution);
-        for (c, &k) in free.iter().enumerate() {
-            activations[k] = solution[c];
+        let solution = &mut face.solution;
+        solution.clear();
+        solution.resize(f, 0.0);
+        torque_first(eq, solution);
+        for (c, &k) in face.free.iter().enumerate() {
+            face.activations[k] = solution[c];
         }
-        let stiffness = (0..n)
-            .map(|j| {
-                let row = &eq.stiffness[j * f..(j + 1) * f];
-                let held: Real = row.iter().zip(&solution).map(|(r, a)| r * a).sum();
-                held + eq.stiffness_fixed[j]
-            })
-            .collect();
-        Face {
-            activations,
-            stiffness,
-            free,
-        }
+        face.stiffness.clear();
+        face.stiffness.extend((0..n).map(|j| {
+            let row = &eq.stiffness[j * f..(j + 1) * f];
+            let held: Real = row.iter().zip(solution.iter()).map(|(r, a)| r * a).sum();
+            held + eq.stiffness_fixed[j]
+        }));
     }
 
     /// The static model of `activations` at `geometry`'s pose: each muscle's steady tension
@@ -423,7 +432,7 @@ impl GoalController {
 
 /// The activation where a muscle shortened below its slack length starts to pull, if within
 /// `(0, max)`.
-fn threshold(steady: &crate::muscle::SteadyAffine, max_activation: Real) -> Option<Real> {
+fn threshold(steady: &SteadyAffine, max_activation: Real) -> Option<Real> {
     let at = -steady.tension_n / steady.tension_per_activation;
     (steady.tension_n < 0.0 && steady.tension_per_activation > 0.0 && at < max_activation)
         .then_some(at)
