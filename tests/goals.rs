@@ -1,5 +1,5 @@
-//! The goal kinds of the controller (a stiffness, a range, the stiffest, the most compliant,
-//! weights) and its nearest reachable goal, on game arms under gravity in either muscle model:
+//! The goal kinds of the controller (a stiffness, a range, the stiffest, the most compliant, a
+//! fraction of the window, weights) and its nearest reachable goal, on game arms under gravity in either muscle model:
 //! checked against the stiffness window's exact vertex enumeration, against other activations
 //! that hold the same pose, and against the simulated rest.
 #![allow(clippy::unnecessary_cast)] // casts are needed in the f32 build
@@ -81,7 +81,7 @@ fn near(a: Real, b: Real, scale: Real) -> bool {
 }
 
 #[test]
-fn the_stiffest_and_the_most_compliant_are_the_ends_of_the_window_in_either_model() {
+fn the_stiffest_the_most_compliant_and_a_fraction_between_come_from_the_window_in_either_model() {
     for mujoco in [false, true] {
         let (world, muscles, arm) = arm_of(one_dof(), mujoco);
         let mut controller = controller_of(&world, &muscles, &arm);
@@ -96,6 +96,8 @@ fn the_stiffest_and_the_most_compliant_are_the_ends_of_the_window_in_either_mode
             for (goal, end) in [
                 (JointGoal::stiffest(angle), stiffest),
                 (JointGoal::most_compliant(angle), softest),
+                (JointGoal::window_fraction(angle, 1.0), stiffest),
+                (JointGoal::window_fraction(angle, 0.0), softest),
             ] {
                 let output = controller.solve_goals(&[goal]).unwrap();
                 let held = output.held[0];
@@ -107,6 +109,18 @@ fn the_stiffest_and_the_most_compliant_are_the_ends_of_the_window_in_either_mode
                     "{mujoco} {angle}: {} against the window's {end}",
                     held.stiffness_nm_per_rad
                 );
+            }
+            // Between the ends, the exact goal at that fraction of the window (the window can
+            // have gaps where the muscles' slack thresholds lie: then the nearest held, alike).
+            for fraction in [0.25, 0.6] {
+                let k = softest + fraction * (stiffest - softest);
+                let by_fraction = controller
+                    .solve_goals(&[JointGoal::window_fraction(angle, fraction)])
+                    .unwrap();
+                let by_value = controller
+                    .solve_goals(&[JointGoal::exact(angle, k)])
+                    .unwrap();
+                assert_eq!(by_fraction, by_value, "{mujoco} {angle} {fraction}");
             }
             checked += 1;
         }
@@ -344,5 +358,18 @@ fn goals_that_cannot_be_asked_for_are_errors_that_say_what_to_give() {
     assert_eq!(
         controller.solve_goals(&[good, nan]).unwrap_err(),
         ModelError::NonFiniteGoal { index: 1 }
+    );
+    let error = controller
+        .solve_goals(&[good, JointGoal::window_fraction(0.0, 1.5)])
+        .unwrap_err();
+    assert_eq!(
+        error.to_string(),
+        "goal 1: its window fraction is 1.5: give 0 (the most compliant) to 1 (the stiffest)"
+    );
+    assert_eq!(
+        controller
+            .solve_goals(&[JointGoal::window_fraction(0.0, Real::NAN), good])
+            .unwrap_err(),
+        ModelError::NonFiniteGoal { index: 0 }
     );
 }

@@ -7,7 +7,7 @@
 
 use rapier_muscles::analysis::Stability;
 use rapier_muscles::arm::{humanoid_arm, humanoid_leg, ArmBuilder, ArmSpec, JointKind, ModelKind};
-use rapier_muscles::control::GoalController;
+use rapier_muscles::control::{GoalController, JointGoal};
 use rapier_muscles::math::Real;
 use rapier_muscles::model::ArmModel;
 use rapier_muscles::muscle::MuscleSet;
@@ -240,5 +240,83 @@ fn hung_limbs_rest_at_goals_whose_answer_is_stable_and_leave_the_others() {
                 spec.name
             );
         }
+    }
+}
+
+/// Goals that jump between poses of the hung arm (as a game's pose changes), each joint at
+/// three quarters of its stiffness window there (`JointGoal::window_fraction`): every answer is
+/// a stable rest (`GoalController::stability`), and the arm gets to each pose from the last. A
+/// fixed stiffness (the first pose's) is an unstable answer at the second pose in MuJoCo's
+/// model, and the arm falls into another rest there.
+#[test]
+fn goals_that_follow_the_window_take_the_arm_from_pose_to_pose() {
+    let poses: [[Real; 2]; 4] = [[-0.5, 0.2], [0.3, 0.5], [0.0, 1.0], [-0.5, 0.2]];
+    for model_kind in [ModelKind::Linear, ModelKind::Mujoco] {
+        for kind in [JointKind::Impulse, JointKind::Multibody] {
+            let (mut world, mut muscles, model) = built(&humanoid_arm(model_kind), kind);
+            let mut controller = GoalController::new(model.clone());
+            for pose in poses {
+                let goals = pose.map(|angle| JointGoal::window_fraction(angle, 0.75));
+                let mut verdict = None;
+                // 30 s at each pose: the linear elbow at (0, 1) returns slowly (measured: within
+                // 1e-2 rad after 14 s at 0.9 of its window, 1.4e-2 off after 20 s at 0.75).
+                for _ in 0..60 * 30 {
+                    controller.sync(&mut world, &mut muscles).unwrap();
+                    let output = controller.solve_goals(&goals).unwrap();
+                    verdict
+                        .get_or_insert((output.reachable, controller.stability(&output).unwrap()));
+                    controller.apply(&output, &mut muscles).unwrap();
+                    muscles.step_world(&mut world).unwrap();
+                    world.step();
+                }
+                let angles = model.joint_angles(&world);
+                let error = (0..2)
+                    .map(|j| (angles[j] - pose[j]).abs())
+                    .fold(0.0, Real::max);
+                let what = format!("{model_kind:?} arm on {kind:?} joints at {pose:?}");
+                assert_eq!(verdict, Some((true, Stability::Stable)), "{what}");
+                assert!(error < 1e-2, "{what}: {angles:?}, {error:.1e} rad off");
+            }
+        }
+    }
+    // The first pose's stiffness held fixed, in MuJoCo's model: unstable at the second pose.
+    let (mut world, mut muscles, model) =
+        built(&humanoid_arm(ModelKind::Mujoco), JointKind::Impulse);
+    let window = model.stiffness_window(&poses[0]).unwrap();
+    let first: Vec<Real> = window
+        .stiffness
+        .iter()
+        .map(|range| range.map_or(Real::NAN, |[stiff, soft]| soft + 0.75 * (stiff - soft)))
+        .collect();
+    let mut controller = GoalController::new(model.clone());
+    for pose in &poses[..2] {
+        let goals: Vec<(Real, Real)> = (0..2).map(|j| (pose[j], first[j])).collect();
+        let mut verdict = None;
+        for _ in 0..60 * 30 {
+            controller.sync(&mut world, &mut muscles).unwrap();
+            let output = controller.solve(&goals).unwrap();
+            verdict.get_or_insert(controller.stability(&output).unwrap());
+            controller.apply(&output, &mut muscles).unwrap();
+            muscles.step_world(&mut world).unwrap();
+            world.step();
+        }
+        let angles = model.joint_angles(&world);
+        let error = (0..2)
+            .map(|j| (angles[j] - pose[j]).abs())
+            .fold(0.0, Real::max);
+        // Measured: stable at the first pose (4e-6 rad off), unstable at the second, where the
+        // arm rests at (0.397, 0.199), 0.30 rad off.
+        let stable = *pose == poses[0];
+        let expected = if stable {
+            Stability::Stable
+        } else {
+            Stability::Unstable
+        };
+        assert_eq!(verdict, Some(expected), "a fixed stiffness at {pose:?}");
+        assert_eq!(
+            error < 1e-2,
+            stable,
+            "a fixed stiffness at {pose:?}: {angles:?}"
+        );
     }
 }

@@ -21,6 +21,11 @@ pub enum StiffnessGoal {
     /// (1e-9 of the torque scale): a hold that barely restores; ask `Within` for a softness
     /// with a margin of your own.
     MostCompliant,
+    /// This fraction of the way from the most compliant (0) to the stiffest (1) stiffness the
+    /// muscles hold the angle with (the window [`super::GoalController::reachable`] gives): a
+    /// stiffness that follows the window as the pose changes, where a fixed one in N m/rad is
+    /// out of reach at some poses, or holds them unstably.
+    WindowFraction(Real),
 }
 
 /// A joint's goal: an angle, a stiffness, and how much it counts against the other joints'
@@ -62,6 +67,13 @@ impl JointGoal {
         Self::with(angle_rad, StiffnessGoal::MostCompliant)
     }
 
+    /// `angle_rad` with the stiffness `fraction` of the way from the most compliant (0) to the
+    /// stiffest (1) the muscles allow there ([`StiffnessGoal::WindowFraction`]), weight 1.
+    #[must_use]
+    pub fn window_fraction(angle_rad: Real, fraction: Real) -> Self {
+        Self::with(angle_rad, StiffnessGoal::WindowFraction(fraction))
+    }
+
     /// The same goal with weight `weight`.
     #[must_use]
     pub fn weighted(self, weight: Real) -> Self {
@@ -76,10 +88,11 @@ impl JointGoal {
         }
     }
 
-    /// Checks the goal of joint `index`: finite numbers, a weight >= 0, `low <= high`.
+    /// Checks the goal of joint `index`: finite numbers, a weight >= 0, `low <= high`, a window
+    /// fraction in `[0, 1]`.
     pub(crate) fn check(&self, index: usize) -> Result<(), ModelError> {
         let finite = match self.stiffness {
-            StiffnessGoal::Exact(k) => k.is_finite(),
+            StiffnessGoal::Exact(k) | StiffnessGoal::WindowFraction(k) => k.is_finite(),
             StiffnessGoal::Within([low, high]) => low.is_finite() && high.is_finite(),
             StiffnessGoal::Stiffest | StiffnessGoal::MostCompliant => true,
         };
@@ -91,6 +104,16 @@ impl JointGoal {
                 index,
                 reason: format!("its weight is {}: give a finite weight >= 0", self.weight),
             });
+        }
+        if let StiffnessGoal::WindowFraction(fraction) = self.stiffness {
+            if !(0.0..=1.0).contains(&fraction) {
+                return Err(ModelError::InvalidGoal {
+                    index,
+                    reason: format!(
+                        "its window fraction is {fraction}: give 0 (the most compliant) to 1 (the stiffest)"
+                    ),
+                });
+            }
         }
         if let StiffnessGoal::Within([low, high]) = self.stiffness {
             if low > high {

@@ -17,6 +17,7 @@
 //! | `Exact(k)` | `k`, or the nearest the muscles reach | one small solve |
 //! | `Within([low, high])` | in the range, with the least activation | up to 256 face solves |
 //! | `Stiffest`, `MostCompliant` | an end of [`GoalController::reachable`]'s range | the window, then as `Exact` |
+//! | `WindowFraction(f)` | `f` of the way from its compliant end to its stiff end | the same |
 //!
 //! Each goal has a weight: where the muscles cannot meet every joint's goal, a heavier joint's
 //! errors count more. [`GoalController::reachable`] answers which stiffness the muscles can hold
@@ -194,8 +195,9 @@ impl GoalController {
     ///   they leave unbalanced or along the joints' axes and diagonals (not always the
     ///   nearest of all; see [`NEAREST_POSE_STEP_RAD`]).
     ///
-    /// [`StiffnessGoal::Stiffest`] and [`StiffnessGoal::MostCompliant`] take their stiffness
-    /// from [`Self::reachable`] at the pose.
+    /// [`StiffnessGoal::Stiffest`], [`StiffnessGoal::MostCompliant`] and
+    /// [`StiffnessGoal::WindowFraction`] take their stiffness from [`Self::reachable`] at the
+    /// pose.
     ///
     /// After [`Self::sync`] dropped parts of the arm, goals and activations stay in the order
     /// of the whole arm: the dropped joints' goals are not used ([`Reach::Gone`]), the dropped
@@ -403,6 +405,9 @@ impl GoalController {
                     let range = window.as_ref().and_then(|w| w.stiffness[j]);
                     match (range, extreme) {
                         (Some([stiffest, _]), StiffnessGoal::Stiffest) => Target::Exact(stiffest),
+                        (Some([stiffest, softest]), StiffnessGoal::WindowFraction(f)) => {
+                            Target::Exact(softest + f * (stiffest - softest))
+                        }
                         (Some([_, softest]), _) => Target::Exact(softest),
                         // No activations hold the pose with every joint restoring.
                         (None, _) => Target::Free,
