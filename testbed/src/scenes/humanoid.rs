@@ -14,7 +14,8 @@ use rapier_muscles::rapier::prelude::*;
 /// quarters of the way to the most restoring end of its window (`tests/humanoid.rs`). The arm
 /// holds one pose: moved at a fixed stiffness from there to its other stable poses ((0.3, 0.5),
 /// (0, 1)), it falls back towards hanging instead (the goal's activations have another rest
-/// there), which the controller does not yet prevent.
+/// there). Goals at a fraction of each pose's window (`JointGoal::window_fraction`) get there
+/// (`tests/humanoid.rs`); this script's goals are fixed stiffnesses.
 const POSES: [[[(Real, Real); 2]; 3]; 2] = [
     [
         [(-0.5, -15.4), (0.2, -7.7)],
