@@ -243,6 +243,31 @@ fn hung_limbs_rest_at_goals_whose_answer_is_stable_and_leave_the_others() {
     }
 }
 
+/// Holds the arm at `goals` for 30 s: the first answer's reachability and stability, and the
+/// farthest joint's distance from its goal angle at the end, rad.
+fn hold_for_30_s(
+    (world, muscles, model): (&mut PhysicsWorld, &mut MuscleSet, &ArmModel),
+    controller: &mut GoalController,
+    goals: &[JointGoal],
+) -> ((bool, Stability), Real) {
+    let mut verdict = None;
+    for _ in 0..60 * 30 {
+        controller.sync(world, muscles).unwrap();
+        let output = controller.solve_goals(goals).unwrap();
+        verdict.get_or_insert((output.reachable, controller.stability(&output).unwrap()));
+        controller.apply(&output, muscles).unwrap();
+        muscles.step_world(world).unwrap();
+        world.step();
+    }
+    let angles = model.joint_angles(world);
+    let error = goals
+        .iter()
+        .zip(&angles)
+        .map(|(goal, angle)| (angle - goal.angle_rad).abs())
+        .fold(0.0, Real::max);
+    (verdict.unwrap(), error)
+}
+
 /// Goals that jump between poses of the hung arm (as a game's pose changes), each joint at
 /// three quarters of its stiffness window there (`JointGoal::window_fraction`): every answer is
 /// a stable rest (`GoalController::stability`), and the arm gets to each pose from the last. A
@@ -257,25 +282,13 @@ fn goals_that_follow_the_window_take_the_arm_from_pose_to_pose() {
             let mut controller = GoalController::new(model.clone());
             for pose in poses {
                 let goals = pose.map(|angle| JointGoal::window_fraction(angle, 0.75));
-                let mut verdict = None;
                 // 30 s at each pose: the linear elbow at (0, 1) returns slowly (measured: within
                 // 1e-2 rad after 14 s at 0.9 of its window, 1.4e-2 off after 20 s at 0.75).
-                for _ in 0..60 * 30 {
-                    controller.sync(&mut world, &mut muscles).unwrap();
-                    let output = controller.solve_goals(&goals).unwrap();
-                    verdict
-                        .get_or_insert((output.reachable, controller.stability(&output).unwrap()));
-                    controller.apply(&output, &mut muscles).unwrap();
-                    muscles.step_world(&mut world).unwrap();
-                    world.step();
-                }
-                let angles = model.joint_angles(&world);
-                let error = (0..2)
-                    .map(|j| (angles[j] - pose[j]).abs())
-                    .fold(0.0, Real::max);
+                let arm = (&mut world, &mut muscles, &model);
+                let (verdict, error) = hold_for_30_s(arm, &mut controller, &goals);
                 let what = format!("{model_kind:?} arm on {kind:?} joints at {pose:?}");
-                assert_eq!(verdict, Some((true, Stability::Stable)), "{what}");
-                assert!(error < 1e-2, "{what}: {angles:?}, {error:.1e} rad off");
+                assert_eq!(verdict, (true, Stability::Stable), "{what}");
+                assert!(error < 1e-2, "{what}: {error:.1e} rad off");
             }
         }
     }
@@ -290,20 +303,11 @@ fn goals_that_follow_the_window_take_the_arm_from_pose_to_pose() {
         .collect();
     let mut controller = GoalController::new(model.clone());
     for pose in &poses[..2] {
-        let goals: Vec<(Real, Real)> = (0..2).map(|j| (pose[j], first[j])).collect();
-        let mut verdict = None;
-        for _ in 0..60 * 30 {
-            controller.sync(&mut world, &mut muscles).unwrap();
-            let output = controller.solve(&goals).unwrap();
-            verdict.get_or_insert(controller.stability(&output).unwrap());
-            controller.apply(&output, &mut muscles).unwrap();
-            muscles.step_world(&mut world).unwrap();
-            world.step();
-        }
-        let angles = model.joint_angles(&world);
-        let error = (0..2)
-            .map(|j| (angles[j] - pose[j]).abs())
-            .fold(0.0, Real::max);
+        let goals: Vec<JointGoal> = (0..2)
+            .map(|j| JointGoal::exact(pose[j], first[j]))
+            .collect();
+        let arm = (&mut world, &mut muscles, &model);
+        let ((_, stability), error) = hold_for_30_s(arm, &mut controller, &goals);
         // Measured: stable at the first pose (4e-6 rad off), unstable at the second, where the
         // arm rests at (0.397, 0.199), 0.30 rad off.
         let stable = *pose == poses[0];
@@ -312,11 +316,11 @@ fn goals_that_follow_the_window_take_the_arm_from_pose_to_pose() {
         } else {
             Stability::Unstable
         };
-        assert_eq!(verdict, Some(expected), "a fixed stiffness at {pose:?}");
+        assert_eq!(stability, expected, "a fixed stiffness at {pose:?}");
         assert_eq!(
             error < 1e-2,
             stable,
-            "a fixed stiffness at {pose:?}: {angles:?}"
+            "a fixed stiffness at {pose:?}: {error} rad off"
         );
     }
 }
