@@ -408,38 +408,51 @@ fn a_muscle_on_an_entity_without_a_body_says_so_and_steps_nothing() {
 }
 
 #[test]
-fn a_rewritten_impulse_joint_is_driven_again_in_the_same_frame() {
-    let mut arms = [0, 1].map(|_| entity_arm(MissingBodyPolicy::Remove, IMPULSE_UNDER_GRAVITY));
-    let mut largest_gap: f32 = 0.0;
-    for frame in 0..600 {
-        if frame % 10 == 5 {
-            // bevy_rapier copies a changed component over the joint, the muscles' motor too.
-            let arm = &mut arms[1];
-            let world = arm.app.world_mut();
-            world
-                .get_mut::<ImpulseJoint>(arm.forearm)
-                .unwrap()
-                .set_changed();
+fn a_rewritten_joint_component_leaves_the_arm_as_it_was() {
+    for multibody in [false, true] {
+        let setup = Setup {
+            multibody,
+            ..IMPULSE_UNDER_GRAVITY
+        };
+        let mut arms = [0, 1].map(|_| entity_arm(MissingBodyPolicy::Remove, setup));
+        let mut largest_gap: f32 = 0.0;
+        for frame in 0..600 {
+            if frame % 10 == 5 {
+                // bevy_rapier copies a changed component over the joint, the muscles' motor too.
+                let arm = &mut arms[1];
+                let mut forearm = arm.app.world_mut().entity_mut(arm.forearm);
+                if multibody {
+                    forearm.get_mut::<MultibodyJoint>().unwrap().set_changed();
+                } else {
+                    forearm.get_mut::<ImpulseJoint>().unwrap().set_changed();
+                }
+            }
+            let angles = arms.each_mut().map(|arm| {
+                arm.app.update();
+                entity_angle(arm)
+            });
+            largest_gap = largest_gap.max((angles[0] - angles[1]).abs());
         }
-        let angles = arms.each_mut().map(|arm| {
-            arm.app.update();
-            entity_angle(arm)
-        });
-        largest_gap = largest_gap.max((angles[0] - angles[1]).abs());
+        let end = arms.each_mut().map(entity_angle);
+        let end_gap = (end[0] - end[1]).abs();
+        // An impulse joint is driven again in the same frame; only the motor's warm-start
+        // impulse is lost with each rewrite (measured: 3.7e-3 rad at most, 3.5e-4 at the end;
+        // with that frame's torque on the bodies instead, before the plugin told the set: 8.6e-3
+        // and 4.5e-3). A multibody's joint springs are written every step (measured: 0).
+        let bounds = if multibody {
+            (1e-6, 1e-6)
+        } else {
+            (5e-3, 1e-3)
+        };
+        assert!(
+            largest_gap < bounds.0,
+            "{setup:?}: {largest_gap} rad off the untouched arm"
+        );
+        assert!(
+            end_gap < bounds.1,
+            "{setup:?}: {end_gap} rad off the untouched arm at rest"
+        );
     }
-    let end = arms.each_mut().map(entity_angle);
-    let end_gap = (end[0] - end[1]).abs();
-    // Only the motor's warm-start impulse is lost with each rewrite (measured: 3.7e-3 rad at
-    // most, 3.5e-4 at the end). With that frame's torque on the bodies instead of the motor, as
-    // before the plugin told the set: 8.6e-3 and 4.5e-3.
-    assert!(
-        largest_gap < 5e-3,
-        "{largest_gap} rad off the untouched arm"
-    );
-    assert!(
-        end_gap < 1e-3,
-        "{end_gap} rad off the untouched arm at rest"
-    );
 }
 
 /// The flexor's core muscle: its handle and its point on the forearm (local, m).
