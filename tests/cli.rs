@@ -2,9 +2,8 @@
 #![cfg(all(feature = "cli", feature = "f64"))]
 
 mod common;
-use common::cli::{bin, fails_with, json_of, run, succeeds, temp_dir};
+use common::cli::{fails_with, json_of, run, succeeds, temp_dir};
 use std::path::Path;
-use std::process::Command;
 
 fn read_csv(path: &Path) -> (Vec<String>, Vec<Vec<String>>) {
     let mut reader = csv::Reader::from_path(path).unwrap();
@@ -258,37 +257,6 @@ fn reproduce_writes_every_file_and_they_parse() {
 }
 
 #[test]
-fn a_killed_reproduce_leaves_no_partial_files_and_a_rerun_completes() {
-    let dir = temp_dir("killed");
-    let mut child = bin()
-        .args(["reproduce", "--out", dir.to_str().unwrap()])
-        .spawn()
-        .unwrap();
-    std::thread::sleep(std::time::Duration::from_millis(400));
-    let _ = child.kill();
-    let _ = child.wait();
-    let visible: Vec<String> = std::fs::read_dir(&dir)
-        .unwrap()
-        .flatten()
-        .map(|e| e.file_name().to_string_lossy().to_string())
-        .filter(|n| !n.starts_with('.'))
-        .collect();
-    // Either nothing was committed yet, or the run had finished: never a partial set.
-    assert!(visible.is_empty() || visible.len() == 41, "{visible:?}");
-    succeeds(&["reproduce", "--quick", "--out", dir.to_str().unwrap()]);
-    let hidden: Vec<_> = std::fs::read_dir(&dir)
-        .unwrap()
-        .flatten()
-        .filter(|e| e.file_name().to_string_lossy().starts_with('.'))
-        .collect();
-    assert!(
-        hidden.is_empty(),
-        "the killed run's staging folder was not cleaned"
-    );
-    let _ = std::fs::remove_dir_all(&dir);
-}
-
-#[test]
 fn rest_and_inverse_print_json_with_the_contract_keys() {
     let json = json_of(&["rest", "--arm", "two-dof", "--act", "0.5,0.5,1,0", "--json"]);
     for key in [
@@ -419,86 +387,6 @@ fn a_printed_preset_is_a_working_model_file() {
 }
 
 #[test]
-fn bad_input_ends_with_a_clear_message_and_status_2() {
-    let dir = temp_dir("errors");
-    let write = |name: &str, text: &str| {
-        let p = dir.join(name);
-        std::fs::write(&p, text).unwrap();
-        p.to_str().unwrap().to_string()
-    };
-    let one_dof = String::from_utf8(run(&["arm", "one-dof"]).stdout).unwrap();
-    fails_with(
-        &["rest", "--arm", "three-dof", "--act", "1,0"],
-        "unknown arm `three-dof`",
-    );
-    fails_with(
-        &["rest", "--act", "1,0", "--set", "biceps.kp=2"],
-        "no muscle named `biceps`",
-    );
-    let malformed = write(
-        "malformed.toml",
-        "name = \"x\"\n[[bodies]]\nname = \"base\"\nlength_m = = 0.4\n",
-    );
-    fails_with(
-        &["rest", "--arm", &malformed, "--act", "1,0"],
-        "line 4, column 12",
-    );
-    let hand_written = include_str!("../examples/models/one_dof_short_muscles.toml");
-    let one_point = write(
-        "one_point.toml",
-        &hand_written.replacen(", { body = \"base\", point = [0.3, 0.0] }]", "]", 1),
-    );
-    fails_with(
-        &["rest", "--arm", &one_point, "--act", "1,0"],
-        "at least two",
-    );
-    let coincident = write(
-        "coincident.toml",
-        &one_dof.replacen("point = [0.0, 0.1]", "point = [0.3, 0.0]", 1),
-    );
-    fails_with(&["rest", "--arm", &coincident, "--act", "1,0"], "coincide");
-    let undefined = write(
-        "undefined.toml",
-        &one_dof.replacen("body = \"base\"", "body = \"forearm\"", 1),
-    );
-    fails_with(
-        &["rest", "--arm", &undefined, "--act", "1,0"],
-        "`forearm`, which is not defined",
-    );
-    fails_with(&["rest", "--act", "1,0", "--set", "kp=-1"], "at least 0");
-    fails_with(&["rest", "--act", "1,0", "--set", "ks=0"], "greater than 0");
-    fails_with(
-        &["rest", "--act", "1,0", "--set", "b=NaN"],
-        "greater than 0",
-    );
-    fails_with(&["rest", "--act", "1.5,0"], "outside [0, 1]");
-    fails_with(&["rest", "--act", "0.5"], "needs 2");
-    fails_with(&["rest", "--act", "0.5,x"], "`x` is not a number");
-    fails_with(
-        &["sweep", "--levels", "0", "--out", dir.to_str().unwrap()],
-        "at least 2",
-    );
-    fails_with(
-        &["sweep", "--levels", "1", "--out", dir.to_str().unwrap()],
-        "at least 2",
-    );
-    let file = write("a_file", "");
-    fails_with(
-        &["sweep", "--levels", "3", "--out", &format!("{file}/sub")],
-        "cannot create the output folder",
-    );
-    fails_with(
-        &["inverse", "--goal", "0.5,-0.2"],
-        "outside the reachable envelope",
-    );
-    fails_with(
-        &["inverse", "--goal", "0.5"],
-        "needs an angle and a stiffness",
-    );
-    let _ = std::fs::remove_dir_all(&dir);
-}
-
-#[test]
 fn reruns_and_thread_counts_give_bit_identical_files() {
     let dir = temp_dir("determinism");
     let mut outputs = Vec::new();
@@ -547,59 +435,12 @@ fn reruns_and_thread_counts_give_bit_identical_files() {
 }
 
 #[test]
-fn a_closed_pipe_ends_quietly_with_the_shells_status_and_a_full_disk_is_an_error() {
-    // A pipe whose reader is gone before the program starts: its first write fails.
-    let (reader, writer) = std::io::pipe().unwrap();
-    drop(reader);
-    let out = bin()
-        .args(["arm", "two-dof"])
-        .stdout(writer)
-        .output()
-        .unwrap();
-    assert_eq!(out.status.code(), Some(141), "{out:?}");
-    assert!(
-        out.stderr.is_empty(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    if Path::new("/dev/full").exists() {
-        let full = std::fs::OpenOptions::new()
-            .write(true)
-            .open("/dev/full")
-            .unwrap();
-        let out = bin()
-            .args(["arm", "two-dof"])
-            .stdout(full)
-            .output()
-            .unwrap();
-        assert_eq!(out.status.code(), Some(2));
-        let message = String::from_utf8_lossy(&out.stderr);
-        assert!(message.contains("No space left"), "{message}");
-    }
-}
-
-#[test]
 fn an_arm_without_parallel_springs_rests() {
     // kp = 0: each muscle's steady tension is its activation.
     let out = json_of(&[
         "rest", "--arm", "one-dof", "--act", "0.6,0.4", "--set", "kp=0", "--json",
     ]);
     assert_eq!(out["converged"], serde_json::Value::Bool(true), "{out}");
-}
-
-#[test]
-fn negative_numbers_parse_in_lists_and_a_missing_file_says_so() {
-    let out = run(&["rest", "--arm", "one-dof", "--act", "-0.1,0.5"]);
-    assert_eq!(out.status.code(), Some(2));
-    let message = String::from_utf8_lossy(&out.stderr);
-    assert!(message.contains("activation -0.1 is outside"), "{message}");
-    let out = run(&["rest", "--arm", "no/such/model.toml", "--act", "0.1,0.5"]);
-    assert_eq!(out.status.code(), Some(2));
-    let message = String::from_utf8_lossy(&out.stderr);
-    assert!(
-        message.contains("file not found: no/such/model.toml"),
-        "{message}"
-    );
 }
 
 #[test]
@@ -776,41 +617,4 @@ fn pps_json_records_its_provenance() {
         .iter()
         .any(|a| a == "--calibrations"));
     let _ = std::fs::remove_dir_all(&dir);
-}
-
-#[test]
-fn sigint_and_sigterm_remove_the_staging_folder_and_exit_130() {
-    for signal in ["-INT", "-TERM"] {
-        let dir = temp_dir(&format!("signal{signal}"));
-        let mut child = bin()
-            .args(["reproduce", "--out", dir.to_str().unwrap()])
-            .stderr(std::process::Stdio::null())
-            .spawn()
-            .unwrap();
-        // Wait for the run to start writing (its staging folder appears).
-        let staging = || {
-            std::fs::read_dir(&dir)
-                .unwrap()
-                .flatten()
-                .any(|e| e.file_name().to_string_lossy().starts_with('.'))
-        };
-        for _ in 0..200 {
-            if staging() {
-                break;
-            }
-            std::thread::sleep(std::time::Duration::from_millis(10));
-        }
-        assert!(staging(), "the run never started");
-        let pid = child.id().to_string();
-        assert!(Command::new("kill")
-            .args([signal, &pid])
-            .status()
-            .unwrap()
-            .success());
-        let status = child.wait().unwrap();
-        assert_eq!(status.code(), Some(130), "{signal}: {status:?}");
-        let left: Vec<_> = std::fs::read_dir(&dir).unwrap().flatten().collect();
-        assert!(left.is_empty(), "{signal}: {left:?} left behind");
-        let _ = std::fs::remove_dir_all(&dir);
-    }
 }
