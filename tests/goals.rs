@@ -110,10 +110,10 @@ fn the_stiffest_the_most_compliant_and_a_fraction_between_come_from_the_window_i
                     held.stiffness_nm_per_rad
                 );
             }
-            // Between the ends, the exact goal at that fraction of the window (the window can
-            // have gaps where the muscles' slack thresholds lie: then the nearest held, alike).
-            for fraction in [0.25, 0.6] {
-                let k = softest + fraction * (stiffest - softest);
+            // Between the ends, the exact goal at that fraction of the held ranges, gaps
+            // skipped: a stiffness the muscles hold.
+            for fraction in [0.1, 0.25, 0.6, 0.9] {
+                let k = window.at_fraction(0, fraction).unwrap();
                 let by_fraction = controller
                     .solve_goals(&[JointGoal::window_fraction(angle, fraction)])
                     .unwrap();
@@ -121,12 +121,76 @@ fn the_stiffest_the_most_compliant_and_a_fraction_between_come_from_the_window_i
                     .solve_goals(&[JointGoal::exact(angle, k)])
                     .unwrap();
                 assert_eq!(by_fraction, by_value, "{mujoco} {angle} {fraction}");
+                assert_eq!(
+                    by_fraction.held[0].reach,
+                    Reach::Met,
+                    "{mujoco} {angle} {fraction}"
+                );
             }
             checked += 1;
         }
         // The 1DOF arm under gravity holds most of its range stably.
         assert!(checked >= 7, "mujoco {mujoco}: {checked} of 13 angles held");
     }
+}
+
+/// The window's ranges are what the controller holds: inside each range an exact goal is met;
+/// in a gap between two (a muscle's slack threshold: the linear 1DOF arm at -0.15 rad holds
+/// -25.2 to -15.1 N m/rad with both muscles taut and -11.2 with one slack) it is not, and the
+/// nearer end of the gap is held instead.
+#[test]
+fn the_windows_ranges_and_gaps_are_what_the_controller_holds() {
+    let mut gaps = 0;
+    for mujoco in [false, true] {
+        let (world, muscles, arm) = arm_of(one_dof(), mujoco);
+        let mut controller = controller_of(&world, &muscles, &arm);
+        for step in -12..=12 {
+            let angle = 0.1 * step as Real + 0.05;
+            let window = controller.reachable(&[angle]).unwrap();
+            let ranges = &window.ranges[0];
+            if let Some([stiffest, softest]) = window.stiffness[0] {
+                assert_eq!(
+                    [ranges[0][0], ranges[ranges.len() - 1][1]],
+                    [stiffest, softest]
+                );
+            }
+            let solve = |controller: &mut GoalController, k: Real| {
+                controller
+                    .solve_goals(&[JointGoal::exact(angle, k)])
+                    .unwrap()
+                    .held[0]
+            };
+            for &[low, high] in ranges {
+                assert!(low <= high, "{mujoco} {angle}: {ranges:?}");
+                let held = solve(&mut controller, 0.5 * (low + high));
+                assert_eq!(held.reach, Reach::Met, "{mujoco} {angle}: {ranges:?}");
+            }
+            for pair in ranges.windows(2) {
+                let ([_, end], [start, _]) = (pair[0], pair[1]);
+                assert!(end < start, "{mujoco} {angle}: {ranges:?}");
+                // A quarter into the gap from each side: that side's end is held.
+                for (k, nearer) in [
+                    (0.75 * end + 0.25 * start, end),
+                    (0.25 * end + 0.75 * start, start),
+                ] {
+                    let held = solve(&mut controller, k);
+                    assert_eq!(
+                        held.reach,
+                        Reach::StiffnessMoved,
+                        "{mujoco} {angle} {k}: {ranges:?}"
+                    );
+                    assert!(
+                        near(held.stiffness_nm_per_rad, nearer, end),
+                        "{mujoco} {angle} {k}: held {} against {nearer}",
+                        held.stiffness_nm_per_rad
+                    );
+                }
+                gaps += 1;
+            }
+        }
+    }
+    assert!(gaps >= 1, "no gap over the sweep");
+    eprintln!("{gaps} gaps");
 }
 
 #[test]

@@ -29,6 +29,12 @@ pub struct StiffnessWindow {
     /// Per joint: `[most restoring, least restoring]` `k_jj` (N m/rad) over the activations
     /// that hold the pose with every joint restoring; `None` if no activation does.
     pub stiffness: Vec<Option<[Real; 2]>>,
+    /// Per joint: the `k_jj` those activations hold the pose with, as disjoint `[low, high]`
+    /// ranges (N m/rad), most restoring first; their hull is `stiffness`. A muscle's slack
+    /// threshold can leave a gap: a slack muscle adds nothing, a taut one its whole slope, so
+    /// the stiffness jumps where it starts to pull, and a stiffness in the gap is held by no
+    /// activations.
+    pub ranges: Vec<Vec<[Real; 2]>>,
 }
 
 impl StiffnessWindow {
@@ -44,6 +50,25 @@ impl StiffnessWindow {
         (0..self.stiffness.len())
             .map(|j| self.ratio(j).unwrap_or(1.0))
             .fold(Real::INFINITY, Real::min)
+    }
+
+    /// The stiffness `fraction` (0 to 1) of the way through joint `j`'s held ranges from the
+    /// most compliant end (0) to the stiffest (1), gaps skipped (`None` if the pose cannot be
+    /// held with the joint restoring). Where a range is a single stiffness it takes no part
+    /// of the way: it is met only at an end.
+    #[must_use]
+    pub fn at_fraction(&self, j: usize, fraction: Real) -> Option<Real> {
+        let ranges = self.ranges.get(j).filter(|r| !r.is_empty())?;
+        let width: Real = ranges.iter().map(|[low, high]| high - low).sum();
+        let mut left = fraction.clamp(0.0, 1.0) * width;
+        for &[low, high] in ranges.iter().rev() {
+            if left <= high - low {
+                return Some(high - left);
+            }
+            left -= high - low;
+        }
+        // Past the last range by rounding: the stiffest.
+        Some(ranges[0][0])
     }
 
     /// Joint `j`'s window, the ratio of the most to the least restoring stiffness (`None` if the
@@ -94,7 +119,7 @@ impl ArmModel {
             .filter(|&i| taut.low[i] > 0.0 && taut.low[i] < taut.high[i])
             .collect();
         let mut balanced = false;
-        let mut stiffness: Vec<Option<[Real; 2]>> = vec![None; n];
+        let mut ranges: Vec<Vec<[Real; 2]>> = vec![Vec::new(); n];
         for set in 0..1usize << can_slack.len() {
             let slack: Vec<usize> = (0..can_slack.len())
                 .filter(|b| set >> b & 1 == 1)
@@ -102,19 +127,32 @@ impl ArmModel {
                 .collect();
             let programme = Programme::at(self, angles_rad, max_activations, &slack);
             balanced = balanced || !programme.vertices(false).is_empty();
+            // Each set's polytope is convex: its stiffness at a joint is one range.
+            let mut set_ranges: Vec<Option<[Real; 2]>> = vec![None; n];
             for a in programme.vertices(true) {
-                for (j, window) in stiffness.iter_mut().enumerate() {
+                for (j, range) in set_ranges.iter_mut().enumerate() {
                     let k = programme.stiffness_at(j, &a) as Real;
-                    let [low, high] = window.get_or_insert([k, k]);
+                    let [low, high] = range.get_or_insert([k, k]);
                     *low = low.min(k);
                     *high = high.max(k);
                 }
             }
+            for (j, range) in set_ranges.into_iter().enumerate() {
+                ranges[j].extend(range);
+            }
         }
+        for joint in &mut ranges {
+            merge_ranges(joint, taut.scale);
+        }
+        let stiffness = ranges
+            .iter()
+            .map(|r| Some([r.first()?[0], r.last()?[1]]))
+            .collect();
         Ok(StiffnessWindow {
             angles_rad: angles_rad.to_vec(),
             balanced,
             stiffness,
+            ranges,
         })
     }
 
@@ -292,6 +330,21 @@ impl Programme {
         }
         vertices
     }
+}
+
+/// Sorts `ranges` by their low end and merges those that overlap or meet within the vertices'
+/// rounding (1e-9 of `scale`, N m/rad).
+fn merge_ranges(ranges: &mut Vec<[Real; 2]>, scale: f64) {
+    let touch = (1e-9 * scale.max(1.0)) as Real;
+    ranges.sort_by(|a, b| a[0].total_cmp(&b[0]));
+    let mut merged: Vec<[Real; 2]> = Vec::with_capacity(ranges.len());
+    for &[low, high] in ranges.iter() {
+        match merged.last_mut() {
+            Some(last) if low <= last[1] + touch => last[1] = last[1].max(high),
+            _ => merged.push([low, high]),
+        }
+    }
+    *ranges = merged;
 }
 
 /// Every `k`-subset of `0..count`, in lexicographic order.

@@ -22,8 +22,9 @@ pub enum StiffnessGoal {
     /// with a margin of your own.
     MostCompliant,
     /// This fraction of the way from the most compliant (0) to the stiffest (1) stiffness the
-    /// muscles hold the angle with (the window [`super::GoalController::reachable`] gives): a
-    /// stiffness that follows the window as the pose changes, where a fixed one in N m/rad is
+    /// muscles hold the angle with, through the ranges [`super::GoalController::reachable`]
+    /// gives with their gaps skipped ([`crate::analysis::window::StiffnessWindow::at_fraction`]):
+    /// a stiffness that follows the window as the pose changes, where a fixed one in N m/rad is
     /// out of reach at some poses, or holds them unstably.
     WindowFraction(Real),
 }

@@ -17,7 +17,7 @@
 //! | `Exact(k)` | `k`, or the nearest the muscles reach | one small solve |
 //! | `Within([low, high])` | in the range, with the least activation | up to 256 face solves |
 //! | `Stiffest`, `MostCompliant` | an end of [`GoalController::reachable`]'s range | the window, then as `Exact` |
-//! | `WindowFraction(f)` | `f` of the way from its compliant end to its stiff end | the same |
+//! | `WindowFraction(f)` | `f` of the way from its compliant end to its stiff end, gaps skipped | the same |
 //!
 //! Each goal has a weight: where the muscles cannot meet every joint's goal, a heavier joint's
 //! errors count more. [`GoalController::reachable`] answers which stiffness the muscles can hold
@@ -252,13 +252,16 @@ impl GoalController {
         let kept: Vec<Real> = parts.joints.iter().map(|&j| angles_rad[j]).collect();
         let window = self.window_at(&kept)?;
         let mut stiffness = vec![None; parts.joint_count];
-        for (&j, &range) in parts.joints.iter().zip(&window.stiffness) {
-            stiffness[j] = range;
+        let mut ranges = vec![Vec::new(); parts.joint_count];
+        for (k, &j) in parts.joints.iter().enumerate() {
+            stiffness[j] = window.stiffness[k];
+            ranges[j].clone_from(&window.ranges[k]);
         }
         Ok(StiffnessWindow {
             angles_rad: angles_rad.to_vec(),
             balanced: window.balanced,
             stiffness,
+            ranges,
         })
     }
 
@@ -402,12 +405,13 @@ impl GoalController {
                     if window.is_none() {
                         window = Some(self.window_at(angles)?);
                     }
-                    let range = window.as_ref().and_then(|w| w.stiffness[j]);
+                    let window = window.as_ref();
+                    let range = window.and_then(|w| w.stiffness[j]);
                     match (range, extreme) {
                         (Some([stiffest, _]), StiffnessGoal::Stiffest) => Target::Exact(stiffest),
-                        (Some([stiffest, softest]), StiffnessGoal::WindowFraction(f)) => {
-                            Target::Exact(softest + f * (stiffest - softest))
-                        }
+                        (Some(_), StiffnessGoal::WindowFraction(f)) => window
+                            .and_then(|w| w.at_fraction(j, f))
+                            .map_or(Target::Free, Target::Exact),
                         (Some([_, softest]), _) => Target::Exact(softest),
                         // No activations hold the pose with every joint restoring.
                         (None, _) => Target::Free,

@@ -96,6 +96,8 @@ pub fn run(args: &WindowArgs, load: impl Fn(&str) -> Result<ArmSpec>) -> Result<
         "k_most_restoring_nm_per_rad",
         "k_least_restoring_nm_per_rad",
         "window_ratio",
+        "held_ranges",
+        "gaps_nm_per_rad",
     ])?;
     let mut panels: Vec<SeriesPanel> = Vec::new();
     for spec in &arms {
@@ -124,6 +126,13 @@ pub fn run(args: &WindowArgs, load: impl Fn(&str) -> Result<ArmSpec>) -> Result<
             for (j, joint) in spec.joints.iter().enumerate() {
                 let (low, high) = w.stiffness[j].map_or((Real::NAN, Real::NAN), |[a, b]| (a, b));
                 let ratio = w.ratio(j).unwrap_or(Real::NAN);
+                // The stiffness in the hull that no activations hold (slack thresholds).
+                let held_width: Real = w.ranges[j].iter().map(|[a, b]| b - a).sum();
+                let gaps = if w.ranges[j].is_empty() {
+                    Real::NAN
+                } else {
+                    (high - low) - held_width
+                };
                 csv.write_record([
                     spec.name.clone(),
                     i.to_string(),
@@ -134,6 +143,8 @@ pub fn run(args: &WindowArgs, load: impl Fn(&str) -> Result<ArmSpec>) -> Result<
                     number(low),
                     number(high),
                     number(ratio),
+                    w.ranges[j].len().to_string(),
+                    number(gaps),
                 ])?;
             }
         }
