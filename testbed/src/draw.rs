@@ -72,7 +72,7 @@ fn draw_ghosts(window: &mut Window, scene: &Scene) {
         SceneKind::PaperOneDof | SceneKind::PaperTwoDof => scene.predicted_rest(0).0,
         SceneKind::GoalControl | SceneKind::CoContraction => match &scene.arms[0].drive {
             Drive::Goal(goal) => {
-                let angles: Vec<_> = goal.goals.iter().map(|g| g.0).collect();
+                let angles: Vec<_> = goal.goals.iter().map(|g| g.angle_rad).collect();
                 scene.limbs_at(0, &angles)
             }
             Drive::Held(_) => Vec::new(),

@@ -6,6 +6,7 @@ use crate::error::SceneError;
 use crate::SceneKind;
 use rapier_muscles::analysis::{SolverSettings, Stability};
 use rapier_muscles::arm::ArmHandles;
+use rapier_muscles::control::JointGoal;
 use rapier_muscles::math::{Real, Vector};
 use rapier_muscles::model::ArmModel;
 use rapier_muscles::muscle::MuscleSet;
@@ -65,7 +66,7 @@ pub struct StepTimes {
 }
 
 /// Goals of a scripted scene at a time, per arm.
-pub type Script = fn(time_s: Real, arm: usize, joints: usize) -> Vec<(Real, Real)>;
+pub type Script = fn(time_s: Real, arm: usize, joints: usize) -> Vec<JointGoal>;
 
 /// A world, its muscles and its arms.
 pub struct Scene {

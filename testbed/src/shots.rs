@@ -79,7 +79,7 @@ fn change(scene: &mut Scene) {
         }
         Drive::Goal(goal) if !scripted => {
             for (g, angle) in goal.goals.iter_mut().zip(SECOND_GOAL_RAD) {
-                g.0 = angle;
+                g.angle_rad = angle;
             }
         }
         Drive::Goal(_) => {}

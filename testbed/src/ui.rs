@@ -1,5 +1,6 @@
 //! The scene's panel (egui, top right): its controls, live readouts and the tension legend.
 
+use rapier_muscles::control::StiffnessGoal;
 use rapier_muscles::math::Real;
 use rapier_muscles_testbed::overlay::tension_colour;
 use rapier_muscles_testbed::{Drive, Method, Scene, SceneKind};
@@ -73,17 +74,31 @@ fn paper(ui: &mut egui::Ui, scene: &mut Scene) {
 
 /// Goal sliders, the method switch and how well the arm holds the goal.
 fn goal(ui: &mut egui::Ui, scene: &mut Scene) {
-    ui.label("Goal per joint: angle (rad) and stiffness (N m/rad; more negative is stiffer).");
+    ui.label("Goal per joint: angle (rad) and stiffness (N m/rad; more negative is stiffer),");
+    ui.label(
+        "or the fraction of the way from the most compliant to the stiffest the muscles hold.",
+    );
     ui.label("Drag the arm with the mouse and let go: stiffer goals resist more.");
     let names = scene.arms[0].joint_names.clone();
     let angles = scene.angles(0);
     if let Drive::Goal(goal) = &mut scene.arms[0].drive {
-        for ((g, name), angle) in goal.goals.iter_mut().zip(&names).zip(&angles) {
-            ui.add(egui::Slider::new(&mut g.0, -1.5..=1.5).text(format!("{name} angle")));
-            ui.add(egui::Slider::new(&mut g.1, -60.0..=-2.0).text(format!("{name} stiffness")));
+        let held = goal.held.clone();
+        for (j, (g, name)) in goal.goals.iter_mut().zip(&names).enumerate() {
+            let angle = angles[j];
+            ui.add(egui::Slider::new(&mut g.angle_rad, -1.5..=1.5).text(format!("{name} angle")));
+            match &mut g.stiffness {
+                StiffnessGoal::Exact(k) => {
+                    ui.add(egui::Slider::new(k, -60.0..=-2.0).text(format!("{name} stiffness")));
+                }
+                StiffnessGoal::WindowFraction(f) => {
+                    ui.add(egui::Slider::new(f, 0.0..=1.0).text(format!("{name} of its window")));
+                }
+                _ => {}
+            }
+            let k = held.get(j).map_or(Real::NAN, |h| h.stiffness_nm_per_rad);
             ui.monospace(format!(
-                "{name}: now {angle:+.5} rad, off by {:+.2e}",
-                angle - g.0
+                "{name}: now {angle:+.5} rad, off by {:+.2e}; held with {k:+.2} N m/rad",
+                angle - g.angle_rad
             ));
         }
         ui.horizontal(|ui| {
@@ -122,15 +137,15 @@ fn goal_gap(scene: &Scene, i: usize) -> Option<Real> {
         goal.goals
             .iter()
             .zip(&angles)
-            .map(|(g, a)| (g.0 - a).abs())
+            .map(|(g, a)| (g.angle_rad - a).abs())
             .fold(0.0, Real::max),
     )
 }
 
 /// Each limb's distance from its pose.
 fn humanoid(ui: &mut egui::Ui, scene: &Scene) {
-    ui.label("A fixed torso's arm and leg (MuJoCo muscles): the arm holds a pose, the leg");
-    ui.label("steps through three, 12 s each;");
+    ui.label("A fixed torso's arm and leg (MuJoCo muscles) step through three poses, 30 s");
+    ui.label("each, at three quarters of the stiffness window the muscles hold each with;");
     ui.label("drag a limb with the left mouse button and it comes back.");
     for (i, limb) in ["arm", "leg"].iter().enumerate() {
         if let Some(gap) = goal_gap(scene, i) {

@@ -87,7 +87,7 @@ fn the_goal_arm_holds_its_goal_and_switches_to_pps() {
         panic!("the goal scene is driven by goals");
     };
     assert!(goal.reachable);
-    let wanted: Vec<Real> = goal.goals.iter().map(|g| g.0).collect();
+    let wanted: Vec<Real> = goal.goals.iter().map(|g| g.angle_rad).collect();
     let angles = scene.angles(0);
     // Multibody joints: the simulated rest is the static model's to f32 rounding.
     assert!(
@@ -123,7 +123,7 @@ fn the_mujoco_arm_holds_a_stiffness_from_the_middle_of_its_window() {
         panic!("the co-contraction scene is driven by goals");
     };
     assert!(goal.reachable);
-    let wanted: Vec<Real> = goal.goals.iter().map(|g| g.0).collect();
+    let wanted: Vec<Real> = goal.goals.iter().map(|g| g.angle_rad).collect();
     let angles = scene.angles(0);
     assert!(
         largest_gap(&angles, &wanted) < 1e-3,
@@ -151,7 +151,7 @@ fn the_ragdolls_land_and_hold_their_poses() {
         let Drive::Goal(goal) = &arm.drive else {
             panic!("ragdolls are driven by goals");
         };
-        let wanted: Vec<Real> = goal.goals.iter().map(|g| g.0).collect();
+        let wanted: Vec<Real> = goal.goals.iter().map(|g| g.angle_rad).collect();
         let angles = scene.angles(i);
         assert!(
             largest_gap(&angles, &wanted) < 1e-2,
@@ -161,23 +161,33 @@ fn the_ragdolls_land_and_hold_their_poses() {
 }
 
 #[test]
-fn the_hung_humanoid_holds_its_first_poses() {
-    // Each limb starts hanging straight and has 12 s to reach its first pose (the goal moves
-    // there over 8 s): within 1e-2 rad by the 12th second, as the ragdolls (the rest's
-    // precision is `tests/humanoid.rs`'s).
-    let scene = run(SceneKind::Humanoid, 700);
+fn the_hung_humanoid_takes_each_of_its_poses() {
+    // Each limb starts hanging straight and has 12 s to reach each pose (the goal moves there
+    // over 8 s): within 1e-2 rad by the end of each, as the ragdolls (the rest's precision is
+    // `tests/humanoid.rs`'s). The first pose is checked by `run`'s bounds as well.
+    let mut frame = 700;
+    let mut scene = run(SceneKind::Humanoid, frame);
     assert_eq!(scene.arms.len(), 2);
-    for (i, arm) in scene.arms.iter().enumerate() {
-        let Drive::Goal(goal) = &arm.drive else {
-            panic!("the humanoid is driven by goals");
-        };
-        assert!(goal.reachable, "limb {i}");
-        let wanted: Vec<Real> = goal.goals.iter().map(|g| g.0).collect();
-        let angles = scene.angles(i);
-        assert!(
-            largest_gap(&angles, &wanted) < 1e-2,
-            "limb {i}: {angles:?} vs {wanted:?}"
-        );
+    for pose in 0..3 {
+        // 30 s a pose at 60 Hz; a third of a second before the next one starts.
+        while frame < 1800 * (pose + 1) - 20 {
+            scene.step().unwrap();
+            frame += 1;
+        }
+        for (i, arm) in scene.arms.iter().enumerate() {
+            let Drive::Goal(goal) = &arm.drive else {
+                panic!("the humanoid is driven by goals");
+            };
+            assert!(goal.reachable, "limb {i}, pose {pose}");
+            let wanted: Vec<Real> = goal.goals.iter().map(|g| g.angle_rad).collect();
+            let angles = scene.angles(i);
+            let gap = largest_gap(&angles, &wanted);
+            eprintln!("limb {i}, pose {pose}: {gap:.1e} rad off {wanted:?}");
+            assert!(
+                gap < 1e-2,
+                "limb {i}, pose {pose}: {angles:?} vs {wanted:?}"
+            );
+        }
     }
 }
 
@@ -197,9 +207,9 @@ fn the_crowd_sways_after_its_goals() {
         };
         for ((g, angle), bound) in goal.goals.iter().zip(scene.angles(i)).zip(bounds) {
             assert!(
-                (angle - g.0).abs() < bound,
+                (angle - g.angle_rad).abs() < bound,
                 "arm {i}: {angle} rad, goal {} rad",
-                g.0
+                g.angle_rad
             );
         }
     }

@@ -6,6 +6,7 @@ use crate::error::SceneError;
 use crate::scene::{Scene, View};
 use crate::SceneKind;
 use rapier_muscles::arm::{ArmBuilder, JointKind};
+use rapier_muscles::control::JointGoal;
 use rapier_muscles::math::Real;
 use rapier_muscles::rapier::prelude::RigidBodyActivation;
 
@@ -29,14 +30,9 @@ pub(super) fn co_contraction() -> Result<Scene, SceneError> {
         .joint_kind(JointKind::Multibody)
         .strength(GAME_STRENGTH);
     let arm = add_arm(&mut scene, &builder, false, |model, spec| {
-        let window = model.stiffness_window(&POSE)?;
         let goals = POSE
             .iter()
-            .zip(&window.stiffness)
-            .map(|(&angle, band)| {
-                let [stiffest, softest] = band.unwrap_or([-1.0, -1.0]);
-                (angle, 0.5 * (stiffest + softest))
-            })
+            .map(|&angle| JointGoal::window_fraction(angle, 0.5))
             .collect();
         Ok(goal_drive(model, Some(calibrated_pps(model, spec)?), goals))
     })?;

@@ -9,7 +9,7 @@ use rapier_muscles::analysis::pps::{
     calibrate_model, joint_pairs, CalibrationSettings, PpsController,
 };
 use rapier_muscles::arm::{two_dof, ArmBuilder, ArmHandles, ArmSpec};
-use rapier_muscles::control::GoalController;
+use rapier_muscles::control::{GoalController, JointGoal};
 use rapier_muscles::math::{Real, Vector};
 use rapier_muscles::model::ArmModel;
 use rapier_muscles::muscle::MuscleSet;
@@ -109,11 +109,19 @@ pub(super) fn calibrated_pps(
     Ok(calibrate_model(model, &pairs, &CalibrationSettings::default())?.controller)
 }
 
+/// Exact goals from (angle rad, stiffness N m/rad) per joint.
+pub(super) fn exact_goals(goals: &[(Real, Real)]) -> Vec<JointGoal> {
+    goals
+        .iter()
+        .map(|&(angle, stiffness)| JointGoal::exact(angle, stiffness))
+        .collect()
+}
+
 /// A goal drive for the arm: the inverse of its model, and `pps` if the arm has the pairs.
 pub(super) fn goal_drive(
     model: &ArmModel,
     pps: Option<PpsController>,
-    goals: Vec<(Real, Real)>,
+    goals: Vec<JointGoal>,
 ) -> Drive {
     Drive::Goal(Box::new(GoalDrive::new(
         GoalController::new(model.clone()),

@@ -1,23 +1,25 @@
 //! 100 arms swaying, with the frame's timings.
 
 use super::common::{
-    add_arm, calibrated_pps, empty, game_spec, goal_drive, GAME_STIFFNESS, GAME_STRENGTH,
+    add_arm, calibrated_pps, empty, exact_goals, game_spec, goal_drive, GAME_STIFFNESS,
+    GAME_STRENGTH,
 };
 use crate::error::SceneError;
 use crate::scene::{Scene, Script, View};
 use crate::SceneKind;
 use rapier_muscles::analysis::pps::PpsController;
 use rapier_muscles::arm::{ArmBuilder, JointKind};
+use rapier_muscles::control::JointGoal;
 use rapier_muscles::math::{Real, Vector};
 
 /// Swaying goals along the band the arms reach, a different phase per arm.
-fn crowd_goals(time_s: Real, arm: usize, _joints: usize) -> Vec<(Real, Real)> {
+fn crowd_goals(time_s: Real, arm: usize, _joints: usize) -> Vec<JointGoal> {
     let phase = std::f64::consts::TAU as Real * (time_s / 10.0 + arm as Real * 0.07);
     let sway = phase.sin();
-    vec![
+    exact_goals(&[
         (0.1 + 0.1 * sway, GAME_STIFFNESS[0]),
         (-0.1 + 0.4 * sway, GAME_STIFFNESS[1]),
-    ]
+    ])
 }
 
 /// 100 impulse-jointed game arms on fixed shoulders in a 20 x 5 grid, swaying.

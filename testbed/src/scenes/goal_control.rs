@@ -1,7 +1,8 @@
 //! A game arm under gravity held at goals from the sliders.
 
 use super::common::{
-    add_arm, calibrated_pps, empty, game_spec, goal_drive, GAME_STIFFNESS, GAME_STRENGTH,
+    add_arm, calibrated_pps, empty, exact_goals, game_spec, goal_drive, GAME_STIFFNESS,
+    GAME_STRENGTH,
 };
 use crate::error::SceneError;
 use crate::scene::{Scene, View};
@@ -23,7 +24,7 @@ pub(super) fn goal_control() -> Result<Scene, SceneError> {
         Ok(goal_drive(
             model,
             Some(calibrated_pps(model, spec)?),
-            vec![(0.2, GAME_STIFFNESS[0]), (0.0, GAME_STIFFNESS[1])],
+            exact_goals(&[(0.2, GAME_STIFFNESS[0]), (0.0, GAME_STIFFNESS[1])]),
         ))
     })?;
     Ok(scene)

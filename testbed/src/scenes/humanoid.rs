@@ -6,49 +6,45 @@ use crate::error::SceneError;
 use crate::scene::{Scene, Script, View};
 use crate::SceneKind;
 use rapier_muscles::arm::{humanoid_arm, humanoid_leg, ArmBuilder, JointKind, ModelKind};
+use rapier_muscles::control::JointGoal;
 use rapier_muscles::math::{Real, Vector};
 use rapier_muscles::rapier::prelude::*;
 
-/// Per limb (arm, leg) the poses it takes in turn, per joint (angle rad, stiffness N m/rad),
-/// each held for [`POSE_SECS`]: stable rests of the static model, each stiffness three
-/// quarters of the way to the most restoring end of its window (`tests/humanoid.rs`). The arm
-/// holds one pose: moved at a fixed stiffness from there to its other stable poses ((0.3, 0.5),
-/// (0, 1)), it falls back towards hanging instead (the goal's activations have another rest
-/// there). Goals at a fraction of each pose's window (`JointGoal::window_fraction`) get there
-/// (`tests/humanoid.rs`); this script's goals are fixed stiffnesses.
-const POSES: [[[(Real, Real); 2]; 3]; 2] = [
-    [
-        [(-0.5, -15.4), (0.2, -7.7)],
-        [(-0.5, -15.4), (0.2, -7.7)],
-        [(-0.5, -15.4), (0.2, -7.7)],
-    ],
-    [
-        [(-0.3, -56.4), (-0.2, -9.9)],
-        [(0.3, -25.5), (-0.6, -6.4)],
-        [(0.6, -20.8), (-0.8, -6.9)],
-    ],
+/// Per limb (arm, leg) the poses it takes in turn (joint angles, rad), each held for
+/// [`POSE_SECS`]: stable rests of the static model at [`WINDOW_FRACTION`] of each joint's
+/// stiffness window (`tests/humanoid.rs`). The MuJoCo elbow holds (0.3, 0.5) with at most -1.0
+/// N m/rad and comes to it slowly: each pose gets 30 s.
+const POSES: [[[Real; 2]; 3]; 2] = [
+    [[-0.5, 0.2], [0.3, 0.5], [0.0, 1.0]],
+    [[-0.3, -0.2], [0.3, -0.6], [0.6, -0.8]],
 ];
-const POSE_SECS: Real = 12.0;
+/// The stiffness of every goal: this fraction of the way from the most compliant to the
+/// stiffest the muscles hold the pose with, so that it follows the window as the pose moves
+/// (a fixed stiffness that suits one pose of the arm is unstable at the next).
+const WINDOW_FRACTION: Real = 0.75;
+const POSE_SECS: Real = 30.0;
 /// How long the goal angles take to move from one pose to the next, s: a limb whose goal jumps
 /// far can fall into another rest of the new goal's activations.
 const MOVE_SECS: Real = 8.0;
 
-/// The goals at `time_s`: the pose's stiffness, its angles moved to smoothly from the last
-/// pose's (from hanging straight at first).
-fn humanoid_goals(time_s: Real, limb: usize, _joints: usize) -> Vec<(Real, Real)> {
+/// The goals at `time_s`: the pose's angles moved to smoothly from the last pose's (from
+/// hanging straight at first).
+fn humanoid_goals(time_s: Real, limb: usize, _joints: usize) -> Vec<JointGoal> {
     let poses = &POSES[limb];
     let step = (time_s / POSE_SECS) as usize;
     let pose = poses[step % poses.len()];
     let from = if step == 0 {
         [0.0; 2]
     } else {
-        poses[(step - 1) % poses.len()].map(|(angle, _)| angle)
+        poses[(step - 1) % poses.len()]
     };
     let t = ((time_s - step as Real * POSE_SECS) / MOVE_SECS).min(1.0);
     let along = t * t * (3.0 - 2.0 * t);
     pose.iter()
         .zip(from)
-        .map(|(&(angle, stiffness), start)| (start + (angle - start) * along, stiffness))
+        .map(|(&angle, start)| {
+            JointGoal::window_fraction(start + (angle - start) * along, WINDOW_FRACTION)
+        })
         .collect()
 }
 
@@ -78,6 +74,14 @@ pub(super) fn humanoid() -> Result<Scene, SceneError> {
         let arm = add_arm(&mut scene, &builder, false, |model, _| {
             Ok(goal_drive(model, None, goals))
         })?;
+        // The figure's limbs pass each other (the arm in front of the leg), as a ragdoll's.
+        let limbs =
+            InteractionGroups::new(Group::GROUP_1, !Group::GROUP_1, InteractionTestMode::And);
+        for &body in &arm.bodies {
+            for &collider in scene.world.bodies[body].colliders() {
+                scene.world.colliders[collider].set_collision_groups(limbs);
+            }
+        }
         if limb == 0 {
             // The torso, to see the figure by: a sensor from the shoulder down to the hip (the
             // base is turned: its +x points down).

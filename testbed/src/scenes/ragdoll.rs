@@ -7,6 +7,7 @@ use crate::error::SceneError;
 use crate::scene::{Scene, Script, View};
 use crate::SceneKind;
 use rapier_muscles::arm::{ArmBuilder, JointKind};
+use rapier_muscles::control::JointGoal;
 use rapier_muscles::math::{Real, Vector};
 use rapier_muscles::rapier::prelude::*;
 
@@ -16,12 +17,12 @@ use rapier_muscles::rapier::prelude::*;
 const RAGDOLL_POSES: [[Real; 2]; 3] = [[0.1, 0.4], [0.1, -0.3], [-0.2, -0.4]];
 const POSE_SECS: Real = 10.0;
 
-fn ragdoll_goals(time_s: Real, arm: usize, _joints: usize) -> Vec<(Real, Real)> {
+fn ragdoll_goals(time_s: Real, arm: usize, _joints: usize) -> Vec<JointGoal> {
     let pose = ((time_s / POSE_SECS) as usize + arm) % RAGDOLL_POSES.len();
     RAGDOLL_POSES[pose]
         .iter()
         .zip(GAME_STIFFNESS)
-        .map(|(&q, k)| (q, k))
+        .map(|(&q, k)| JointGoal::exact(q, k))
         .collect()
 }
 
