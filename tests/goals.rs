@@ -391,6 +391,14 @@ fn goals_that_cannot_be_asked_for_are_errors_that_say_what_to_give() {
     let (world, muscles, arm) = game_arm_of(JointKind::Impulse);
     let mut controller = controller_of(&world, &muscles, &arm);
     let good = JointGoal::exact(0.0, -10.0);
+    for fraction in [-0.1, 1.0, Real::NAN] {
+        let error = controller.set_damping_compensation(fraction).unwrap_err();
+        assert_eq!(
+            error.to_string(),
+            format!("the damping compensation is {fraction}: give a fraction in [0, 1) of the muscles' damping to cancel (0 cancels none)")
+        );
+    }
+    assert_eq!(controller.damping_compensation(), 0.0);
     let error = controller
         .solve_goals(&[good, good.weighted(-1.0)])
         .unwrap_err();

@@ -1,15 +1,16 @@
 //! A ragdoll hit, dropped on and teleported: a 30 kg box torso resting on a ground with a
 //! two-link arm on impulse revolute joints (limits +-pi/2, 0.96 kg limbs, muscles 300x) held at
 //! a goal by a synced `GoalController` in Rapier's default loop, with the paper's muscles and
-//! with MuJoCo's. After each disturbance the arm must come back to its goal angles and not stay
-//! at a joint limit.
+//! with MuJoCo's. After each disturbance the arm must come back to its goal angles within 3 s
+//! and not stay at a joint limit; the controller cancels half of the muscles' damping
+//! (`GoalController::set_damping_compensation`), without which the return takes up to 4.1 s.
 #![allow(clippy::unnecessary_cast)] // casts are needed in the f32 build
 
 mod common;
 
 use common::game::game_arm_of;
 use rapier_muscles::arm::{two_dof, ArmBuilder, ArmHandles, JointKind};
-use rapier_muscles::control::GoalController;
+use rapier_muscles::control::{GoalController, JointGoal};
 use rapier_muscles::math::{Real, Vector};
 use rapier_muscles::model::ArmModel;
 use rapier_muscles::muscle::MuscleSet;
@@ -18,14 +19,22 @@ use rapier_muscles::rapier::prelude::*;
 /// Per joint the goal angle (rad) and stiffness (N m/rad): inside the linear muscles' window.
 const GOALS: [(Real, Real); 2] = [(0.1, -20.0), (-0.3, -16.0)];
 
+/// MuJoCo's muscles hold the goal angles with -9.2 N m/rad at the most (the linear muscles'
+/// -20 is out of their reach): they get this fraction of their window.
+const MUJOCO_WINDOW_FRACTION: Real = 0.9;
+
+/// The fraction of the muscles' damping the controller cancels.
+const DAMPING_COMPENSATION: Real = 0.5;
+
 struct Ragdoll {
     world: PhysicsWorld,
     muscles: MuscleSet,
     arm: ArmHandles,
     controller: GoalController,
+    goals: [JointGoal; 2],
 }
 
-fn ragdoll(mujoco: bool) -> Ragdoll {
+fn ragdoll(mujoco: bool, damping_compensation: Real) -> Ragdoll {
     let mut world = PhysicsWorld::new();
     let ground = world.insert_body(RigidBodyBuilder::fixed().translation(Vector::new(0.0, -0.2)));
     world.insert_collider(ColliderBuilder::cuboid(20.0, 0.1), Some(ground));
@@ -54,11 +63,23 @@ fn ragdoll(mujoco: bool) -> Ragdoll {
     let colliders = &world.colliders;
     world.bodies[arm.base].recompute_mass_properties_from_colliders(colliders);
     let model = ArmModel::on_moving_root(&world, &muscles, &arm.joints, &arm.muscles).unwrap();
+    let mut controller = GoalController::new(model);
+    controller
+        .set_damping_compensation(damping_compensation)
+        .unwrap();
+    let goals = GOALS.map(|(angle, stiffness)| {
+        if mujoco {
+            JointGoal::window_fraction(angle, MUJOCO_WINDOW_FRACTION)
+        } else {
+            JointGoal::exact(angle, stiffness)
+        }
+    });
     Ragdoll {
         world,
         muscles,
         arm,
-        controller: GoalController::new(model),
+        controller,
+        goals,
     }
 }
 
@@ -68,7 +89,7 @@ impl Ragdoll {
         self.controller
             .sync(&mut self.world, &mut self.muscles)
             .unwrap();
-        let output = self.controller.solve(&GOALS).unwrap();
+        let output = self.controller.solve_goals(&self.goals).unwrap();
         self.controller.apply(&output, &mut self.muscles).unwrap();
         self.muscles.step_world(&mut self.world).unwrap();
         self.world.step();
@@ -94,8 +115,8 @@ struct Recovery {
     longest_at_limit_secs: Real,
 }
 
-fn disturb(mujoco: bool, disturbance: Disturbance) -> Recovery {
-    let mut ragdoll = ragdoll(mujoco);
+fn disturb(mujoco: bool, disturbance: Disturbance, damping_compensation: Real) -> Recovery {
+    let mut ragdoll = ragdoll(mujoco, damping_compensation);
     for _ in 0..300 {
         ragdoll.frame();
     }
@@ -148,12 +169,13 @@ fn disturb(mujoco: bool, disturbance: Disturbance) -> Recovery {
     }
 }
 
-/// The slowest return allowed, s. The target is 3 s; the paper's muscles return with
-/// the time constant of their damping over the goal stiffness (0.89 s at -16 N m/rad, see
-/// [`the_return_is_the_muscles_time_constant_on_either_joint_kind`]), so an excursion of 0.5
-/// rad takes 3.5 s to come within 1e-2: this bound is the slowest measured (4.1 s, the torso
-/// moved under its arm) and a tenth more.
-const RETURN_BOUND_SECS: Real = 4.5;
+/// The slowest return allowed, s. The muscles return with the time constant of their damping
+/// over the goal stiffness (0.89 s at -16 N m/rad, see
+/// [`the_return_is_the_muscles_time_constant_on_either_joint_kind`]): an excursion of 0.5 rad
+/// takes 3.5 s to come within 1e-2, and the slowest return measured without compensation is
+/// 4.1 s (the torso moved under its arm). With half the damping cancelled the slowest are
+/// 2.90 s (linear) and 2.83 s (MuJoCo), both the torso moved.
+const RETURN_BOUND_SECS: Real = 3.0;
 
 /// The longest a joint may stay at its limit, s: a hit can throw it there, the muscles must
 /// take it off (measured at most 0.63 s, the torso moved under its arm).
@@ -161,7 +183,6 @@ const AT_LIMIT_BOUND_SECS: Real = 1.0;
 
 #[test]
 fn a_hit_ragdoll_comes_back_to_its_goal_and_does_not_stay_at_a_limit() {
-    let mut met = 0;
     for mujoco in [false, true] {
         for disturbance in [
             Disturbance::Impulse,
@@ -170,7 +191,7 @@ fn a_hit_ragdoll_comes_back_to_its_goal_and_does_not_stay_at_a_limit() {
             Disturbance::Teleport(1),
             Disturbance::Teleport(2),
         ] {
-            let recovery = disturb(mujoco, disturbance);
+            let recovery = disturb(mujoco, disturbance, DAMPING_COMPENSATION);
             let model = if mujoco { "MuJoCo" } else { "linear" };
             eprintln!(
                 "{model} muscles, {disturbance:?}: back within 1e-2 rad after {:.2} s, at a limit for {:.2} s at most",
@@ -184,54 +205,75 @@ fn a_hit_ragdoll_comes_back_to_its_goal_and_does_not_stay_at_a_limit() {
                 recovery.longest_at_limit_secs <= AT_LIMIT_BOUND_SECS,
                 "{model}, {disturbance:?}: {recovery:?}"
             );
-            met += usize::from(recovery.back_secs <= 3.0);
         }
     }
-    eprintln!("{met} of 10 back within 3 s");
+}
+
+/// Seconds until the arm on a fixed base (joints of `kind`) comes within 1e-2 rad of its
+/// outer joint's goal stepped by 0.5 rad, with `damping_compensation`.
+fn return_after_a_step(kind: JointKind, damping_compensation: Real) -> Real {
+    let (mut world, mut muscles, arm) = game_arm_of(kind);
+    let model = ArmModel::new(&world, &muscles, &arm.joints, &arm.muscles).unwrap();
+    let mut controller = GoalController::new(model);
+    controller
+        .set_damping_compensation(damping_compensation)
+        .unwrap();
+    let dt = world.integration_parameters.dt;
+    // Seconds until the arm stays within 1e-2 rad of `goals`, over `secs`.
+    let mut hold = |goals: [(Real, Real); 2], secs: Real| {
+        let mut last_off = 0;
+        for frame in 0..(secs / dt) as usize {
+            controller.sync(&mut world, &mut muscles).unwrap();
+            let output = controller.solve(&goals).unwrap();
+            assert!(output.reachable);
+            controller.apply(&output, &mut muscles).unwrap();
+            muscles.step_world(&mut world).unwrap();
+            world.step();
+            let angles = controller.model().joint_angles(&world);
+            if angles
+                .iter()
+                .zip(goals)
+                .any(|(q, (goal, _))| (q - goal).abs() > 1e-2)
+            {
+                last_off = frame + 1;
+            }
+        }
+        last_off as Real * dt
+    };
+    hold(GOALS, 20.0);
+    let stepped = [GOALS[0], (GOALS[1].0 + 0.5, GOALS[1].1)];
+    hold(stepped, 10.0)
 }
 
 /// The arm on a fixed base, its outer joint's goal stepped by 0.5 rad: the return takes as
 /// long on impulse joints (the muscles on the motors) as on multibody joints (on the joint
 /// springs), within 3 % (measured 3.58 and 3.53 s), so the impulse route adds no damping of
-/// its own; both are the muscles' decay, about 0.89 s per e-fold.
+/// its own; both are the muscles' decay, about 0.89 s per e-fold. Cancelling half of the
+/// muscles' damping takes the return to 0.65 of that on both kinds (measured 2.32 and 2.28
+/// s): between the half of a decay set by the dampers alone and the whole of one they take no
+/// part in (the series springs' relaxation, `1 / lambda` = 0.24 s, stays).
 #[test]
 fn the_return_is_the_muscles_time_constant_on_either_joint_kind() {
-    let times: Vec<Real> = [JointKind::Impulse, JointKind::Multibody]
-        .into_iter()
-        .map(|kind| {
-            let (mut world, mut muscles, arm) = game_arm_of(kind);
-            let model = ArmModel::new(&world, &muscles, &arm.joints, &arm.muscles).unwrap();
-            let mut controller = GoalController::new(model);
-            let dt = world.integration_parameters.dt;
-            // Seconds until the arm stays within 1e-2 rad of `goals`, over `secs`.
-            let mut hold = |goals: [(Real, Real); 2], secs: Real| {
-                let mut last_off = 0;
-                for frame in 0..(secs / dt) as usize {
-                    controller.sync(&mut world, &mut muscles).unwrap();
-                    let output = controller.solve(&goals).unwrap();
-                    assert!(output.reachable);
-                    controller.apply(&output, &mut muscles).unwrap();
-                    muscles.step_world(&mut world).unwrap();
-                    world.step();
-                    let angles = controller.model().joint_angles(&world);
-                    if angles
-                        .iter()
-                        .zip(goals)
-                        .any(|(q, (goal, _))| (q - goal).abs() > 1e-2)
-                    {
-                        last_off = frame + 1;
-                    }
-                }
-                last_off as Real * dt
-            };
-            hold(GOALS, 20.0);
-            let stepped = [GOALS[0], (GOALS[1].0 + 0.5, GOALS[1].1)];
-            let back = hold(stepped, 10.0);
-            eprintln!("{kind:?} joints: within 1e-2 rad of a goal 0.5 rad away after {back:.2} s");
-            back
-        })
-        .collect();
-    assert!((times[0] - times[1]).abs() <= 0.03 * times[1], "{times:?}");
+    let [impulse, multibody] = [JointKind::Impulse, JointKind::Multibody].map(|kind| {
+        let times = [0.0, 0.5].map(|compensation| return_after_a_step(kind, compensation));
+        eprintln!(
+            "{kind:?} joints: within 1e-2 rad of a goal 0.5 rad away after {times:.2?} s (damping compensation 0, 0.5)"
+        );
+        times
+    });
+    for (i, (a, b)) in impulse.iter().zip(multibody).enumerate() {
+        assert!(
+            (a - b).abs() <= 0.03 * b,
+            "compensation {i}: {impulse:?} {multibody:?}"
+        );
+    }
     // Three to four e-folds of the muscles' decay: 0.5 rad to 1e-2 is 3.9 of them.
-    assert!((3.0..4.0).contains(&times[1]), "{times:?}");
+    assert!((3.0..4.0).contains(&multibody[0]), "{multibody:?}");
+    for [whole, compensated] in [impulse, multibody] {
+        let ratio = compensated / whole;
+        assert!(
+            (0.6..0.7).contains(&ratio),
+            "{whole} -> {compensated}: {ratio}"
+        );
+    }
 }

@@ -108,6 +108,8 @@ pub struct GoalController {
     /// The solves' buffers: the muscles' steady tensions at the goal pose, a face.
     affine: Vec<SteadyAffine>,
     face: Face,
+    /// The fraction of the muscles' velocity-dependent force [`Self::apply`] cancels.
+    damping_compensation: Real,
 }
 
 /// A solve: the model's revision, the goals (the model's joints) and the answer.
@@ -147,6 +149,7 @@ impl GoalController {
             geometry: PathGeometry::default(),
             affine: Vec::new(),
             face: Face::default(),
+            damping_compensation: 0.0,
         }
     }
 
@@ -504,7 +507,8 @@ impl GoalController {
         self.model.stability(&pose, &activations)
     }
 
-    /// Sets the arm's muscles to `output`'s activations.
+    /// Sets the arm's muscles to `output`'s activations, less the damping compensation
+    /// ([`Self::set_damping_compensation`]) of each muscle's lengthening velocity.
     pub fn apply(
         &self,
         output: &ControlOutput,
@@ -513,9 +517,47 @@ impl GoalController {
         for (i, muscle) in self.model.muscles.iter().enumerate() {
             let k = self.parts.as_ref().map_or(i, |parts| parts.muscles[i]);
             if let Some(&activation) = output.activations.get(k) {
+                let activation = match muscles.get(muscle.handle) {
+                    Some(m) if self.damping_compensation > 0.0 => {
+                        let spindle = m.spindle();
+                        let compensated = m.model().damping_compensated(
+                            activation,
+                            spindle.length_m,
+                            spindle.lengthening_velocity,
+                            self.damping_compensation,
+                        );
+                        if compensated.is_finite() {
+                            compensated.clamp(0.0, m.max_activation())
+                        } else {
+                            activation
+                        }
+                    }
+                    _ => activation,
+                };
                 muscles.set_activation(muscle.handle, activation)?;
             }
         }
         Ok(())
+    }
+
+    /// Has [`Self::apply`] cancel `fraction` (in `[0, 1)`, 0 by default) of the muscles'
+    /// velocity-dependent force by their activations, from each muscle's lengthening velocity
+    /// over the last step ([`crate::muscle::MuscleModel::damping_compensated`]). The muscles'
+    /// damping sets how fast an arm comes back to its goal (a time constant of damping over
+    /// stiffness, about 0.9 s for the paper's muscles at game stiffnesses); cancelling half of
+    /// it about halves that. Rests are unchanged (no velocity, no compensation); the muscles
+    /// still only pull, and an arm keeps the other half of its damping.
+    pub fn set_damping_compensation(&mut self, fraction: Real) -> Result<(), ModelError> {
+        if !(0.0..1.0).contains(&fraction) {
+            return Err(ModelError::InvalidDampingCompensation { fraction });
+        }
+        self.damping_compensation = fraction;
+        Ok(())
+    }
+
+    /// The fraction of the muscles' damping [`Self::apply`] cancels.
+    #[must_use]
+    pub fn damping_compensation(&self) -> Real {
+        self.damping_compensation
     }
 }

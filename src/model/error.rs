@@ -104,6 +104,12 @@ pub enum ModelError {
         /// What is wrong and what to give instead.
         reason: String,
     },
+    /// A damping compensation outside `[0, 1)`.
+    #[error("the damping compensation is {fraction}: give a fraction in [0, 1) of the muscles' damping to cancel (0 cancels none)")]
+    InvalidDampingCompensation {
+        /// The fraction given.
+        fraction: Real,
+    },
     /// A path whose length does not change over the joint limits (or is not finite): it has
     /// no length range.
     #[error("the path's length is {shortest_m} to {longest_m} m over the joint limits: a muscle needs a path that spans a joint with room to turn (and finite points)")]

@@ -155,6 +155,34 @@ impl MuscleModel {
         }
     }
 
+    /// The activation that makes a muscle lengthening at `velocity` (m/s, path length
+    /// `length_m`) pull as if `fraction` (in `[0, 1)`) of its velocity-dependent force were
+    /// gone, from `activation` (before the activation's bounds): the linear model's damper
+    /// `b dl/dt` enters its tension as the activation does, so `A - fraction b dl/dt`;
+    /// MuJoCo's force-velocity factor `FV` scales the activation's pull, so
+    /// `a (fraction + (1 - fraction) FV) / FV`. At rest (`velocity` 0) it is `activation`.
+    #[must_use]
+    pub fn damping_compensated(
+        &self,
+        activation: Real,
+        length_m: Real,
+        velocity: Real,
+        fraction: Real,
+    ) -> Real {
+        match self {
+            Self::Linear(params) => activation - fraction * params.b * velocity,
+            Self::Mujoco(muscle) => {
+                let at_rest = muscle.mujoco_gain(length_m, 0.0);
+                let fv = muscle.mujoco_gain(length_m, velocity) / at_rest;
+                // No pull to scale (past the length range, or shortening at `vmax`).
+                if at_rest == 0.0 || fv.is_nan() || fv <= 0.0 {
+                    return activation;
+                }
+                activation * (fraction + (1.0 - fraction) * fv) / fv
+            }
+        }
+    }
+
     /// The slope a muscle on its slack threshold has on its taut side, N/m.
     #[must_use]
     pub(crate) fn threshold_slope(&self) -> Real {
@@ -188,5 +216,54 @@ impl MuscleModel {
                 }
             }
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Rounding of a few operations on values of order 1 to 100, in either precision.
+    const ROUNDING: Real = if cfg!(feature = "f64") { 1e-12 } else { 1e-4 };
+
+    #[test]
+    fn the_linear_models_compensation_takes_that_fraction_off_its_damper() {
+        let params = HillParams::CAT_FEMUR;
+        let model = MuscleModel::Linear(params);
+        let (x, a) = (0.02, 3.0);
+        for v in [-0.4, 0.0, 0.2] {
+            let compensated = model.damping_compensated(a, 0.3, v, 0.5);
+            // The drive of eq. 1 with the compensated activation: half the damper's term.
+            let drive = params.kp * x + params.b * v + compensated;
+            let wanted = params.kp * x + 0.5 * params.b * v + a;
+            assert!(
+                (drive - wanted).abs() <= ROUNDING * wanted.abs().max(1.0),
+                "{v}"
+            );
+        }
+        assert_eq!(model.damping_compensated(a, 0.3, 0.0, 0.5), a);
+    }
+
+    #[test]
+    fn mujocos_compensation_takes_that_fraction_off_its_force_velocity_factor() {
+        let muscle = MujocoMuscle::new(100.0, [0.2, 0.4]);
+        let model = MuscleModel::Mujoco(muscle);
+        let (length, act, fraction) = (0.3, 0.4, 0.5);
+        // The activation's pull, less the passive force (which has no velocity in it).
+        let active = |a: Real, v: Real| {
+            muscle.force(length, v, a).tension_n - muscle.force(length, v, 0.0).tension_n
+        };
+        for v in [-0.3, -0.05, 0.1, 0.5] {
+            let compensated = model.damping_compensated(act, length, v, fraction);
+            let wanted = fraction * active(act, 0.0) + (1.0 - fraction) * active(act, v);
+            let got = active(compensated, v);
+            assert!(
+                (got - wanted).abs() <= ROUNDING * wanted.abs(),
+                "{v}: {got} vs {wanted}"
+            );
+            // Shortening, the muscle pulls harder than its activation alone would; lengthening, less.
+            assert_eq!(compensated > act, v < 0.0, "{v}");
+        }
+        assert_eq!(model.damping_compensated(act, length, 0.0, fraction), act);
     }
 }
