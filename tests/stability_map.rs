@@ -26,6 +26,9 @@ enum Drive {
     Constant,
     /// The goal controller, synced every frame, at (0.3, 0.3) with any restoring stiffness.
     Controller,
+    /// The controller cancelling half of the muscles' damping
+    /// (`GoalController::set_damping_compensation(0.5)`).
+    Compensated,
 }
 
 #[derive(Debug)]
@@ -56,8 +59,13 @@ fn run(setup: &Setup, duration_secs: Real) -> Outcome {
         limb_mass_kg: setup.limb_mass_kg,
         coupling: Coupling::Implicit,
     });
-    let mut controller = (setup.drive == Drive::Controller).then(|| {
-        GoalController::new(ArmModel::new(&world, &muscles, &arm.joints, &arm.muscles).unwrap())
+    let mut controller = (setup.drive != Drive::Constant).then(|| {
+        let model = ArmModel::new(&world, &muscles, &arm.joints, &arm.muscles).unwrap();
+        let mut controller = GoalController::new(model);
+        if setup.drive == Drive::Compensated {
+            controller.set_damping_compensation(0.5).unwrap();
+        }
+        controller
     });
     let goals = [0.3, 0.3].map(|q| JointGoal::within(q, -1e9, 0.0));
     let steps = (duration_secs / setup.dt_secs).round() as usize;
@@ -108,7 +116,7 @@ fn run(setup: &Setup, duration_secs: Real) -> Outcome {
 #[test]
 fn no_run_of_the_sixty_second_map_blows_up() {
     let mut rows = Vec::new();
-    for drive in [Drive::Constant, Drive::Controller] {
+    for drive in [Drive::Constant, Drive::Controller, Drive::Compensated] {
         for kind in [JointKind::Impulse, JointKind::Multibody] {
             for strength in [1.0, 100.0, 1000.0] {
                 for limb_mass_kg in [0.1, 10.0] {
