@@ -30,6 +30,10 @@ pub struct ArmGoals {
     pub arm: EntityArm,
     /// One goal per joint: an angle and a stiffness, a range, or the stiffest / most compliant.
     pub goals: Vec<JointGoal>,
+    /// The fraction of the muscles' damping the controller cancels, in `[0, 1)` (0 by default;
+    /// the core's `GoalController::set_damping_compensation`: 0.5 about halves the time an
+    /// arm takes back to its goal after a hit).
+    pub damping_compensation: f32,
     controller: Option<GoalController>,
     last: Option<Result<ControlOutput, GoalError>>,
 }
@@ -40,8 +44,19 @@ impl ArmGoals {
         Self {
             arm,
             goals,
+            damping_compensation: 0.0,
             controller: None,
             last: None,
+        }
+    }
+
+    /// The same goals with `fraction` of the muscles' damping cancelled
+    /// ([`Self::damping_compensation`]).
+    #[must_use]
+    pub fn with_damping_compensation(self, fraction: f32) -> Self {
+        Self {
+            damping_compensation: fraction,
+            ..self
         }
     }
 
@@ -118,10 +133,14 @@ pub fn drive_goals(
                 None => continue,
             }
         }
+        let compensation = arm_goals.damping_compensation;
         let (Some(controller), goals) = (arm_goals.controller.as_mut(), &arm_goals.goals) else {
             continue;
         };
         let answer = rapier.with_world(|world, set| {
+            if controller.damping_compensation() != compensation {
+                controller.set_damping_compensation(compensation)?;
+            }
             controller.sync(world, set)?;
             let output = controller.solve_goals(goals)?;
             controller.apply(&output, set)?;

@@ -43,14 +43,16 @@ fn app() -> App {
     app
 }
 
-/// Spawns one arm per builder, each with the goals.
-fn spawn_arms(app: &mut App, builders: &[ArmBuilder]) -> Vec<EntityArm> {
+/// Spawns one arm per builder, each with the goals and `damping_compensation`.
+fn spawn_arms(app: &mut App, builders: &[ArmBuilder], damping_compensation: f32) -> Vec<EntityArm> {
     let world = app.world_mut();
     let mut arms = Vec::new();
     let mut commands = world.commands();
     for builder in builders {
         let arm = spawn_arm(&mut commands, builder).unwrap();
-        commands.spawn(ArmGoals::new(arm.clone(), goals()));
+        commands.spawn(
+            ArmGoals::new(arm.clone(), goals()).with_damping_compensation(damping_compensation),
+        );
         arms.push(arm);
     }
     world.flush();
@@ -74,10 +76,22 @@ fn entity_angles(app: &mut App, arm: &EntityArm) -> Vec<f32> {
         .collect()
 }
 
+/// With and without damping compensation (the controller's, set from `ArmGoals`).
 #[test]
 fn an_entity_arm_at_goals_moves_as_the_plain_arm_with_the_core_controller() {
+    for compensation in [0.0, 0.5] {
+        moves_as_the_plain_arm(compensation);
+    }
+}
+
+fn moves_as_the_plain_arm(compensation: f32) {
     let mut app = app();
-    let arm = spawn_arms(&mut app, &[builder(JointKind::Multibody, 0.0)]).remove(0);
+    let arm = spawn_arms(
+        &mut app,
+        &[builder(JointKind::Multibody, 0.0)],
+        compensation,
+    )
+    .remove(0);
 
     let mut world = rp::PhysicsWorld::new();
     world.gravity = Vector::new(0.0, -9.81);
@@ -88,6 +102,7 @@ fn an_entity_arm_at_goals_moves_as_the_plain_arm_with_the_core_controller() {
         .unwrap();
     let model = ArmModel::new(&world, &muscles, &plain.joints, &plain.muscles).unwrap();
     let mut controller = GoalController::new(model);
+    controller.set_damping_compensation(compensation).unwrap();
 
     let mut largest_gap: f32 = 0.0;
     for _ in 0..900 {
@@ -122,7 +137,7 @@ fn a_hundred_arms_of_entities_hold_their_goals() {
     let builders: Vec<_> = (0..100)
         .map(|i| builder(JointKind::Impulse, i as f32))
         .collect();
-    let arms = spawn_arms(&mut app, &builders);
+    let arms = spawn_arms(&mut app, &builders, 0.0);
     for _ in 0..300 {
         app.update();
     }
@@ -147,4 +162,24 @@ fn a_hundred_arms_of_entities_hold_their_goals() {
             assert!(tension.is_finite() && tension >= 0.0, "{tension}");
         }
     }
+}
+
+#[test]
+fn a_damping_compensation_out_of_range_is_the_arms_error() {
+    let mut app = app();
+    spawn_arms(&mut app, &[builder(JointKind::Impulse, 0.0)], 1.5);
+    app.update();
+    app.update();
+    let world = app.world_mut();
+    let mut goals = world.query::<&ArmGoals>();
+    let arm_goals = goals.single(world).unwrap();
+    let Some(Err(error)) = arm_goals.last() else {
+        panic!("no error: {:?}", arm_goals.last().map(|r| r.is_ok()));
+    };
+    assert!(
+        error
+            .to_string()
+            .starts_with("the damping compensation is 1.5"),
+        "{error}"
+    );
 }
