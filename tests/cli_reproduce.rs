@@ -5,6 +5,18 @@
 mod common;
 use common::cli::{read_csv, succeeds, temp_dir};
 
+/// The paper's figures `reproduce` writes a CSV and plots of.
+const FIGURES: [&str; 8] = [
+    "fig4",
+    "fig5_short",
+    "fig5_long",
+    "fig6_ks_small",
+    "fig6_ks_large",
+    "fig7_kp_small",
+    "fig7_kp_large",
+    "fig8",
+];
+
 fn contract_columns(muscles: &[&str], joints: &[&str]) -> Vec<String> {
     let mut cols: Vec<String> = muscles.iter().map(|m| format!("act_{m}_n")).collect();
     cols.extend(joints.iter().map(|j| format!("theta_{j}_rad")));
@@ -29,16 +41,7 @@ fn reproduce_writes_every_file_and_they_parse() {
         "outer_flexor",
         "outer_extensor",
     ];
-    for stem in [
-        "fig4",
-        "fig5_short",
-        "fig5_long",
-        "fig6_ks_small",
-        "fig6_ks_large",
-        "fig7_kp_small",
-        "fig7_kp_large",
-        "fig8",
-    ] {
+    for stem in FIGURES {
         let (header, rows) = read_csv(&dir.join(format!("{stem}.csv")));
         let expected = if stem == "fig8" {
             contract_columns(&two, &["base", "outer"])
@@ -85,18 +88,10 @@ fn reproduce_writes_every_file_and_they_parse() {
         }
     }
     let mut names: Vec<String> = Vec::new();
-    for stem in [
-        "fig4",
-        "fig5_short",
-        "fig5_long",
-        "fig6_ks_small",
-        "fig6_ks_large",
-        "fig7_kp_small",
-        "fig7_kp_large",
-        "fig8",
-        "audit_one_dof",
-        "audit_two_dof",
-    ] {
+    for stem in FIGURES
+        .into_iter()
+        .chain(["audit_one_dof", "audit_two_dof"])
+    {
         names.push(format!("{stem}.svg"));
         names.push(format!("{stem}.png"));
     }
