@@ -324,3 +324,80 @@ fn goals_that_follow_the_window_take_the_arm_from_pose_to_pose() {
         );
     }
 }
+
+/// The most torque away from joint `j`'s limit `side` (0 lower, 1 upper) over every choice of
+/// each muscle at 0 or at its maximum (what `largest_torque_nm` finds without the search).
+fn largest_torque_by_search(model: &ArmModel, pose: &[Real], j: usize, side: usize) -> Real {
+    let (m, max) = (model.muscle_count(), model.max_activations());
+    let away = if side == 0 { 1.0 } else { -1.0 };
+    (0..1u32 << m)
+        .map(|choice| {
+            let a: Vec<Real> = (0..m)
+                .map(|k| if choice >> k & 1 == 1 { max[k] } else { 0.0 })
+                .collect();
+            away * model.state(pose, &a).unwrap().torques_nm[j]
+        })
+        .fold(Real::NEG_INFINITY, Real::max)
+}
+
+/// Hung under gravity, each joint of each preset at either limit with the other joint anywhere
+/// in its range (21 poses): some activations turn it off the limit, in both models, so a hit
+/// cannot leave a limb held at a limit by its own muscles. The paper's two-link arm with limits
+/// of +-pi/2 (the game arm of the hit tests) cannot leave 44 of its 84 such poses: near its
+/// limits a muscle's line crosses the joint or both of a joint's muscles go slack.
+#[test]
+fn every_limit_of_the_presets_can_be_left_at_every_pose() {
+    let mut game = rapier_muscles::arm::two_dof();
+    for body in &mut game.bodies {
+        body.mass_kg = 0.96;
+    }
+    let limbs = [
+        (humanoid_arm(ModelKind::Linear), 1.0, HANG_RAD),
+        (humanoid_arm(ModelKind::Mujoco), 1.0, HANG_RAD),
+        (humanoid_leg(ModelKind::Linear), 1.0, HANG_RAD),
+        (humanoid_leg(ModelKind::Mujoco), 1.0, HANG_RAD),
+        (game, 300.0, 0.0),
+    ];
+    for (limb, (spec, strength, turned)) in limbs.into_iter().enumerate() {
+        let mut world = PhysicsWorld::new();
+        let mut muscles = MuscleSet::new();
+        let arm = ArmBuilder::new(spec.clone())
+            .strength(strength)
+            .turned(turned)
+            .build(&mut world, &mut muscles)
+            .unwrap();
+        let model = ArmModel::new(&world, &muscles, &arm.joints, &arm.muscles).unwrap();
+        let mut trapped = 0;
+        for j in 0..2 {
+            let other = model.limits_rad(1 - j);
+            for (side, limit) in model.limits_rad(j).into_iter().enumerate() {
+                for step in 0..=20 {
+                    let mut pose = [0.0; 2];
+                    pose[j] = limit;
+                    pose[1 - j] = other[0] + (other[1] - other[0]) * step as Real / 20.0;
+                    let largest = model.largest_torque_nm(&pose, j, side == 0).unwrap();
+                    let searched = largest_torque_by_search(&model, &pose, j, side);
+                    // The same terms summed: rounding of the largest, a muscle's torque (at most
+                    // the gluteus' 2 kN on its 7.4 cm moment arm, under 200 N m; measured equal).
+                    let rounding: Real = if cfg!(feature = "f64") { 1e-12 } else { 1e-5 };
+                    assert!(
+                        (largest - searched).abs() <= rounding * 200.0,
+                        "{}: {largest} against {searched}",
+                        spec.name
+                    );
+                    // No torque off the limit beyond rounding (hanging straight down at a limit,
+                    // the muscles slack, nothing turns the joint either way).
+                    trapped += usize::from(largest <= rounding * 200.0);
+                }
+            }
+        }
+        let expected = if limb == 4 { 44 } else { 0 };
+        let error = model.largest_torque_nm(&[0.0; 2], 2, true).unwrap_err();
+        assert_eq!(
+            error.to_string(),
+            "joint 2: the arm has 2 joint(s), numbered from 0"
+        );
+        assert!(model.largest_torque_nm(&[Real::NAN, 0.0], 0, true).is_err());
+        assert_eq!(trapped, expected, "{}: {trapped} of 84 poses", spec.name);
+    }
+}

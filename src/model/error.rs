@@ -104,6 +104,14 @@ pub enum ModelError {
         /// What is wrong and what to give instead.
         reason: String,
     },
+    /// A joint index past the arm's joints.
+    #[error("joint {index}: the arm has {count} joint(s), numbered from 0")]
+    NoSuchJoint {
+        /// The index given.
+        index: usize,
+        /// The arm's joints.
+        count: usize,
+    },
     /// A damping compensation outside `[0, 1)`.
     #[error("the damping compensation is {fraction}: give a fraction in [0, 1) of the muscles' damping to cancel (0 cancels none)")]
     InvalidDampingCompensation {

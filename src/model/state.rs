@@ -125,6 +125,44 @@ impl ArmModel {
         Ok(self.state_at(&self.geometry(angles), activations))
     }
 
+    /// The most torque (N m) the muscles can turn joint `j` with at `angles` (rad) towards
+    /// increasing angles (`towards_increasing`) or decreasing ones, gravity and passive
+    /// forces included: positive where some activations turn the joint that way, so at a
+    /// joint limit whether the muscles can take the joint off it. A muscle's steady tension
+    /// grows with its activation and the pose fixes its moment arm, so the most is each
+    /// muscle at 0 or at its maximum, whichever turns the joint more that way.
+    pub fn largest_torque_nm(
+        &self,
+        angles: &[Real],
+        j: usize,
+        towards_increasing: bool,
+    ) -> Result<Real, ModelError> {
+        self.check_counts(angles, &vec![0.0; self.muscle_count()])?;
+        if let Some(index) = angles.iter().position(|a| !a.is_finite()) {
+            return Err(ModelError::NonFiniteAngle {
+                index,
+                value: angles[index],
+            });
+        }
+        if j >= self.joint_count() {
+            return Err(ModelError::NoSuchJoint {
+                index: j,
+                count: self.joint_count(),
+            });
+        }
+        let sign = if towards_increasing { 1.0 } else { -1.0 };
+        let geometry = self.geometry_with(angles, false);
+        let mut torque = sign * geometry.gravity_torque_nm(j);
+        for (m, muscle) in self.muscles.iter().enumerate() {
+            let length = geometry.length_m(m);
+            let pull = |a: Real| {
+                -sign * steady_muscle(muscle, length, a).tension_n * geometry.gradient(m)[j]
+            };
+            torque += pull(0.0).max(pull(muscle.max_activation));
+        }
+        Ok(torque)
+    }
+
     /// An error if `angles` or `activations` do not match the arm.
     pub(crate) fn check_counts(
         &self,
