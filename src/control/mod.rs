@@ -517,27 +517,34 @@ impl GoalController {
         for (i, muscle) in self.model.muscles.iter().enumerate() {
             let k = self.parts.as_ref().map_or(i, |parts| parts.muscles[i]);
             if let Some(&activation) = output.activations.get(k) {
-                let activation = match muscles.get(muscle.handle) {
-                    Some(m) if self.damping_compensation > 0.0 => {
-                        let spindle = m.spindle();
-                        let compensated = m.model().damping_compensated(
-                            activation,
-                            spindle.length_m,
-                            spindle.lengthening_velocity,
-                            self.damping_compensation,
-                        );
-                        if compensated.is_finite() {
-                            compensated.clamp(0.0, m.max_activation())
-                        } else {
-                            activation
-                        }
-                    }
-                    _ => activation,
+                let activation = if self.damping_compensation > 0.0 {
+                    muscles
+                        .get(muscle.handle)
+                        .map_or(activation, |m| self.compensated(activation, m))
+                } else {
+                    activation
                 };
                 muscles.set_activation(muscle.handle, activation)?;
             }
         }
         Ok(())
+    }
+
+    /// `activation` of `muscle` less the damping compensation of its lengthening velocity,
+    /// within its bounds.
+    fn compensated(&self, activation: Real, muscle: &crate::muscle::Muscle) -> Real {
+        let spindle = muscle.spindle();
+        let compensated = muscle.model().damping_compensated(
+            activation,
+            spindle.length_m,
+            spindle.lengthening_velocity,
+            self.damping_compensation,
+        );
+        if compensated.is_finite() {
+            compensated.clamp(0.0, muscle.max_activation())
+        } else {
+            activation
+        }
     }
 
     /// Has [`Self::apply`] cancel `fraction` (in `[0, 1)`, 0 by default) of the muscles'
