@@ -84,7 +84,7 @@ fn goal(ui: &mut egui::Ui, scene: &mut Scene) {
     if let Drive::Goal(goal) = &mut scene.arms[0].drive {
         let held = goal.held.clone();
         for (j, (g, name)) in goal.goals.iter_mut().zip(&names).enumerate() {
-            let angle = angles[j];
+            let angle = angles.get(j).copied().unwrap_or(Real::NAN);
             ui.add(egui::Slider::new(&mut g.angle_rad, -1.5..=1.5).text(format!("{name} angle")));
             match &mut g.stiffness {
                 StiffnessGoal::Exact(k) => {
