@@ -31,8 +31,8 @@ pub struct ArmGoals {
     /// One goal per joint: an angle and a stiffness, a range, or the stiffest / most compliant.
     pub goals: Vec<JointGoal>,
     /// The fraction of the muscles' damping the controller cancels, in `[0, 1)` (0 by default;
-    /// the core's `GoalController::set_damping_compensation`: 0.5 about halves the time an
-    /// arm takes back to its goal after a hit).
+    /// the core's `GoalController::set_damping_compensation`: 0.5 takes an arm back to its
+    /// goal in about two thirds of the time).
     pub damping_compensation: f32,
     controller: Option<GoalController>,
     last: Option<Result<ControlOutput, GoalError>>,

@@ -99,19 +99,7 @@ impl ArmModel {
         max_activations: &[Real],
     ) -> Result<StiffnessWindow, ModelError> {
         let n = self.joint_count();
-        if angles_rad.len() != n {
-            return Err(ModelError::WrongCount {
-                what: "angles",
-                got: angles_rad.len(),
-                expected: n,
-            });
-        }
-        if let Some(index) = angles_rad.iter().position(|a| !a.is_finite()) {
-            return Err(ModelError::NonFiniteAngle {
-                index,
-                value: angles_rad[index],
-            });
-        }
+        self.check_angles(angles_rad)?;
         // A muscle that is slack below an activation adds nothing there, not its taut slope:
         // the held activations are a union of polytopes, one per set of slack muscles.
         let taut = Programme::at(self, angles_rad, max_activations, &[]);

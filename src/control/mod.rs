@@ -552,7 +552,8 @@ impl GoalController {
     /// over the last step ([`crate::muscle::MuscleModel::damping_compensated`]). The muscles'
     /// damping sets how fast an arm comes back to its goal (a time constant of damping over
     /// stiffness, about 0.9 s for the paper's muscles at game stiffnesses); cancelling half of
-    /// it about halves that. Rests are unchanged (no velocity, no compensation); the muscles
+    /// it takes a 0.5 rad return to 0.65 of its time (the series springs' relaxation stays;
+    /// docs/game-worlds.md). Rests are unchanged (no velocity, no compensation); the muscles
     /// still only pull, and an arm keeps the other half of its damping.
     pub fn set_damping_compensation(&mut self, fraction: Real) -> Result<(), ModelError> {
         if !(0.0..1.0).contains(&fraction) {

@@ -137,13 +137,7 @@ impl ArmModel {
         j: usize,
         towards_increasing: bool,
     ) -> Result<Real, ModelError> {
-        self.check_counts(angles, &vec![0.0; self.muscle_count()])?;
-        if let Some(index) = angles.iter().position(|a| !a.is_finite()) {
-            return Err(ModelError::NonFiniteAngle {
-                index,
-                value: angles[index],
-            });
-        }
+        self.check_angles(angles)?;
         if j >= self.joint_count() {
             return Err(ModelError::NoSuchJoint {
                 index: j,
@@ -161,6 +155,24 @@ impl ArmModel {
             torque += pull(0.0).max(pull(muscle.max_activation));
         }
         Ok(torque)
+    }
+
+    /// An error unless `angles` are one finite angle per joint.
+    pub(crate) fn check_angles(&self, angles: &[Real]) -> Result<(), ModelError> {
+        if angles.len() != self.joint_count() {
+            return Err(ModelError::WrongCount {
+                what: "angles",
+                got: angles.len(),
+                expected: self.joint_count(),
+            });
+        }
+        match angles.iter().position(|a| !a.is_finite()) {
+            Some(index) => Err(ModelError::NonFiniteAngle {
+                index,
+                value: angles[index],
+            }),
+            None => Ok(()),
+        }
     }
 
     /// An error if `angles` or `activations` do not match the arm.
