@@ -3,7 +3,8 @@
 //! should come to rest do, where their static models say.
 
 use rapier_muscles::analysis::{SolverSettings, Stability};
-use rapier_muscles::math::Real;
+use rapier_muscles::math::{Real, Vector};
+use rapier_muscles::rapier::prelude::*;
 use rapier_muscles_testbed::overlay::muscle_polylines;
 use rapier_muscles_testbed::{Drive, Scene, SceneKind};
 
@@ -273,5 +274,95 @@ fn every_scene_is_in_the_list_by_name_and_slug() {
     for kind in SceneKind::ALL {
         assert_eq!(SceneKind::from_name(kind.name()), Some(kind));
         assert_eq!(SceneKind::from_name(kind.slug()), Some(kind));
+    }
+}
+
+/// The testbed's mouse joint (`rapier_testbed2d`'s `grab.rs`, private there): no axis locked,
+/// a position motor on each linear axis of 1000 N/m and 50 N s/m pulling the picked point to
+/// a kinematic body at the cursor.
+fn mouse_joint(local_anchor: Vector) -> GenericJoint {
+    GenericJointBuilder::new(JointAxesMask::empty())
+        .local_anchor2(local_anchor)
+        .motor_position(JointAxis::LinX, 0.0, 1000.0, 50.0)
+        .motor_position(JointAxis::LinY, 0.0, 1000.0, 50.0)
+        .into()
+}
+
+#[test]
+fn a_dragged_humanoid_limb_comes_back_to_its_pose() {
+    // Pose 0 is held from 8 s to 30 s. At 12 s both limbs are grabbed at their tips as the
+    // testbed's mouse does, pulled 0.25 m forward (+x, the way the figure faces) over 0.5 s,
+    // held there 0.5 s and let go. Each comes back within 1e-2 rad of its goal for good within
+    // 8 s (watched for 9 s, which ends before the next pose). It is the muscles' own decay:
+    // the MuJoCo elbow holds this pose with at most -8.9 N m/rad against its force-velocity
+    // damping, about 2 s per e-fold (the arm is back in 6.9 s, the leg in 3.1 s; damping
+    // compensation makes the leg ring for longer, so the scene does not use it).
+    const SECOND: usize = 60;
+    let mut scene = run(SceneKind::Humanoid, 12 * SECOND);
+    let wanted: Vec<Vec<Real>> = scene
+        .arms
+        .iter()
+        .map(|arm| {
+            let Drive::Goal(goal) = &arm.drive else {
+                panic!("the humanoid is driven by goals");
+            };
+            goal.goals.iter().map(|g| g.angle_rad).collect()
+        })
+        .collect();
+    let mut grabs = Vec::new();
+    for (limb, wanted) in wanted.iter().enumerate() {
+        let angles = scene.angles(limb);
+        assert!(
+            largest_gap(&angles, wanted) < 1e-2,
+            "limb {limb} not at its pose"
+        );
+        let tip_body = *scene.arms[limb].arm.bodies.last().unwrap();
+        let (_, tip) = *scene.limbs_at(limb, &angles).last().unwrap();
+        let local = scene.world.bodies[tip_body]
+            .position()
+            .inverse_transform_point(tip);
+        let mouse = scene
+            .world
+            .insert_body(RigidBodyBuilder::kinematic_position_based().translation(tip));
+        scene
+            .world
+            .insert_impulse_joint(mouse, tip_body, mouse_joint(local));
+        grabs.push((mouse, tip));
+    }
+    let mut farthest: [Real; 2] = [0.0; 2];
+    for frame in 1..=SECOND {
+        let along = (frame as Real / (SECOND / 2) as Real).min(1.0);
+        for &(mouse, tip) in &grabs {
+            let target = tip + Vector::new(0.25 * along, 0.0);
+            scene.world.bodies[mouse].set_next_kinematic_translation(target);
+        }
+        scene.step().unwrap();
+        for (limb, far) in farthest.iter_mut().enumerate() {
+            *far = far.max(largest_gap(&scene.angles(limb), &wanted[limb]));
+        }
+    }
+    for &(mouse, _) in &grabs {
+        scene.world.remove_body(mouse);
+    }
+    // Per limb, the start of its last stretch within 1e-2 rad, s after the release.
+    let mut back_s: [Option<Real>; 2] = [None; 2];
+    for frame in 1..=9 * SECOND {
+        scene.step().unwrap();
+        for (limb, back) in back_s.iter_mut().enumerate() {
+            if largest_gap(&scene.angles(limb), &wanted[limb]) >= 1e-2 {
+                *back = None;
+            } else if back.is_none() {
+                *back = Some(frame as Real / SECOND as Real);
+            }
+        }
+    }
+    for limb in 0..2 {
+        let (far, back) = (farthest[limb], back_s[limb]);
+        eprintln!("limb {limb}: dragged {far:.2} rad off, back in {back:?} s");
+        assert!(far > 0.2, "limb {limb}: the drag moved it only {far} rad");
+        assert!(
+            back.is_some_and(|s| s <= 8.0),
+            "limb {limb}: back in {back:?} s after the drag"
+        );
     }
 }
