@@ -7,7 +7,7 @@
 
 use rapier_muscles::analysis::Stability;
 use rapier_muscles::arm::{humanoid_arm, humanoid_leg, ArmBuilder, ArmSpec, JointKind, ModelKind};
-use rapier_muscles::control::{GoalController, JointGoal};
+use rapier_muscles::control::{GoalController, JointGoal, Reach};
 use rapier_muscles::math::Real;
 use rapier_muscles::model::ArmModel;
 use rapier_muscles::muscle::MuscleSet;
@@ -399,5 +399,57 @@ fn every_limit_of_the_presets_can_be_left_at_every_pose() {
         );
         assert!(model.largest_torque_nm(&[Real::NAN, 0.0], 0, true).is_err());
         assert_eq!(trapped, expected, "{}: {trapped} of 84 poses", spec.name);
+    }
+}
+
+/// Each joint's window ([`GoalController::reachable`]) is its own range with the other joints'
+/// stiffness free: fractions of it asked of both joints at once can lie outside what the muscles
+/// hold together. The MuJoCo leg hung at (-0.3, -0.2) rad holds 0.85 of the hip's window with
+/// 0.75 of the knee's and the reverse, not 0.85 of both. The controller then holds the goal
+/// angles with stiffnesses inside each window, says so (`Reach::StiffnessMoved`), and its
+/// activations have the stiffness it reports, at a rest of the static model.
+#[test]
+fn window_fractions_out_of_reach_together_are_moved_inside_the_windows_and_said() {
+    let (_, _, model) = built(&humanoid_leg(ModelKind::Mujoco), JointKind::Impulse);
+    let mut controller = GoalController::new(model.clone());
+    let pose = [-0.3, -0.2];
+    let window = controller.reachable(&pose).unwrap();
+    let solve = |controller: &mut GoalController, fractions: [Real; 2]| {
+        let goals: Vec<JointGoal> = pose
+            .iter()
+            .zip(fractions)
+            .map(|(&angle, f)| JointGoal::window_fraction(angle, f))
+            .collect();
+        controller.solve_goals(&goals).unwrap()
+    };
+    for fractions in [[0.85, 0.75], [0.75, 0.85], [0.8, 0.8]] {
+        let output = solve(&mut controller, fractions);
+        assert!(output.reachable, "{fractions:?}: {:?}", output.held);
+    }
+    let output = solve(&mut controller, [0.85, 0.85]);
+    assert!(!output.reachable);
+    let state = model.state(&pose, &output.activations).unwrap();
+    let stiffness = state.stiffness.diagonal();
+    for (j, held) in output.held.iter().enumerate() {
+        assert_eq!(held.reach, Reach::StiffnessMoved, "joint {j}");
+        assert_eq!(held.angle_rad, pose[j]);
+        let [stiff, soft] = window.stiffness[j].unwrap();
+        let k = held.stiffness_nm_per_rad;
+        assert!(
+            stiff <= k && k <= soft,
+            "joint {j}: {k} outside [{stiff}, {soft}]"
+        );
+        // The reported stiffness is the activations' (equal in f64; 1e-7 apart in f32).
+        assert!(
+            (stiffness[j] - k).abs() <= 1e-6 * stiff.abs(),
+            "joint {j}: {} vs {k}",
+            stiffness[j]
+        );
+        // At a rest: the torques balance (1e-16 of the scale in f64, 1.6e-7 in f32).
+        assert!(
+            state.torques_nm[j].abs() <= 1e-6 * state.torque_scale_nm,
+            "joint {j}: {} N m",
+            state.torques_nm[j]
+        );
     }
 }

@@ -25,7 +25,9 @@ pub enum StiffnessGoal {
     /// muscles hold the angle with, through the ranges [`super::GoalController::reachable`]
     /// gives with their gaps skipped ([`crate::analysis::window::StiffnessWindow::at_fraction`]):
     /// a stiffness that follows the window as the pose changes, where a fixed one in N m/rad is
-    /// out of reach at some poses, or holds them unstably.
+    /// out of reach at some poses, or holds them unstably. Each joint's window leaves the other
+    /// joints' stiffness free: high fractions asked of several joints at once can be more than
+    /// the muscles hold together, and the answer then moves them ([`Reach::StiffnessMoved`]).
     WindowFraction(Real),
 }
 

@@ -245,8 +245,9 @@ impl GoalController {
     /// The stiffness the muscles can hold `angles_rad` with (one angle per joint of the arm,
     /// rad), without a trial solve: whether any activations hold the pose, and per joint the
     /// range of `k_jj` over those that hold it with every joint restoring
-    /// ([`ArmModel::stiffness_window`], the muscles the controller leaves off at 0). A joint
-    /// dropped by [`Self::sync`] has no range.
+    /// ([`ArmModel::stiffness_window`], the muscles the controller leaves off at 0). Each range
+    /// is the joint's own, the other joints' stiffness free: not every combination of them is
+    /// held together. A joint dropped by [`Self::sync`] has no range.
     pub fn reachable(&self, angles_rad: &[Real]) -> Result<StiffnessWindow, ModelError> {
         let Some(parts) = &self.parts else {
             return self.window_at(angles_rad);
