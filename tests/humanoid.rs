@@ -453,3 +453,31 @@ fn window_fractions_out_of_reach_together_are_moved_inside_the_windows_and_said(
         );
     }
 }
+
+/// Where the muscles balance a pose but no activations hold it with every joint restoring (the
+/// MuJoCo arm hung at (0.8, 1.5) rad: an elbow this flexed has no restoring window), a goal
+/// taken from the window has no stiffness to take: the answer balances the pose with the least
+/// activation and says that the stiffness is not what was asked.
+#[test]
+fn window_goals_at_a_pose_with_no_restoring_window_are_said_moved() {
+    let (_, _, model) = built(&humanoid_arm(ModelKind::Mujoco), JointKind::Impulse);
+    let mut controller = GoalController::new(model);
+    let pose = [0.8, 1.5];
+    let window = controller.reachable(&pose).unwrap();
+    assert!(window.balanced);
+    assert_eq!(window.stiffness, vec![None, None]);
+    for goal in [
+        JointGoal::stiffest as fn(Real) -> JointGoal,
+        JointGoal::most_compliant,
+        |angle| JointGoal::window_fraction(angle, 0.5),
+    ] {
+        let goals = pose.map(goal);
+        let output = controller.solve_goals(&goals).unwrap();
+        assert!(!output.reachable, "{goals:?}");
+        for (held, angle) in output.held.iter().zip(pose) {
+            assert_eq!(held.reach, Reach::StiffnessMoved, "{goals:?}");
+            assert_eq!(held.angle_rad, angle);
+        }
+        assert!(output.torque_residual_nm < 1e-6, "{output:?}");
+    }
+}

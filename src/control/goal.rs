@@ -137,7 +137,9 @@ impl JointGoal {
 pub enum Reach {
     /// As asked.
     Met,
-    /// At the goal angle, with the nearest stiffness the muscles hold it with.
+    /// At the goal angle, with the nearest stiffness the muscles hold it with; for a goal
+    /// taken from the window (stiffest, most compliant, a fraction) where the muscles hold the
+    /// angle with no restoring stiffness, the least activation's stiffness.
     StiffnessMoved,
     /// The muscles cannot hold the goal angles: the nearest pose they hold instead.
     AngleMoved,

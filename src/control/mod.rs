@@ -358,7 +358,8 @@ impl GoalController {
         let mut at_goal = balance;
         let held = if at_goal.balanced(&weights) {
             held_at(&angles, &at_goal, &|j| {
-                if at_goal.meets(j, targets[j]) {
+                // A free target is a stiffness goal with no restoring window to take it from.
+                if at_goal.meets(j, targets[j]) && targets[j] != Target::Free {
                     Reach::Met
                 } else {
                     Reach::StiffnessMoved
