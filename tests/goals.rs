@@ -114,6 +114,13 @@ fn the_stiffest_the_most_compliant_and_a_fraction_between_come_from_the_window_i
             // skipped: a stiffness the muscles hold.
             for fraction in [0.1, 0.25, 0.6, 0.9] {
                 let k = window.at_fraction(0, fraction).unwrap();
+                // `fraction_of` is its inverse: back to the same stiffness, to rounding.
+                let back = window.fraction_of(0, k).unwrap();
+                let again = window.at_fraction(0, back).unwrap();
+                assert!(
+                    (again - k).abs() <= 8.0 * Real::EPSILON * k.abs(),
+                    "{fraction} -> {k} -> {back} -> {again}"
+                );
                 let by_fraction = controller
                     .solve_goals(&[JointGoal::window_fraction(angle, fraction)])
                     .unwrap();

@@ -71,6 +71,27 @@ impl StiffnessWindow {
         Some(ranges[0][0])
     }
 
+    /// The fraction of the way through joint `j`'s held ranges (as [`Self::at_fraction`]) at
+    /// `stiffness`, N m/rad: 0 at or above the most compliant end, 1 at or below the stiffest,
+    /// the nearer range's end in a gap (`None` if the pose cannot be held with the joint
+    /// restoring).
+    #[must_use]
+    pub fn fraction_of(&self, j: usize, stiffness: Real) -> Option<Real> {
+        let ranges = self.ranges.get(j).filter(|r| !r.is_empty())?;
+        let width: Real = ranges.iter().map(|[low, high]| high - low).sum();
+        if width <= 0.0 {
+            return Some(if stiffness <= ranges[0][0] { 1.0 } else { 0.0 });
+        }
+        let mut along = 0.0;
+        for &[low, high] in ranges.iter().rev() {
+            if stiffness >= low {
+                return Some(((along + high - stiffness.min(high)) / width).clamp(0.0, 1.0));
+            }
+            along += high - low;
+        }
+        Some(1.0)
+    }
+
     /// Joint `j`'s window, the ratio of the most to the least restoring stiffness (`None` if the
     /// pose cannot be held; infinite if the least restoring is 0 to rounding).
     #[must_use]
