@@ -3,7 +3,9 @@
 //! change every frame, in Rapier's default loop), `controller/inverse/two_dof` (one goal
 //! solve of a warm controller), `controller/inverse/two_dof_held` (the same goals again),
 //! `controller/goals/{out_of_reach,within,stiffest,unholdable}` (the other goal kinds, moving
-//! every frame), `controller/reachable/two_dof` (the stiffness window of a pose) and
+//! every frame), `controller/reachable/two_dof` (the stiffness window of a pose),
+//! `controller/stable_search/{off,on}` (the linear humanoid leg's window goals where their answer
+//! rests unstably, without and with the stable search) and
 //! `controlled/impulse_arms_100/{every_second,every_frame}` (100 arms held at goals by muscles
 //! and a controller each against Rapier's motors, `benches/common/controlled.rs`).
 //!
@@ -16,13 +18,14 @@
 //!
 //! `muscles / torques` is the frame's cost against hand-written actuation; `muscle_step /
 //! muscles` the muscle step's share of the frame.
+#![allow(clippy::unnecessary_cast)] // casts are needed in the f32 build
 
 mod common;
 
 use common::controlled::{GoalMotion, MotorArms, MuscleArms};
 use common::game_world::{drive, hand_torques, remove_muscle_drives, world_of_arms, ARMS};
 use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion};
-use rapier_muscles::arm::{two_dof, ArmBuilder, JointKind};
+use rapier_muscles::arm::{humanoid_leg, two_dof, ArmBuilder, JointKind, ModelKind};
 use rapier_muscles::control::{GoalController, JointGoal};
 use rapier_muscles::math::Real;
 use rapier_muscles::model::ArmModel;
@@ -192,7 +195,36 @@ fn controller(c: &mut Criterion) {
             )
         })
     });
+    stable_search(&mut group);
     group.finish();
+}
+
+/// The linear humanoid leg hung under gravity, window goals near (0.6, -0.8) rad moving a
+/// little every frame: their answer rests unstably, and the search replaces it by a stable one.
+fn stable_search(group: &mut criterion::BenchmarkGroup<criterion::measurement::WallTime>) {
+    let mut world = PhysicsWorld::new();
+    let mut muscles = MuscleSet::new();
+    let arm = ArmBuilder::new(humanoid_leg(ModelKind::Linear))
+        .turned(-std::f64::consts::FRAC_PI_2 as Real)
+        .build(&mut world, &mut muscles)
+        .unwrap();
+    let model = ArmModel::new(&world, &muscles, &arm.joints, &arm.muscles).unwrap();
+    let mut frame = 0;
+    for (name, on) in [("off", false), ("on", true)] {
+        let mut controller = GoalController::new(model.clone());
+        controller.set_stable_search(on);
+        group.bench_function(BenchmarkId::new("stable_search", name), |b| {
+            b.iter(|| {
+                frame += 1;
+                let hip = 0.6 + 0.01 * (frame as Real * 0.01).sin();
+                let goals = [
+                    JointGoal::window_fraction(hip, 0.75),
+                    JointGoal::window_fraction(-0.8, 0.75),
+                ];
+                black_box(controller.solve_goals(&goals).unwrap())
+            })
+        });
+    }
 }
 
 /// 100 arms held at moving goals by their muscles and a [`GoalController`] each

@@ -512,7 +512,7 @@ pub fn solve_equilibrium(
     solve_equilibrium_from(rig, activations, &start, settings)
 }
 
-fn free_eigenvalues(matrix: &[Vec<Real>], free: &[usize]) -> Vec<Real> {
+pub(crate) fn free_eigenvalues(matrix: &[Vec<Real>], free: &[usize]) -> Vec<Real> {
     let m = free.len();
     if m == 0 {
         return Vec::new();

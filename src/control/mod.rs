@@ -22,15 +22,19 @@
 //! Each goal has a weight: where the muscles cannot meet every joint's goal, a heavier joint's
 //! errors count more. [`GoalController::reachable`] answers which stiffness the muscles can hold
 //! a pose with, and whether they hold it at all, without a trial solve; an unreachable goal gets
-//! a reachable one and says which ([`ControlOutput::held`], [`Reach`]).
+//! a reachable one and says which ([`ControlOutput::held`], [`Reach`]). An answer can meet its
+//! goals and rest unstably (the joints' coupling): [`GoalController::stability`] says so, and
+//! [`GoalController::set_stable_search`] has the controller take the nearest stable one.
 
 mod equations;
 mod goal;
 mod nearest;
 mod solve;
+mod stable;
 mod sync;
 
 pub use goal::{HeldGoal, JointGoal, Reach, StiffnessGoal};
+pub use stable::{STABLE_MARGIN_SHARE, STABLE_SEARCH_STEPS};
 pub use sync::GOAL_REST_TOLERANCE_RAD;
 
 use crate::analysis::equilibrium::Stability;
@@ -110,6 +114,8 @@ pub struct GoalController {
     face: Face,
     /// The fraction of the muscles' velocity-dependent force [`Self::apply`] cancels.
     damping_compensation: Real,
+    /// Unstable answers are replaced by the nearest stable one ([`Self::set_stable_search`]).
+    stable_search: bool,
 }
 
 /// A solve: the model's revision, the goals (the model's joints) and the answer.
@@ -150,6 +156,7 @@ impl GoalController {
             affine: Vec::new(),
             face: Face::default(),
             damping_compensation: 0.0,
+            stable_search: false,
         }
     }
 
@@ -316,7 +323,16 @@ impl GoalController {
     /// [`Self::solve_model`] without the last answer.
     fn solve_anew(&mut self, goals: &[JointGoal]) -> Result<ControlOutput, ModelError> {
         let mut geometry = std::mem::take(&mut self.geometry);
-        let output = self.solve_in(goals, &mut geometry);
+        let mut output = self.solve_in(goals, &mut geometry);
+        if self.stable_search {
+            if let Ok(first) = &output {
+                match self.stable_nearby(goals, first, &mut geometry) {
+                    Ok(Some(stable)) => output = Ok(stable),
+                    Ok(None) => {}
+                    Err(error) => output = Err(error),
+                }
+            }
+        }
         self.geometry = geometry;
         output
     }
