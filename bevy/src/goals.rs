@@ -34,6 +34,9 @@ pub struct ArmGoals {
     /// the core's `GoalController::set_damping_compensation`: 0.5 takes an arm back to its
     /// goal in about two thirds of the time).
     pub damping_compensation: f32,
+    /// Where the answer rests the arm unstably, the nearest stiffnesses that rest it stably
+    /// (off by default; the core's `GoalController::set_stable_search`).
+    pub stable_search: bool,
     controller: Option<GoalController>,
     last: Option<Result<ControlOutput, GoalError>>,
 }
@@ -45,6 +48,7 @@ impl ArmGoals {
             arm,
             goals,
             damping_compensation: 0.0,
+            stable_search: false,
             controller: None,
             last: None,
         }
@@ -56,6 +60,15 @@ impl ArmGoals {
     pub fn with_damping_compensation(self, fraction: f32) -> Self {
         Self {
             damping_compensation: fraction,
+            ..self
+        }
+    }
+
+    /// The same goals, held stably where the muscles can ([`Self::stable_search`]).
+    #[must_use]
+    pub fn with_stable_search(self) -> Self {
+        Self {
+            stable_search: true,
             ..self
         }
     }
@@ -133,7 +146,8 @@ pub fn drive_goals(
                 None => continue,
             }
         }
-        let compensation = arm_goals.damping_compensation;
+        let (compensation, stable_search) =
+            (arm_goals.damping_compensation, arm_goals.stable_search);
         let (Some(controller), goals) = (arm_goals.controller.as_mut(), &arm_goals.goals) else {
             continue;
         };
@@ -141,6 +155,7 @@ pub fn drive_goals(
             if controller.damping_compensation() != compensation {
                 controller.set_damping_compensation(compensation)?;
             }
+            controller.set_stable_search(stable_search);
             controller.sync(world, set)?;
             let output = controller.solve_goals(goals)?;
             controller.apply(&output, set)?;

@@ -183,3 +183,24 @@ fn a_damping_compensation_out_of_range_is_the_arms_error() {
         "{error}"
     );
 }
+
+#[test]
+fn the_stable_search_set_on_the_goals_reaches_the_controller() {
+    let mut app = app();
+    spawn_arms(&mut app, &[builder(JointKind::Impulse, 0.0)], 0.0);
+    app.update();
+    let searching = |app: &mut App| {
+        let world = app.world_mut();
+        let mut goals = world.query::<&ArmGoals>();
+        let arm_goals = goals.single(world).unwrap();
+        arm_goals.controller().unwrap().stable_search()
+    };
+    assert!(!searching(&mut app));
+    {
+        let world = app.world_mut();
+        let mut goals = world.query::<&mut ArmGoals>();
+        goals.single_mut(world).unwrap().stable_search = true;
+    }
+    app.update();
+    assert!(searching(&mut app));
+}
