@@ -6,6 +6,7 @@ pub mod bodies;
 #[cfg(feature = "cli")]
 pub mod cli;
 pub mod game;
+pub mod humanoid;
 pub mod joints;
 pub mod stiffness;
 
