@@ -137,6 +137,12 @@ fn the_stable_search_finds_the_nearest_firmly_stable_stiffness_in_the_windows() 
         assert_eq!(held.angle_rad, angle);
         assert_eq!(held.reach, Reach::StiffnessMoved, "{:?}", stable.held);
     }
+    // Its stiffness error is against the goals asked (which the first answer met).
+    let moved = (0..2)
+        .map(|j| (stable.held[j].stiffness_nm_per_rad - first.held[j].stiffness_nm_per_rad).abs())
+        .fold(0.0, Real::max);
+    assert!(moved > 1.0);
+    assert!((stable.stiffness_residual_nm_per_rad - moved).abs() <= 1e-4 * moved);
     let window = plain.reachable(&UNSTABLE_POSE).unwrap();
     let fractions = |held: &[rapier_muscles::control::HeldGoal]| -> Vec<Real> {
         (0..2)

@@ -20,7 +20,8 @@ use crate::math::Real;
 use crate::model::{ModelError, PathGeometry};
 
 /// Steps of the grid of window fractions per joint for arms of up to three joints (11 fractions
-/// each, 0 to 1); more joints get fewer, so that a search solves at most 1331 candidates.
+/// each, 0 to 1); more joints get fewer, so that a search solves at most 1331 candidates (arms
+/// of more than ten joints are not searched).
 pub const STABLE_SEARCH_STEPS: usize = 10;
 
 /// The least share of the best margin among the stable candidates the one taken has.
@@ -77,7 +78,10 @@ impl GoalController {
         let weights: Vec<Real> = goals.iter().map(|g| g.weight).collect();
         // Per stable candidate: its goals and its margin, nearest first.
         let mut stable: Vec<(Vec<JointGoal>, Real)> = Vec::new();
-        for fractions in candidates(goals, &asked) {
+        let Some(grid) = candidates(goals, &asked) else {
+            return Ok(None);
+        };
+        for fractions in grid {
             let Some(trial) = exact_goals(goals, &window, &fractions) else {
                 continue;
             };
@@ -112,6 +116,12 @@ impl GoalController {
             .iter()
             .zip(goals)
             .all(|(h, g)| g.weight == 0.0 || h.reach == Reach::Met);
+        // The stiffness error against the goals asked, not the candidate's.
+        let targets = self.targets(goals, &angles)?;
+        answer.stiffness_residual_nm_per_rad = (0..goals.len())
+            .filter(|&j| goals[j].weight > 0.0)
+            .map(|j| targets[j].miss(answer.held[j].stiffness_nm_per_rad))
+            .fold(0.0, Real::max);
         Ok(Some(answer))
     }
 
@@ -160,8 +170,9 @@ impl GoalController {
 const STIFFNESS_SAME: Real = 1e-6;
 
 /// The grid of window fractions, nearest to `asked` first (weighted squared distance; ties in
-/// grid order).
-fn candidates(goals: &[JointGoal], asked: &[Real]) -> Vec<Vec<Real>> {
+/// grid order); `None` for arms of more joints than a grid of two fractions each (`2^n`) keeps
+/// within the most candidates (ten).
+fn candidates(goals: &[JointGoal], asked: &[Real]) -> Option<Vec<Vec<Real>>> {
     let n = goals.len();
     let mut steps = STABLE_SEARCH_STEPS;
     while steps > 1
@@ -171,7 +182,9 @@ fn candidates(goals: &[JointGoal], asked: &[Real]) -> Vec<Vec<Real>> {
     {
         steps -= 1;
     }
-    let count = (steps + 1).pow(n as u32);
+    let count = (steps + 1)
+        .checked_pow(n as u32)
+        .filter(|&c| c <= MOST_CANDIDATES)?;
     let mut grid: Vec<(Real, Vec<Real>)> = (0..count)
         .map(|mut index| {
             let fractions: Vec<Real> = (0..n)
@@ -191,7 +204,7 @@ fn candidates(goals: &[JointGoal], asked: &[Real]) -> Vec<Vec<Real>> {
         })
         .collect();
     grid.sort_by(|a, b| a.0.total_cmp(&b.0));
-    grid.into_iter().map(|(_, fractions)| fractions).collect()
+    Some(grid.into_iter().map(|(_, fractions)| fractions).collect())
 }
 
 /// `goals` with exact stiffnesses at `fractions` of each joint's window.
@@ -212,4 +225,28 @@ fn exact_goals(
             })
         })
         .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_grid_is_nearest_first_and_bounded() {
+        let goals = |n: usize| vec![JointGoal::window_fraction(0.0, 0.5); n];
+        let two = candidates(&goals(2), &[0.72, 0.31]).unwrap();
+        assert_eq!(two.len(), 121);
+        assert_eq!(two[0], vec![0.7, 0.3]);
+        let distance = |f: &Vec<Real>| (f[0] - 0.72).powi(2) + (f[1] - 0.31).powi(2);
+        assert!(two.windows(2).all(|w| distance(&w[0]) <= distance(&w[1])));
+        // Four joints: 6 fractions each (1296 candidates); eleven: 2^11 > 1331, no search.
+        assert_eq!(candidates(&goals(4), &[0.5; 4]).unwrap().len(), 1296);
+        assert_eq!(candidates(&goals(10), &[0.5; 10]).unwrap().len(), 1024);
+        assert!(candidates(&goals(11), &[0.5; 11]).is_none());
+        // A joint of weight 0 does not count in the distance.
+        let mut free = goals(2);
+        free[1].weight = 0.0;
+        let first = &candidates(&free, &[0.72, 0.31]).unwrap()[0];
+        assert_eq!(first[0], 0.7);
+    }
 }
