@@ -324,8 +324,8 @@ fn fig5(r: &Results<'_>) -> Vec<Claim> {
         Claim::new("Fig. 5", "with short muscles the most extreme angles have positive stiffness (unstable equilibria)", "rests with k > 0", positive_k(short) as f64, Test::Above { bound: 0.0 }, format!("of {} rests; {}", short.len(), r.beyond.unstable_text("fig5_short"))),
         Claim::new("Fig. 5", "short muscles use a greater amount of effort than balanced ones", "mean summed tension at rest, short over balanced", mean_effort(short) / mean_effort(base), Test::Above { bound: 1.0 }, format!("{:.4} N vs {:.4} N", mean_effort(short), mean_effort(base))),
         Claim::new("Fig. 5", "long muscles (0.4 m) decrease the range of obtainable angles", "how far the long muscles' angle range lies inside the baseline's, at its nearer end (rad)", inside_by(l, b), Test::Above { bound: 0.0 }, ranges(l)),
-        Claim::new("Fig. 5", "long muscles give stiffness 0 for many rests (both muscles slack)", "fraction of rests with k = 0", zeros.len() as f64 / long.len().max(1) as f64, Test::Above { bound: 0.25 }, format!("{} of {} rests, {} of them of kind neutral", zeros.len(), long.len(), zeros.iter().filter(|p| p.kind() == RestKind::Neutral).count())),
-        Claim::new("Fig. 5", "long muscles give stiffness 0 over a large range of angles", "angle span of the rests with k = 0 (rad)", if zeros.is_empty() { f64::NAN } else { f(zhi - zlo) }, Test::Above { bound: 0.5 }, format!("[{zlo:.4}, {zhi:.4}] rad (slack: where the arm stops depends on how it got there)")),
+        Claim::new("Fig. 5", "long muscles give stiffness 0 for many rests (both muscles slack)", "fraction of rests with k = 0", zeros.len() as f64 / long.len().max(1) as f64, Test::Above { bound: 0.25 }, format!("{} of {} rests, {} of them of kind neutral; many: over a quarter", zeros.len(), long.len(), zeros.iter().filter(|p| p.kind() == RestKind::Neutral).count())),
+        Claim::new("Fig. 5", "long muscles give stiffness 0 over a large range of angles", "angle span of the rests with k = 0 (rad)", if zeros.is_empty() { f64::NAN } else { f(zhi - zlo) }, Test::Above { bound: 0.5 }, format!("[{zlo:.4}, {zhi:.4}] rad (slack: where the arm stops depends on how it got there); large: over 0.5 rad, a quarter of the baseline's range")),
     ]
 }
 
@@ -432,7 +432,10 @@ fn fig7(r: &Results<'_>) -> Vec<Claim> {
             "angle range width, Kp = 15 over the baseline",
             widths(l),
             Test::Below { bound: 0.6 },
-            format!("[{:.4}, {:.4}] vs [{:.4}, {:.4}] rad", l.0, l.1, b.0, b.1),
+            format!(
+                "[{:.4}, {:.4}] vs [{:.4}, {:.4}] rad; considerably: to under 0.6 of it",
+                l.0, l.1, b.0, b.1
+            ),
         ),
         Claim::new(
             "Fig. 7",
