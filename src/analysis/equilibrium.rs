@@ -248,10 +248,21 @@ impl ArmModel {
         angles_rad: &[Real],
         activations: &[Real],
     ) -> Result<Stability, ModelError> {
+        Ok(self.stability_margin(angles_rad, activations)?.0)
+    }
+
+    /// [`Self::stability`] and its margin: minus the least restoring eigenvalue of the
+    /// symmetric stiffness, N m/rad (positive when stable).
+    pub(crate) fn stability_margin(
+        &self,
+        angles_rad: &[Real],
+        activations: &[Real],
+    ) -> Result<(Stability, Real), ModelError> {
         let state = self.state(angles_rad, activations)?;
         let every: Vec<usize> = (0..angles_rad.len()).collect();
         let eigenvalues = free_eigenvalues(&state.stiffness.matrix, &every);
-        Ok(verdict(&eigenvalues, slack_among(&state, &every)))
+        let margin = -eigenvalues.last().copied().unwrap_or(0.0);
+        Ok((verdict(&eigenvalues, slack_among(&state, &every)), margin))
     }
 
     /// The rest posture for held `activations` (N, the model's muscle order, within `[0, max]`)
@@ -512,7 +523,7 @@ pub fn solve_equilibrium(
     solve_equilibrium_from(rig, activations, &start, settings)
 }
 
-pub(crate) fn free_eigenvalues(matrix: &[Vec<Real>], free: &[usize]) -> Vec<Real> {
+fn free_eigenvalues(matrix: &[Vec<Real>], free: &[usize]) -> Vec<Real> {
     let m = free.len();
     if m == 0 {
         return Vec::new();

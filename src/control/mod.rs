@@ -416,31 +416,18 @@ impl GoalController {
     /// Each joint's stiffness equation at `angles` (the goals' or the pose the muscles hold
     /// instead): the stiffest and the most compliant from the stiffness window there.
     fn targets(&self, goals: &[JointGoal], angles: &[Real]) -> Result<Vec<Target>, ModelError> {
-        let mut window: Option<StiffnessWindow> = None;
-        let mut targets = Vec::with_capacity(goals.len());
-        for (j, goal) in goals.iter().enumerate() {
-            targets.push(match goal.stiffness {
-                StiffnessGoal::Exact(k) => Target::Exact(k),
-                StiffnessGoal::Within([low, high]) => Target::Within(low, high),
-                extreme => {
-                    if window.is_none() {
-                        window = Some(self.window_at(angles)?);
-                    }
-                    let window = window.as_ref();
-                    let range = window.and_then(|w| w.stiffness[j]);
-                    match (range, extreme) {
-                        (Some([stiffest, _]), StiffnessGoal::Stiffest) => Target::Exact(stiffest),
-                        (Some(_), StiffnessGoal::WindowFraction(f)) => window
-                            .and_then(|w| w.at_fraction(j, f))
-                            .map_or(Target::Free, Target::Exact),
-                        (Some([_, softest]), _) => Target::Exact(softest),
-                        // No activations hold the pose with every joint restoring.
-                        (None, _) => Target::Free,
-                    }
-                }
-            });
-        }
-        Ok(targets)
+        let from_window = goals.iter().any(|g| {
+            !matches!(
+                g.stiffness,
+                StiffnessGoal::Exact(_) | StiffnessGoal::Within(_)
+            )
+        });
+        let window = if from_window {
+            Some(self.window_at(angles)?)
+        } else {
+            None
+        };
+        Ok(targets_in(goals, window.as_ref()))
     }
 
     /// [`Self::solve_at`] from the bounds the last answer held, again from none if that does
@@ -586,4 +573,26 @@ impl GoalController {
     pub fn damping_compensation(&self) -> Real {
         self.damping_compensation
     }
+}
+
+/// Each joint's stiffness equation, with `window` at the goal pose for the goals taken from it
+/// (`None` where no goal is).
+fn targets_in(goals: &[JointGoal], window: Option<&StiffnessWindow>) -> Vec<Target> {
+    goals
+        .iter()
+        .enumerate()
+        .map(|(j, goal)| match goal.stiffness {
+            StiffnessGoal::Exact(k) => Target::Exact(k),
+            StiffnessGoal::Within([low, high]) => Target::Within(low, high),
+            extreme => match (window.and_then(|w| w.stiffness[j]), extreme) {
+                (Some([stiffest, _]), StiffnessGoal::Stiffest) => Target::Exact(stiffest),
+                (Some(_), StiffnessGoal::WindowFraction(f)) => window
+                    .and_then(|w| w.at_fraction(j, f))
+                    .map_or(Target::Free, Target::Exact),
+                (Some([_, softest]), _) => Target::Exact(softest),
+                // No activations hold the pose with every joint restoring.
+                (None, _) => Target::Free,
+            },
+        })
+        .collect()
 }

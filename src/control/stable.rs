@@ -13,8 +13,8 @@
 //! [`ArmModel::stability`]: crate::model::ArmModel::stability
 
 use super::solve::Target;
-use super::{ControlOutput, GoalController, JointGoal, Reach, StiffnessGoal};
-use crate::analysis::equilibrium::{free_eigenvalues, Stability};
+use super::{targets_in, ControlOutput, GoalController, JointGoal, Reach, StiffnessGoal};
+use crate::analysis::equilibrium::Stability;
 use crate::analysis::window::StiffnessWindow;
 use crate::math::Real;
 use crate::model::{ModelError, PathGeometry};
@@ -88,8 +88,8 @@ impl GoalController {
             let Some(activations) = self.solve_met(geometry, &weights, &trial) else {
                 continue;
             };
-            if self.model.stability(&angles, &activations)? == Stability::Stable {
-                let margin = self.margin(&angles, &activations)?;
+            let (stability, margin) = self.model.stability_margin(&angles, &activations)?;
+            if stability == Stability::Stable {
                 stable.push((trial, margin));
             }
         }
@@ -117,7 +117,7 @@ impl GoalController {
             .zip(goals)
             .all(|(h, g)| g.weight == 0.0 || h.reach == Reach::Met);
         // The stiffness error against the goals asked, not the candidate's.
-        let targets = self.targets(goals, &angles)?;
+        let targets = targets_in(goals, Some(&window));
         answer.stiffness_residual_nm_per_rad = (0..goals.len())
             .filter(|&j| goals[j].weight > 0.0)
             .map(|j| targets[j].miss(answer.held[j].stiffness_nm_per_rad))
@@ -154,15 +154,6 @@ impl GoalController {
             }
         }
         None
-    }
-
-    /// How firmly the model rests at `angles` with `activations`: minus the stiffness
-    /// matrix's least restoring eigenvalue (symmetric part), N m/rad.
-    fn margin(&self, angles: &[Real], activations: &[Real]) -> Result<Real, ModelError> {
-        let state = self.model.state(angles, activations)?;
-        let every: Vec<usize> = (0..angles.len()).collect();
-        let eigenvalues = free_eigenvalues(&state.stiffness.matrix, &every);
-        Ok(-eigenvalues.last().copied().unwrap_or(0.0))
     }
 }
 
